@@ -1,0 +1,79 @@
+cmake_minimum_required(VERSION 3.22)
+project(kinbench VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(KINBENCH_WERROR "Treat warnings in kinbench's own code as errors" OFF)
+option(KINBENCH_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(KINBENCH_BUILD_BENCHMARKS "Build the Google Benchmark micro benchmarks" ON)
+
+# Every dependency is a Debian package (scripts/install-deps installs them).
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Ceres REQUIRED)
+find_package(NLopt REQUIRED)
+# libnlopt-cxx-dev and libnlopt-dev both ship an NLoptConfig.cmake; nlopt.hpp needs only the C
+# API, so either library will do.
+if(TARGET NLopt::nlopt_cxx)
+  set(KINBENCH_NLOPT NLopt::nlopt_cxx)
+else()
+  set(KINBENCH_NLOPT NLopt::nlopt)
+endif()
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+
+set(KINBENCH_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
+if(KINBENCH_WERROR)
+  list(APPEND KINBENCH_WARNINGS -Werror)
+endif()
+
+add_library(kinbench
+  problems/problem.cc
+  problems/instance.cc
+  problems/registry.cc
+  problems/rigid_correction/instances.cc
+  problems/rigid_correction/kabsch.cc
+  problems/rigid_correction/paper.cc
+  problems/rigid_correction/metrics.cc
+  problems/rigid_correction/problem.cc
+  solvers/solver.cc
+  solvers/registry.cc
+  solvers/ceres.cc
+  solvers/nlopt.cc
+  solvers/ipopt.cc
+  bench/csv.cc
+)
+target_include_directories(kinbench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(kinbench PRIVATE ${KINBENCH_WARNINGS})
+# Ipopt's headers need HAVE_CSTDDEF (from its pkg-config cflags); they are
+# third-party, so they are included as system headers to keep -Werror ours.
+target_link_libraries(kinbench
+  PUBLIC Eigen3::Eigen Ceres::ceres nlohmann_json::nlohmann_json
+  PRIVATE ${KINBENCH_NLOPT} PkgConfig::IPOPT)
+get_target_property(_ipopt_inc PkgConfig::IPOPT INTERFACE_INCLUDE_DIRECTORIES)
+target_include_directories(kinbench SYSTEM PRIVATE ${_ipopt_inc})
+
+add_executable(kinbench_cli bench/main.cc)
+set_target_properties(kinbench_cli PROPERTIES OUTPUT_NAME kinbench)
+target_compile_options(kinbench_cli PRIVATE ${KINBENCH_WARNINGS})
+target_link_libraries(kinbench_cli PRIVATE kinbench CLI11::CLI11)
+
+if(KINBENCH_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(kinbench_micro bench/micro/micro_bench.cc)
+  target_compile_options(kinbench_micro PRIVATE ${KINBENCH_WARNINGS})
+  target_link_libraries(kinbench_micro PRIVATE kinbench benchmark::benchmark)
+  target_compile_definitions(kinbench_micro PRIVATE KINBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
+
+if(KINBENCH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,35 @@
+// The results CSV (docs/design.md, "Results"): long format, one row per solve, failures
+// included; the fixed columns first, then one metric_<name> column per metric of the problem.
+#pragma once
+
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "problems/instance.h"
+
+namespace kinbench {
+
+// The fixed columns, in order.
+const std::vector<std::string>& csv_fixed_columns();
+
+std::string csv_header(const std::vector<std::string>& metric_names);
+
+// What identifies a row beyond the Outcome itself.
+struct RowKey {
+  std::string suite, problem, instance;
+  int trial = 0;
+  std::string seed;   // empty when the instance is not generated
+  std::string noise;  // empty when not applicable
+  std::string init;   // initial-guess kind; "default" is the formulation's own
+  int repeats = 1;
+  double solve_time_min_s = 0.0;
+};
+
+std::string csv_row(const RowKey& key, const Outcome& outcome,
+                    const std::vector<std::string>& metric_names);
+
+// RFC 4180 quoting: fields with a comma, quote or line break are quoted, quotes doubled.
+std::string csv_escape(const std::string& field);
+
+}  // namespace kinbench

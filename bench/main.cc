@@ -1,0 +1,310 @@
+// The kinbench command line (docs/design.md, "The CLI").
+//
+// Exit codes: 0 a result was produced (read its "status"), 2 unusable input or usage,
+// 1 an internal error. Errors are one line on stderr; stdout stays machine-readable.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "bench/csv.h"
+#include "problems/registry.h"
+#include "problems/rigid_correction/instances.h"
+#include "solvers/registry.h"
+
+namespace kb = kinbench;
+
+namespace {
+
+// A fault of the user's input: reported as "kinbench: <where>: <what>", exit code 2.
+struct UsageError {
+  std::string where, what;
+};
+
+const kb::ProblemEntry& problem_or_die(const std::string& name) {
+  const kb::ProblemEntry* entry = kb::find_problem(name);
+  if (entry == nullptr) {
+    std::string known;
+    for (const auto& p : kb::problem_registry()) known += (known.empty() ? "" : ", ") + p.name;
+    throw UsageError{"--problem", "unknown problem '" + name + "' (known: " + known + ")"};
+  }
+  return *entry;
+}
+
+std::unique_ptr<kb::Instance> load_instance(const kb::ProblemEntry& entry, const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw UsageError{path, "cannot open the file"};
+  std::stringstream text;
+  text << in.rdbuf();
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(text.str());
+  } catch (const nlohmann::json::exception& e) {
+    // parse_error, and out_of_range for numbers beyond double (1e400).
+    throw UsageError{path, std::string("malformed JSON: ") + e.what()};
+  }
+  try {
+    return entry.from_json(doc);
+  } catch (const kb::InputError& e) {
+    throw UsageError{path, e.what()};
+  } catch (const nlohmann::json::exception& e) {
+    throw UsageError{path, std::string("unexpected JSON structure: ") + e.what()};
+  }
+}
+
+bool is_direct(const kb::ProblemEntry& entry, const std::string& solver) {
+  return std::any_of(entry.direct_solvers.begin(), entry.direct_solvers.end(),
+                     [&](const kb::NamedItem& d) { return d.name == solver; });
+}
+
+void check_solver(const kb::ProblemEntry& entry, const std::string& solver) {
+  if (is_direct(entry, solver) || kb::find_solver(solver) != nullptr) return;
+  std::string known;
+  for (const auto& d : entry.direct_solvers) known += d.name + ", ";
+  for (const auto& s : kb::solver_registry()) known += s.name + ", ";
+  throw UsageError{"--solver", "unknown solver '" + solver + "' for " + entry.name + " (known: " +
+                                   known.substr(0, known.size() - 2) + ")"};
+}
+
+void check_formulation(const kb::ProblemEntry& entry, const std::string& formulation) {
+  for (const auto& f : entry.formulations) {
+    if (f.name == formulation) return;
+  }
+  throw UsageError{"--formulation", "unknown formulation '" + formulation + "' for " + entry.name};
+}
+
+// The first of the problem's formulations that the backend can take.
+std::string default_formulation(const kb::ProblemEntry& entry, const kb::Instance& instance,
+                                const std::string& solver) {
+  const auto* backend = kb::find_solver(solver);
+  for (const auto& f : entry.formulations) {
+    if (backend->make()->unsupported_reason(instance.formulation(f.name)->traits()).empty()) {
+      return f.name;
+    }
+  }
+  return entry.formulations.front().name;
+}
+
+nlohmann::json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& instance,
+                            const kb::Outcome& o) {
+  nlohmann::json metrics = nlohmann::json::object();
+  for (const auto& [k, v] : o.metrics) metrics[k] = std::isfinite(v) ? nlohmann::json(v) : nullptr;
+  return {{"problem", entry.name},
+          {"instance", instance.name()},
+          {"status", kb::to_string(o.result.status)},
+          {"reason", o.result.reason},
+          {"raw_status", o.result.raw_status},
+          {"solver", o.solver},
+          {"formulation", o.formulation},
+          {"solution", o.solution},
+          {"metrics", metrics},
+          {"objective", std::isfinite(o.result.objective) ? nlohmann::json(o.result.objective)
+                                                           : nlohmann::json(nullptr)},
+          {"iterations", o.result.iterations},
+          {"evaluations", o.result.evaluations},
+          {"setup_time_s", o.result.setup_time_s},
+          {"time_s", o.result.solve_time_s}};
+}
+
+int cmd_list(const std::string& problem_filter) {
+  for (const auto& p : kb::problem_registry()) {
+    if (!problem_filter.empty() && p.name != problem_filter) continue;
+    std::cout << p.name << ": " << p.description << "\n";
+    for (const auto& d : p.direct_solvers) {
+      std::cout << "  " << p.name << "  " << kb::kClosedForm << "  " << d.name << "  "
+                << d.description << "\n";
+    }
+    for (const auto& s : kb::solver_registry()) {
+      const auto backend = s.make();
+      for (const auto& f : p.formulations) {
+        // Whether a backend takes a formulation depends only on its structure; the problem's
+        // formulation descriptions say whether it has equalities.
+        const bool constrained = f.description.find("equalit") != std::string::npos;
+        const auto why = backend->unsupported_reason({constrained, false});
+        std::cout << "  " << p.name << "  " << f.name << "  " << s.name << "  "
+                  << (why.empty() ? s.description : "skipped: " + why) << "\n";
+      }
+    }
+  }
+  return 0;
+}
+
+struct SolveArgs {
+  std::string problem, input, solver, formulation;
+  int max_iterations = 1000;
+  double time_limit = 60.0;
+};
+
+kb::SolveOptions options_of(const SolveArgs& a) {
+  kb::SolveOptions o;
+  o.max_iterations = a.max_iterations;
+  o.time_limit_s = a.time_limit;
+  return o;
+}
+
+int cmd_solve(const SolveArgs& a) {
+  const auto& entry = problem_or_die(a.problem);
+  const std::string solver = a.solver.empty() ? entry.direct_solvers.front().name : a.solver;
+  check_solver(entry, solver);
+  if (!a.formulation.empty()) check_formulation(entry, a.formulation);
+  const auto instance = load_instance(entry, a.input);
+  std::string formulation = a.formulation;
+  if (formulation.empty() && !is_direct(entry, solver)) {
+    formulation = default_formulation(entry, *instance, solver);
+  }
+  const kb::Outcome o = instance->solve(solver, formulation, options_of(a));
+  std::cout << outcome_json(entry, *instance, o).dump(2) << "\n";
+  return 0;
+}
+
+struct RunArgs {
+  std::string problem, out, suite = "adhoc";
+  std::vector<std::string> inputs, solvers;
+  int repeats = 5;
+  SolveArgs solve;
+};
+
+int cmd_run(const RunArgs& a) {
+  const auto& entry = problem_or_die(a.problem);
+  std::vector<std::string> solvers = a.solvers;
+  if (solvers.empty()) {
+    for (const auto& d : entry.direct_solvers) solvers.push_back(d.name);
+    for (const auto& s : kb::solver_registry()) solvers.push_back(s.name);
+  }
+  for (const auto& s : solvers) check_solver(entry, s);
+  std::vector<std::unique_ptr<kb::Instance>> instances;
+  for (const auto& path : a.inputs) instances.push_back(load_instance(entry, path));
+  if (a.repeats < 1) throw UsageError{"--repeats", "must be at least 1"};
+
+  // Written beside the target and renamed at the end: a crash leaves no half-written CSV.
+  const std::filesystem::path out(a.out);
+  if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
+  const std::filesystem::path tmp = out.string() + ".partial";
+  std::ofstream csv(tmp);
+  if (!csv) throw UsageError{a.out, "cannot write the file"};
+  csv << kb::csv_header(entry.metrics) << "\n";
+  const kb::SolveOptions options = options_of(a.solve);
+  int rows = 0;
+  for (const auto& instance : instances) {
+    for (const auto& solver : solvers) {
+      std::vector<std::string> formulations = {""};
+      if (!is_direct(entry, solver)) {
+        formulations.clear();
+        for (const auto& f : entry.formulations) formulations.push_back(f.name);
+      }
+      for (const auto& formulation : formulations) {
+        // One warm-up solve, then `repeats` timed ones; the row keeps the last outcome with
+        // the median and minimum solve times.
+        kb::Outcome o = instance->solve(solver, formulation, options);
+        std::vector<double> times;
+        for (int k = 0; k < a.repeats && o.result.status != kb::Status::kSkipped; ++k) {
+          o = instance->solve(solver, formulation, options);
+          times.push_back(o.result.solve_time_s);
+        }
+        kb::RowKey key{a.suite, entry.name, instance->name(), 0, "", "", "default",
+                       static_cast<int>(times.size()), o.result.solve_time_s};
+        if (!times.empty()) {
+          std::sort(times.begin(), times.end());
+          const size_t mid = times.size() / 2;
+          o.result.solve_time_s =
+              times.size() % 2 ? times[mid] : 0.5 * (times[mid - 1] + times[mid]);
+          key.solve_time_min_s = times.front();
+        }
+        csv << kb::csv_row(key, o, entry.metrics) << "\n";
+        ++rows;
+        std::cerr << "kinbench: " << instance->name() << " " << o.formulation << " " << solver
+                  << ": " << kb::to_string(o.result.status) << "\n";
+      }
+    }
+  }
+  csv.close();
+  std::filesystem::rename(tmp, out);
+  std::cerr << "kinbench: wrote " << rows << " rows to " << a.out << "\n";
+  return 0;
+}
+
+struct GenerateArgs {
+  std::string problem = "rigid_correction";
+  kb::rigid::GeneratorParams rigid;
+};
+
+int cmd_generate(const GenerateArgs& a) {
+  problem_or_die(a.problem);
+  if (a.rigid.num_points < 3) throw UsageError{"--points", "a rigid body needs at least 3 points"};
+  std::cout << kb::rigid::to_json(kb::rigid::generate(a.rigid)).dump(2) << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"kinbench: optimization benchmarks for kinematics estimation"};
+  app.require_subcommand(1);
+
+  std::string list_problem;
+  auto* list = app.add_subcommand("list", "every (problem, formulation, solver) with a description");
+  list->add_option("--problem", list_problem, "only this problem");
+
+  SolveArgs solve;
+  auto* solve_cmd = app.add_subcommand("solve", "solve one instance; prints one JSON object");
+  solve_cmd->add_option("--problem", solve.problem, "problem id (kinbench list)")->required();
+  solve_cmd->add_option("--input", solve.input, "instance JSON file")->required();
+  solve_cmd->add_option("--solver", solve.solver, "solver name (default: the paper's method)");
+  solve_cmd->add_option("--formulation", solve.formulation,
+                        "formulation for iterative backends (default: the first they take)");
+  solve_cmd->add_option("--max-iterations", solve.max_iterations, "iteration cap")
+      ->check(CLI::PositiveNumber);
+  solve_cmd->add_option("--time-limit", solve.time_limit, "time limit per solve, seconds")
+      ->check(CLI::PositiveNumber);
+
+  RunArgs run;
+  auto* run_cmd = app.add_subcommand("run", "solve instances with many solvers; writes a CSV");
+  run_cmd->add_option("--problem", run.problem, "problem id")->required();
+  run_cmd->add_option("--input", run.inputs, "instance JSON files")->required();
+  run_cmd->add_option("--out", run.out, "CSV file to write")->required();
+  run_cmd->add_option("--solver", run.solvers, "solvers (default: all)");
+  run_cmd->add_option("--repeats", run.repeats, "timed solves per row after one warm-up");
+  run_cmd->add_option("--suite", run.suite, "value of the suite column");
+  run_cmd->add_option("--time-limit", run.solve.time_limit, "time limit per solve, seconds")
+      ->check(CLI::PositiveNumber);
+
+  GenerateArgs gen;
+  auto* gen_cmd = app.add_subcommand("generate", "print a synthetic instance with ground truth");
+  gen_cmd->add_option("--problem", gen.problem, "problem id")->required();
+  gen_cmd->add_option("--points", gen.rigid.num_points, "number of points");
+  gen_cmd->add_option("--size", gen.rigid.size, "edge of the cube the points fill")
+      ->check(CLI::PositiveNumber);
+  gen_cmd->add_option("--rotation-deg", gen.rigid.rotation_deg, "rotation angle, degrees");
+  gen_cmd->add_option("--translation", gen.rigid.translation, "translation length");
+  gen_cmd->add_option("--noise", gen.rigid.noise, "noise standard deviation")
+      ->check(CLI::NonNegativeNumber);
+  gen_cmd->add_option("--seed", gen.rigid.seed, "random seed");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+  try {
+    if (*list) return cmd_list(list_problem);
+    if (*solve_cmd) return cmd_solve(solve);
+    if (*run_cmd) return cmd_run(run);
+    if (*gen_cmd) return cmd_generate(gen);
+  } catch (const UsageError& e) {
+    std::cerr << "kinbench: " << e.where << ": " << e.what << "\n";
+    return 2;
+  } catch (const kb::InputError& e) {
+    std::cerr << "kinbench: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "kinbench: internal error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,76 @@
+// Google Benchmark cases generated from the registries: every solver (direct and backend ×
+// formulation) on every shipped paper instance. Run with
+//   kinbench_micro --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
+//                  --benchmark_out=results/micro.json --benchmark_out_format=json
+#include <benchmark/benchmark.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "problems/registry.h"
+#include "solvers/registry.h"
+
+#ifndef KINBENCH_SOURCE_DIR
+#define KINBENCH_SOURCE_DIR "."
+#endif
+
+namespace kb = kinbench;
+
+namespace {
+
+void run_solve(benchmark::State& state, std::shared_ptr<kb::Instance> instance, std::string solver,
+               std::string formulation) {
+  const kb::SolveOptions options;
+  kb::Outcome last;
+  for (auto _ : state) {
+    last = instance->solve(solver, formulation, options);
+    benchmark::DoNotOptimize(last.result.objective);
+  }
+  if (last.result.status != kb::Status::kOk) {
+    state.SkipWithError(("status " + std::string(kb::to_string(last.result.status)) + ": " +
+                         last.result.reason)
+                            .c_str());
+  }
+  state.counters["iterations"] = last.result.iterations;
+  state.counters["evaluations"] = last.result.evaluations;
+}
+
+void register_all() {
+  for (const auto& problem : kb::problem_registry()) {
+    const std::filesystem::path dir =
+        std::filesystem::path(KINBENCH_SOURCE_DIR) / "problems" / problem.name / "instances";
+    if (!std::filesystem::is_directory(dir)) continue;
+    std::vector<std::filesystem::path> files;
+    for (const auto& f : std::filesystem::directory_iterator(dir)) files.push_back(f.path());
+    std::sort(files.begin(), files.end());
+    for (const auto& file : files) {
+      std::ifstream in(file);
+      std::shared_ptr<kb::Instance> instance = problem.from_json(nlohmann::json::parse(in));
+      const std::string prefix = problem.name + "/" + instance->name() + "/";
+      for (const auto& d : problem.direct_solvers) {
+        benchmark::RegisterBenchmark((prefix + kb::kClosedForm + "/" + d.name).c_str(), run_solve,
+                                     instance, d.name, std::string());
+      }
+      for (const auto& s : kb::solver_registry()) {
+        const auto backend = s.make();
+        for (const auto& f : problem.formulations) {
+          if (!backend->unsupported_reason(instance->formulation(f.name)->traits()).empty()) {
+            continue;
+          }
+          benchmark::RegisterBenchmark((prefix + f.name + "/" + s.name).c_str(), run_solve,
+                                       instance, s.name, f.name);
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  register_all();
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,50 @@
+#include "problems/instance.h"
+
+#include <array>
+#include <cmath>
+
+#include "solvers/registry.h"
+
+namespace kinbench {
+
+SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
+                        const SolveOptions& options) {
+  const SolverEntry* entry = find_solver(solver);
+  if (entry == nullptr) {
+    SolveResult result;
+    result.status = Status::kError;
+    result.reason = "no solver named '" + std::string(solver) + "'";
+    return result;
+  }
+  const auto backend = entry->make();
+  if (auto why = backend->unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
+  return backend->solve(problem, options);
+}
+
+double read_finite(const nlohmann::json& value, const std::string& what) {
+  if (!value.is_number()) {
+    throw InputError(what + " is not a number (found " + std::string(value.type_name()) + ")");
+  }
+  const double v = value.get<double>();
+  if (!std::isfinite(v)) throw InputError(what + " is not finite (overflow, Inf or NaN)");
+  return v;
+}
+
+std::vector<std::array<double, 3>> read_points(const nlohmann::json& doc, const std::string& key) {
+  if (!doc.contains(key)) throw InputError("missing key \"" + key + "\"");
+  const auto& list = doc.at(key);
+  if (!list.is_array()) throw InputError("\"" + key + "\" is not an array of [x, y, z] points");
+  std::vector<std::array<double, 3>> points;
+  for (size_t i = 0; i < list.size(); ++i) {
+    const std::string where = "\"" + key + "\"[" + std::to_string(i) + "]";
+    if (!list[i].is_array() || list[i].size() != 3) {
+      throw InputError(where + " is not a point [x, y, z]");
+    }
+    std::array<double, 3> p{};
+    for (int k = 0; k < 3; ++k) p[k] = read_finite(list[i][k], where + "[" + std::to_string(k) + "]");
+    points.push_back(p);
+  }
+  return points;
+}
+
+}  // namespace kinbench

@@ -1,0 +1,77 @@
+// One loaded instance of one problem, type-erased for the CLI and the harness.
+//
+// A problem registers a ProblemEntry (problems/registry.cc): its formulations, its direct
+// solvers (the paper's method and others) and a reader for its instance JSON. Everything a
+// solve produces, whoever solved it, is an Outcome: the shared SolveResult plus the problem's
+// own solution JSON and metrics.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "problems/problem.h"
+#include "solvers/solver.h"
+
+namespace kinbench {
+
+// An instance file that cannot be used: malformed, non-finite, wrong counts, degenerate.
+// The message names the fault; the CLI prefixes the file name and exits with code 2.
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Outcome {
+  std::string formulation;  // "closed_form" for direct solvers
+  std::string solver;
+  SolveResult result;
+  nlohmann::json solution;                              // problem-specific fields, or null
+  std::vector<std::pair<std::string, double>> metrics;  // in the problem's metric order
+};
+
+// The formulation column of direct solvers, which solve no AnyProblem.
+inline constexpr const char* kClosedForm = "closed_form";
+
+class Instance {
+ public:
+  virtual ~Instance() = default;
+  virtual const std::string& name() const = 0;
+  // A formulation of this instance for the generic backends; throws InputError when the
+  // problem has no formulation of that name.
+  virtual std::unique_ptr<AnyProblem> formulation(std::string_view name) const = 0;
+  // Runs a direct solver of the problem, or a registered backend on `formulation`.
+  virtual Outcome solve(std::string_view solver, std::string_view formulation,
+                        const SolveOptions& options) const = 0;
+};
+
+struct NamedItem {
+  std::string name;
+  std::string description;
+};
+
+struct ProblemEntry {
+  std::string name;
+  std::string description;
+  std::vector<NamedItem> formulations;    // the first is the default
+  std::vector<NamedItem> direct_solvers;  // the first is the default solver of the problem
+  std::vector<std::string> metrics;       // the names of its metric_<name> CSV columns
+  // Reads an instance (throws InputError).
+  std::function<std::unique_ptr<Instance>(const nlohmann::json&)> from_json;
+};
+
+// Runs the backend `solver` on `problem` (skipped when the backend cannot take it, error when
+// no backend has that name). Shared by every problem's Instance::solve.
+SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
+                        const SolveOptions& options);
+
+// JSON readers shared by the problems' instance parsers; each throws InputError naming `what`.
+double read_finite(const nlohmann::json& value, const std::string& what);
+std::vector<std::array<double, 3>> read_points(const nlohmann::json& doc, const std::string& key);
+
+}  // namespace kinbench

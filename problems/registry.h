@@ -1,0 +1,18 @@
+// The registry of problems: one line per problem in registry.cc.
+#pragma once
+
+#include <string_view>
+#include <vector>
+
+#include "problems/instance.h"
+
+namespace kinbench {
+
+const std::vector<ProblemEntry>& problem_registry();
+// nullptr when no problem has that name.
+const ProblemEntry* find_problem(std::string_view name);
+
+// Each problem's entry (defined in problems/<id>/problem.cc).
+ProblemEntry rigid_correction_entry();
+
+}  // namespace kinbench

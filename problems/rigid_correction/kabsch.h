@@ -1,0 +1,37 @@
+// The exact least-squares correction of a rigid body measured in two poses.
+//
+// For a rigid motion (R, t) the best corrected points are the midpoints
+//   Y2_i = (R X1_i + t + X2_i) / 2,   Y1_i = Rᵀ (Y2_i − t),
+// and then F0 = ½ Σ |R X1_i + t − X2_i|², so the optimum is the orthogonal Procrustes
+// (Kabsch) fit: R = V diag(1, 1, det(V Uᵀ)) Uᵀ from the SVD U Σ Vᵀ of the cross-covariance
+// H = Σ (X1_i − c1)(X2_i − c2)ᵀ, t = c2 − R c1. The determinant guard keeps R a proper
+// rotation when the data are closer to a reflection.
+#pragma once
+
+#include <Eigen/Core>
+
+#include "problems/rigid_correction/instances.h"
+
+namespace kinbench::rigid {
+
+struct RigidTransform {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  // Numerical rank of the cross-covariance: 3 for a general body, 2 for a planar one, 1 for
+  // collinear points, whose rotation about their line is free (the fit returns one of them).
+  int rank = 3;
+};
+
+// argmin over proper rotations R and translations t of Σ |R P_i + t − Q_i|².
+RigidTransform fit_rigid_transform(const Eigen::Matrix3Xd& P, const Eigen::Matrix3Xd& Q);
+
+struct Correction {
+  Eigen::Matrix3Xd pose1, pose2;  // corrected points
+  RigidTransform motion;          // pose2 = R pose1 + t
+};
+
+// The exact optimum of min F0 for any n >= 3. For collinear points the rotation is not unique
+// but the corrected points are: they depend on R only through its action on the line.
+Correction kabsch_correction(const Data& data);
+
+}  // namespace kinbench::rigid

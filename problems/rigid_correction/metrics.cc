@@ -1,0 +1,44 @@
+#include "problems/rigid_correction/metrics.h"
+
+#include <cmath>
+#include <limits>
+
+namespace kinbench::rigid {
+
+Metrics compute_metrics(const Data& data, const Correction& c, double f0_exact) {
+  Metrics m;
+  const int n = data.num_points();
+  for (int i = 0; i < n; ++i) {
+    const double e1 = (data.pose1.col(i) - c.pose1.col(i)).norm();
+    const double e2 = (data.pose2.col(i) - c.pose2.col(i)).norm();
+    m.sum_delta += e1 + e2;
+    m.f0 += e1 * e1 + e2 * e2;
+  }
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      const double d1 = (c.pose1.col(i) - c.pose1.col(j)).norm();
+      const double d2 = (c.pose2.col(i) - c.pose2.col(j)).norm();
+      m.max_distance_mismatch = std::max(m.max_distance_mismatch, std::abs(d1 - d2));
+    }
+  }
+  // F0* below (1e-12 L)² per coordinate is rounding, not measurement error.
+  const double floor = std::pow(1e-12 * body_scale(data), 2) * 6 * n;
+  m.f0_excess = f0_exact > floor ? (m.f0 - f0_exact) / f0_exact
+                                 : std::numeric_limits<double>::quiet_NaN();
+  return m;
+}
+
+const std::vector<std::string>& metric_names() {
+  static const std::vector<std::string> names = {"sum_delta", "f0", "max_distance_mismatch",
+                                                 "f0_excess"};
+  return names;
+}
+
+std::vector<std::pair<std::string, double>> as_list(const Metrics& m) {
+  return {{"sum_delta", m.sum_delta},
+          {"f0", m.f0},
+          {"max_distance_mismatch", m.max_distance_mismatch},
+          {"f0_excess", m.f0_excess}};
+}
+
+}  // namespace kinbench::rigid

@@ -1,0 +1,103 @@
+// Backend `ceres` / `ceres:dogleg`: Ceres Solver's trust-region minimiser on the model's own
+// DynamicAutoDiffCostFunction (AnyProblem::new_cost_function), dense QR, one thread.
+#include <ceres/ceres.h>
+
+#include <cmath>
+#include <exception>
+
+#include "solvers/registry.h"
+#include "solvers/timer.h"
+
+namespace kinbench {
+namespace {
+
+class CeresSolver final : public Solver {
+ public:
+  explicit CeresSolver(bool dogleg) : dogleg_(dogleg) {}
+
+  std::string unsupported_reason(const FormulationTraits& traits) const override {
+    if (traits.has_equalities) {
+      return "Ceres has no equality constraints; use an unconstrained formulation";
+    }
+    return {};
+  }
+
+  SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
+    if (auto why = unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
+    SolveResult result;
+    try {
+      Stopwatch setup;
+      result.x = starting_point(problem, options);
+      ceres::Problem ceres_problem;
+      ceres_problem.AddResidualBlock(problem.new_cost_function(), nullptr, result.x.data());
+      if (problem.has_bounds()) {
+        const auto lo = problem.lower_bounds(), hi = problem.upper_bounds();
+        for (int i = 0; i < problem.num_parameters(); ++i) {
+          if (std::isfinite(lo[i])) ceres_problem.SetParameterLowerBound(result.x.data(), i, lo[i]);
+          if (std::isfinite(hi[i])) ceres_problem.SetParameterUpperBound(result.x.data(), i, hi[i]);
+        }
+      }
+      ceres::Solver::Options ceres_options;
+      ceres_options.trust_region_strategy_type = dogleg_ ? ceres::DOGLEG : ceres::LEVENBERG_MARQUARDT;
+      ceres_options.linear_solver_type = ceres::DENSE_QR;
+      ceres_options.max_num_iterations = options.max_iterations;
+      ceres_options.max_solver_time_in_seconds = options.time_limit_s;
+      ceres_options.function_tolerance = options.function_tolerance;
+      ceres_options.parameter_tolerance = options.parameter_tolerance;
+      ceres_options.gradient_tolerance = options.gradient_tolerance;
+      ceres_options.num_threads = 1;
+      ceres_options.logging_type = ceres::SILENT;
+      ceres_options.minimizer_progress_to_stdout = false;
+      result.setup_time_s = setup.seconds();
+
+      ceres::Solver::Summary summary;
+      Stopwatch timer;
+      ceres::Solve(ceres_options, &ceres_problem, &summary);
+      result.solve_time_s = timer.seconds();
+
+      result.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
+      result.evaluations = summary.num_residual_evaluations;
+      result.objective = summary.final_cost;
+      result.raw_status =
+          std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " +
+          summary.message;
+      switch (summary.termination_type) {
+        case ceres::CONVERGENCE:
+        case ceres::USER_SUCCESS:
+          result.status = Status::kOk;
+          break;
+        case ceres::NO_CONVERGENCE:
+          // Ceres reports both caps as NO_CONVERGENCE; only its message tells them apart.
+          if (summary.message.find("time") != std::string::npos) {
+            result.status = Status::kTimeout;
+            result.reason = "Ceres reached the time limit";
+          } else {
+            result.status = Status::kMaxIterations;
+            result.reason = "Ceres reached the iteration limit";
+          }
+          break;
+        case ceres::FAILURE:
+        case ceres::USER_FAILURE:
+          result.status = Status::kFailed;
+          result.reason = summary.message;
+          break;
+      }
+    } catch (const std::exception& e) {
+      result.status = Status::kError;
+      result.reason = e.what();
+      result.raw_status = "exception";
+    }
+    return result;
+  }
+
+ private:
+  bool dogleg_;
+};
+
+}  // namespace
+
+std::unique_ptr<Solver> make_ceres_solver(bool dogleg) {
+  return std::make_unique<CeresSolver>(dogleg);
+}
+
+}  // namespace kinbench

@@ -1,0 +1,249 @@
+// Backends `ipopt` and `ipopt:lbfgs`: Ipopt's interior-point method on
+//   min ½‖r(x)‖²  s.t.  h(x) = 0,
+// gradient and constraint Jacobian from the shared Jet evaluator; `ipopt` passes the exact
+// Hessian of the Lagrangian (nested Jets, AnyProblem::lagrangian_hessian), `ipopt:lbfgs`
+// lets Ipopt build its limited-memory quasi-Newton approximation instead.
+#include <IpIpoptApplication.hpp>
+#include <IpSolveStatistics.hpp>
+#include <IpTNLP.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+
+#include "solvers/registry.h"
+#include "solvers/timer.h"
+
+namespace kinbench {
+namespace {
+
+using Ipopt::Index;
+using Ipopt::Number;
+
+// Ipopt treats |bound| >= 1e19 as infinite (its nlp_{lower,upper}_bound_inf options).
+constexpr double kIpoptInfinity = 1e19;
+
+class Nlp final : public Ipopt::TNLP {
+ public:
+  Nlp(const AnyProblem& problem, std::vector<double> x0)
+      : p_(problem),
+        n_(problem.num_parameters()),
+        m_(problem.num_equalities()),
+        x0_(std::move(x0)),
+        r_(problem.num_residuals()),
+        jacobian_(static_cast<size_t>(problem.num_residuals()) * n_),
+        hessian_(static_cast<size_t>(n_) * n_) {}
+
+  bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
+                    IndexStyleEnum& index_style) override {
+    n = n_;
+    m = m_;
+    nnz_jac_g = n_ * m_;  // dense
+    nnz_h_lag = n_ * (n_ + 1) / 2;  // dense lower triangle
+    index_style = C_STYLE;
+    return true;
+  }
+
+  bool get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Number* g_l,
+                       Number* g_u) override {
+    const auto lo = p_.lower_bounds(), hi = p_.upper_bounds();
+    for (Index i = 0; i < n; ++i) {
+      x_l[i] = std::isfinite(lo[i]) ? lo[i] : -kIpoptInfinity;
+      x_u[i] = std::isfinite(hi[i]) ? hi[i] : kIpoptInfinity;
+    }
+    for (Index j = 0; j < m; ++j) g_l[j] = g_u[j] = 0.0;
+    return true;
+  }
+
+  bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number*, Number*, Index,
+                          bool init_lambda, Number*) override {
+    if (init_z || init_lambda) return false;  // no warm start of the multipliers
+    if (init_x) std::copy(x0_.begin(), x0_.begin() + n, x);
+    return true;
+  }
+
+  bool eval_f(Index, const Number* x, bool, Number& f) override {
+    if (!update(x, false)) return false;
+    double sum = 0.0;
+    for (double v : r_) sum += v * v;
+    f = 0.5 * sum;
+    return true;
+  }
+
+  bool eval_grad_f(Index n, const Number* x, bool, Number* grad) override {
+    if (!update(x, true)) return false;
+    for (Index j = 0; j < n; ++j) grad[j] = 0.0;
+    for (size_t i = 0; i < r_.size(); ++i) {
+      for (Index j = 0; j < n; ++j) grad[j] += jacobian_[i * n + j] * r_[i];
+    }
+    return true;
+  }
+
+  bool eval_g(Index, const Number* x, bool, Index, Number* g) override {
+    return p_.equalities(x, g, nullptr);
+  }
+
+  bool eval_jac_g(Index n, const Number* x, bool, Index m, Index, Index* rows, Index* cols,
+                  Number* values) override {
+    if (values == nullptr) {
+      for (Index i = 0, k = 0; i < m; ++i) {
+        for (Index j = 0; j < n; ++j, ++k) {
+          rows[k] = i;
+          cols[k] = j;
+        }
+      }
+      return true;
+    }
+    std::vector<double> h(m);
+    return p_.equalities(x, h.data(), values);
+  }
+
+  bool eval_h(Index n, const Number* x, bool, Number obj_factor, Index, const Number* lambda, bool,
+              Index, Index* rows, Index* cols, Number* values) override {
+    if (values == nullptr) {
+      for (Index i = 0, k = 0; i < n; ++i) {
+        for (Index j = 0; j <= i; ++j, ++k) {
+          rows[k] = i;
+          cols[k] = j;
+        }
+      }
+      return true;
+    }
+    if (!p_.lagrangian_hessian(x, obj_factor, lambda, hessian_.data())) return false;
+    for (Index i = 0, k = 0; i < n; ++i) {
+      for (Index j = 0; j <= i; ++j, ++k) values[k] = hessian_[i * n + j];
+    }
+    return true;
+  }
+
+  void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number*,
+                         const Number*, Index, const Number*, const Number*, Number obj_value,
+                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+    x_final_.assign(x, x + n);
+    objective_ = obj_value;
+  }
+
+  const std::vector<double>& x_final() const { return x_final_; }
+  double objective() const { return objective_; }
+  int evaluations() const { return evaluations_; }
+
+ private:
+  // Residuals (and their Jacobian) are shared by eval_f and eval_grad_f at the same x. Ipopt's
+  // new_x flag says whether x changed since *any* callback, so eval_g may have consumed it:
+  // the cache compares x itself.
+  bool update(const Number* x, bool need_jacobian) {
+    const bool same_x = have_r_ && std::equal(cached_x_.begin(), cached_x_.end(), x);
+    if (!same_x || (need_jacobian && !have_jacobian_)) {
+      ++evaluations_;
+      cached_x_.assign(x, x + n_);
+      have_r_ = p_.evaluate(x, r_.data(), need_jacobian ? jacobian_.data() : nullptr);
+      have_jacobian_ = have_r_ && need_jacobian;
+    }
+    return have_r_;
+  }
+
+  const AnyProblem& p_;
+  const int n_, m_;
+  std::vector<double> x0_, r_, jacobian_, hessian_, x_final_, cached_x_;
+  bool have_r_ = false, have_jacobian_ = false;
+  int evaluations_ = 0;
+  double objective_ = std::numeric_limits<double>::quiet_NaN();
+};
+
+struct StatusMap {
+  Ipopt::ApplicationReturnStatus code;
+  const char* name;
+  Status status;
+};
+
+constexpr StatusMap kStatusMap[] = {
+    {Ipopt::Solve_Succeeded, "Solve_Succeeded", Status::kOk},
+    // Ipopt's own "acceptable" tolerances were met but not the requested ones.
+    {Ipopt::Solved_To_Acceptable_Level, "Solved_To_Acceptable_Level", Status::kOk},
+    {Ipopt::Feasible_Point_Found, "Feasible_Point_Found", Status::kFailed},
+    {Ipopt::Infeasible_Problem_Detected, "Infeasible_Problem_Detected", Status::kFailed},
+    {Ipopt::Search_Direction_Becomes_Too_Small, "Search_Direction_Becomes_Too_Small",
+     Status::kFailed},
+    {Ipopt::Diverging_Iterates, "Diverging_Iterates", Status::kFailed},
+    {Ipopt::User_Requested_Stop, "User_Requested_Stop", Status::kFailed},
+    {Ipopt::Maximum_Iterations_Exceeded, "Maximum_Iterations_Exceeded", Status::kMaxIterations},
+    {Ipopt::Restoration_Failed, "Restoration_Failed", Status::kFailed},
+    {Ipopt::Error_In_Step_Computation, "Error_In_Step_Computation", Status::kFailed},
+    {Ipopt::Maximum_CpuTime_Exceeded, "Maximum_CpuTime_Exceeded", Status::kTimeout},
+    {Ipopt::Not_Enough_Degrees_Of_Freedom, "Not_Enough_Degrees_Of_Freedom", Status::kFailed},
+    {Ipopt::Invalid_Problem_Definition, "Invalid_Problem_Definition", Status::kError},
+    {Ipopt::Invalid_Option, "Invalid_Option", Status::kError},
+    {Ipopt::Invalid_Number_Detected, "Invalid_Number_Detected", Status::kFailed},
+    {Ipopt::Unrecoverable_Exception, "Unrecoverable_Exception", Status::kError},
+    {Ipopt::NonIpopt_Exception_Thrown, "NonIpopt_Exception_Thrown", Status::kError},
+    {Ipopt::Insufficient_Memory, "Insufficient_Memory", Status::kError},
+    {Ipopt::Internal_Error, "Internal_Error", Status::kError},
+};
+
+class IpoptSolver final : public Solver {
+ public:
+  explicit IpoptSolver(bool limited_memory) : limited_memory_(limited_memory) {}
+
+  std::string unsupported_reason(const FormulationTraits&) const override { return {}; }
+
+  SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
+    SolveResult result;
+    try {
+      Stopwatch setup;
+      auto* nlp_raw = new Nlp(problem, starting_point(problem, options));
+      Ipopt::SmartPtr<Ipopt::TNLP> nlp = nlp_raw;
+      Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+      auto opts = app->Options();
+      opts->SetIntegerValue("print_level", 0);
+      opts->SetStringValue("sb", "yes");  // no banner on stdout
+      opts->SetNumericValue("tol", options.gradient_tolerance);
+      opts->SetNumericValue("constr_viol_tol", options.constraint_tolerance);
+      opts->SetIntegerValue("max_iter", options.max_iterations);
+      opts->SetNumericValue("max_cpu_time", options.time_limit_s);
+      if (limited_memory_) opts->SetStringValue("hessian_approximation", "limited-memory");
+      if (app->Initialize() != Ipopt::Solve_Succeeded) {
+        result.status = Status::kError;
+        result.reason = "Ipopt failed to initialise";
+        result.raw_status = "Initialize";
+        return result;
+      }
+      result.setup_time_s = setup.seconds();
+
+      Stopwatch timer;
+      const Ipopt::ApplicationReturnStatus code = app->OptimizeTNLP(nlp);
+      result.solve_time_s = timer.seconds();
+
+      result.raw_status = "Ipopt status " + std::to_string(static_cast<int>(code));
+      result.status = Status::kError;
+      for (const auto& entry : kStatusMap) {
+        if (entry.code == code) {
+          result.raw_status = entry.name;
+          result.status = entry.status;
+        }
+      }
+      if (result.status != Status::kOk) result.reason = "Ipopt: " + result.raw_status;
+      if (auto stats = app->Statistics(); Ipopt::IsValid(stats)) {
+        result.iterations = stats->IterationCount();
+      }
+      result.x = nlp_raw->x_final();
+      result.evaluations = nlp_raw->evaluations();
+      result.objective = nlp_raw->objective();
+    } catch (const std::exception& e) {
+      result.status = Status::kError;
+      result.reason = e.what();
+      result.raw_status = "exception";
+    }
+    return result;
+  }
+
+ private:
+  bool limited_memory_;
+};
+
+}  // namespace
+
+std::unique_ptr<Solver> make_ipopt_solver(bool limited_memory) {
+  return std::make_unique<IpoptSolver>(limited_memory);
+}
+
+}  // namespace kinbench

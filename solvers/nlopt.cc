@@ -1,0 +1,186 @@
+// Backends `nlopt` (LD_SLSQP), `nlopt:lbfgs` (LD_LBFGS) and `nlopt:cobyla` (LN_COBYLA):
+// NLopt minimises f(x) = ½‖r(x)‖², gradient Jᵀr from the shared Jet evaluator, with the
+// formulation's equalities as one vector constraint (row-major Jacobian, NLopt's layout).
+#include <nlopt.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+
+#include "solvers/registry.h"
+#include "solvers/timer.h"
+
+namespace kinbench {
+namespace {
+
+struct Callback {
+  const AnyProblem* problem;
+  std::vector<double> r, jacobian;
+  int evaluations = 0;
+  bool evaluation_failed = false;
+};
+
+double objective(unsigned n, const double* x, double* grad, void* data) {
+  auto* cb = static_cast<Callback*>(data);
+  const AnyProblem& p = *cb->problem;
+  const int m = p.num_residuals();
+  ++cb->evaluations;
+  if (!p.evaluate(x, cb->r.data(), grad ? cb->jacobian.data() : nullptr)) {
+    cb->evaluation_failed = true;
+    throw nlopt::forced_stop();
+  }
+  double f = 0.0;
+  for (double v : cb->r) f += v * v;
+  if (grad) {
+    for (unsigned j = 0; j < n; ++j) grad[j] = 0.0;
+    for (int i = 0; i < m; ++i) {
+      for (unsigned j = 0; j < n; ++j) grad[j] += cb->jacobian[i * n + j] * cb->r[i];
+    }
+  }
+  return 0.5 * f;
+}
+
+void equality_constraints(unsigned /*m*/, double* h, unsigned /*n*/, const double* x, double* grad,
+                          void* data) {
+  auto* cb = static_cast<Callback*>(data);
+  if (!cb->problem->equalities(x, h, grad)) {
+    cb->evaluation_failed = true;
+    throw nlopt::forced_stop();
+  }
+}
+
+class NloptSolver final : public Solver {
+ public:
+  explicit NloptSolver(std::string_view variant) {
+    if (variant == "lbfgs") {
+      algorithm_ = nlopt::LD_LBFGS;
+      supports_equalities_ = false;
+    } else if (variant == "cobyla") {
+      algorithm_ = nlopt::LN_COBYLA;
+      derivative_free_ = true;
+    } else {
+      algorithm_ = nlopt::LD_SLSQP;
+    }
+  }
+
+  std::string unsupported_reason(const FormulationTraits& traits) const override {
+    if (traits.has_equalities && !supports_equalities_) {
+      return std::string("NLopt ") + nlopt_algorithm_name(static_cast<nlopt_algorithm>(algorithm_)) +
+             " has no equality constraints; use an unconstrained formulation";
+    }
+    return {};
+  }
+
+  SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
+    if (auto why = unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
+    SolveResult result;
+    const int n = problem.num_parameters(), m = problem.num_equalities();
+    Callback cb{&problem, std::vector<double>(problem.num_residuals()),
+                std::vector<double>(static_cast<size_t>(problem.num_residuals()) * n)};
+    nlopt::opt opt(algorithm_, n);
+    try {
+      Stopwatch setup;
+      result.x = starting_point(problem, options);
+      opt.set_min_objective(objective, &cb);
+      if (m > 0) {
+        opt.add_equality_mconstraint(equality_constraints, &cb,
+                                     std::vector<double>(m, options.constraint_tolerance));
+      }
+      if (problem.has_bounds()) {
+        opt.set_lower_bounds(problem.lower_bounds());
+        opt.set_upper_bounds(problem.upper_bounds());
+      }
+      opt.set_ftol_rel(options.function_tolerance);
+      opt.set_xtol_rel(options.parameter_tolerance);
+      opt.set_maxtime(options.time_limit_s);
+      int max_evaluations = options.max_evaluations;
+      if (max_evaluations <= 0) {
+        // A derivative-free method needs O(n) evaluations for what one gradient gives.
+        max_evaluations = derivative_free_ ? options.max_iterations * 5 * (n + 1)
+                                           : options.max_iterations * 10;
+      }
+      opt.set_maxeval(max_evaluations);
+      if (derivative_free_) {
+        // NLopt's default first step for a parameter starting at 0 stalls COBYLA (measured on
+        // both Choo cases: 800000 evaluations, F0 2.6% high). Formulations keep parameters of
+        // order one, so a tenth of the parameter's size, at least 0.1, is a sensible first step.
+        std::vector<double> step(n);
+        for (int i = 0; i < n; ++i) step[i] = 0.1 * std::max(1.0, std::abs(result.x[i]));
+        opt.set_initial_step(step);
+      }
+      result.setup_time_s = setup.seconds();
+
+      Stopwatch timer;
+      double f = 0.0;
+      try {
+        opt.optimize(result.x, f);
+      } catch (const nlopt::roundoff_limited&) {
+      } catch (const nlopt::forced_stop&) {
+      } catch (const std::runtime_error&) {
+        // NLOPT_FAILURE; the code is still in last_optimize_result().
+      }
+      result.solve_time_s = timer.seconds();
+      map_result(opt.last_optimize_result(), cb, &result);
+    } catch (const std::exception& e) {
+      result.status = Status::kError;
+      result.reason = e.what();
+      result.raw_status = "exception";
+    }
+    result.evaluations = cb.evaluations;
+    // NLopt has no notion of an iteration: report its evaluation count.
+    result.iterations = opt.get_numevals();
+    if (!result.x.empty()) result.objective = problem.cost(result.x.data());
+    return result;
+  }
+
+ private:
+  static void map_result(nlopt::result code, const Callback& cb, SolveResult* result) {
+    result->raw_status = nlopt_result_to_string(static_cast<nlopt_result>(code));
+    switch (code) {
+      case nlopt::SUCCESS:
+      case nlopt::STOPVAL_REACHED:
+      case nlopt::FTOL_REACHED:
+      case nlopt::XTOL_REACHED:
+        result->status = Status::kOk;
+        return;
+      case nlopt::MAXEVAL_REACHED:
+        result->status = Status::kMaxIterations;
+        result->reason = "NLopt reached the evaluation limit";
+        return;
+      case nlopt::MAXTIME_REACHED:
+        result->status = Status::kTimeout;
+        result->reason = "NLopt reached the time limit";
+        return;
+      case nlopt::ROUNDOFF_LIMITED:
+        result->status = Status::kFailed;
+        result->reason = "NLopt halted: roundoff errors limited progress";
+        return;
+      case nlopt::FORCED_STOP:
+        result->status = Status::kFailed;
+        result->reason = cb.evaluation_failed ? "the model could not be evaluated"
+                                              : "NLopt was stopped";
+        return;
+      case nlopt::INVALID_ARGS:
+      case nlopt::OUT_OF_MEMORY:
+        result->status = Status::kError;
+        result->reason = "NLopt rejected the problem (" + result->raw_status + ")";
+        return;
+      default:
+        result->status = Status::kFailed;
+        result->reason = "NLopt failed (" + result->raw_status + ")";
+        return;
+    }
+  }
+
+  nlopt::algorithm algorithm_ = nlopt::LD_SLSQP;
+  bool supports_equalities_ = true;
+  bool derivative_free_ = false;
+};
+
+}  // namespace
+
+std::unique_ptr<Solver> make_nlopt_solver(std::string_view algorithm) {
+  return std::make_unique<NloptSolver>(algorithm);
+}
+
+}  // namespace kinbench

@@ -1,0 +1,32 @@
+#include "solvers/registry.h"
+
+namespace kinbench {
+
+const std::vector<SolverEntry>& solver_registry() {
+  static const std::vector<SolverEntry> registry = {
+      {"ceres", "Ceres Levenberg-Marquardt, dense QR, autodiff on the model (unconstrained only)",
+       [] { return make_ceres_solver(false); }},
+      {"ceres:dogleg", "Ceres Powell dogleg trust region (unconstrained only)",
+       [] { return make_ceres_solver(true); }},
+      {"nlopt", "NLopt LD_SLSQP on ½‖r‖² with the equalities, Jet gradients",
+       [] { return make_nlopt_solver("slsqp"); }},
+      {"nlopt:lbfgs", "NLopt LD_LBFGS on ½‖r‖² (unconstrained only)",
+       [] { return make_nlopt_solver("lbfgs"); }},
+      {"nlopt:cobyla", "NLopt LN_COBYLA, derivative-free, with the equalities",
+       [] { return make_nlopt_solver("cobyla"); }},
+      {"ipopt", "Ipopt interior point, exact Lagrangian Hessian from nested Jets",
+       [] { return make_ipopt_solver(false); }},
+      {"ipopt:lbfgs", "Ipopt interior point with its limited-memory quasi-Newton Hessian",
+       [] { return make_ipopt_solver(true); }},
+  };
+  return registry;
+}
+
+const SolverEntry* find_solver(std::string_view name) {
+  for (const auto& entry : solver_registry()) {
+    if (entry.name == name) return &entry;
+  }
+  return nullptr;
+}
+
+}  // namespace kinbench

@@ -1,0 +1,28 @@
+// The registry of generic backends: one line per backend in registry.cc.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "solvers/solver.h"
+
+namespace kinbench {
+
+struct SolverEntry {
+  std::string name;         // stable, lower-case: "ceres", "ceres:dogleg", ...
+  std::string description;  // one line for `kinbench list`
+  std::function<std::unique_ptr<Solver>()> make;
+};
+
+const std::vector<SolverEntry>& solver_registry();
+// nullptr when no backend has that name.
+const SolverEntry* find_solver(std::string_view name);
+
+// The backends (each defined in its own file).
+std::unique_ptr<Solver> make_ceres_solver(bool dogleg);
+std::unique_ptr<Solver> make_nlopt_solver(std::string_view algorithm);  // "slsqp", "lbfgs", "cobyla"
+std::unique_ptr<Solver> make_ipopt_solver(bool limited_memory);
+
+}  // namespace kinbench

@@ -1,0 +1,56 @@
+#include "solvers/solver.h"
+
+#include <array>
+#include <stdexcept>
+#include <utility>
+
+namespace kinbench {
+namespace {
+
+constexpr std::array<std::pair<Status, std::string_view>, 9> kStatusNames = {{
+    {Status::kOk, "ok"},
+    {Status::kWrongSolution, "wrong_solution"},
+    {Status::kMaxIterations, "max_iterations"},
+    {Status::kFailed, "failed"},
+    {Status::kError, "error"},
+    {Status::kTimeout, "timeout"},
+    {Status::kCrash, "crash"},
+    {Status::kSkipped, "skipped"},
+    {Status::kInvalidInput, "invalid_input"},
+}};
+
+}  // namespace
+
+std::string_view to_string(Status status) {
+  for (const auto& [s, name] : kStatusNames) {
+    if (s == status) return name;
+  }
+  return "unknown";
+}
+
+std::optional<Status> status_from_string(std::string_view text) {
+  for (const auto& [s, name] : kStatusNames) {
+    if (name == text) return s;
+  }
+  return std::nullopt;
+}
+
+std::vector<double> starting_point(const AnyProblem& problem, const SolveOptions& options) {
+  if (options.initial_guess.empty()) return problem.initial_guess();
+  if (static_cast<int>(options.initial_guess.size()) != problem.num_parameters()) {
+    throw std::invalid_argument("initial guess has " + std::to_string(options.initial_guess.size()) +
+                                " values, formulation '" + problem.name() + "' has " +
+                                std::to_string(problem.num_parameters()) + " parameters");
+  }
+  return options.initial_guess;
+}
+
+SolveResult skipped(std::string reason) {
+  SolveResult result;
+  result.status = Status::kSkipped;
+  result.raw_status = "not run";
+  result.reason = std::move(reason);
+  return result;
+}
+
+}  // namespace kinbench

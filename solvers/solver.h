@@ -1,0 +1,81 @@
+// The backend interface: a Solver minimises ½‖r(x)‖² subject to h(x) = 0 on any AnyProblem,
+// knowing nothing of the problem behind it.
+//
+//   const Solver* s = find_solver("ipopt");
+//   SolveResult res = s->solve(problem, SolveOptions{});
+//   if (res.status == Status::kOk) use(res.x);
+//
+// Every backend maps its native termination onto Status and keeps its own words in
+// `raw_status`, so a failure is a result with a reason, never a crash.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "problems/problem.h"
+
+namespace kinbench {
+
+// The one status vocabulary of every result (docs/design.md).
+enum class Status {
+  kOk,             // converged; the problem's validation accepts the answer
+  kWrongSolution,  // converged, but the problem's validation rejects the answer
+  kMaxIterations,  // iteration or evaluation cap reached
+  kFailed,         // the method gave up (singular system, line search failure, ...)
+  kError,          // an exception escaped the backend
+  kTimeout,        // the time limit was reached
+  kCrash,          // the worker process died (harness only)
+  kSkipped,        // the solver does not apply to this formulation or instance
+  kInvalidInput,   // the instance itself is unusable
+};
+
+std::string_view to_string(Status status);
+std::optional<Status> status_from_string(std::string_view text);
+
+struct SolveOptions {
+  // Stopping tolerances. Their meaning follows each backend's own (relative cost decrease,
+  // relative step, gradient / KKT error, constraint violation); docs/design.md maps them.
+  double function_tolerance = 1e-14;
+  double parameter_tolerance = 1e-12;
+  double gradient_tolerance = 1e-12;
+  double constraint_tolerance = 1e-11;
+  int max_iterations = 1000;
+  // Cap on model evaluations for backends that count evaluations rather than iterations
+  // (NLopt); 0 lets the backend derive one from max_iterations and the problem size.
+  int max_evaluations = 0;
+  double time_limit_s = 60.0;
+  // Empty: the formulation's default initial guess.
+  std::vector<double> initial_guess;
+};
+
+struct SolveResult {
+  Status status = Status::kFailed;
+  std::string reason;      // one human sentence when status is not kOk
+  std::string raw_status;  // the backend's own termination code or message
+  std::vector<double> x;   // final parameters (empty when the backend produced none)
+  int iterations = 0;
+  int evaluations = 0;  // residual (and Jacobian) evaluations
+  double setup_time_s = 0.0;
+  double solve_time_s = 0.0;
+  double objective = std::numeric_limits<double>::quiet_NaN();
+};
+
+class Solver {
+ public:
+  virtual ~Solver() = default;
+  // Why this backend cannot solve a formulation with these traits; empty when it can.
+  virtual std::string unsupported_reason(const FormulationTraits& traits) const = 0;
+  // Never throws for a numerical failure: every outcome is a SolveResult.
+  virtual SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const = 0;
+};
+
+// The initial guess a solve starts from: options.initial_guess, or the formulation's.
+// Throws std::invalid_argument when the given guess has the wrong size.
+std::vector<double> starting_point(const AnyProblem& problem, const SolveOptions& options);
+
+// Result helpers shared by the backends.
+SolveResult skipped(std::string reason);
+
+}  // namespace kinbench

@@ -1,0 +1,163 @@
+// Conformance: every registered backend on every rigid_correction formulation reaches the
+// exact optimum (kabsch's F0) or says why it cannot; and each backend's native terminations
+// map onto the shared statuses.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "problems/registry.h"
+#include "problems/rigid_correction/instances.h"
+#include "solvers/registry.h"
+
+namespace kinbench {
+namespace {
+
+// Relative F0 accuracy required of every backend (issue #2), against the closed-form optimum.
+constexpr double kF0RelativeTolerance = 1e-8;
+// Rigidity of the answer, relative to the body's size (issue #2).
+constexpr double kRigidityTolerance = 1e-9;
+
+double metric(const Outcome& o, const std::string& name) {
+  for (const auto& [k, v] : o.metrics) {
+    if (k == name) return v;
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+struct Case {
+  std::string label;
+  nlohmann::json doc;
+};
+
+std::vector<Case> cases() {
+  std::vector<Case> out;
+  for (const char* name : {"choo1983_case1", "choo1983_case2"}) {
+    std::ifstream in(std::string(KINBENCH_SOURCE_DIR) + "/problems/rigid_correction/instances/" +
+                     name + ".json");
+    out.push_back({name, nlohmann::json::parse(in)});
+  }
+  const int sizes[] = {3, 4, 6, 10, 20};
+  for (int k = 0; k < 5; ++k) {
+    const rigid::GeneratorParams params{.num_points = sizes[k],
+                                        .size = 1.0,
+                                        .rotation_deg = 25.0 + 35.0 * k,
+                                        .translation = 2.0,
+                                        .noise = 0.01,
+                                        .seed = static_cast<std::uint64_t>(1000 + k)};
+    out.push_back({"random_n" + std::to_string(sizes[k]), rigid::to_json(rigid::generate(params))});
+  }
+  return out;
+}
+
+class EveryBackend : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EveryBackend, ReachesTheExactOptimumOrSkipsWithAReason) {
+  const ProblemEntry& entry = *find_problem("rigid_correction");
+  for (const auto& c : cases()) {
+    const auto instance = entry.from_json(c.doc);
+    const Outcome exact = instance->solve("kabsch", "", SolveOptions{});
+    const double f0_exact = metric(exact, "f0");
+    const double scale = [&] {
+      const auto d = rigid::from_json(c.doc);
+      return rigid::body_scale(d);
+    }();
+    for (const auto& f : entry.formulations) {
+      SCOPED_TRACE(c.label + " / " + f.name + " / " + GetParam());
+      const Outcome o = instance->solve(GetParam(), f.name, SolveOptions{});
+      if (o.result.status == Status::kSkipped) {
+        EXPECT_FALSE(o.result.reason.empty());
+        continue;
+      }
+      ASSERT_EQ(o.result.status, Status::kOk) << o.result.reason << " / " << o.result.raw_status;
+      EXPECT_NEAR(metric(o, "f0"), f0_exact, kF0RelativeTolerance * f0_exact);
+      EXPECT_LE(metric(o, "max_distance_mismatch"), kRigidityTolerance * scale);
+      EXPECT_FALSE(o.result.raw_status.empty());
+    }
+  }
+}
+
+std::vector<std::string> backend_names() {
+  std::vector<std::string> names;
+  for (const auto& s : solver_registry()) names.push_back(s.name);
+  return names;
+}
+
+INSTANTIATE_TEST_SUITE_P(Registry, EveryBackend, ::testing::ValuesIn(backend_names()),
+                         [](const ::testing::TestParamInfo<std::string>& param) {
+                           std::string n = param.param;
+                           for (char& ch : n) ch = std::isalnum(ch) ? ch : '_';
+                           return n;
+                         });
+
+TEST(Backends, ConstrainedFormulationIsSkippedByUnconstrainedBackends) {
+  const auto instance = find_problem("rigid_correction")
+                            ->from_json(rigid::to_json(rigid::generate({.num_points = 4})));
+  for (const char* name : {"ceres", "ceres:dogleg", "nlopt:lbfgs"}) {
+    const Outcome o = instance->solve(name, "constrained", SolveOptions{});
+    EXPECT_EQ(o.result.status, Status::kSkipped) << name;
+    EXPECT_NE(o.result.reason.find("equality"), std::string::npos) << name;
+  }
+}
+
+// One iteration from the default start cannot converge: every backend must say
+// max_iterations (not ok, not a crash).
+TEST(Backends, IterationCapMapsToMaxIterations) {
+  const auto instance =
+      find_problem("rigid_correction")
+          ->from_json(rigid::to_json(rigid::generate({.num_points = 6, .rotation_deg = 120})));
+  SolveOptions options;
+  options.max_iterations = 1;
+  for (const auto& s : solver_registry()) {
+    const Outcome o = instance->solve(s.name, "reduced", options);
+    EXPECT_EQ(o.result.status, Status::kMaxIterations) << s.name << ": " << o.result.raw_status;
+  }
+}
+
+// A model that cannot be evaluated is a failed result with a reason, never a crash.
+struct Unevaluable {
+  int num_parameters() const { return 2; }
+  int num_residuals() const { return 2; }
+  template <class T>
+  bool residuals(const T*, T*) const {
+    return false;
+  }
+};
+
+TEST(Backends, EvaluationFailureIsAResult) {
+  const auto p = make_problem("unevaluable", Unevaluable{});
+  for (const auto& s : solver_registry()) {
+    const SolveResult r = run_backend(s.name, *p, SolveOptions{});
+    EXPECT_TRUE(r.status == Status::kFailed || r.status == Status::kError) << s.name;
+    EXPECT_FALSE(r.reason.empty()) << s.name;
+  }
+}
+
+TEST(Backends, UnknownSolverIsAnError) {
+  const auto p = make_problem("unevaluable", Unevaluable{});
+  EXPECT_EQ(run_backend("no-such-solver", *p, SolveOptions{}).status, Status::kError);
+}
+
+TEST(Backends, WrongSizedInitialGuessIsAnError) {
+  const auto instance =
+      find_problem("rigid_correction")->from_json(rigid::to_json(rigid::generate({})));
+  SolveOptions options;
+  options.initial_guess = {1.0, 2.0};
+  for (const auto& s : solver_registry()) {
+    const Outcome o = instance->solve(s.name, "reduced", options);
+    EXPECT_EQ(o.result.status, Status::kError) << s.name;
+  }
+}
+
+TEST(Status, NamesRoundTrip) {
+  for (Status s : {Status::kOk, Status::kWrongSolution, Status::kMaxIterations, Status::kFailed,
+                   Status::kError, Status::kTimeout, Status::kCrash, Status::kSkipped,
+                   Status::kInvalidInput}) {
+    EXPECT_EQ(status_from_string(to_string(s)), s);
+  }
+  EXPECT_EQ(to_string(Status::kWrongSolution), "wrong_solution");
+  EXPECT_FALSE(status_from_string("fine").has_value());
+}
+
+}  // namespace
+}  // namespace kinbench

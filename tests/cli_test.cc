@@ -1,0 +1,221 @@
+// The kinbench CLI end to end: valid solves print one JSON object; every kind of invalid input
+// gives exit code 2, one line on stderr naming the file and the fault, nothing on stdout.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int code;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("kinbench_cli_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  fs::path write(const std::string& name, const std::string& text) {
+    const fs::path p = dir_ / name;
+    std::ofstream(p) << text;
+    return p;
+  }
+
+  CliRun run(const std::string& args) {
+    const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
+    const std::string cmd =
+        std::string(KINBENCH_CLI) + " " + args + " >" + out.string() + " 2>" + err.string();
+    const int status = std::system(cmd.c_str());
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
+  }
+
+  // Exit code 2, exactly one line on stderr containing the file name and `words`, no stdout.
+  void expect_rejected(const std::string& text, const std::string& words) {
+    const fs::path f = write("bad.json", text);
+    const CliRun r = run("solve --problem rigid_correction --input " + f.string());
+    SCOPED_TRACE(text);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_TRUE(r.out.empty()) << r.out;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.err.find(f.string()), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(words), std::string::npos) << r.err;
+  }
+
+  fs::path dir_;
+};
+
+const std::string kTriangle2 = R"("pose2": [[0,0,0],[1,0,0],[0,1,0]])";
+
+TEST_F(Cli, SolvesThePaperCaseAndPrintsOneJsonObject) {
+  const CliRun r = run("solve --problem rigid_correction --input " KINBENCH_SOURCE_DIR
+                    "/problems/rigid_correction/instances/choo1983_case2.json --solver kabsch");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "ok");
+  EXPECT_EQ(j["solver"], "kabsch");
+  EXPECT_EQ(j["formulation"], "closed_form");
+  // Choo 1983 Sec. V: the exact optimum of case 2 has Σδ = 0.115532.
+  EXPECT_NEAR(j["metrics"]["sum_delta"].get<double>(), 0.115532, 5e-7);
+  for (const char* key : {"pose1", "pose2", "R", "t"}) EXPECT_TRUE(j["solution"].contains(key));
+  EXPECT_TRUE(j.contains("time_s"));
+  EXPECT_TRUE(j.contains("iterations"));
+}
+
+TEST_F(Cli, DefaultFormulationIsOneTheBackendTakes) {
+  const CliRun r = run("solve --problem rigid_correction --input " KINBENCH_SOURCE_DIR
+                    "/problems/rigid_correction/instances/choo1983_case1.json --solver ceres");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "ok");
+  EXPECT_EQ(j["formulation"], "reduced");
+}
+
+TEST_F(Cli, ASkippedSolveIsAResultNotAnError) {
+  const CliRun r = run("solve --problem rigid_correction --input " KINBENCH_SOURCE_DIR
+                    "/problems/rigid_correction/instances/choo1983_case1.json --solver ceres "
+                    "--formulation constrained");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["status"], "skipped");
+}
+
+TEST_F(Cli, MalformedJson) { expect_rejected(R"({"pose1": [[1,2,3],)", "malformed JSON"); }
+
+TEST_F(Cli, NotAnObject) { expect_rejected("[1, 2, 3]", "not a JSON object"); }
+
+TEST_F(Cli, NonNumber) {
+  expect_rejected(R"({"pose1": [[0,0,0],[1,"x",0],[0,1,0]], )" + kTriangle2 + "}",
+                  "\"pose1\"[1][1] is not a number");
+}
+
+TEST_F(Cli, NaNLiteral) {
+  expect_rejected(R"({"pose1": [[0,0,0],[1,NaN,0],[0,1,0]], )" + kTriangle2 + "}",
+                  "malformed JSON");
+}
+
+TEST_F(Cli, InfinityLiteral) {
+  expect_rejected(R"({"pose1": [[0,0,0],[1,Infinity,0],[0,1,0]], )" + kTriangle2 + "}",
+                  "malformed JSON");
+}
+
+TEST_F(Cli, Overflow) {
+  expect_rejected(R"({"pose1": [[0,0,0],[1,1e400,0],[0,1,0]], )" + kTriangle2 + "}", "overflow");
+}
+
+TEST_F(Cli, MismatchedCounts) {
+  expect_rejected(R"({"pose1": [[0,0,0],[1,0,0],[0,1,0],[0,0,1]], )" + kTriangle2 + "}",
+                  "\"pose1\" has 4 points but \"pose2\" has 3");
+}
+
+TEST_F(Cli, FewerThanThreePoints) {
+  expect_rejected(R"({"pose1": [[0,0,0],[1,0,0]], "pose2": [[0,0,0],[1,0,0]]})",
+                  "at least 3 points");
+}
+
+TEST_F(Cli, AllPointsCoincident) {
+  expect_rejected(R"({"pose1": [[1,2,3],[1,2,3],[1,2,3]], )" + kTriangle2 + "}",
+                  "all points of pose1 coincide");
+}
+
+// Coincident to within rounding of large coordinates is coincident too (relative threshold).
+TEST_F(Cli, CoincidentUpToRoundingAtLargeCoordinates) {
+  expect_rejected(R"({"pose1": [[1e9,0,0],[1e9,1e-9,0],[1e9,0,1e-9]], )" + kTriangle2 + "}",
+                  "coincide");
+}
+
+TEST_F(Cli, MissingKey) { expect_rejected(R"({"pose1": [[0,0,0],[1,0,0],[0,1,0]]})", "missing key \"pose2\""); }
+
+TEST_F(Cli, PointWithTwoCoordinates) {
+  expect_rejected(R"({"pose1": [[0,0,0],[1,0],[0,1,0]], )" + kTriangle2 + "}",
+                  "\"pose1\"[1] is not a point");
+}
+
+TEST_F(Cli, WrongProblemTag) {
+  expect_rejected(R"({"problem": "circle_fit", "pose1": [[0,0,0],[1,0,0],[0,1,0]], )" + kTriangle2 + "}",
+                  "expected \"rigid_correction\"");
+}
+
+TEST_F(Cli, MissingFile) {
+  const CliRun r = run("solve --problem rigid_correction --input " + (dir_ / "nope.json").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("cannot open"), std::string::npos);
+}
+
+TEST_F(Cli, UnknownSolverAndProblem) {
+  const fs::path f = write("ok.json", R"({"pose1": [[0,0,0],[1,0,0],[0,1,0]], )" + kTriangle2 + "}");
+  CliRun r = run("solve --problem rigid_correction --input " + f.string() + " --solver magic");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("unknown solver 'magic'"), std::string::npos) << r.err;
+  r = run("solve --problem nonsense --input " + f.string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("unknown problem"), std::string::npos) << r.err;
+}
+
+// Tiny and huge bodies are valid, and the answer scales with them: Σδ / s is the same at
+// s = 1e-6, 1 and 1e6 (to 1e-9 relative: the solvers' tolerances, not the units, set it).
+TEST_F(Cli, ScaledInstancesGiveTheSameRelativeResult) {
+  for (const char* solver : {"paper", "kabsch", "ceres", "ipopt"}) {
+    double reference = 0.0;
+    for (double s : {1.0, 1e-6, 1e6}) {
+      std::ostringstream doc;
+      doc.precision(17);
+      doc << R"({"pose1": [[0,0,0],[)" << s << ",0,0],[0," << s << R"(,0]], "pose2": [[0,0,0],[)"
+          << 1.01 * s << ",0,0],[0," << 0.99 * s << ",0]]}";
+      const fs::path f = write("scaled.json", doc.str());
+      const CliRun r = run("solve --problem rigid_correction --solver " + std::string(solver) +
+                        " --input " + f.string());
+      ASSERT_EQ(r.code, 0) << r.err;
+      const auto j = nlohmann::json::parse(r.out);
+      EXPECT_EQ(j["status"], "ok") << solver << " at scale " << s << ": " << j["reason"];
+      const double relative = j["metrics"]["sum_delta"].get<double>() / s;
+      if (s == 1.0) {
+        reference = relative;
+        EXPECT_GT(reference, 0.0);
+      } else {
+        EXPECT_NEAR(relative, reference, 1e-9 * reference) << solver << " at scale " << s;
+      }
+    }
+  }
+}
+
+TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
+  const fs::path csv = dir_ / "out" / "r.csv";
+  const CliRun r = run("run --problem rigid_correction --repeats 1 --solver kabsch --solver ceres "
+                    "--input " KINBENCH_SOURCE_DIR
+                    "/problems/rigid_correction/instances/choo1983_case1.json --out " +
+                    csv.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::istringstream lines(slurp(csv));
+  std::string header, row;
+  std::getline(lines, header);
+  EXPECT_EQ(header,
+            "suite,problem,instance,formulation,solver,trial,seed,noise,init,status,reason,"
+            "iterations,evaluations,setup_time_s,solve_time_s,solve_time_min_s,repeats,objective,"
+            "metric_sum_delta,metric_f0,metric_max_distance_mismatch,metric_f0_excess");
+  int rows = 0;
+  while (std::getline(lines, row)) ++rows;
+  EXPECT_EQ(rows, 3);  // kabsch; ceres on reduced and (skipped) constrained
+  EXPECT_FALSE(fs::exists(csv.string() + ".partial"));
+}
+
+}  // namespace

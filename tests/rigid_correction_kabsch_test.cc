@@ -1,0 +1,135 @@
+// kabsch: the exact least-squares correction, checked against ground truths the tests build.
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+#include "problems/rigid_correction/kabsch.h"
+#include "problems/rigid_correction/metrics.h"
+#include "problems/rigid_correction/model.h"
+
+namespace kinbench::rigid {
+namespace {
+
+double f0_of(const Data& d, const Correction& c) { return compute_metrics(d, c, 0.0).f0; }
+
+TEST(Kabsch, NoiseFreeInstancesRecoverTheMotion) {
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    const Data d = generate({.num_points = 3 + static_cast<int>(seed % 10),
+                             .size = 2.0,
+                             .rotation_deg = 9.0 * static_cast<double>(seed),
+                             .translation = 3.0,
+                             .noise = 0.0,
+                             .seed = seed});
+    const Correction c = kabsch_correction(d);
+    // Exact data: only rounding separates the fit from the truth (||R|| = 1, |t| = 3).
+    EXPECT_LT((c.motion.R - d.truth->R).cwiseAbs().maxCoeff(), 1e-12) << "seed " << seed;
+    EXPECT_LT((c.motion.t - d.truth->t).cwiseAbs().maxCoeff(), 1e-12) << "seed " << seed;
+    EXPECT_LT((c.pose1 - d.pose1).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_NEAR(c.motion.R.determinant(), 1.0, 1e-14);
+    EXPECT_EQ(c.motion.rank, 3);
+  }
+}
+
+// At the optimum F0 = ½ Σ |R X1 + t − X2|² (the midpoint identity of kabsch.h), and no
+// perturbation of the rotation lowers it.
+TEST(Kabsch, NoisyOptimumSatisfiesTheMidpointIdentityAndIsALocalMinimum) {
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    const Data d = generate({.num_points = 8, .noise = 0.05, .seed = seed});
+    const Correction c = kabsch_correction(d);
+    const double half = 0.5 * ((c.motion.R * d.pose1).colwise() + c.motion.t - d.pose2).squaredNorm();
+    const double f0 = f0_of(d, c);
+    EXPECT_NEAR(f0, half, 1e-13 * f0);
+    for (int axis = 0; axis < 3; ++axis) {
+      for (double step : {-1e-4, 1e-4}) {
+        const Eigen::Matrix3d dR =
+            Eigen::AngleAxisd(step, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+        Correction moved;
+        moved.motion.R = dR * c.motion.R;
+        moved.motion.t = d.pose2.rowwise().mean() - moved.motion.R * d.pose1.rowwise().mean();
+        moved.pose2 = 0.5 * (((moved.motion.R * d.pose1).colwise() + moved.motion.t) + d.pose2);
+        moved.pose1 = moved.motion.R.transpose() * (moved.pose2.colwise() - moved.motion.t);
+        EXPECT_GT(f0_of(d, moved), f0);
+      }
+    }
+  }
+}
+
+TEST(Kabsch, HalfTurnIsRecovered) {
+  for (const Eigen::Vector3d& axis :
+       {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(Eigen::Vector3d(1, 2, -2) / 3.0)}) {
+    Data d = generate({.num_points = 5, .noise = 0.0, .seed = 7});
+    d.truth->R = Eigen::AngleAxisd(M_PI, axis).toRotationMatrix();
+    d.pose2 = (d.truth->R * d.pose1).colwise() + d.truth->t;
+    const Correction c = kabsch_correction(d);
+    EXPECT_LT((c.motion.R - d.truth->R).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT(f0_of(d, c), 1e-24);
+  }
+}
+
+// A mirrored body: the best *proper* rotation, not the reflection. Body = ±a e1, ±b e2, ±c e3
+// with a > b > c, pose 2 = pose 1 mirrored in z. Then H = diag(2a², 2b², −2c²) and the best
+// rotation maximises tr(R H) over SO(3): R = I (α + β − γ beats every other signed diagonal),
+// so F0 = ½ Σ |X1 − X2|² = ½ · 2 · (2c)² = 4 c².
+TEST(Kabsch, ReflectedInputGetsTheBestProperRotation) {
+  const double a = 3.0, b = 2.0, c = 0.5;
+  Data d;
+  d.pose1.resize(3, 6);
+  d.pose1 << a, -a, 0, 0, 0, 0,  //
+      0, 0, b, -b, 0, 0,         //
+      0, 0, 0, 0, c, -c;
+  d.pose2 = Eigen::Vector3d(1, 1, -1).asDiagonal() * d.pose1;
+  const Correction k = kabsch_correction(d);
+  EXPECT_NEAR(k.motion.R.determinant(), 1.0, 1e-14);
+  EXPECT_LT((k.motion.R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_NEAR(f0_of(d, k), 4 * c * c, 1e-12);
+}
+
+// Collinear points: the rotation about the line is free (rank 1), the corrected points are
+// not. Their unique values: the 1-D problem along the line, which for equal-direction data
+// (pose 2 = pose 1 rotated, noise only along the line) is the midpoint of the two position
+// sets after the best 1-D shift — constructed here with a known answer.
+TEST(Kabsch, CollinearPointsGiveUniqueCorrectedPoints) {
+  Data d;
+  d.pose1.resize(3, 4);
+  d.pose1 << 0, 1, 2, 4, 0, 0, 0, 0, 0, 0, 0, 0;  // on the x axis
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0, 0, 1)).toRotationMatrix();
+  // Pose 2: the same line rotated, positions along it perturbed by e (sum zero).
+  const Eigen::Vector4d e(0.01, -0.02, 0.03, -0.02);
+  Eigen::Matrix3Xd along(3, 4);
+  along << 0 + e(0), 1 + e(1), 2 + e(2), 4 + e(3), 0, 0, 0, 0, 0, 0, 0, 0;
+  d.pose2 = (R * along).colwise() + Eigen::Vector3d(5, 6, 7);
+  const Correction k = kabsch_correction(d);
+  EXPECT_EQ(k.motion.rank, 1);
+  // Best 1-D fit: positions s_i vs s_i + e_i with Σ e = 0: no shift; corrected = s_i + e_i / 2.
+  for (int i = 0; i < 4; ++i) {
+    const double s = d.pose1(0, i) + e(i) / 2;
+    EXPECT_NEAR(k.pose1(0, i), s, 1e-12);
+    EXPECT_NEAR(k.pose1(1, i), 0.0, 1e-12);
+    EXPECT_NEAR(k.pose1(2, i), 0.0, 1e-12);
+    const Eigen::Vector3d want2 = R * Eigen::Vector3d(s, 0, 0) + Eigen::Vector3d(5, 6, 7);
+    EXPECT_LT((k.pose2.col(i) - want2).norm(), 1e-12);
+  }
+}
+
+TEST(Kabsch, PlanarBodyHasRankTwoAndAUniqueRotation) {
+  Data d = generate({.num_points = 3, .noise = 0.0, .seed = 11});
+  const Correction k = kabsch_correction(d);
+  EXPECT_EQ(k.motion.rank, 2);
+  EXPECT_LT((k.motion.R - d.truth->R).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+TEST(RigidPairs, AreNonRedundantAndCoverEveryPoint) {
+  for (int n : {3, 4, 7, 20}) {
+    const Data d = generate({.num_points = n, .seed = static_cast<std::uint64_t>(n)});
+    const auto pairs = rigid_pairs(d.pose1);
+    EXPECT_EQ(static_cast<int>(pairs.size()), n == 3 ? 3 : 3 * n - 6);
+    std::vector<int> degree(n, 0);
+    for (const auto& [i, j] : pairs) {
+      EXPECT_NE(i, j);
+      ++degree[i], ++degree[j];
+    }
+    for (int i = 0; i < n; ++i) EXPECT_GE(degree[i], 2) << "point " << i;
+  }
+}
+
+}  // namespace
+}  // namespace kinbench::rigid

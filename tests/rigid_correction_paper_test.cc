@@ -1,0 +1,161 @@
+// Choo (1983): reproduction of Table 1 and Appendix II to the printed digits, and of the
+// "exact" comparison value of Sec. V.
+//
+// The corrected coordinates below are Appendix II's (the program output, 6 decimals).
+// Table 1 prints the same results transposed, with its own OCR damage; where the two differ
+// the computed value agrees with Appendix II, and each difference is noted in a comment.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "problems/registry.h"
+#include "problems/rigid_correction/kabsch.h"
+#include "problems/rigid_correction/metrics.h"
+#include "problems/rigid_correction/paper.h"
+
+namespace kinbench::rigid {
+namespace {
+
+Data load(const std::string& name) {
+  std::ifstream in(std::string(KINBENCH_SOURCE_DIR) + "/problems/rigid_correction/instances/" +
+                   name + ".json");
+  return from_json(nlohmann::json::parse(in));
+}
+
+Eigen::Matrix3Xd points(std::initializer_list<std::array<double, 3>> list) {
+  Eigen::Matrix3Xd m(3, list.size());
+  int i = 0;
+  for (const auto& p : list) m.col(i++) << p[0], p[1], p[2];
+  return m;
+}
+
+// Printed with 6 decimals: a correct reproduction is within half a unit of the last digit.
+constexpr double kPrinted6 = 5e-7;
+
+void expect_points(const Eigen::Matrix3Xd& got, const Eigen::Matrix3Xd& want, const char* pose) {
+  ASSERT_EQ(got.cols(), want.cols());
+  for (int i = 0; i < got.cols(); ++i) {
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(got(k, i), want(k, i), kPrinted6) << pose << " point " << i << " coord " << k;
+    }
+  }
+}
+
+TEST(ChooPaper, Case1AppendixIICoordinatesAndSumOfDelta) {
+  const Data data = load("choo1983_case1");
+  const PaperOutcome out = paper_correction(data);
+  ASSERT_TRUE(out.ok) << out.reason;
+  // Appendix II, first run, AFTER CORRECTION, TRIANGULAR A. Table 1 prints A'z = 3.037012
+  // and B'z = -0.015892 (OCR); the appendix's 3.037072 and -.015392 are reproduced.
+  expect_points(out.correction.pose1,
+                points({{0.996223, 0.0, 3.037072}, {-1.026849, 0.0, -0.015392},
+                        {3.030626, 0.0, -0.021680}}),
+                "pose1");
+  // Appendix II, first run, TRIANGULAR B.
+  expect_points(out.correction.pose2,
+                points({{-1.609437, 5.968923, 0.0}, {-1.983376, 2.326049, 0.0},
+                        {1.612855, 4.204950, 0.0}}),
+                "pose2");
+  // Table 1 and Appendix II: SUM OF DELTA = .211375 (Eq. 11).
+  const Metrics m = compute_metrics(data, out.correction, 0.0);
+  EXPECT_NEAR(m.sum_delta, 0.211375, kPrinted6);
+  // The corrected triangles are congruent: Eq. 2 holds to rounding.
+  EXPECT_LT(m.max_distance_mismatch, 1e-14);
+}
+
+TEST(ChooPaper, Case2AppendixIICoordinatesAndSumOfDelta) {
+  const Data data = load("choo1983_case2");
+  const PaperOutcome out = paper_correction(data);
+  ASSERT_TRUE(out.ok) << out.reason;
+  // Appendix II, second run, TRIANGULAR A. Table 1 prints A'y = 0.03981, B'x = 3.948492,
+  // C'y = 3.04300 and A'z = 0.066948 for the appendix's .039831, 3.948472, 3.043000, .036083.
+  expect_points(out.correction.pose1,
+                points({{-4.024693, 0.039831, 0.036083}, {3.948472, 0.018169, 0.047970},
+                        {-0.014779, 3.043000, 0.006948}}),
+                "pose1");
+  // Appendix II, second run, TRIANGULAR B (Table 1: C'x = -0.00916).
+  expect_points(out.correction.pose2,
+                points({{-3.983355, -0.044106, -0.027947}, {3.989519, 0.028155, -0.024976},
+                        {-0.009160, 3.005952, 0.018923}}),
+                "pose2");
+  const Metrics m = compute_metrics(data, out.correction, 0.0);
+  EXPECT_NEAR(m.sum_delta, 0.115525, kPrinted6);  // Table 1 and Appendix II
+  EXPECT_LT(m.max_distance_mismatch, 1e-14);
+}
+
+// Sec. V: "without the approximation, Σδ = 0.115532" for case 2: the exact optimum.
+TEST(ChooPaper, Case2ExactOptimumSumOfDelta) {
+  const Data data = load("choo1983_case2");
+  const Metrics m = compute_metrics(data, kabsch_correction(data), 0.0);
+  EXPECT_NEAR(m.sum_delta, 0.115532, kPrinted6);
+}
+
+// Sec. V: the approximate solution is close to the exact one. Measured here: F0 of the
+// paper's correction exceeds the optimum by 2.9e-5 (case 1) and 4.4e-7 (case 2) relative;
+// the test pins the order of magnitude, which is what the paper claims.
+TEST(ChooPaper, ApproximationIsCloseToTheExactOptimum) {
+  for (const char* name : {"choo1983_case1", "choo1983_case2"}) {
+    const Data data = load(name);
+    const double f0_exact = compute_metrics(data, kabsch_correction(data), 0.0).f0;
+    const Metrics m = compute_metrics(data, paper_correction(data).correction, f0_exact);
+    EXPECT_GT(m.f0_excess, 0.0) << name;  // the optimum is the optimum
+    EXPECT_LT(m.f0_excess, 1e-4) << name;
+  }
+}
+
+// The readings documented in paper.h: every other combination of the printed equations'
+// open choices misses Appendix II. Measured maximum coordinate errors on case 1: SL over
+// pose 1 8.4e-4 (with Σδ 0.2114238), exact step 3 2.6e-5, linear step 5 5.2e-5, both 7.8e-5.
+TEST(ChooPaper, OnlyTheFortranReadingReproducesAppendixII) {
+  const Data data = load("choo1983_case1");
+  const Eigen::Matrix3Xd want1 = points(
+      {{0.996223, 0.0, 3.037072}, {-1.026849, 0.0, -0.015392}, {3.030626, 0.0, -0.021680}});
+  const Eigen::Matrix3Xd want2 = points(
+      {{-1.609437, 5.968923, 0.0}, {-1.983376, 2.326049, 0.0}, {1.612855, 4.204950, 0.0}});
+  for (int bits = 0; bits < 8; ++bits) {
+    const PaperReading reading{(bits & 1) != 0, (bits & 2) != 0, (bits & 4) != 0};
+    const Correction c = paper_correction(data, reading).correction;
+    const double err = std::max((c.pose1 - want1).cwiseAbs().maxCoeff(),
+                                (c.pose2 - want2).cwiseAbs().maxCoeff());
+    if (bits == 0) {
+      EXPECT_LE(err, kPrinted6);
+    } else {
+      EXPECT_GT(err, 2e-5) << "reading " << bits << " would also reproduce the appendix";
+    }
+  }
+}
+
+TEST(ChooPaper, SkipsOtherPointCountsAndFailsOnCollinearTriangles) {
+  Data four = generate({.num_points = 4, .seed = 3});
+  const PaperOutcome out4 = paper_correction(four);
+  EXPECT_FALSE(out4.ok);
+  EXPECT_NE(out4.reason.find("exactly 3 points"), std::string::npos);
+
+  Data line = load("choo1983_case1");
+  line.pose1 = points({{0, 0, 0}, {1, 1, 1}, {2, 2, 2}});
+  const PaperOutcome outl = paper_correction(line);
+  EXPECT_FALSE(outl.ok);
+  EXPECT_NE(outl.reason.find("collinear"), std::string::npos);
+}
+
+// Through the problem interface: statuses and the paper's solver names.
+TEST(ChooPaper, ProblemInterfaceReportsStatuses) {
+  const ProblemEntry* entry = find_problem("rigid_correction");
+  ASSERT_NE(entry, nullptr);
+  std::ifstream in(std::string(KINBENCH_SOURCE_DIR) +
+                   "/problems/rigid_correction/instances/choo1983_case1.json");
+  const auto instance = entry->from_json(nlohmann::json::parse(in));
+  const Outcome ok = instance->solve("paper", "", SolveOptions{});
+  EXPECT_EQ(ok.result.status, Status::kOk);
+  EXPECT_EQ(ok.formulation, kClosedForm);
+  EXPECT_NEAR(ok.solution["pose1"][0][2].get<double>(), 3.037072, kPrinted6);
+
+  const auto four = entry->from_json(to_json(generate({.num_points = 4, .seed = 3})));
+  const Outcome skipped = four->solve("paper", "", SolveOptions{});
+  EXPECT_EQ(skipped.result.status, Status::kSkipped);
+  EXPECT_FALSE(skipped.result.reason.empty());
+}
+
+}  // namespace
+}  // namespace kinbench::rigid
