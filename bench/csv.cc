@@ -18,10 +18,9 @@ std::string number(double v) {
 
 const std::vector<std::string>& csv_fixed_columns() {
   static const std::vector<std::string> columns = {
-      "suite",        "problem",      "instance",         "formulation", "solver",
-      "trial",        "seed",         "noise",            "init",        "status",
-      "reason",       "iterations",   "evaluations",      "setup_time_s", "solve_time_s",
-      "solve_time_min_s", "repeats",  "objective"};
+      "suite",       "problem",      "instance",     "formulation",      "solver",  "trial",
+      "seed",        "noise",        "init",         "status",           "reason",  "iterations",
+      "evaluations", "setup_time_s", "solve_time_s", "solve_time_min_s", "repeats", "objective"};
   return columns;
 }
 

@@ -2,14 +2,15 @@
 //
 // Exit codes: 0 a result was produced (read its "status"), 2 unusable input or usage,
 // 1 an internal error. Errors are one line on stderr; stdout stays machine-readable.
-#include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
+#include <glog/logging.h>
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "bench/csv.h"
@@ -36,7 +37,8 @@ const kb::ProblemEntry& problem_or_die(const std::string& name) {
   return *entry;
 }
 
-std::unique_ptr<kb::Instance> load_instance(const kb::ProblemEntry& entry, const std::string& path) {
+std::unique_ptr<kb::Instance> load_instance(const kb::ProblemEntry& entry,
+                                            const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw UsageError{path, "cannot open the file"};
   std::stringstream text;
@@ -67,8 +69,8 @@ void check_solver(const kb::ProblemEntry& entry, const std::string& solver) {
   std::string known;
   for (const auto& d : entry.direct_solvers) known += d.name + ", ";
   for (const auto& s : kb::solver_registry()) known += s.name + ", ";
-  throw UsageError{"--solver", "unknown solver '" + solver + "' for " + entry.name + " (known: " +
-                                   known.substr(0, known.size() - 2) + ")"};
+  throw UsageError{"--solver", "unknown solver '" + solver + "' for " + entry.name +
+                                   " (known: " + known.substr(0, known.size() - 2) + ")"};
 }
 
 void check_formulation(const kb::ProblemEntry& entry, const std::string& formulation) {
@@ -104,7 +106,7 @@ nlohmann::json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& i
           {"solution", o.solution},
           {"metrics", metrics},
           {"objective", std::isfinite(o.result.objective) ? nlohmann::json(o.result.objective)
-                                                           : nlohmann::json(nullptr)},
+                                                          : nlohmann::json(nullptr)},
           {"iterations", o.result.iterations},
           {"evaluations", o.result.evaluations},
           {"setup_time_s", o.result.setup_time_s},
@@ -206,8 +208,15 @@ int cmd_run(const RunArgs& a) {
           o = instance->solve(solver, formulation, options);
           times.push_back(o.result.solve_time_s);
         }
-        kb::RowKey key{a.suite, entry.name, instance->name(), 0, "", "", "default",
-                       static_cast<int>(times.size()), o.result.solve_time_s};
+        kb::RowKey key{a.suite,
+                       entry.name,
+                       instance->name(),
+                       0,
+                       "",
+                       "",
+                       "default",
+                       static_cast<int>(times.size()),
+                       o.result.solve_time_s};
         if (!times.empty()) {
           std::sort(times.begin(), times.end());
           const size_t mid = times.size() / 2;
@@ -243,11 +252,16 @@ int cmd_generate(const GenerateArgs& a) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Ceres logs a solver's failure through glog as well as in its summary; the summary is
+  // already in the result, and stderr is kept for input errors.
+  google::InitGoogleLogging(argv[0]);
+  FLAGS_minloglevel = google::GLOG_FATAL;
   CLI::App app{"kinbench: optimization benchmarks for kinematics estimation"};
   app.require_subcommand(1);
 
   std::string list_problem;
-  auto* list = app.add_subcommand("list", "every (problem, formulation, solver) with a description");
+  auto* list =
+      app.add_subcommand("list", "every (problem, formulation, solver) with a description");
   list->add_option("--problem", list_problem, "only this problem");
 
   SolveArgs solve;

@@ -41,7 +41,8 @@ std::vector<std::array<double, 3>> read_points(const nlohmann::json& doc, const 
       throw InputError(where + " is not a point [x, y, z]");
     }
     std::array<double, 3> p{};
-    for (int k = 0; k < 3; ++k) p[k] = read_finite(list[i][k], where + "[" + std::to_string(k) + "]");
+    for (int k = 0; k < 3; ++k)
+      p[k] = read_finite(list[i][k], where + "[" + std::to_string(k) + "]");
     points.push_back(p);
   }
   return points;

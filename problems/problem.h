@@ -83,10 +83,14 @@ concept HasEqualities = requires(const M& m, const double* x, double* h) {
 };
 
 template <class M>
-concept HasInitialGuess = requires(const M& m, double* x) { m.initial_guess(x); };
+concept HasInitialGuess = requires(const M& m, double* x) {
+  m.initial_guess(x);
+};
 
 template <class M>
-concept HasBounds = requires(const M& m, double* lo, double* hi) { m.bounds(lo, hi); };
+concept HasBounds = requires(const M& m, double* lo, double* hi) {
+  m.bounds(lo, hi);
+};
 
 // How many derivative directions one Jet pass carries. 8 keeps a nested Jet (81 doubles per
 // scalar) small while covering the reduced formulations of small problems in few passes.
@@ -95,8 +99,7 @@ inline constexpr int kJetStride = 8;
 // Value and dense row-major Jacobian (m x n) of f: R^n -> R^m, where f is any callable
 // `template <class T> bool f(const T* x, T* y)`. `jacobian` may be null.
 template <class F>
-bool evaluate_jacobian(const F& f, int n, int m, const double* x, double* value,
-                       double* jacobian) {
+bool evaluate_jacobian(const F& f, int n, int m, const double* x, double* value, double* jacobian) {
   if (jacobian == nullptr || n == 0) {
     if (!f(x, value)) return false;
     if (jacobian == nullptr) return true;

@@ -38,7 +38,8 @@ class CeresSolver final : public Solver {
         }
       }
       ceres::Solver::Options ceres_options;
-      ceres_options.trust_region_strategy_type = dogleg_ ? ceres::DOGLEG : ceres::LEVENBERG_MARQUARDT;
+      ceres_options.trust_region_strategy_type =
+          dogleg_ ? ceres::DOGLEG : ceres::LEVENBERG_MARQUARDT;
       ceres_options.linear_solver_type = ceres::DENSE_QR;
       ceres_options.max_num_iterations = options.max_iterations;
       ceres_options.max_solver_time_in_seconds = options.time_limit_s;
@@ -58,9 +59,8 @@ class CeresSolver final : public Solver {
       result.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
       result.evaluations = summary.num_residual_evaluations;
       result.objective = summary.final_cost;
-      result.raw_status =
-          std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " +
-          summary.message;
+      result.raw_status = std::string(ceres::TerminationTypeToString(summary.termination_type)) +
+                          ": " + summary.message;
       switch (summary.termination_type) {
         case ceres::CONVERGENCE:
         case ceres::USER_SUCCESS:

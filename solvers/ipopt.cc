@@ -6,7 +6,6 @@
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <exception>
@@ -38,7 +37,7 @@ class Nlp final : public Ipopt::TNLP {
                     IndexStyleEnum& index_style) override {
     n = n_;
     m = m_;
-    nnz_jac_g = n_ * m_;  // dense
+    nnz_jac_g = n_ * m_;            // dense
     nnz_h_lag = n_ * (n_ + 1) / 2;  // dense lower triangle
     index_style = C_STYLE;
     return true;

@@ -1,11 +1,10 @@
 // Backends `nlopt` (LD_SLSQP), `nlopt:lbfgs` (LD_LBFGS) and `nlopt:cobyla` (LN_COBYLA):
 // NLopt minimises f(x) = ½‖r(x)‖², gradient Jᵀr from the shared Jet evaluator, with the
 // formulation's equalities as one vector constraint (row-major Jacobian, NLopt's layout).
-#include <nlopt.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <exception>
+#include <nlopt.hpp>
 
 #include "solvers/registry.h"
 #include "solvers/timer.h"
@@ -65,7 +64,8 @@ class NloptSolver final : public Solver {
 
   std::string unsupported_reason(const FormulationTraits& traits) const override {
     if (traits.has_equalities && !supports_equalities_) {
-      return std::string("NLopt ") + nlopt_algorithm_name(static_cast<nlopt_algorithm>(algorithm_)) +
+      return std::string("NLopt ") +
+             nlopt_algorithm_name(static_cast<nlopt_algorithm>(algorithm_)) +
              " has no equality constraints; use an unconstrained formulation";
     }
     return {};
@@ -96,8 +96,8 @@ class NloptSolver final : public Solver {
       int max_evaluations = options.max_evaluations;
       if (max_evaluations <= 0) {
         // A derivative-free method needs O(n) evaluations for what one gradient gives.
-        max_evaluations = derivative_free_ ? options.max_iterations * 5 * (n + 1)
-                                           : options.max_iterations * 10;
+        max_evaluations =
+            derivative_free_ ? options.max_iterations * 5 * (n + 1) : options.max_iterations * 10;
       }
       opt.set_maxeval(max_evaluations);
       if (derivative_free_) {
@@ -157,8 +157,8 @@ class NloptSolver final : public Solver {
         return;
       case nlopt::FORCED_STOP:
         result->status = Status::kFailed;
-        result->reason = cb.evaluation_failed ? "the model could not be evaluated"
-                                              : "NLopt was stopped";
+        result->reason =
+            cb.evaluation_failed ? "the model could not be evaluated" : "NLopt was stopped";
         return;
       case nlopt::INVALID_ARGS:
       case nlopt::OUT_OF_MEMORY:

@@ -22,7 +22,8 @@ const SolverEntry* find_solver(std::string_view name);
 
 // The backends (each defined in its own file).
 std::unique_ptr<Solver> make_ceres_solver(bool dogleg);
-std::unique_ptr<Solver> make_nlopt_solver(std::string_view algorithm);  // "slsqp", "lbfgs", "cobyla"
+std::unique_ptr<Solver> make_nlopt_solver(
+    std::string_view algorithm);  // "slsqp", "lbfgs", "cobyla"
 std::unique_ptr<Solver> make_ipopt_solver(bool limited_memory);
 
 }  // namespace kinbench

@@ -38,7 +38,8 @@ std::optional<Status> status_from_string(std::string_view text) {
 std::vector<double> starting_point(const AnyProblem& problem, const SolveOptions& options) {
   if (options.initial_guess.empty()) return problem.initial_guess();
   if (static_cast<int>(options.initial_guess.size()) != problem.num_parameters()) {
-    throw std::invalid_argument("initial guess has " + std::to_string(options.initial_guess.size()) +
+    throw std::invalid_argument("initial guess has " +
+                                std::to_string(options.initial_guess.size()) +
                                 " values, formulation '" + problem.name() + "' has " +
                                 std::to_string(problem.num_parameters()) + " parameters");
   }

@@ -6,9 +6,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 namespace {
 
@@ -69,7 +68,7 @@ const std::string kTriangle2 = R"("pose2": [[0,0,0],[1,0,0],[0,1,0]])";
 
 TEST_F(Cli, SolvesThePaperCaseAndPrintsOneJsonObject) {
   const CliRun r = run("solve --problem rigid_correction --input " KINBENCH_SOURCE_DIR
-                    "/problems/rigid_correction/instances/choo1983_case2.json --solver kabsch");
+                       "/problems/rigid_correction/instances/choo1983_case2.json --solver kabsch");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["status"], "ok");
@@ -84,7 +83,7 @@ TEST_F(Cli, SolvesThePaperCaseAndPrintsOneJsonObject) {
 
 TEST_F(Cli, DefaultFormulationIsOneTheBackendTakes) {
   const CliRun r = run("solve --problem rigid_correction --input " KINBENCH_SOURCE_DIR
-                    "/problems/rigid_correction/instances/choo1983_case1.json --solver ceres");
+                       "/problems/rigid_correction/instances/choo1983_case1.json --solver ceres");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["status"], "ok");
@@ -93,8 +92,8 @@ TEST_F(Cli, DefaultFormulationIsOneTheBackendTakes) {
 
 TEST_F(Cli, ASkippedSolveIsAResultNotAnError) {
   const CliRun r = run("solve --problem rigid_correction --input " KINBENCH_SOURCE_DIR
-                    "/problems/rigid_correction/instances/choo1983_case1.json --solver ceres "
-                    "--formulation constrained");
+                       "/problems/rigid_correction/instances/choo1983_case1.json --solver ceres "
+                       "--formulation constrained");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(nlohmann::json::parse(r.out)["status"], "skipped");
 }
@@ -143,7 +142,9 @@ TEST_F(Cli, CoincidentUpToRoundingAtLargeCoordinates) {
                   "coincide");
 }
 
-TEST_F(Cli, MissingKey) { expect_rejected(R"({"pose1": [[0,0,0],[1,0,0],[0,1,0]]})", "missing key \"pose2\""); }
+TEST_F(Cli, MissingKey) {
+  expect_rejected(R"({"pose1": [[0,0,0],[1,0,0],[0,1,0]]})", "missing key \"pose2\"");
+}
 
 TEST_F(Cli, PointWithTwoCoordinates) {
   expect_rejected(R"({"pose1": [[0,0,0],[1,0],[0,1,0]], )" + kTriangle2 + "}",
@@ -151,8 +152,9 @@ TEST_F(Cli, PointWithTwoCoordinates) {
 }
 
 TEST_F(Cli, WrongProblemTag) {
-  expect_rejected(R"({"problem": "circle_fit", "pose1": [[0,0,0],[1,0,0],[0,1,0]], )" + kTriangle2 + "}",
-                  "expected \"rigid_correction\"");
+  expect_rejected(
+      R"({"problem": "circle_fit", "pose1": [[0,0,0],[1,0,0],[0,1,0]], )" + kTriangle2 + "}",
+      "expected \"rigid_correction\"");
 }
 
 TEST_F(Cli, MissingFile) {
@@ -162,7 +164,8 @@ TEST_F(Cli, MissingFile) {
 }
 
 TEST_F(Cli, UnknownSolverAndProblem) {
-  const fs::path f = write("ok.json", R"({"pose1": [[0,0,0],[1,0,0],[0,1,0]], )" + kTriangle2 + "}");
+  const fs::path f =
+      write("ok.json", R"({"pose1": [[0,0,0],[1,0,0],[0,1,0]], )" + kTriangle2 + "}");
   CliRun r = run("solve --problem rigid_correction --input " + f.string() + " --solver magic");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("unknown solver 'magic'"), std::string::npos) << r.err;
@@ -183,7 +186,7 @@ TEST_F(Cli, ScaledInstancesGiveTheSameRelativeResult) {
           << 1.01 * s << ",0,0],[0," << 0.99 * s << ",0]]}";
       const fs::path f = write("scaled.json", doc.str());
       const CliRun r = run("solve --problem rigid_correction --solver " + std::string(solver) +
-                        " --input " + f.string());
+                           " --input " + f.string());
       ASSERT_EQ(r.code, 0) << r.err;
       const auto j = nlohmann::json::parse(r.out);
       EXPECT_EQ(j["status"], "ok") << solver << " at scale " << s << ": " << j["reason"];
@@ -200,10 +203,11 @@ TEST_F(Cli, ScaledInstancesGiveTheSameRelativeResult) {
 
 TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
   const fs::path csv = dir_ / "out" / "r.csv";
-  const CliRun r = run("run --problem rigid_correction --repeats 1 --solver kabsch --solver ceres "
-                    "--input " KINBENCH_SOURCE_DIR
-                    "/problems/rigid_correction/instances/choo1983_case1.json --out " +
-                    csv.string());
+  const CliRun r =
+      run("run --problem rigid_correction --repeats 1 --solver kabsch --solver ceres "
+          "--input " KINBENCH_SOURCE_DIR
+          "/problems/rigid_correction/instances/choo1983_case1.json --out " +
+          csv.string());
   ASSERT_EQ(r.code, 0) << r.err;
   std::istringstream lines(slurp(csv));
   std::string header, row;

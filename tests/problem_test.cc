@@ -1,12 +1,13 @@
 // The residual-model contract: Jet evaluation, nested-Jet Hessians, the Ceres adapter and the
 // rotation helper, checked against closed forms.
-#include <Eigen/Geometry>
+#include "problems/problem.h"
+
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 
 #include "problems/geometry.h"
-#include "problems/problem.h"
 #include "tests/testing/derivative_check.h"
 
 namespace kinbench {
@@ -66,7 +67,8 @@ TEST(ModelProblem, LagrangianHessianEqualsAnalytic) {
   // L = sigma (50 (x1 − x0²)² + ½ (1 − x0)²) + λ (x0² + x1² − 1):
   //   L_00 = sigma (−200 (x1 − x0²) + 400 x0² + 1) + 2 λ,  L_01 = −200 sigma x0,
   //   L_11 = 100 sigma + 2 λ.
-  const double l00 = sigma * (-200.0 * (x[1] - x[0] * x[0]) + 400.0 * x[0] * x[0] + 1.0) + 2 * lambda[0];
+  const double l00 =
+      sigma * (-200.0 * (x[1] - x[0] * x[0]) + 400.0 * x[0] * x[0] + 1.0) + 2 * lambda[0];
   EXPECT_NEAR(H[0], l00, 1e-12 * std::abs(l00));
   EXPECT_NEAR(H[1], -200.0 * sigma * x[0], 1e-12);
   EXPECT_EQ(H[1], H[2]);
@@ -109,7 +111,7 @@ TEST(Rotation, MatchesEigenAngleAxisFromTinyToLargeAngles) {
     double out[3];
     rotate_by_rotation_vector(w.data(), p, out);
     const Eigen::Vector3d want = Eigen::AngleAxisd(angle, axis) * Eigen::Vector3d(p[0], p[1], p[2]);
-    for (int i = 0; i < 3; ++i) // Both are Rodrigues in double: a few ulps of |p| = 2.7 apart.
+    for (int i = 0; i < 3; ++i)  // Both are Rodrigues in double: a few ulps of |p| = 2.7 apart.
       EXPECT_NEAR(out[i], want(i), 2e-15) << "angle " << angle;
   }
 }

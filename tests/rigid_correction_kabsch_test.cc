@@ -1,6 +1,7 @@
 // kabsch: the exact least-squares correction, checked against ground truths the tests build.
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 
 #include "problems/rigid_correction/kabsch.h"
 #include "problems/rigid_correction/metrics.h"
@@ -25,7 +26,7 @@ TEST(Kabsch, NoiseFreeInstancesRecoverTheMotion) {
     EXPECT_LT((c.motion.t - d.truth->t).cwiseAbs().maxCoeff(), 1e-12) << "seed " << seed;
     EXPECT_LT((c.pose1 - d.pose1).cwiseAbs().maxCoeff(), 1e-12);
     EXPECT_NEAR(c.motion.R.determinant(), 1.0, 1e-14);
-    EXPECT_EQ(c.motion.rank, 3);
+    EXPECT_EQ(c.motion.rank, d.num_points() == 3 ? 2 : 3);  // three points are coplanar
   }
 }
 
@@ -35,7 +36,8 @@ TEST(Kabsch, NoisyOptimumSatisfiesTheMidpointIdentityAndIsALocalMinimum) {
   for (std::uint64_t seed = 1; seed <= 10; ++seed) {
     const Data d = generate({.num_points = 8, .noise = 0.05, .seed = seed});
     const Correction c = kabsch_correction(d);
-    const double half = 0.5 * ((c.motion.R * d.pose1).colwise() + c.motion.t - d.pose2).squaredNorm();
+    const double half =
+        0.5 * ((c.motion.R * d.pose1).colwise() + c.motion.t - d.pose2).squaredNorm();
     const double f0 = f0_of(d, c);
     EXPECT_NEAR(f0, half, 1e-13 * f0);
     for (int axis = 0; axis < 3; ++axis) {

@@ -48,15 +48,15 @@ TEST(ChooPaper, Case1AppendixIICoordinatesAndSumOfDelta) {
   ASSERT_TRUE(out.ok) << out.reason;
   // Appendix II, first run, AFTER CORRECTION, TRIANGULAR A. Table 1 prints A'z = 3.037012
   // and B'z = -0.015892 (OCR); the appendix's 3.037072 and -.015392 are reproduced.
-  expect_points(out.correction.pose1,
-                points({{0.996223, 0.0, 3.037072}, {-1.026849, 0.0, -0.015392},
-                        {3.030626, 0.0, -0.021680}}),
-                "pose1");
+  expect_points(
+      out.correction.pose1,
+      points({{0.996223, 0.0, 3.037072}, {-1.026849, 0.0, -0.015392}, {3.030626, 0.0, -0.021680}}),
+      "pose1");
   // Appendix II, first run, TRIANGULAR B.
-  expect_points(out.correction.pose2,
-                points({{-1.609437, 5.968923, 0.0}, {-1.983376, 2.326049, 0.0},
-                        {1.612855, 4.204950, 0.0}}),
-                "pose2");
+  expect_points(
+      out.correction.pose2,
+      points({{-1.609437, 5.968923, 0.0}, {-1.983376, 2.326049, 0.0}, {1.612855, 4.204950, 0.0}}),
+      "pose2");
   // Table 1 and Appendix II: SUM OF DELTA = .211375 (Eq. 11).
   const Metrics m = compute_metrics(data, out.correction, 0.0);
   EXPECT_NEAR(m.sum_delta, 0.211375, kPrinted6);
@@ -71,12 +71,14 @@ TEST(ChooPaper, Case2AppendixIICoordinatesAndSumOfDelta) {
   // Appendix II, second run, TRIANGULAR A. Table 1 prints A'y = 0.03981, B'x = 3.948492,
   // C'y = 3.04300 and A'z = 0.066948 for the appendix's .039831, 3.948472, 3.043000, .036083.
   expect_points(out.correction.pose1,
-                points({{-4.024693, 0.039831, 0.036083}, {3.948472, 0.018169, 0.047970},
+                points({{-4.024693, 0.039831, 0.036083},
+                        {3.948472, 0.018169, 0.047970},
                         {-0.014779, 3.043000, 0.006948}}),
                 "pose1");
   // Appendix II, second run, TRIANGULAR B (Table 1: C'x = -0.00916).
   expect_points(out.correction.pose2,
-                points({{-3.983355, -0.044106, -0.027947}, {3.989519, 0.028155, -0.024976},
+                points({{-3.983355, -0.044106, -0.027947},
+                        {3.989519, 0.028155, -0.024976},
                         {-0.009160, 3.005952, 0.018923}}),
                 "pose2");
   const Metrics m = compute_metrics(data, out.correction, 0.0);
@@ -109,15 +111,15 @@ TEST(ChooPaper, ApproximationIsCloseToTheExactOptimum) {
 // pose 1 8.4e-4 (with Σδ 0.2114238), exact step 3 2.6e-5, linear step 5 5.2e-5, both 7.8e-5.
 TEST(ChooPaper, OnlyTheFortranReadingReproducesAppendixII) {
   const Data data = load("choo1983_case1");
-  const Eigen::Matrix3Xd want1 = points(
-      {{0.996223, 0.0, 3.037072}, {-1.026849, 0.0, -0.015392}, {3.030626, 0.0, -0.021680}});
-  const Eigen::Matrix3Xd want2 = points(
-      {{-1.609437, 5.968923, 0.0}, {-1.983376, 2.326049, 0.0}, {1.612855, 4.204950, 0.0}});
+  const Eigen::Matrix3Xd want1 =
+      points({{0.996223, 0.0, 3.037072}, {-1.026849, 0.0, -0.015392}, {3.030626, 0.0, -0.021680}});
+  const Eigen::Matrix3Xd want2 =
+      points({{-1.609437, 5.968923, 0.0}, {-1.983376, 2.326049, 0.0}, {1.612855, 4.204950, 0.0}});
   for (int bits = 0; bits < 8; ++bits) {
     const PaperReading reading{(bits & 1) != 0, (bits & 2) != 0, (bits & 4) != 0};
     const Correction c = paper_correction(data, reading).correction;
-    const double err = std::max((c.pose1 - want1).cwiseAbs().maxCoeff(),
-                                (c.pose2 - want2).cwiseAbs().maxCoeff());
+    const double err =
+        std::max((c.pose1 - want1).cwiseAbs().maxCoeff(), (c.pose2 - want2).cwiseAbs().maxCoeff());
     if (bits == 0) {
       EXPECT_LE(err, kPrinted6);
     } else {

@@ -27,9 +27,9 @@ void run_solve(benchmark::State& state, std::shared_ptr<kb::Instance> instance, 
     benchmark::DoNotOptimize(last.result.objective);
   }
   if (last.result.status != kb::Status::kOk) {
-    state.SkipWithError(("status " + std::string(kb::to_string(last.result.status)) + ": " +
-                         last.result.reason)
-                            .c_str());
+    state.SkipWithError(
+        ("status " + std::string(kb::to_string(last.result.status)) + ": " + last.result.reason)
+            .c_str());
   }
   state.counters["iterations"] = last.result.iterations;
   state.counters["evaluations"] = last.result.evaluations;

@@ -1,7 +1,6 @@
 #include "problems/rigid_correction/instances.h"
 
 #include <Eigen/Geometry>
-
 #include <cmath>
 #include <random>
 
@@ -42,7 +41,8 @@ Truth truth_from_json(const nlohmann::json& t, int n) {
   const auto& R = t.at("R");
   if (!R.is_array() || R.size() != 3) throw InputError("\"truth\".\"R\" is not a 3x3 matrix");
   for (int i = 0; i < 3; ++i) {
-    if (!R[i].is_array() || R[i].size() != 3) throw InputError("\"truth\".\"R\" is not a 3x3 matrix");
+    if (!R[i].is_array() || R[i].size() != 3)
+      throw InputError("\"truth\".\"R\" is not a 3x3 matrix");
     for (int j = 0; j < 3; ++j) truth.R(i, j) = read_finite(R[i][j], "\"truth\".\"R\" entry");
   }
   const auto& tv = t.at("t");
@@ -65,7 +65,8 @@ double body_scale(const Data& data) {
 Data from_json(const nlohmann::json& doc) {
   if (!doc.is_object()) throw InputError("the instance is not a JSON object");
   if (doc.contains("problem") && doc.at("problem") != "rigid_correction") {
-    throw InputError("\"problem\" is " + doc.at("problem").dump() + ", expected \"rigid_correction\"");
+    throw InputError("\"problem\" is " + doc.at("problem").dump() +
+                     ", expected \"rigid_correction\"");
   }
   Data data;
   data.name = doc.value("name", std::string("unnamed"));
@@ -73,8 +74,8 @@ Data from_json(const nlohmann::json& doc) {
   data.pose1 = to_matrix(read_points(doc, "pose1"));
   data.pose2 = to_matrix(read_points(doc, "pose2"));
   if (data.pose1.cols() != data.pose2.cols()) {
-    throw InputError("\"pose1\" has " + std::to_string(data.pose1.cols()) + " points but \"pose2\" has " +
-                     std::to_string(data.pose2.cols()));
+    throw InputError("\"pose1\" has " + std::to_string(data.pose1.cols()) +
+                     " points but \"pose2\" has " + std::to_string(data.pose2.cols()));
   }
   if (data.pose1.cols() < 3) {
     throw InputError("a rigid body needs at least 3 points, found " +
@@ -135,7 +136,8 @@ Data generate(const GeneratorParams& params) {
   truth.t = params.translation * random_direction();
 
   Data data;
-  data.name = "random_n" + std::to_string(params.num_points) + "_seed" + std::to_string(params.seed);
+  data.name =
+      "random_n" + std::to_string(params.num_points) + "_seed" + std::to_string(params.seed);
   data.source = "kinbench rigid_correction generator";
   data.pose1 = truth.body;
   data.pose2 = (truth.R * truth.body).colwise() + truth.t;

@@ -23,8 +23,8 @@ Metrics compute_metrics(const Data& data, const Correction& c, double f0_exact) 
   }
   // F0* below (1e-12 L)² per coordinate is rounding, not measurement error.
   const double floor = std::pow(1e-12 * body_scale(data), 2) * 6 * n;
-  m.f0_excess = f0_exact > floor ? (m.f0 - f0_exact) / f0_exact
-                                 : std::numeric_limits<double>::quiet_NaN();
+  m.f0_excess =
+      f0_exact > floor ? (m.f0 - f0_exact) / f0_exact : std::numeric_limits<double>::quiet_NaN();
   return m;
 }
 

@@ -23,7 +23,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <array>
 #include <vector>
 

@@ -2,7 +2,6 @@
 
 #include <Eigen/Core>
 #include <Eigen/LU>
-
 #include <cmath>
 
 namespace kinbench::rigid {
@@ -79,8 +78,8 @@ PaperOutcome paper_correction(const Data& data, const PaperReading& reading) {
   // Step 4: midpoints.
   const Eigen::Matrix<double, 2, 3> mid = 0.5 * (m1 + moved);
   // Step 5: the exact inverse of Eq. 5.
-  const Eigen::Matrix2d step5_inverse = reading.linear_step5 ? Eigen::Matrix2d(linear.inverse())
-                                                             : Eigen::Matrix2d(exact.transpose());
+  const Eigen::Matrix2d step5_inverse =
+      reading.linear_step5 ? Eigen::Matrix2d(linear.inverse()) : Eigen::Matrix2d(exact.transpose());
   const Eigen::Matrix<double, 2, 3> back = step5_inverse * (mid.colwise() - shift);
   // Step 6.
   out.correction.pose1 = to_space(f1, mid);

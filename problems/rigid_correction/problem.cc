@@ -95,14 +95,13 @@ class RigidInstance final : public Instance {
   std::unique_ptr<AnyProblem> formulation(std::string_view name) const override {
     const int n = data_.num_points();
     if (name == "constrained") {
-      return make_problem("constrained",
-                          ConstrainedFormulation{n, norm_.flatten(data_.pose1),
-                                                 norm_.flatten(data_.pose2),
-                                                 rigid_pairs(data_.pose1)});
+      return make_problem("constrained", ConstrainedFormulation{n, norm_.flatten(data_.pose1),
+                                                                norm_.flatten(data_.pose2),
+                                                                rigid_pairs(data_.pose1)});
     }
     if (name == "reduced") {
-      return make_problem("reduced", ReducedFormulation{n, norm_.flatten(data_.pose1),
-                                                        norm_.flatten(data_.pose2)});
+      return make_problem(
+          "reduced", ReducedFormulation{n, norm_.flatten(data_.pose1), norm_.flatten(data_.pose2)});
     }
     throw InputError("rigid_correction has no formulation '" + std::string(name) +
                      "' (constrained, reduced)");
@@ -169,9 +168,9 @@ class RigidInstance final : public Instance {
     } else {
       const Eigen::Vector3d w(x[0], x[1], x[2]);
       const Eigen::Vector3d t(x[3], x[4], x[5]);
-      const Eigen::Matrix3d R =
-          w.norm() > 0.0 ? Eigen::AngleAxisd(w.norm(), w / w.norm()).toRotationMatrix()
-                         : Eigen::Matrix3d::Identity();
+      const Eigen::Matrix3d R = w.norm() > 0.0
+                                    ? Eigen::AngleAxisd(w.norm(), w / w.norm()).toRotationMatrix()
+                                    : Eigen::Matrix3d::Identity();
       c.pose1 = norm_.unflatten(x.data() + 6, n);
       // Y2 = c + L (R y1 + t')  and  Y1 = c + L y1  give  Y2 = R Y1 + (c + L t' − R c).
       c.motion.R = R;
@@ -190,7 +189,8 @@ class RigidInstance final : public Instance {
       return;
     }
     const bool approximate_by_design = solver == "paper";
-    if (!approximate_by_design && std::isfinite(m.f0_excess) && m.f0_excess > kOptimalityTolerance) {
+    if (!approximate_by_design && std::isfinite(m.f0_excess) &&
+        m.f0_excess > kOptimalityTolerance) {
       result->status = Status::kWrongSolution;
       result->reason = "F0 exceeds the exact optimum by a relative " + std::to_string(m.f0_excess);
     }
@@ -211,8 +211,9 @@ ProblemEntry rigid_correction_entry() {
   return {
       "rigid_correction",
       "Choo 1983: correct markers measured in two poses so the body is rigid (least squares)",
-      {{"reduced", "rotation vector, translation, corrected pose-1 points (6 + 3n); rigid by "
-                   "construction"},
+      {{"reduced",
+        "rotation vector, translation, corrected pose-1 points (6 + 3n); rigid by "
+        "construction"},
        {"constrained", "all corrected points (6n) with 3n - 6 equal-distance equalities"}},
       {{"paper", "Choo's linearised closed form for 3 points (Eq. 4-10, Steps 1-6)"},
        {"kabsch", "exact optimum for any n: SVD Procrustes fit with reflection guard, midpoints"}},

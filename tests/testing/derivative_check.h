@@ -25,7 +25,8 @@ inline constexpr double kDerivativeTolerance = 1e-7;
 using VectorFn = std::function<void(const std::vector<double>&, std::vector<double>&)>;
 
 // Central-difference Jacobian (row-major m x n) of f at x.
-inline std::vector<double> central_jacobian(const VectorFn& f, const std::vector<double>& x, int m) {
+inline std::vector<double> central_jacobian(const VectorFn& f, const std::vector<double>& x,
+                                            int m) {
   const int n = static_cast<int>(x.size());
   std::vector<double> jac(static_cast<size_t>(m) * n), plus(m), minus(m);
   for (int j = 0; j < n; ++j) {
@@ -52,22 +53,31 @@ inline ::testing::AssertionResult matrices_match(const char* what, const std::ve
   return ::testing::AssertionSuccess();
 }
 
-inline ::testing::AssertionResult derivatives_match(const AnyProblem& p, const std::vector<double>& x,
+inline ::testing::AssertionResult derivatives_match(const AnyProblem& p,
+                                                    const std::vector<double>& x,
                                                     const std::vector<double>& lambda,
                                                     double sigma = 1.0) {
   const int n = p.num_parameters(), m = p.num_residuals(), e = p.num_equalities();
   std::vector<double> r(m), jac(static_cast<size_t>(m) * n);
-  if (!p.evaluate(x.data(), r.data(), jac.data())) return ::testing::AssertionFailure() << "evaluate";
+  if (!p.evaluate(x.data(), r.data(), jac.data()))
+    return ::testing::AssertionFailure() << "evaluate";
   const VectorFn residuals = [&](const std::vector<double>& y, std::vector<double>& out) {
     p.evaluate(y.data(), out.data(), nullptr);
   };
-  if (auto ok = matrices_match("residual Jacobian", jac, central_jacobian(residuals, x, m), n); !ok) {
+  if (auto ok = matrices_match("residual Jacobian", jac, central_jacobian(residuals, x, m), n);
+      !ok) {
     return ok;
   }
-  // Values with and without derivatives must agree exactly: same code, same operations.
+  // Values with and without derivatives come from the same code; the compiler may order the
+  // double and the Jet instantiation's operations differently, which moves the last bits only.
   std::vector<double> r_plain(m);
   p.evaluate(x.data(), r_plain.data(), nullptr);
-  if (r != r_plain) return ::testing::AssertionFailure() << "Jet value differs from double value";
+  for (int i = 0; i < m; ++i) {
+    if (!(std::abs(r[i] - r_plain[i]) <= 1e-14 * (1.0 + std::abs(r[i])))) {
+      return ::testing::AssertionFailure()
+             << "residual " << i << ": Jet value " << r[i] << ", double value " << r_plain[i];
+    }
+  }
 
   if (e > 0) {
     std::vector<double> h(e), jh(static_cast<size_t>(e) * n);
@@ -83,7 +93,8 @@ inline ::testing::AssertionResult derivatives_match(const AnyProblem& p, const s
   // Hessian of L = sigma ½‖r‖² + λᵀh against central differences of its gradient
   // sigma Jᵀr + Jhᵀλ (itself from the first-order Jets, checked above).
   const VectorFn gradient = [&](const std::vector<double>& y, std::vector<double>& g) {
-    std::vector<double> ry(m), jy(static_cast<size_t>(m) * n), hy(e), jhy(static_cast<size_t>(e) * n);
+    std::vector<double> ry(m), jy(static_cast<size_t>(m) * n), hy(e),
+        jhy(static_cast<size_t>(e) * n);
     p.evaluate(y.data(), ry.data(), jy.data());
     if (e > 0) p.equalities(y.data(), hy.data(), jhy.data());
     for (int j = 0; j < n; ++j) {
@@ -105,7 +116,8 @@ namespace kinbench::testing {
 
 // The Ceres cost function (Ceres's own Jets on the same model) gives the same residuals and
 // Jacobian as AnyProblem::evaluate, to rounding.
-inline ::testing::AssertionResult ceres_cost_matches(const AnyProblem& p, const std::vector<double>& x) {
+inline ::testing::AssertionResult ceres_cost_matches(const AnyProblem& p,
+                                                     const std::vector<double>& x) {
   const int n = p.num_parameters(), m = p.num_residuals();
   std::unique_ptr<ceres::CostFunction> cost(p.new_cost_function());
   std::vector<double> r(m), jac(static_cast<size_t>(m) * n), rc(m), jc(static_cast<size_t>(m) * n);
