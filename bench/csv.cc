@@ -1,7 +1,7 @@
 #include "bench/csv.h"
 
 #include <cmath>
-#include <cstdio>
+#include <charconv>
 
 namespace kinbench {
 namespace {
@@ -10,8 +10,8 @@ namespace {
 std::string number(double v) {
   if (std::isnan(v)) return {};
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, end);
 }
 
 }  // namespace

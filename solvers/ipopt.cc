@@ -200,7 +200,9 @@ class IpoptSolver final : public Solver {
       opts->SetIntegerValue("max_iter", options.max_iterations);
       opts->SetNumericValue("max_cpu_time", options.time_limit_s);
       if (limited_memory_) opts->SetStringValue("hessian_approximation", "limited-memory");
-      if (app->Initialize() != Ipopt::Solve_Succeeded) {
+      // "" skips Ipopt's default options file: a stray ipopt.opt in the working directory
+      // would otherwise change benchmark results silently. Options come from SolveOptions.
+      if (app->Initialize(std::string()) != Ipopt::Solve_Succeeded) {
         result.status = Status::kError;
         result.reason = "Ipopt failed to initialise";
         result.raw_status = "Initialize";
