@@ -1,14 +1,14 @@
 #include "bench/csv.h"
 
-#include <cmath>
 #include <charconv>
+#include <cmath>
 
 namespace kinbench {
 namespace {
 
-// Shortest text that reads back as the same double; empty for NaN (no value).
+// Shortest text that reads back as the same double; empty for NaN and ±inf (no value).
 std::string number(double v) {
-  if (std::isnan(v)) return {};
+  if (!std::isfinite(v)) return {};
   char buf[32];
   const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
   return std::string(buf, end);

@@ -114,6 +114,7 @@ nlohmann::json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& i
 }
 
 int cmd_list(const std::string& problem_filter) {
+  if (!problem_filter.empty()) problem_or_die(problem_filter);
   for (const auto& p : kb::problem_registry()) {
     if (!problem_filter.empty() && p.name != problem_filter) continue;
     std::cout << p.name << ": " << p.description << "\n";
@@ -124,10 +125,11 @@ int cmd_list(const std::string& problem_filter) {
     for (const auto& s : kb::solver_registry()) {
       const auto backend = s.make();
       for (const auto& f : p.formulations) {
-        // Whether a backend takes a formulation depends only on its structure; the problem's
-        // formulation descriptions say whether it has equalities.
-        const bool constrained = f.description.find("equalit") != std::string::npos;
-        const auto why = backend->unsupported_reason({constrained, false});
+        // Before any instance only the structure is known; a backend may still skip a large
+        // instance (its reason is then in the result).
+        kb::FormulationTraits traits;
+        traits.has_equalities = f.has_equalities;
+        const auto why = backend->unsupported_reason(traits);
         std::cout << "  " << p.name << "  " << f.name << "  " << s.name << "  "
                   << (why.empty() ? s.description : "skipped: " + why) << "\n";
       }
@@ -153,7 +155,13 @@ int cmd_solve(const SolveArgs& a) {
   const auto& entry = problem_or_die(a.problem);
   const std::string solver = a.solver.empty() ? entry.direct_solvers.front().name : a.solver;
   check_solver(entry, solver);
-  if (!a.formulation.empty()) check_formulation(entry, a.formulation);
+  if (!a.formulation.empty()) {
+    if (is_direct(entry, solver)) {
+      throw UsageError{"--formulation",
+                       "'" + solver + "' is a closed-form solver and takes no formulation"};
+    }
+    check_formulation(entry, a.formulation);
+  }
   const auto instance = load_instance(entry, a.input);
   std::string formulation = a.formulation;
   if (formulation.empty() && !is_direct(entry, solver)) {
@@ -185,7 +193,10 @@ int cmd_run(const RunArgs& a) {
 
   // Written beside the target and renamed at the end: a crash leaves no half-written CSV.
   const std::filesystem::path out(a.out);
-  if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
+  std::error_code ec;
+  if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path(), ec);
+  if (ec) throw UsageError{a.out, "cannot create its directory: " + ec.message()};
+  if (std::filesystem::is_directory(out)) throw UsageError{a.out, "is a directory"};
   const std::filesystem::path tmp = out.string() + ".partial";
   std::ofstream csv(tmp);
   if (!csv) throw UsageError{a.out, "cannot write the file"};
@@ -232,10 +243,16 @@ int cmd_run(const RunArgs& a) {
     }
   }
   csv.close();
-  std::filesystem::rename(tmp, out);
+  std::filesystem::rename(tmp, out, ec);
+  if (ec) {
+    std::filesystem::remove(tmp);
+    throw UsageError{a.out, "cannot write the file: " + ec.message()};
+  }
   std::cerr << "kinbench: wrote " << rows << " rows to " << a.out << "\n";
   return 0;
 }
+
+constexpr int kMaxGeneratedPoints = 1'000'000;
 
 struct GenerateArgs {
   std::string problem = "rigid_correction";
@@ -244,9 +261,15 @@ struct GenerateArgs {
 
 int cmd_generate(const GenerateArgs& a) {
   problem_or_die(a.problem);
-  if (a.rigid.num_points < 3) throw UsageError{"--points", "a rigid body needs at least 3 points"};
+  if (a.rigid.num_points < 3 || a.rigid.num_points > kMaxGeneratedPoints) {
+    throw UsageError{"--points", "must be between 3 and " + std::to_string(kMaxGeneratedPoints)};
+  }
   std::cout << kb::rigid::to_json(kb::rigid::generate(a.rigid)).dump(2) << "\n";
   return 0;
+}
+
+void require_finite(const char* option, double value) {
+  if (!std::isfinite(value)) throw UsageError{option, "must be a finite number"};
 }
 
 }  // namespace
@@ -301,11 +324,21 @@ int main(int argc, char** argv) {
 
   try {
     app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : 2;
+    std::cerr << "kinbench: " << e.what() << " (kinbench --help)\n";
+    return 2;
   }
   try {
+    // CLI11's number checks let NaN through (every comparison with NaN is false).
+    require_finite("--time-limit", *solve_cmd ? solve.time_limit : run.solve.time_limit);
+    require_finite("--size", gen.rigid.size);
+    require_finite("--rotation-deg", gen.rigid.rotation_deg);
+    require_finite("--translation", gen.rigid.translation);
+    require_finite("--noise", gen.rigid.noise);
     if (*list) return cmd_list(list_problem);
     if (*solve_cmd) return cmd_solve(solve);
     if (*run_cmd) return cmd_run(run);

@@ -54,12 +54,18 @@ struct NamedItem {
   std::string description;
 };
 
+struct FormulationInfo {
+  std::string name;
+  std::string description;
+  bool has_equalities = false;  // what `kinbench list` needs to know before any instance
+};
+
 struct ProblemEntry {
   std::string name;
   std::string description;
-  std::vector<NamedItem> formulations;    // the first is the default
-  std::vector<NamedItem> direct_solvers;  // the first is the default solver of the problem
-  std::vector<std::string> metrics;       // the names of its metric_<name> CSV columns
+  std::vector<FormulationInfo> formulations;  // the first is the default
+  std::vector<NamedItem> direct_solvers;      // the first is the default solver of the problem
+  std::vector<std::string> metrics;           // the names of its metric_<name> CSV columns
   // Reads an instance (throws InputError).
   std::function<std::unique_ptr<Instance>(const nlohmann::json&)> from_json;
 };

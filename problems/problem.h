@@ -160,6 +160,8 @@ bool evaluate_lagrangian_hessian(const R& residuals, const H& equalities, int n,
 struct FormulationTraits {
   bool has_equalities = false;
   bool has_bounds = false;
+  int num_parameters = 0;  // 0 when unknown (e.g. `kinbench list`, before any instance)
+  int num_equalities = 0;
 };
 
 // The double-only, type-erased view of one formulation of one instance.
@@ -171,7 +173,9 @@ class AnyProblem {
   virtual int num_parameters() const = 0;
   virtual int num_residuals() const = 0;
   virtual int num_equalities() const = 0;
-  FormulationTraits traits() const { return {num_equalities() > 0, has_bounds()}; }
+  FormulationTraits traits() const {
+    return {num_equalities() > 0, has_bounds(), num_parameters(), num_equalities()};
+  }
 
   virtual std::vector<double> initial_guess() const = 0;
   virtual bool has_bounds() const = 0;
@@ -187,7 +191,8 @@ class AnyProblem {
   virtual bool lagrangian_hessian(const double* x, double sigma, const double* lambda,
                                   double* hessian) const = 0;
   // A new ceres::CostFunction (the caller owns it) for r(x): DynamicAutoDiffCostFunction on
-  // the model itself, one parameter block of num_parameters().
+  // the model itself, one parameter block of num_parameters(). It refers to this problem's
+  // model, so it must not outlive this AnyProblem.
   virtual ceres::CostFunction* new_cost_function() const = 0;
 
   // ½‖r(x)‖², or NaN when the model cannot be evaluated at x.

@@ -50,6 +50,12 @@ class CeresSolver final : public Solver {
       ceres_options.logging_type = ceres::SILENT;
       ceres_options.minimizer_progress_to_stdout = false;
       result.setup_time_s = setup.seconds();
+      if (std::string why; !ceres_options.IsValid(&why)) {
+        result.status = Status::kError;
+        result.reason = "invalid Ceres options: " + why;
+        result.raw_status = "Solver::Options::IsValid";
+        return result;
+      }
 
       ceres::Solver::Summary summary;
       Stopwatch timer;
@@ -83,9 +89,7 @@ class CeresSolver final : public Solver {
           break;
       }
     } catch (const std::exception& e) {
-      result.status = Status::kError;
-      result.reason = e.what();
-      result.raw_status = "exception";
+      record_exception(e, &result);
     }
     return result;
   }

@@ -8,6 +8,7 @@
 #include <IpTNLP.hpp>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <exception>
 
 #include "solvers/registry.h"
@@ -21,6 +22,9 @@ using Ipopt::Number;
 
 // Ipopt treats |bound| >= 1e19 as infinite (its nlp_{lower,upper}_bound_inf options).
 constexpr double kIpoptInfinity = 1e19;
+// Dense lower-triangle Hessian entries beyond this (n ≈ 20000) overflow Ipopt's int indices
+// long before memory runs out.
+constexpr std::int64_t kMaxDenseEntries = 200'000'000;
 
 class Nlp final : public Ipopt::TNLP {
  public:
@@ -186,6 +190,12 @@ class IpoptSolver final : public Solver {
   std::string unsupported_reason(const FormulationTraits&) const override { return {}; }
 
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
+    // Jacobian and Hessian are passed dense; their entry counts must fit Ipopt's int Index.
+    const std::int64_t n = problem.num_parameters(), m = problem.num_equalities();
+    if (n * (n + 1) / 2 > kMaxDenseEntries || n * m > kMaxDenseEntries) {
+      return skipped("Ipopt backend passes dense matrices; " + std::to_string(n) +
+                     " parameters is too many");
+    }
     SolveResult result;
     try {
       Stopwatch setup;
@@ -230,9 +240,7 @@ class IpoptSolver final : public Solver {
       result.evaluations = nlp_raw->evaluations();
       result.objective = nlp_raw->objective();
     } catch (const std::exception& e) {
-      result.status = Status::kError;
-      result.reason = e.what();
-      result.raw_status = "exception";
+      record_exception(e, &result);
     }
     return result;
   }

@@ -3,7 +3,9 @@
 // formulation's equalities as one vector constraint (row-major Jacobian, NLopt's layout).
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <exception>
+#include <limits>
 #include <nlopt.hpp>
 
 #include "solvers/registry.h"
@@ -48,6 +50,13 @@ void equality_constraints(unsigned /*m*/, double* h, unsigned /*n*/, const doubl
   }
 }
 
+// COBYLA builds linear models from n + 1 points and treats each equality as two inequalities;
+// its cost per step grows like (n + 2m) n². Measured on a 20-point rigid_correction instance
+// (120 parameters, 54 equalities): no convergence in 60 s, F0 still 5e-4 above the optimum,
+// while 60 parameters and 24 equalities converge in 1.7 s. Larger constrained formulations
+// are skipped with this reason rather than left to run into the time limit.
+constexpr int kCobylaMaxConstrainedParameters = 100;
+
 class NloptSolver final : public Solver {
  public:
   explicit NloptSolver(std::string_view variant) {
@@ -67,6 +76,13 @@ class NloptSolver final : public Solver {
       return std::string("NLopt ") +
              nlopt_algorithm_name(static_cast<nlopt_algorithm>(algorithm_)) +
              " has no equality constraints; use an unconstrained formulation";
+    }
+    if (derivative_free_ && traits.num_equalities > 0 &&
+        traits.num_parameters > kCobylaMaxConstrainedParameters) {
+      return "COBYLA with " + std::to_string(traits.num_equalities) + " equalities on " +
+             std::to_string(traits.num_parameters) + " parameters is beyond its reach (limit " +
+             std::to_string(kCobylaMaxConstrainedParameters) +
+             "); use an unconstrained formulation";
     }
     return {};
   }
@@ -93,13 +109,14 @@ class NloptSolver final : public Solver {
       opt.set_ftol_rel(options.function_tolerance);
       opt.set_xtol_rel(options.parameter_tolerance);
       opt.set_maxtime(options.time_limit_s);
-      int max_evaluations = options.max_evaluations;
+      std::int64_t max_evaluations = options.max_evaluations;
       if (max_evaluations <= 0) {
         // A derivative-free method needs O(n) evaluations for what one gradient gives.
-        max_evaluations =
-            derivative_free_ ? options.max_iterations * 5 * (n + 1) : options.max_iterations * 10;
+        max_evaluations = derivative_free_ ? std::int64_t{options.max_iterations} * 5 * (n + 1)
+                                           : std::int64_t{options.max_iterations} * 10;
       }
-      opt.set_maxeval(max_evaluations);
+      opt.set_maxeval(static_cast<int>(
+          std::min<std::int64_t>(max_evaluations, std::numeric_limits<int>::max())));
       if (derivative_free_) {
         // NLopt's default first step for a parameter starting at 0 stalls COBYLA (measured on
         // both Choo cases: 800000 evaluations, F0 2.6% high). Formulations keep parameters of
@@ -114,17 +131,14 @@ class NloptSolver final : public Solver {
       double f = 0.0;
       try {
         opt.optimize(result.x, f);
-      } catch (const nlopt::roundoff_limited&) {
-      } catch (const nlopt::forced_stop&) {
-      } catch (const std::runtime_error&) {
-        // NLOPT_FAILURE; the code is still in last_optimize_result().
+      } catch (const std::exception&) {
+        // The C++ wrapper throws for every negative result (roundoff_limited, forced_stop,
+        // invalid_argument, bad_alloc, runtime_error); the code is in last_optimize_result().
       }
       result.solve_time_s = timer.seconds();
       map_result(opt.last_optimize_result(), cb, &result);
     } catch (const std::exception& e) {
-      result.status = Status::kError;
-      result.reason = e.what();
-      result.raw_status = "exception";
+      record_exception(e, &result);
     }
     result.evaluations = cb.evaluations;
     // NLopt has no notion of an iteration: report its evaluation count.

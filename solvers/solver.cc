@@ -54,4 +54,10 @@ SolveResult skipped(std::string reason) {
   return result;
 }
 
+void record_exception(const std::exception& e, SolveResult* result) {
+  result->status = Status::kError;
+  result->reason = e.what();
+  result->raw_status = "exception";
+}
+
 }  // namespace kinbench

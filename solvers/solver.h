@@ -9,6 +9,7 @@
 // `raw_status`, so a failure is a result with a reason, never a crash.
 #pragma once
 
+#include <exception>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -77,5 +78,7 @@ std::vector<double> starting_point(const AnyProblem& problem, const SolveOptions
 
 // Result helpers shared by the backends.
 SolveResult skipped(std::string reason);
+// Records an exception that escaped a backend's library as status `error`.
+void record_exception(const std::exception& e, SolveResult* result);
 
 }  // namespace kinbench

@@ -64,21 +64,11 @@ TEST_P(EveryBackend, ReachesTheExactOptimumOrSkipsWithAReason) {
     }();
     for (const auto& f : entry.formulations) {
       SCOPED_TRACE(c.label + " / " + f.name + " / " + GetParam());
-      SolveOptions options;
-      // COBYLA (derivative-free, each equality as two inequalities) does not finish the
-      // 20-point constrained case: measured, no convergence in 60 s (16995 evaluations, F0
-      // still 5e-4 off). On formulations that large a timeout under a short limit is its
-      // honest result; everywhere else it must converge like the others.
-      const bool too_big_for_cobyla = GetParam() == "nlopt:cobyla" &&
-                                      instance->formulation(f.name)->num_parameters() > 100 &&
-                                      instance->formulation(f.name)->num_equalities() > 0;
-      if (too_big_for_cobyla) options.time_limit_s = 2.0;
-      const Outcome o = instance->solve(GetParam(), f.name, options);
+      const Outcome o = instance->solve(GetParam(), f.name, SolveOptions{});
       if (o.result.status == Status::kSkipped) {
         EXPECT_FALSE(o.result.reason.empty());
         continue;
       }
-      if (too_big_for_cobyla && o.result.status == Status::kTimeout) continue;
       ASSERT_EQ(o.result.status, Status::kOk) << o.result.reason << " / " << o.result.raw_status;
       EXPECT_NEAR(metric(o, "f0"), f0_exact, kF0RelativeTolerance * f0_exact);
       EXPECT_LE(metric(o, "max_distance_mismatch"), kRigidityTolerance * scale);
@@ -99,6 +89,17 @@ INSTANTIATE_TEST_SUITE_P(Registry, EveryBackend, ::testing::ValuesIn(backend_nam
                            for (char& ch : n) ch = std::isalnum(ch) ? ch : '_';
                            return n;
                          });
+
+// COBYLA skips constrained formulations beyond 100 parameters (solvers/nlopt.cc) and says so.
+TEST(Backends, CobylaSkipsLargeConstrainedFormulationsWithAReason) {
+  const auto big = find_problem("rigid_correction")
+                       ->from_json(rigid::to_json(rigid::generate({.num_points = 20})));
+  const Outcome o = big->solve("nlopt:cobyla", "constrained", SolveOptions{});
+  EXPECT_EQ(o.result.status, Status::kSkipped);
+  EXPECT_NE(o.result.reason.find("54 equalities on 120 parameters"), std::string::npos)
+      << o.result.reason;
+  EXPECT_EQ(big->solve("nlopt:cobyla", "reduced", SolveOptions{}).result.status, Status::kOk);
+}
 
 TEST(Backends, ConstrainedFormulationIsSkippedByUnconstrainedBackends) {
   const auto instance = find_problem("rigid_correction")

@@ -157,6 +157,64 @@ TEST_F(Cli, WrongProblemTag) {
       "expected \"rigid_correction\"");
 }
 
+TEST_F(Cli, HugeCoordinatesWhoseSquaresOverflow) {
+  expect_rejected(R"({"pose1": [[0,0,0],[1e200,0,0],[0,1,0]], )" + kTriangle2 + "}", "too large");
+}
+
+TEST_F(Cli, APoseCollapsedRelativeToTheOther) {
+  expect_rejected(
+      R"({"pose1": [[0,0,0],[1e-10,0,0],[0,1e-10,0]], "pose2": [[0,0,0],[1,0,0],[0,1,0]]})",
+      "all points of pose1 coincide");
+}
+
+// Command-line faults: one line on stderr, exit code 2, nothing on stdout.
+TEST_F(Cli, CommandLineFaultsAreOneLineAndExitTwo) {
+  const fs::path f =
+      write("ok.json", R"({"pose1": [[0,0,0],[1,0,0],[0,1,0]], )" + kTriangle2 + "}");
+  const std::string in = " --input " + f.string();
+  for (const std::string& args :
+       {std::string("solve --problem rigid_correction"),             // no --input
+        "solve --problem rigid_correction --bogus 1" + in,           // unknown option
+        "solve --problem rigid_correction --max-iterations 0" + in,  // out of range
+        "solve --problem rigid_correction --time-limit nan" + in,    // NaN
+        "solve --problem rigid_correction --solver paper --formulation reduced" + in,
+        "solve --problem rigid_correction --formulation sideways --solver ceres" + in,
+        std::string("list --problem nosuch"),
+        std::string("generate --problem rigid_correction --points 2"),
+        std::string("generate --problem rigid_correction --rotation-deg inf"), std::string("")}) {
+    const CliRun r = run(args);
+    EXPECT_EQ(r.code, 2) << args;
+    EXPECT_TRUE(r.out.empty()) << args << ": " << r.out;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << ": " << r.err;
+    EXPECT_EQ(r.err.rfind("kinbench: ", 0), 0u) << args << ": " << r.err;
+  }
+}
+
+TEST_F(Cli, RunRejectsAnOutputThatIsADirectory) {
+  const CliRun r = run("run --problem rigid_correction --solver kabsch --input " KINBENCH_SOURCE_DIR
+                       "/problems/rigid_correction/instances/choo1983_case1.json --out " +
+                       dir_.string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("is a directory"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, GenerateWritesAnInstanceTheSolverReads) {
+  const CliRun g = run("generate --problem rigid_correction --points 7 --noise 0 --seed 5");
+  ASSERT_EQ(g.code, 0) << g.err;
+  const fs::path f = write("gen.json", g.out);
+  const CliRun r = run("solve --problem rigid_correction --solver kabsch --input " + f.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  const auto truth = nlohmann::json::parse(g.out)["truth"];
+  // Noise-free: kabsch recovers the generator's motion to rounding.
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(j["solution"]["t"][i].get<double>(), truth["t"][i].get<double>(), 1e-12);
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(j["solution"]["R"][i][k].get<double>(), truth["R"][i][k].get<double>(), 1e-12);
+    }
+  }
+}
+
 TEST_F(Cli, MissingFile) {
   const CliRun r = run("solve --problem rigid_correction --input " + (dir_ / "nope.json").string());
   EXPECT_EQ(r.code, 2);

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 
 #include "problems/rigid_correction/kabsch.h"
 #include "problems/rigid_correction/metrics.h"
@@ -51,6 +52,15 @@ TEST(Kabsch, NoisyOptimumSatisfiesTheMidpointIdentityAndIsALocalMinimum) {
         moved.pose1 = moved.motion.R.transpose() * (moved.pose2.colwise() - moved.motion.t);
         EXPECT_GT(f0_of(d, moved), f0);
       }
+    }
+    // Nor does moving the translation away from t = c2 − R c1.
+    for (int axis = 0; axis < 3; ++axis) {
+      Correction moved;
+      moved.motion.R = c.motion.R;
+      moved.motion.t = c.motion.t + 1e-4 * Eigen::Vector3d::Unit(axis);
+      moved.pose2 = 0.5 * (((moved.motion.R * d.pose1).colwise() + moved.motion.t) + d.pose2);
+      moved.pose1 = moved.motion.R.transpose() * (moved.pose2.colwise() - moved.motion.t);
+      EXPECT_GT(f0_of(d, moved), f0);
     }
   }
 }
@@ -119,17 +129,25 @@ TEST(Kabsch, PlanarBodyHasRankTwoAndAUniqueRotation) {
   EXPECT_LT((k.motion.R - d.truth->R).cwiseAbs().maxCoeff(), 1e-12);
 }
 
-TEST(RigidPairs, AreNonRedundantAndCoverEveryPoint) {
+// The pairs are independent constraints: at the measured data the Jacobian of the pose-1
+// squared distances (3n − 6 rows, 3n columns) has full row rank 3n − 6, the number of
+// internal degrees of freedom of n points in space (n = 3: a triangle's 3 sides).
+TEST(RigidPairs, AreIndependentAndAsManyAsTheInternalDegreesOfFreedom) {
   for (int n : {3, 4, 7, 20}) {
     const Data d = generate({.num_points = n, .seed = static_cast<std::uint64_t>(n)});
     const auto pairs = rigid_pairs(d.pose1);
-    EXPECT_EQ(static_cast<int>(pairs.size()), n == 3 ? 3 : 3 * n - 6);
-    std::vector<int> degree(n, 0);
-    for (const auto& [i, j] : pairs) {
-      EXPECT_NE(i, j);
-      ++degree[i], ++degree[j];
+    const int rows = static_cast<int>(pairs.size());
+    EXPECT_EQ(rows, n == 3 ? 3 : 3 * n - 6);
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(rows, 3 * n);
+    for (int k = 0; k < rows; ++k) {
+      const auto [i, j] = pairs[k];
+      const Eigen::Vector3d diff = d.pose1.col(i) - d.pose1.col(j);
+      J.block<1, 3>(k, 3 * i) = 2 * diff.transpose();
+      J.block<1, 3>(k, 3 * j) = -2 * diff.transpose();
     }
-    for (int i = 0; i < n; ++i) EXPECT_GE(degree[i], 2) << "point " << i;
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(J);
+    svd.setThreshold(1e-10);
+    EXPECT_EQ(svd.rank(), rows) << "n = " << n;
   }
 }
 

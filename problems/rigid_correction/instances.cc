@@ -31,8 +31,22 @@ double rms_radius(const Eigen::Matrix3Xd& points) {
 void check_not_coincident(const Eigen::Matrix3Xd& points, const char* pose) {
   const double spread = rms_radius(points);
   const double magnitude = points.cwiseAbs().maxCoeff();
+  if (!std::isfinite(spread)) {
+    throw InputError(std::string("coordinates of ") + pose +
+                     " are too large: their squares overflow double precision");
+  }
   if (!(spread > 1e-12 * magnitude) || spread == 0.0) {
     throw InputError(std::string("all points of ") + pose + " coincide");
+  }
+}
+
+// Two measurements of one rigid body have about the same size; a pose a billion times smaller
+// than the other is a collapsed (coincident) measurement of it, whatever the units.
+void check_same_body(const Eigen::Matrix3Xd& a, const char* name_a, const Eigen::Matrix3Xd& b,
+                     const char* name_b) {
+  if (rms_radius(a) < 1e-9 * rms_radius(b)) {
+    throw InputError(std::string("all points of ") + name_a + " coincide (its spread is below " +
+                     "1e-9 of " + name_b + "'s)");
   }
 }
 
@@ -83,6 +97,8 @@ Data from_json(const nlohmann::json& doc) {
   }
   check_not_coincident(data.pose1, "pose1");
   check_not_coincident(data.pose2, "pose2");
+  check_same_body(data.pose1, "pose1", data.pose2, "pose2");
+  check_same_body(data.pose2, "pose2", data.pose1, "pose1");
   if (doc.contains("truth")) {
     try {
       data.truth = truth_from_json(doc.at("truth"), data.num_points());

@@ -30,8 +30,12 @@ struct Correction {
   RigidTransform motion;          // pose2 = R pose1 + t
 };
 
-// The exact optimum of min F0 for any n >= 3. For collinear points the rotation is not unique
-// but the corrected points are: they depend on R only through its action on the line.
+// The exact optimum of min F0 for any n >= 3. When one pose is collinear, H has rank 1: the
+// rotation about the line is free and F0 does not depend on it. Y2 = (R X1 + t + X2)/2 sees R
+// only through R X1, Y1 = (X1 + Rᵀ(X2 − t))/2 only through Rᵀ X2: the corrected points of the
+// pose *opposite* a collinear one are unique, and all of them are when both poses are collinear
+// (their partners turn with the free rotation otherwise; every member of that family is
+// optimal, and `rotation_unique` is false in the solution).
 Correction kabsch_correction(const Data& data);
 
 }  // namespace kinbench::rigid

@@ -8,9 +8,10 @@
 // Worked example (Choo 1983, Table 1 case 2 / Appendix II): the exact optimum has
 // Σδ = Σ|X − Y| = 0.115532 (Sec. V); the paper's linearised closed form gives 0.115525.
 //
-// Both formulations work in normalised coordinates x = (X − c) / L, with c the centroid of all
-// 2n measured points and L = body_scale() (RMS radius of the body), so that tolerances and
-// thresholds are the same for a body measured in metres or in micrometres. Their residuals are
+// Both formulations work in normalised coordinates x = (X − c_k) / L, with c_k the centroid of
+// the measured points of pose k and L = body_scale() (RMS radius of the body), so that every
+// parameter is of order one and tolerances and thresholds are the same for a body measured in
+// metres or in micrometres, at the origin or a kilometre away. Their residuals are
 // therefore (corrected − measured) / L and ½‖r‖² = F0 / (2 L²).
 //
 // * ConstrainedFormulation — variables: all corrected points (6n); residuals: corrected −
@@ -31,15 +32,15 @@
 
 namespace kinbench::rigid {
 
-// The similarity that normalises an instance: x = (X − center) / scale.
+// The similarities that normalise an instance: x = (X − center_k) / scale for pose k.
 struct Normalization {
-  Eigen::Vector3d center;
+  Eigen::Vector3d center1, center2;
   double scale;
 
   static Normalization of(const Data& data);
   // Column-major flat array of normalised points: [x0 y0 z0 x1 ...].
-  std::vector<double> flatten(const Eigen::Matrix3Xd& points) const;
-  Eigen::Matrix3Xd unflatten(const double* x, int n) const;
+  std::vector<double> flatten(const Eigen::Matrix3Xd& points, const Eigen::Vector3d& center) const;
+  Eigen::Matrix3Xd unflatten(const double* x, int n, const Eigen::Vector3d& center) const;
 };
 
 // A non-redundant set of 3n − 6 point pairs whose distances make a generic body rigid: the

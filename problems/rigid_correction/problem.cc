@@ -13,13 +13,11 @@
 namespace kinbench::rigid {
 
 Normalization Normalization::of(const Data& data) {
-  const int n = data.num_points();
-  Eigen::Matrix3Xd all(3, 2 * n);
-  all << data.pose1, data.pose2;
-  return {all.rowwise().mean(), body_scale(data)};
+  return {data.pose1.rowwise().mean(), data.pose2.rowwise().mean(), body_scale(data)};
 }
 
-std::vector<double> Normalization::flatten(const Eigen::Matrix3Xd& points) const {
+std::vector<double> Normalization::flatten(const Eigen::Matrix3Xd& points,
+                                           const Eigen::Vector3d& center) const {
   std::vector<double> x(3 * points.cols());
   for (Eigen::Index i = 0; i < points.cols(); ++i) {
     for (int c = 0; c < 3; ++c) x[3 * i + c] = (points(c, i) - center(c)) / scale;
@@ -27,7 +25,8 @@ std::vector<double> Normalization::flatten(const Eigen::Matrix3Xd& points) const
   return x;
 }
 
-Eigen::Matrix3Xd Normalization::unflatten(const double* x, int n) const {
+Eigen::Matrix3Xd Normalization::unflatten(const double* x, int n,
+                                          const Eigen::Vector3d& center) const {
   Eigen::Matrix3Xd points(3, n);
   for (int i = 0; i < n; ++i) {
     for (int c = 0; c < 3; ++c) points(c, i) = center(c) + scale * x[3 * i + c];
@@ -95,13 +94,15 @@ class RigidInstance final : public Instance {
   std::unique_ptr<AnyProblem> formulation(std::string_view name) const override {
     const int n = data_.num_points();
     if (name == "constrained") {
-      return make_problem("constrained", ConstrainedFormulation{n, norm_.flatten(data_.pose1),
-                                                                norm_.flatten(data_.pose2),
-                                                                rigid_pairs(data_.pose1)});
+      return make_problem("constrained",
+                          ConstrainedFormulation{n, norm_.flatten(data_.pose1, norm_.center1),
+                                                 norm_.flatten(data_.pose2, norm_.center2),
+                                                 rigid_pairs(data_.pose1)});
     }
     if (name == "reduced") {
-      return make_problem(
-          "reduced", ReducedFormulation{n, norm_.flatten(data_.pose1), norm_.flatten(data_.pose2)});
+      return make_problem("reduced",
+                          ReducedFormulation{n, norm_.flatten(data_.pose1, norm_.center1),
+                                             norm_.flatten(data_.pose2, norm_.center2)});
     }
     throw InputError("rigid_correction has no formulation '" + std::string(name) +
                      "' (constrained, reduced)");
@@ -162,8 +163,8 @@ class RigidInstance final : public Instance {
     const int n = data_.num_points();
     Correction c;
     if (formulation == "constrained") {
-      c.pose1 = norm_.unflatten(x.data(), n);
-      c.pose2 = norm_.unflatten(x.data() + 3 * n, n);
+      c.pose1 = norm_.unflatten(x.data(), n, norm_.center1);
+      c.pose2 = norm_.unflatten(x.data() + 3 * n, n, norm_.center2);
       c.motion = fit_rigid_transform(c.pose1, c.pose2);
     } else {
       const Eigen::Vector3d w(x[0], x[1], x[2]);
@@ -171,10 +172,10 @@ class RigidInstance final : public Instance {
       const Eigen::Matrix3d R = w.norm() > 0.0
                                     ? Eigen::AngleAxisd(w.norm(), w / w.norm()).toRotationMatrix()
                                     : Eigen::Matrix3d::Identity();
-      c.pose1 = norm_.unflatten(x.data() + 6, n);
-      // Y2 = c + L (R y1 + t')  and  Y1 = c + L y1  give  Y2 = R Y1 + (c + L t' − R c).
+      c.pose1 = norm_.unflatten(x.data() + 6, n, norm_.center1);
+      // Y2 = c2 + L (R y1 + t')  and  Y1 = c1 + L y1  give  Y2 = R Y1 + (c2 + L t' − R c1).
       c.motion.R = R;
-      c.motion.t = norm_.center + norm_.scale * t - R * norm_.center;
+      c.motion.t = norm_.center2 + norm_.scale * t - R * norm_.center1;
       c.pose2 = (R * c.pose1).colwise() + c.motion.t;
     }
     return c;
@@ -212,9 +213,9 @@ ProblemEntry rigid_correction_entry() {
       "rigid_correction",
       "Choo 1983: correct markers measured in two poses so the body is rigid (least squares)",
       {{"reduced",
-        "rotation vector, translation, corrected pose-1 points (6 + 3n); rigid by "
-        "construction"},
-       {"constrained", "all corrected points (6n) with 3n - 6 equal-distance equalities"}},
+        "rotation vector, translation, corrected pose-1 points (6 + 3n); rigid by construction",
+        false},
+       {"constrained", "all corrected points (6n) with 3n - 6 equal-distance equalities", true}},
       {{"paper", "Choo's linearised closed form for 3 points (Eq. 4-10, Steps 1-6)"},
        {"kabsch", "exact optimum for any n: SVD Procrustes fit with reflection guard, midpoints"}},
       rigid::metric_names(),
