@@ -43,6 +43,11 @@ add_library(kinbench
   problems/rigid_correction/paper.cc
   problems/rigid_correction/metrics.cc
   problems/rigid_correction/problem.cc
+  problems/circle_fit/instances.cc
+  problems/circle_fit/circle.cc
+  problems/circle_fit/paper.cc
+  problems/circle_fit/direct.cc
+  problems/circle_fit/problem.cc
   solvers/solver.cc
   solvers/registry.cc
   solvers/ceres.cc

@@ -6,6 +6,8 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -15,7 +17,6 @@
 
 #include "bench/csv.h"
 #include "problems/registry.h"
-#include "problems/rigid_correction/instances.h"
 #include "solvers/registry.h"
 
 namespace kb = kinbench;
@@ -37,8 +38,9 @@ const kb::ProblemEntry& problem_or_die(const std::string& name) {
   return *entry;
 }
 
-std::unique_ptr<kb::Instance> load_instance(const kb::ProblemEntry& entry,
-                                            const std::string& path) {
+// `overrides` replaces top-level keys of the file's JSON (e.g. circle_fit's "step").
+std::unique_ptr<kb::Instance> load_instance(const kb::ProblemEntry& entry, const std::string& path,
+                                            const nlohmann::json& overrides = {}) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw UsageError{path, "cannot open the file"};
   std::stringstream text;
@@ -50,6 +52,7 @@ std::unique_ptr<kb::Instance> load_instance(const kb::ProblemEntry& entry,
     // parse_error, and out_of_range for numbers beyond double (1e400).
     throw UsageError{path, std::string("malformed JSON: ") + e.what()};
   }
+  if (overrides.is_object() && doc.is_object()) doc.update(overrides);
   try {
     return entry.from_json(doc);
   } catch (const kb::InputError& e) {
@@ -140,6 +143,7 @@ int cmd_list(const std::string& problem_filter) {
 
 struct SolveArgs {
   std::string problem, input, solver, formulation;
+  double step = 0.0;  // circle_fit path spacing; 0: the instance's or the default
   int max_iterations = 1000;
   double time_limit = 60.0;
 };
@@ -162,7 +166,13 @@ int cmd_solve(const SolveArgs& a) {
     }
     check_formulation(entry, a.formulation);
   }
-  const auto instance = load_instance(entry, a.input);
+  nlohmann::json overrides = nlohmann::json::object();
+  if (a.step != 0.0) {
+    if (entry.name != "circle_fit") throw UsageError{"--step", "applies to circle_fit only"};
+    if (!(a.step > 0.0)) throw UsageError{"--step", "must be positive"};
+    overrides["step"] = a.step;
+  }
+  const auto instance = load_instance(entry, a.input, overrides);
   std::string formulation = a.formulation;
   if (formulation.empty() && !is_direct(entry, solver)) {
     formulation = default_formulation(entry, *instance, solver);
@@ -252,19 +262,37 @@ int cmd_run(const RunArgs& a) {
   return 0;
 }
 
-constexpr int kMaxGeneratedPoints = 1'000'000;
-
 struct GenerateArgs {
-  std::string problem = "rigid_correction";
-  kb::rigid::GeneratorParams rigid;
+  std::string problem;
+  std::vector<std::string> settings;  // key=value
 };
 
 int cmd_generate(const GenerateArgs& a) {
-  problem_or_die(a.problem);
-  if (a.rigid.num_points < 3 || a.rigid.num_points > kMaxGeneratedPoints) {
-    throw UsageError{"--points", "must be between 3 and " + std::to_string(kMaxGeneratedPoints)};
+  const auto& entry = problem_or_die(a.problem);
+  nlohmann::json params = nlohmann::json::object();
+  for (const auto& kv : a.settings) {
+    const auto eq = kv.find('=');
+    const std::string key = kv.substr(0, eq);
+    if (eq == std::string::npos ||
+        std::find(entry.generator_params.begin(), entry.generator_params.end(), key) ==
+            entry.generator_params.end()) {
+      std::string known;
+      for (const auto& k : entry.generator_params) known += (known.empty() ? "" : ", ") + k;
+      throw UsageError{"--set", "'" + kv + "' is not key=value with a key of " + known};
+    }
+    const std::string value = kv.substr(eq + 1);
+    double number = 0.0;
+    const auto [end, ec] = std::from_chars(value.data(), value.data() + value.size(), number);
+    if (ec != std::errc() || end != value.data() + value.size() || !std::isfinite(number)) {
+      throw UsageError{"--set", "'" + kv + "': the value is not a finite number"};
+    }
+    params[key] = number;
   }
-  std::cout << kb::rigid::to_json(kb::rigid::generate(a.rigid)).dump(2) << "\n";
+  try {
+    std::cout << entry.generate(params).dump(2) << "\n";
+  } catch (const kb::InputError& e) {
+    throw UsageError{"--set", e.what()};
+  }
   return 0;
 }
 
@@ -298,6 +326,9 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   solve_cmd->add_option("--time-limit", solve.time_limit, "time limit per solve, seconds")
       ->check(CLI::PositiveNumber);
+  solve_cmd->add_option("--step", solve.step,
+                        "circle_fit: arc length between path points (default: the instance's "
+                        "\"step\", else about 1 degree of arc)");
 
   RunArgs run;
   auto* run_cmd = app.add_subcommand("run", "solve instances with many solvers; writes a CSV");
@@ -313,14 +344,10 @@ int main(int argc, char** argv) {
   GenerateArgs gen;
   auto* gen_cmd = app.add_subcommand("generate", "print a synthetic instance with ground truth");
   gen_cmd->add_option("--problem", gen.problem, "problem id")->required();
-  gen_cmd->add_option("--points", gen.rigid.num_points, "number of points");
-  gen_cmd->add_option("--size", gen.rigid.size, "edge of the cube the points fill")
-      ->check(CLI::PositiveNumber);
-  gen_cmd->add_option("--rotation-deg", gen.rigid.rotation_deg, "rotation angle, degrees");
-  gen_cmd->add_option("--translation", gen.rigid.translation, "translation length");
-  gen_cmd->add_option("--noise", gen.rigid.noise, "noise standard deviation")
-      ->check(CLI::NonNegativeNumber);
-  gen_cmd->add_option("--seed", gen.rigid.seed, "random seed");
+  gen_cmd->add_option("--set", gen.settings,
+                      "generator parameter key=value (rigid_correction: points, size, "
+                      "rotation_deg, translation, noise, seed; circle_fit: points, radius, "
+                      "sweep_deg, noise, seed)");
 
   try {
     app.parse(argc, argv);
@@ -335,10 +362,7 @@ int main(int argc, char** argv) {
   try {
     // CLI11's number checks let NaN through (every comparison with NaN is false).
     require_finite("--time-limit", *solve_cmd ? solve.time_limit : run.solve.time_limit);
-    require_finite("--size", gen.rigid.size);
-    require_finite("--rotation-deg", gen.rigid.rotation_deg);
-    require_finite("--translation", gen.rigid.translation);
-    require_finite("--noise", gen.rigid.noise);
+    require_finite("--step", solve.step);
     if (*list) return cmd_list(list_problem);
     if (*solve_cmd) return cmd_solve(solve);
     if (*run_cmd) return cmd_run(run);

@@ -68,6 +68,10 @@ struct ProblemEntry {
   std::vector<std::string> metrics;           // the names of its metric_<name> CSV columns
   // Reads an instance (throws InputError).
   std::function<std::unique_ptr<Instance>(const nlohmann::json&)> from_json;
+  // The parameters of the seeded generator, and the generator: params (a JSON object of
+  // those keys, every one optional) -> instance JSON with truth. Throws InputError.
+  std::vector<std::string> generator_params;
+  std::function<nlohmann::json(const nlohmann::json&)> generate;
 };
 
 // Runs the backend `solver` on `problem` (skipped when the backend cannot take it, error when

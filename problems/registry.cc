@@ -5,6 +5,7 @@ namespace kinbench {
 const std::vector<ProblemEntry>& problem_registry() {
   static const std::vector<ProblemEntry> registry = {
       rigid_correction_entry(),
+      circle_fit_entry(),
   };
   return registry;
 }

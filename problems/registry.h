@@ -14,5 +14,6 @@ const ProblemEntry* find_problem(std::string_view name);
 
 // Each problem's entry (defined in problems/<id>/problem.cc).
 ProblemEntry rigid_correction_entry();
+ProblemEntry circle_fit_entry();
 
 }  // namespace kinbench

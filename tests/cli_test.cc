@@ -180,8 +180,9 @@ TEST_F(Cli, CommandLineFaultsAreOneLineAndExitTwo) {
         "solve --problem rigid_correction --solver paper --formulation reduced" + in,
         "solve --problem rigid_correction --formulation sideways --solver ceres" + in,
         std::string("list --problem nosuch"),
-        std::string("generate --problem rigid_correction --points 2"),
-        std::string("generate --problem rigid_correction --rotation-deg inf"), std::string("")}) {
+        std::string("generate --problem rigid_correction --set points=2"),
+        std::string("generate --problem rigid_correction --set rotation_deg=inf"),
+        std::string("")}) {
     const CliRun r = run(args);
     EXPECT_EQ(r.code, 2) << args;
     EXPECT_TRUE(r.out.empty()) << args << ": " << r.out;
@@ -199,7 +200,8 @@ TEST_F(Cli, RunRejectsAnOutputThatIsADirectory) {
 }
 
 TEST_F(Cli, GenerateWritesAnInstanceTheSolverReads) {
-  const CliRun g = run("generate --problem rigid_correction --points 7 --noise 0 --seed 5");
+  const CliRun g =
+      run("generate --problem rigid_correction --set points=7 --set noise=0 --set seed=5");
   ASSERT_EQ(g.code, 0) << g.err;
   const fs::path f = write("gen.json", g.out);
   const CliRun r = run("solve --problem rigid_correction --solver kabsch --input " + f.string());
@@ -213,6 +215,67 @@ TEST_F(Cli, GenerateWritesAnInstanceTheSolverReads) {
       EXPECT_NEAR(j["solution"]["R"][i][k].get<double>(), truth["R"][i][k].get<double>(), 1e-12);
     }
   }
+}
+
+// circle_fit: the invalid and degenerate inputs of issue #3.
+TEST_F(Cli, CircleFitRejectsDegenerateInput) {
+  const struct {
+    const char* doc;
+    const char* words;
+  } cases[] = {
+      {R"({"points": [[0,0,0],[1,1,0]]})", "at least 3 points"},
+      {R"({"points": [[1,0,0],[0,1,0],[1,0,0]]})", "start and end coincide"},
+      {R"({"points": [[0,0,0],[1,1,1],[2,2,2],[3,3,3]]})", "collinear"},
+      {R"({"points": [[1,0,0],[0,1,0],[0,1,0],[-1,0,0]]})", "points 1 and 2 coincide"},
+      {R"({"points": [[1,0,0],[0,NaN,0],[-1,0,0]]})", "malformed JSON"},
+      {R"({"points": [[1,0,0],[0,1e999,0],[-1,0,0]]})", "overflow"},
+      {R"({"points": [[1,0,0],[0,1,0],[-1,0,0]], "step": -1})", "\"step\" must be positive"},
+      {R"({"points": [[1,0,0],[0,1,0],[-1,0,0]], "step": "fine"})", "\"step\" is not a number"},
+      {R"({"points": [[1,0,0],[0,1],[-1,0,0]]})", "\"points\"[1] is not a point"},
+      {R"({"problem": "stewart_fk", "points": [[1,0,0],[0,1,0],[-1,0,0]]})",
+       "expected \"circle_fit\""},
+  };
+  for (const auto& c : cases) {
+    const fs::path f = write("bad_circle.json", c.doc);
+    const CliRun r = run("solve --problem circle_fit --input " + f.string());
+    SCOPED_TRACE(c.doc);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_TRUE(r.out.empty()) << r.out;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.err.find(f.string()), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(c.words), std::string::npos) << r.err;
+  }
+}
+
+// The degeneracy verdicts are relative: the same nearly-collinear points at 1e-6 and 1e6 get
+// the same verdict.
+TEST_F(Cli, CircleFitVerdictsDoNotDependOnUnits) {
+  for (double s : {1e-6, 1.0, 1e6}) {
+    for (double bulge : {1e-12, 1e-3}) {  // collinear to rounding, then a real (flat) arc
+      std::ostringstream doc;
+      doc.precision(17);
+      doc << "{\"points\": [[0,0,0],[" << s << "," << bulge * s << ",0],[" << 2 * s << ",0,0]]}";
+      const fs::path f = write("scaled_circle.json", doc.str());
+      const CliRun r = run("solve --problem circle_fit --solver direct --input " + f.string());
+      EXPECT_EQ(r.code, bulge < 1e-9 ? 2 : 0) << "scale " << s << " bulge " << bulge << r.err;
+    }
+  }
+}
+
+TEST_F(Cli, CircleFitStepOptionSetsThePathSpacing) {
+  const std::string input =
+      " --input " KINBENCH_SOURCE_DIR "/problems/circle_fit/instances/arc120_n9_noise.json";
+  const CliRun r = run("solve --problem circle_fit --solver direct --step 0.1" + input);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  const double length = j["solution"]["radius"].get<double>() *
+                        j["solution"]["sweep_deg"].get<double>() * M_PI / 180.0;
+  EXPECT_EQ(j["solution"]["path"].size(), static_cast<size_t>(std::ceil(length / 0.1)) + 1);
+  EXPECT_EQ(run("solve --problem circle_fit --step -1" + input).code, 2);
+  EXPECT_EQ(run("solve --problem rigid_correction --step 1 --input " KINBENCH_SOURCE_DIR
+                "/problems/rigid_correction/instances/choo1983_case1.json")
+                .code,
+            2);
 }
 
 TEST_F(Cli, MissingFile) {

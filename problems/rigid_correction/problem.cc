@@ -222,6 +222,25 @@ ProblemEntry rigid_correction_entry() {
       [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
         return std::make_unique<rigid::RigidInstance>(rigid::from_json(doc));
       },
+      {"points", "size", "rotation_deg", "translation", "noise", "seed"},
+      [](const nlohmann::json& params) {
+        rigid::GeneratorParams p;
+        auto get = [&](const char* key, double fallback) {
+          return params.contains(key) ? read_finite(params[key], key) : fallback;
+        };
+        p.num_points = static_cast<int>(get("points", p.num_points));
+        p.size = get("size", p.size);
+        p.rotation_deg = get("rotation_deg", p.rotation_deg);
+        p.translation = get("translation", p.translation);
+        p.noise = get("noise", p.noise);
+        p.seed = static_cast<std::uint64_t>(get("seed", 1));
+        if (p.num_points < 3 || p.num_points > 1'000'000) {
+          throw InputError("points must be between 3 and 1000000");
+        }
+        if (!(p.size > 0.0)) throw InputError("size must be positive");
+        if (!(p.noise >= 0.0)) throw InputError("noise must not be negative");
+        return rigid::to_json(rigid::generate(p));
+      },
   };
 }
 

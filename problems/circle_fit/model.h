@@ -1,0 +1,129 @@
+// circle_fit: the circle through the exact start S and end E that best fits the points between.
+//
+//   min Σ_i dist(Q_i, circle)²  over circles through S and E,
+//   dist² = z² + (ρ − R)²   (z: height of Q over the circle's plane, ρ: distance from its axis)
+//
+// Every circle through S and E has its centre on the bisector plane of the chord SE and its
+// plane through the chord, so two numbers fix it. With M = (S + E)/2, u = (E − S)/|E − S|,
+// h = |E − S|/2 and an orthonormal basis e1, e2 of the plane ⊥ u (e2 = u × e1):
+//   n(φ) = cos φ e1 + sin φ e2   (plane normal),   v(φ) = u × n(φ)   (in-plane bisector),
+//   C = M + s v(φ),   R = √(h² + s²).
+//
+// Both formulations are normalised: lengths divided by L (data_scale()), origin at M.
+// Each point between contributes two residuals, z and ρ − R, so ½‖r‖² = ½ Σ dist² / L² and the
+// residual is smooth even where the distance is zero (a noise-free arc).
+//
+// * ReducedFormulation — x = [φ, s/L]: the circle passes through S and E by construction.
+// * ConstrainedFormulation — x = [C/L (3), n (3), R/L]: five equalities put S and E on the
+//   circle ((S − C)·n = (E − C)·n = 0, |S − C|² = |E − C|² = R²) and keep |n| = 1. Ceres
+//   cannot take it.
+// Both start from the direct fit (direct.h), expressed in their parameters.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <vector>
+
+#include "problems/geometry.h"
+
+namespace kinbench::circle {
+
+// The chord frame of an instance and the normalised points between.
+struct ChordFrame {
+  Eigen::Vector3d mid, u, e1, e2;
+  double half_chord = 0.0;  // h, data units
+  double scale = 1.0;       // L
+};
+
+namespace detail {
+
+// z and ρ − R for point q (normalised, relative to M) and a circle (centre c, unit normal n,
+// radius R), all in the same normalised units.
+template <class T>
+void point_residuals(const T* q, const T* c, const T* n, const T& R, T* r) {
+  using std::sqrt;
+  T d[3];
+  for (int k = 0; k < 3; ++k) d[k] = q[k] - c[k];
+  const T z = dot3(d, n);
+  T w[3];
+  for (int k = 0; k < 3; ++k) w[k] = d[k] - z * n[k];
+  r[0] = z;
+  r[1] = sqrt(dot3(w, w)) - R;
+}
+
+}  // namespace detail
+
+struct ReducedFormulation {
+  std::vector<std::array<double, 3>> between;  // normalised points between
+  std::array<double, 3> e1, e2;
+  double eta = 0.0;  // h / L
+  double phi0 = 0.0, sigma0 = 0.0;
+
+  int num_parameters() const { return 2; }
+  int num_residuals() const { return 2 * static_cast<int>(between.size()); }
+
+  template <class T>
+  bool residuals(const T* x, T* r) const {
+    using std::cos;
+    using std::sin;
+    using std::sqrt;
+    const T cp = cos(x[0]), sp = sin(x[0]);
+    T n[3], v[3], c[3];
+    for (int k = 0; k < 3; ++k) {
+      n[k] = cp * lift<T>(e1[k]) + sp * lift<T>(e2[k]);
+      v[k] = cp * lift<T>(e2[k]) - sp * lift<T>(e1[k]);  // u × n
+      c[k] = x[1] * v[k];
+    }
+    const T R = sqrt(lift<T>(eta * eta) + x[1] * x[1]);
+    for (size_t i = 0; i < between.size(); ++i) {
+      const T q[3] = {lift<T>(between[i][0]), lift<T>(between[i][1]), lift<T>(between[i][2])};
+      detail::point_residuals(q, c, n, R, r + 2 * i);
+    }
+    return true;
+  }
+
+  void initial_guess(double* x) const {
+    x[0] = phi0;
+    x[1] = sigma0;
+  }
+};
+
+struct ConstrainedFormulation {
+  std::vector<std::array<double, 3>> between;
+  std::array<double, 3> start, end;  // normalised
+  std::array<double, 7> x0{};
+
+  int num_parameters() const { return 7; }
+  int num_residuals() const { return 2 * static_cast<int>(between.size()); }
+  int num_equalities() const { return 5; }
+
+  template <class T>
+  bool residuals(const T* x, T* r) const {
+    for (size_t i = 0; i < between.size(); ++i) {
+      const T q[3] = {lift<T>(between[i][0]), lift<T>(between[i][1]), lift<T>(between[i][2])};
+      detail::point_residuals(q, x, x + 3, x[6], r + 2 * i);
+    }
+    return true;
+  }
+
+  template <class T>
+  bool equalities(const T* x, T* h) const {
+    const T* c = x;
+    const T* n = x + 3;
+    T ds[3], de[3];
+    for (int k = 0; k < 3; ++k) {
+      ds[k] = lift<T>(start[k]) - c[k];
+      de[k] = lift<T>(end[k]) - c[k];
+    }
+    h[0] = dot3(ds, n);
+    h[1] = dot3(de, n);
+    h[2] = dot3(ds, ds) - x[6] * x[6];
+    h[3] = dot3(de, de) - x[6] * x[6];
+    h[4] = dot3(n, n) - lift<T>(1.0);
+    return true;
+  }
+
+  void initial_guess(double* x) const { std::copy(x0.begin(), x0.end(), x); }
+};
+
+}  // namespace kinbench::circle

@@ -1,0 +1,308 @@
+// circle_fit: the paper's method and its measured flaws, the direct fit's exactness, every
+// backend on both geometric formulations, the arc path, and scale invariance.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <fstream>
+
+#include "problems/circle_fit/circle.h"
+#include "problems/circle_fit/direct.h"
+#include "problems/circle_fit/paper.h"
+#include "problems/registry.h"
+#include "solvers/registry.h"
+#include "tests/testing/derivative_check.h"
+
+namespace kinbench::circle {
+namespace {
+
+Data load(const std::string& name) {
+  std::ifstream in(std::string(KINBENCH_SOURCE_DIR) + "/problems/circle_fit/instances/" + name +
+                   ".json");
+  return from_json(nlohmann::json::parse(in));
+}
+
+std::unique_ptr<Instance> instance_of(const Data& d) {
+  return find_problem("circle_fit")->from_json(to_json(d));
+}
+
+double metric(const Outcome& o, const std::string& name) {
+  for (const auto& [k, v] : o.metrics) {
+    if (k == name) return v;
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+Eigen::Vector3d vec(const nlohmann::json& j) {
+  return Eigen::Vector3d(j[0].get<double>(), j[1].get<double>(), j[2].get<double>());
+}
+
+// ---------------------------------------------------------------------------------------------
+// The paper (Kim et al.): its two examples, and the flaws issue #3 asks to show numerically.
+
+// Output I (Sec. 4.1): four points in general position lie on exactly one sphere, so the
+// stacked system of Eq. 9 is consistent and the sphere passes through all four (the paper
+// prints only a figure). Algorithm II then takes the *great* circle through start and end,
+// which misses the two points between: measured RMS distance 1.309 against 0.481 for the
+// direct fit and 0.4806 for the geometric fit.
+TEST(CirclePaper, OutputIHasAnExactSphereButAGreatCircleFarFromThePointsBetween) {
+  const Data d = load("kim_output1");
+  const SphereFit sphere = paper_sphere(d);
+  ASSERT_TRUE(sphere.ok) << sphere.reason;
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR((d.points.col(i) - sphere.center).norm(), sphere.radius, 1e-12 * sphere.radius);
+  }
+  const auto inst = instance_of(d);
+  const Outcome paper = inst->solve("paper", "", {});
+  const Outcome direct = inst->solve("direct", "", {});
+  const Outcome fit = inst->solve("ceres", "reduced", {});
+  ASSERT_EQ(paper.result.status, Status::kOk);
+  EXPECT_LT(metric(paper, "endpoint_error"), 1e-12 * data_scale(d));
+  EXPECT_NEAR(metric(paper, "rms_distance"), 1.309, 5e-4);
+  EXPECT_NEAR(metric(direct, "rms_distance"), 0.4809, 5e-5);
+  EXPECT_NEAR(metric(fit, "rms_distance"), 0.4806, 5e-5);
+  EXPECT_LT(metric(fit, "rms_distance"), metric(direct, "rms_distance"));
+  // Algorithm I puts each point between on the sphere; with the sphere through them all
+  // nothing moves.
+  const Outcome projection = inst->solve("paper:projection", "", {});
+  ASSERT_EQ(projection.result.status, Status::kOk);
+  EXPECT_LT(metric(projection, "max_distance"), 1e-12 * data_scale(d));
+}
+
+// Output II (Sec. 4.2): every printed point has x + y = 9 (and so does the reading of the
+// garbled fourth point, instances/kim_output2.json): the five points are coplanar, lie on
+// infinitely many spheres, and A of Eq. 10 is rank deficient. `paper` says so instead of
+// returning an arbitrary sphere (a pseudoinverse would pick the minimum-norm one).
+TEST(CirclePaper, OutputIIIsCoplanarAndTheSphereSystemIsSingular) {
+  const Data d = load("kim_output2");
+  for (int i = 0; i < d.num_points(); ++i) EXPECT_NEAR(d.points(0, i) + d.points(1, i), 9.0, 1e-12);
+  const SphereFit sphere = paper_sphere(d);
+  EXPECT_FALSE(sphere.ok);
+  EXPECT_GT(sphere.condition, kSingularCondition);
+  const Outcome o = instance_of(d)->solve("paper", "", {});
+  EXPECT_EQ(o.result.status, Status::kFailed);
+  EXPECT_NE(o.result.reason.find("numerically singular"), std::string::npos);
+  EXPECT_GT(metric(o, "condition"), kSingularCondition);
+  // The well-posed fits still work on it.
+  EXPECT_EQ(instance_of(d)->solve("direct", "", {}).result.status, Status::kOk);
+}
+
+// Flaw 1: start and end are rows of a least-squares system, not constraints. For noisy
+// non-planar points between, the fitted sphere misses them. Measured on this seed: endpoint
+// error 1.6 % of the radius.
+TEST(CirclePaper, SphereMissesStartAndEndWhenTheSystemIsInconsistent) {
+  Data d = generate({.num_points = 9, .radius = 1.0, .sweep_deg = 120.0, .noise = 0.05, .seed = 4});
+  const Outcome o = instance_of(d)->solve("paper", "", {});
+  ASSERT_EQ(o.result.status, Status::kOk) << o.result.reason;
+  EXPECT_GT(metric(o, "endpoint_error"), 1e-3);
+  // While the direct and geometric fits pass through them to rounding.
+  EXPECT_LT(metric(instance_of(d)->solve("direct", "", {}), "endpoint_error"), 1e-14);
+}
+
+// Flaw 2: any exact circle is coplanar: the condition number of A is infinite in exact
+// arithmetic (rounding leaves it above 1e12), and `paper` fails instead of guessing. Nearly
+// planar noisy arcs are ill-conditioned in proportion.
+TEST(CirclePaper, ExactCirclesMakeTheSystemSingular) {
+  for (double sweep : {10.0, 90.0, 200.0, 350.0}) {
+    const Data d = generate({.num_points = 7, .radius = 3.0, .sweep_deg = sweep, .seed = 2});
+    const SphereFit sphere = paper_sphere(d);
+    EXPECT_FALSE(sphere.ok) << "sweep " << sweep;
+    EXPECT_GT(sphere.condition, kSingularCondition) << "sweep " << sweep;
+  }
+  // Smaller noise, nearer to coplanar, worse conditioned (measured: about 1/σ).
+  double previous = 0.0;
+  for (double noise : {1e-1, 1e-2, 1e-3, 1e-4}) {
+    const Data d =
+        generate({.num_points = 9, .radius = 1.0, .sweep_deg = 120.0, .noise = noise, .seed = 4});
+    const double condition = paper_sphere(d).condition;
+    EXPECT_GT(condition, 3.0 * previous) << "noise " << noise;
+    previous = condition;
+  }
+}
+
+// Flaw 3 (found here): in raw coordinates the endpoint rows carry L² and the normal equations
+// L³, so the same points in other units give another sphere. kinbench assembles the system in
+// normalised coordinates (paper.h); the raw form is kept only to show this.
+TEST(CirclePaper, RawSystemDependsOnTheUnitsNormalisedDoesNot) {
+  Data d = generate({.num_points = 9, .radius = 1.0, .sweep_deg = 120.0, .noise = 0.05, .seed = 4});
+  Data big = d;
+  big.points *= 1000.0;  // the same points in mm instead of m
+  const SphereFit raw = paper_sphere(d, Frame::kRaw), raw_big = paper_sphere(big, Frame::kRaw);
+  ASSERT_TRUE(raw.ok && raw_big.ok);
+  EXPECT_GT(std::abs(raw_big.radius / 1000.0 - raw.radius), 1e-3 * raw.radius);
+  const SphereFit n = paper_sphere(d), n_big = paper_sphere(big);
+  EXPECT_NEAR(n_big.radius / 1000.0, n.radius, 1e-12 * n.radius);
+  EXPECT_LT((n_big.center / 1000.0 - n.center).norm(), 1e-12 * n.radius);
+}
+
+// ---------------------------------------------------------------------------------------------
+// direct and the geometric fits.
+
+struct ArcCase {
+  double sweep_deg, radius;
+};
+const ArcCase kArcs[] = {{5, 1e-3},   {30, 1.0},   {120, 1e4}, {180, 0.1},
+                         {270, 50.0}, {355, 1e-3}, {355, 1e4}, {90, 1.0}};
+
+// Noise-free arcs: exact recovery (issue #3: centre and radius to 1e-9 relative, endpoints
+// on the circle to 1e-12 relative).
+TEST(CircleFit, DirectRecoversNoiseFreeArcsExactly) {
+  std::uint64_t seed = 10;
+  for (const auto& [sweep, radius] : kArcs) {
+    const Data d =
+        generate({.num_points = 6, .radius = radius, .sweep_deg = sweep, .seed = ++seed});
+    const DirectFit fit = direct_fit(d);
+    ASSERT_TRUE(fit.ok) << fit.reason;
+    SCOPED_TRACE("sweep " + std::to_string(sweep) + " radius " + std::to_string(radius));
+    EXPECT_LT((fit.circle.center - d.truth->center).norm(), 1e-9 * radius);
+    EXPECT_NEAR(fit.circle.radius, radius, 1e-9 * radius);
+    const Metrics m = circle_metrics(d, arc_for(fit.circle, d).circle);
+    EXPECT_LT(m.endpoint_error, 1e-12 * radius);
+    EXPECT_LT(m.normal_error_deg, 1e-6);
+  }
+}
+
+std::vector<std::string> backend_names() {
+  std::vector<std::string> names;
+  for (const auto& s : solver_registry()) names.push_back(s.name);
+  return names;
+}
+
+class EveryBackend : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EveryBackend, RecoversNoiseFreeArcsExactly) {
+  std::uint64_t seed = 10;
+  for (const auto& [sweep, radius] : kArcs) {
+    const Data d =
+        generate({.num_points = 6, .radius = radius, .sweep_deg = sweep, .seed = ++seed});
+    const auto inst = instance_of(d);
+    for (const char* f : {"reduced", "constrained"}) {
+      SCOPED_TRACE(GetParam() + " / " + f + " / sweep " + std::to_string(sweep) + " radius " +
+                   std::to_string(radius));
+      const Outcome o = inst->solve(GetParam(), f, {});
+      if (o.result.status == Status::kSkipped) {
+        EXPECT_FALSE(o.result.reason.empty());
+        continue;
+      }
+      ASSERT_EQ(o.result.status, Status::kOk) << o.result.reason;
+      EXPECT_LT((vec(o.solution["center"]) - d.truth->center).norm(), 1e-9 * radius);
+      EXPECT_NEAR(o.solution["radius"].get<double>(), radius, 1e-9 * radius);
+      EXPECT_LT(metric(o, "endpoint_error"), 1e-12 * radius);
+    }
+  }
+}
+
+// Noisy arcs: the geometric fits minimise the distance, so RMS(geometric) <= RMS(direct); the
+// paper's great circle is worse still on every case here (measured, not guaranteed: the
+// method fits a sphere, not a circle).
+TEST_P(EveryBackend, NoisyArcsGeometricFitBeatsDirectBeatsPaper) {
+  for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+    const Data d = generate({.num_points = 9,
+                             .radius = 2.0,
+                             .sweep_deg = 60.0 + 60.0 * static_cast<double>(seed),
+                             .noise = 0.02,
+                             .seed = seed});
+    const auto inst = instance_of(d);
+    const double direct = metric(inst->solve("direct", "", {}), "rms_distance");
+    const Outcome paper = inst->solve("paper", "", {});
+    ASSERT_EQ(paper.result.status, Status::kOk) << paper.result.reason;
+    EXPECT_LT(direct, metric(paper, "rms_distance")) << "seed " << seed;
+    for (const char* f : {"reduced", "constrained"}) {
+      const Outcome o = inst->solve(GetParam(), f, {});
+      if (o.result.status == Status::kSkipped) continue;
+      ASSERT_EQ(o.result.status, Status::kOk) << f << ": " << o.result.reason;
+      EXPECT_LE(metric(o, "rms_distance"), direct * (1 + 1e-12)) << f << " seed " << seed;
+      EXPECT_LT(metric(o, "endpoint_error"), 1e-12 * 2.0) << f;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Registry, EveryBackend, ::testing::ValuesIn(backend_names()),
+                         [](const ::testing::TestParamInfo<std::string>& param) {
+                           std::string n = param.param;
+                           for (char& ch : n) ch = std::isalnum(ch) ? ch : '_';
+                           return n;
+                         });
+
+// Both formulations reach the same optimum on noisy data (they parametrise the same family).
+TEST(CircleFit, ReducedAndConstrainedAgree) {
+  const Data d =
+      generate({.num_points = 9, .radius = 1.0, .sweep_deg = 120.0, .noise = 0.02, .seed = 9});
+  const auto inst = instance_of(d);
+  const Outcome a = inst->solve("ipopt", "reduced", {}),
+                b = inst->solve("ipopt", "constrained", {});
+  ASSERT_EQ(a.result.status, Status::kOk);
+  ASSERT_EQ(b.result.status, Status::kOk);
+  EXPECT_NEAR(metric(a, "rms_distance"), metric(b, "rms_distance"), 1e-10);
+  EXPECT_LT((vec(a.solution["center"]) - vec(b.solution["center"])).norm(), 1e-7);
+}
+
+TEST(CircleFitJacobian, BothFormulationsMatchCentralDifferences) {
+  const Data d =
+      generate({.num_points = 8, .radius = 1.0, .sweep_deg = 200.0, .noise = 0.05, .seed = 5});
+  const auto inst = instance_of(d);
+  for (const char* f : {"reduced", "constrained"}) {
+    const auto p = inst->formulation(f);
+    std::vector<double> x = p->initial_guess();
+    for (size_t i = 0; i < x.size(); ++i) x[i] += 0.05 * std::sin(1.0 + static_cast<double>(i));
+    std::vector<double> lambda(p->num_equalities());
+    for (size_t j = 0; j < lambda.size(); ++j) lambda[j] = 0.3 * std::cos(static_cast<double>(j));
+    EXPECT_TRUE(testing::derivatives_match(*p, x, lambda, 0.9)) << f;
+    EXPECT_TRUE(testing::ceres_cost_matches(*p, x)) << f;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The path.
+
+TEST(CirclePath, RunsFromStartToEndOnTheSideOfThePointsBetween) {
+  for (double sweep : {40.0, 179.0, 181.0, 300.0}) {
+    Data d = generate({.num_points = 5, .radius = 2.0, .sweep_deg = sweep, .seed = 3});
+    d.step = 0.05;
+    const Outcome o = instance_of(d)->solve("direct", "", {});
+    ASSERT_EQ(o.result.status, Status::kOk);
+    SCOPED_TRACE("sweep " + std::to_string(sweep));
+    EXPECT_NEAR(o.solution["sweep_deg"].get<double>(), sweep, 1e-9);
+    const auto& path = o.solution["path"];
+    EXPECT_EQ(vec(path.front()), d.start());  // exactly
+    EXPECT_EQ(vec(path.back()), d.end());
+    const double arc_length = 2.0 * sweep * M_PI / 180.0;
+    EXPECT_EQ(path.size(), static_cast<size_t>(std::ceil(arc_length / 0.05)) + 1);
+    for (size_t k = 1; k < path.size(); ++k) {
+      const Eigen::Vector3d p = vec(path[k]);
+      EXPECT_NEAR((p - d.truth->center).norm(), 2.0, 1e-9);
+      EXPECT_LE((p - vec(path[k - 1])).norm(), 0.05 + 1e-12);  // chord <= arc <= step
+    }
+    // The generator's normal runs the arc counterclockwise; the fit must run the same way.
+    EXPECT_LT(metric(o, "normal_error_deg"), 1e-6);
+  }
+}
+
+TEST(CirclePath, DefaultSpacingIsAboutOneDegree) {
+  const Data d = generate({.num_points = 5, .radius = 1.0, .sweep_deg = 90.0, .seed = 3});
+  const Outcome o = instance_of(d)->solve("direct", "", {});
+  EXPECT_EQ(o.solution["path"].size(), 91u);
+}
+
+// The same data in other units and far from the origin: same verdicts, same relative results.
+TEST(CircleFit, ScaledDataGiveTheSameRelativeResults) {
+  const Data base =
+      generate({.num_points = 9, .radius = 1.0, .sweep_deg = 120.0, .noise = 0.02, .seed = 4});
+  for (const char* solver : {"paper", "direct", "ceres", "ipopt"}) {
+    const Outcome ref = instance_of(base)->solve(solver, "reduced", {});
+    for (double s : {1e-6, 1e6}) {
+      Data d = base;
+      d.points = (d.points.array() * s).matrix().colwise() + Eigen::Vector3d(3, -2, 5) * s;
+      const Outcome o = instance_of(d)->solve(solver, "reduced", {});
+      EXPECT_EQ(o.result.status, ref.result.status) << solver << " at " << s;
+      EXPECT_NEAR(metric(o, "rms_distance") / s, metric(ref, "rms_distance"),
+                  1e-8 * metric(ref, "rms_distance"))
+          << solver << " at " << s;
+      EXPECT_NEAR(o.solution["radius"].get<double>() / s, ref.solution["radius"].get<double>(),
+                  1e-8 * ref.solution["radius"].get<double>())
+          << solver << " at " << s;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace kinbench::circle
