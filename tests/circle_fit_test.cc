@@ -62,16 +62,17 @@ TEST(CirclePaper, OutputIHasAnExactSphereButAGreatCircleFarFromThePointsBetween)
   EXPECT_NEAR(metric(fit, "rms_distance"), 0.4806, 5e-5);
   EXPECT_LT(metric(fit, "rms_distance"), metric(direct, "rms_distance"));
   // Algorithm I puts each point between on the sphere; with the sphere through them all
-  // nothing moves.
+  // nothing moves (the noisy case is SphereMissesStartAndEnd… below).
   const Outcome projection = inst->solve("paper:projection", "", {});
   ASSERT_EQ(projection.result.status, Status::kOk);
   EXPECT_LT(metric(projection, "max_distance"), 1e-12 * data_scale(d));
 }
 
-// Output II (Sec. 4.2): every printed point has x + y = 9 (and so does the reading of the
-// garbled fourth point, instances/kim_output2.json): the five points are coplanar, lie on
-// infinitely many spheres, and A of Eq. 10 is rank deficient. `paper` says so instead of
-// returning an arbitrary sphere (a pseudoinverse would pick the minimum-norm one).
+// Output II (Sec. 4.2): the four points printed intact all have x + y = 9, and so does the
+// reading of the garbled fourth point (instances/kim_output2.json; any reading on that plane
+// gives the same verdict): the five points are coplanar, lie on infinitely many spheres, and A
+// of Eq. 10 is rank deficient. `paper` says so instead of returning an arbitrary sphere (a
+// pseudoinverse would pick the minimum-norm one).
 TEST(CirclePaper, OutputIIIsCoplanarAndTheSphereSystemIsSingular) {
   const Data d = load("kim_output2");
   for (int i = 0; i < d.num_points(); ++i) EXPECT_NEAR(d.points(0, i) + d.points(1, i), 9.0, 1e-12);
@@ -96,6 +97,17 @@ TEST(CirclePaper, SphereMissesStartAndEndWhenTheSystemIsInconsistent) {
   EXPECT_GT(metric(o, "endpoint_error"), 1e-3);
   // While the direct and geometric fits pass through them to rounding.
   EXPECT_LT(metric(instance_of(d)->solve("direct", "", {}), "endpoint_error"), 1e-14);
+  // Algorithm I on the same data: each point between moves along the sphere's normal, i.e. to
+  // C + R (P − C)/|P − C|, computed here independently of Eq. 48–55.
+  const PaperProjection proj = paper_projection(d);
+  ASSERT_TRUE(proj.ok) << proj.reason;
+  for (int k = 0; k < proj.projected.cols(); ++k) {
+    const Eigen::Vector3d p = d.points.col(k + 1);
+    const Eigen::Vector3d radial =
+        proj.sphere.center + proj.sphere.radius * (p - proj.sphere.center).normalized();
+    EXPECT_LT((proj.projected.col(k) - radial).norm(), 1e-9 * proj.sphere.radius) << "point " << k;
+    EXPECT_GT((proj.projected.col(k) - p).norm(), 1e-4);  // it really moved
+  }
 }
 
 // Flaw 2: any exact circle is coplanar: the condition number of A is infinite in exact
@@ -132,6 +144,18 @@ TEST(CirclePaper, RawSystemDependsOnTheUnitsNormalisedDoesNot) {
   const SphereFit n = paper_sphere(d), n_big = paper_sphere(big);
   EXPECT_NEAR(n_big.radius / 1000.0, n.radius, 1e-12 * n.radius);
   EXPECT_LT((n_big.center / 1000.0 - n.center).norm(), 1e-12 * n.radius);
+  // Through the solvers: `paper:raw` changes with the units, `paper` does not.
+  const double raw_rms = metric(instance_of(d)->solve("paper:raw", "", {}), "rms_distance");
+  const double raw_rms_big = metric(instance_of(big)->solve("paper:raw", "", {}), "rms_distance");
+  EXPECT_GT(std::abs(raw_rms_big / 1000.0 - raw_rms), 1e-4 * raw_rms);
+}
+
+// An exact circle is singular, and the condition number stays in the metrics as evidence.
+TEST(CirclePaper, ConditionIsReportedWhenThePaperFails) {
+  const Data d = generate({.num_points = 7, .radius = 3.0, .sweep_deg = 90.0, .seed = 2});
+  const Outcome o = instance_of(d)->solve("paper", "", {});
+  EXPECT_EQ(o.result.status, Status::kFailed);
+  EXPECT_GT(metric(o, "condition"), kSingularCondition);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -206,12 +230,30 @@ TEST_P(EveryBackend, NoisyArcsGeometricFitBeatsDirectBeatsPaper) {
     const Outcome paper = inst->solve("paper", "", {});
     ASSERT_EQ(paper.result.status, Status::kOk) << paper.result.reason;
     EXPECT_LT(direct, metric(paper, "rms_distance")) << "seed " << seed;
+    // The reference optimum: Ipopt with the exact Hessian on `reduced` (checked against
+    // `constrained` in ReducedAndConstrainedAgree).
+    const double best = metric(inst->solve("ipopt", "reduced", {}), "rms_distance");
+    EXPECT_LT(best, direct * (1 - 1e-6)) << "the geometric optimum must beat direct strictly";
     for (const char* f : {"reduced", "constrained"}) {
-      const Outcome o = inst->solve(GetParam(), f, {});
+      // Started away from the direct fit (its plane tilted, its centre moved), so that a
+      // backend that does not optimise cannot pass.
+      const auto problem = inst->formulation(f);
+      SolveOptions options;
+      options.initial_guess = problem->initial_guess();
+      for (size_t i = 0; i < options.initial_guess.size(); ++i) {
+        options.initial_guess[i] += 0.05 * std::cos(3.0 * static_cast<double>(i) + 1.0);
+      }
+      const Outcome o = inst->solve(GetParam(), f, options);
       if (o.result.status == Status::kSkipped) continue;
-      ASSERT_EQ(o.result.status, Status::kOk) << f << ": " << o.result.reason;
-      EXPECT_LE(metric(o, "rms_distance"), direct * (1 + 1e-12)) << f << " seed " << seed;
-      EXPECT_LT(metric(o, "endpoint_error"), 1e-12 * 2.0) << f;
+      ASSERT_TRUE(o.result.status == Status::kOk || o.result.status == Status::kWrongSolution)
+          << f << ": " << o.result.reason;
+      EXPECT_NEAR(metric(o, "rms_distance"), best, 1e-7 * best) << f << " seed " << seed;
+      // `reduced` passes through start and end by construction; `constrained` to its
+      // equality tolerance (SolveOptions::constraint_tolerance on normalised squares).
+      const double endpoint_bound = std::string(f) == "reduced"
+                                        ? 1e-12 * 2.0
+                                        : 10 * SolveOptions{}.constraint_tolerance * data_scale(d);
+      EXPECT_LT(metric(o, "endpoint_error"), endpoint_bound) << f;
     }
   }
 }
@@ -277,6 +319,40 @@ TEST(CirclePath, RunsFromStartToEndOnTheSideOfThePointsBetween) {
   }
 }
 
+// 1e6 body sizes from the origin: rounding of the absolute coordinates must not turn exact
+// fits into wrong_solution.
+TEST(CircleFit, DataFarFromTheOriginKeepTheirVerdicts) {
+  Data d = generate({.num_points = 9, .radius = 1.0, .sweep_deg = 120.0, .noise = 0.02, .seed = 4});
+  d.points.colwise() += Eigen::Vector3d(1e7, -3e6, 2e6);
+  const auto inst = instance_of(d);
+  for (const char* solver : {"direct", "ceres", "nlopt", "ipopt"}) {
+    const Outcome o = inst->solve(solver, "reduced", {});
+    EXPECT_EQ(o.result.status, Status::kOk) << solver << ": " << o.result.reason;
+  }
+}
+
+// A point between on the circle's axis (ρ = 0) and an isotropic spread around the chord: the
+// direct fit still gives a start and every backend a result.
+TEST(CircleFit, AxisPointAndIsotropicSpreadAreHandled) {
+  for (const char* doc : {R"({"points": [[1,0,0],[0,1,0],[0,0,0],[-1,0,0]]})",
+                          R"({"points": [[-1,0,0],[0,1,0],[0,0,1],[1,0,0]]})"}) {
+    const auto inst = find_problem("circle_fit")->from_json(nlohmann::json::parse(doc));
+    EXPECT_EQ(inst->solve("direct", "", {}).result.status, Status::kOk) << doc;
+    for (const char* solver : {"ceres", "nlopt", "ipopt"}) {
+      const Outcome o = inst->solve(solver, "reduced", {});
+      EXPECT_EQ(o.result.status, Status::kOk) << doc << " " << solver << ": " << o.result.reason;
+    }
+  }
+}
+
+TEST(CirclePath, TooFineAStepIsCoarsenedAndSaysSo) {
+  Data d = generate({.num_points = 5, .radius = 1.0, .sweep_deg = 90.0, .seed = 3});
+  d.step = 1e-9;
+  const Outcome o = instance_of(d)->solve("direct", "", {});
+  EXPECT_EQ(o.solution["path"].size(), static_cast<size_t>(kMaxPathSegments) + 1);
+  EXPECT_NEAR(o.solution["path_step"].get<double>(), M_PI / 2 / kMaxPathSegments, 1e-12);
+}
+
 TEST(CirclePath, DefaultSpacingIsAboutOneDegree) {
   const Data d = generate({.num_points = 5, .radius = 1.0, .sweep_deg = 90.0, .seed = 3});
   const Outcome o = instance_of(d)->solve("direct", "", {});
@@ -289,7 +365,7 @@ TEST(CircleFit, ScaledDataGiveTheSameRelativeResults) {
       generate({.num_points = 9, .radius = 1.0, .sweep_deg = 120.0, .noise = 0.02, .seed = 4});
   for (const char* solver : {"paper", "direct", "ceres", "ipopt"}) {
     const Outcome ref = instance_of(base)->solve(solver, "reduced", {});
-    for (double s : {1e-6, 1e6}) {
+    for (double s : {1e-90, 1e-6, 1e6, 1e90}) {
       Data d = base;
       d.points = (d.points.array() * s).matrix().colwise() + Eigen::Vector3d(3, -2, 5) * s;
       const Outcome o = instance_of(d)->solve(solver, "reduced", {});

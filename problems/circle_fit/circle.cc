@@ -39,7 +39,9 @@ Arc arc_for(const Circle& c, const Data& data) {
   for (int i = 1; i + 1 < data.num_points(); ++i) {
     if (angle_of(c, arc.e_start, data.points.col(i)) < end_angle) ++inside;
   }
-  if (2 * inside >= between) {
+  // A tie (as many points on each arc) takes the minor arc.
+  const bool minor_is_ccw = end_angle <= M_PI;
+  if (2 * inside > between || (2 * inside == between && minor_is_ccw)) {
     arc.sweep = end_angle;
   } else {  // the points lie on the other arc: run clockwise, i.e. about −normal
     arc.circle.normal = -c.normal;
@@ -48,25 +50,25 @@ Arc arc_for(const Circle& c, const Data& data) {
   return arc;
 }
 
-std::vector<Eigen::Vector3d> sample_path(const Arc& arc, const Data& data,
-                                         std::optional<double> step) {
+Path sample_path(const Arc& arc, const Data& data, std::optional<double> step) {
   const double length = arc.sweep * arc.circle.radius;
   const int default_segments = std::max(8, static_cast<int>(std::lround(arc.sweep * 180.0 / M_PI)));
   int segments = default_segments;
   if (step) {
-    // Capped so that a step far below the arc's length cannot exhaust memory.
-    segments = static_cast<int>(std::min(1e6, std::max(1.0, std::ceil(length / *step))));
+    segments = static_cast<int>(
+        std::min<double>(kMaxPathSegments, std::max(1.0, std::ceil(length / *step))));
   }
   const Eigen::Vector3d e2 = arc.circle.normal.cross(arc.e_start);
-  std::vector<Eigen::Vector3d> path;
-  path.reserve(segments + 1);
-  path.push_back(data.start());
+  Path path;
+  path.step = length / segments;
+  path.points.reserve(segments + 1);
+  path.points.push_back(data.start());
   for (int k = 1; k < segments; ++k) {
     const double a = arc.sweep * k / segments;
-    path.push_back(arc.circle.center +
-                   arc.circle.radius * (std::cos(a) * arc.e_start + std::sin(a) * e2));
+    path.points.push_back(arc.circle.center +
+                          arc.circle.radius * (std::cos(a) * arc.e_start + std::sin(a) * e2));
   }
-  path.push_back(data.end());
+  path.points.push_back(data.end());
   return path;
 }
 

@@ -35,11 +35,19 @@ struct Arc {
 // Minor or major arc as the data say: the side where most of the points between lie.
 Arc arc_for(const Circle& c, const Data& data);
 
+struct Path {
+  std::vector<Eigen::Vector3d> points;
+  double step = 0.0;  // the arc length between consecutive points actually used
+};
+
+// At most this many segments: a step far below the arc's length is coarsened to it (and
+// Path::step says so) rather than exhausting memory.
+inline constexpr int kMaxPathSegments = 100000;
+
 // Points along the arc spaced by at most `step` of arc length (default: the sweep in degrees,
 // rounded, segments of about 1°, at least 8); the first is the data's start and the last its
 // end, exactly.
-std::vector<Eigen::Vector3d> sample_path(const Arc& arc, const Data& data,
-                                         std::optional<double> step);
+Path sample_path(const Arc& arc, const Data& data, std::optional<double> step);
 
 struct Metrics {
   double rms_distance = 0.0;  // points between start and end to the fitted curve

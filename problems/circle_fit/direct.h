@@ -7,7 +7,8 @@
 //    Minimising Σ (n·d⊥_i)² over unit n ⊥ u is the smallest eigenvector of the 2×2 scatter
 //    Σ d⊥ d⊥ᵀ expressed in (e1, e2): the plane through the chord that best fits the points
 //    between in the orthogonal least-squares sense. It is unique unless the scatter is
-//    isotropic (points spread evenly all round the chord), where no plane is preferred.
+//    isotropic (points spread evenly all round the chord), where every plane fits equally well
+//    and the one through the point between farthest from the chord line is taken.
 // 2. The centre. In that plane take coordinates x = (Q − M)·u, y = (Q − M)·v with v = u × n.
 //    A circle through S = (−h, 0) and E = (h, 0) has its centre at (0, s) and radius
 //    √(h² + s²), so a point on it satisfies x² + (y − s)² = h² + s², i.e. x² + y² − h² = 2 s y:

@@ -13,6 +13,9 @@ namespace {
 // Relative size below which two points, or a spread, count as zero (verdicts are the same for
 // the data scaled by 1e-6 or 1e6).
 constexpr double kDegenerate = 1e-9;
+// The supported range of lengths: squares and cubes of lengths stay normal doubles.
+constexpr double kMaxCoordinate = 1e100;
+constexpr double kMinScale = 1e-100;
 
 Eigen::Matrix3Xd to_matrix(const std::vector<std::array<double, 3>>& points) {
   Eigen::Matrix3Xd m(3, points.size());
@@ -34,12 +37,15 @@ Eigen::Vector3d read_vector(const nlohmann::json& doc, const std::string& key) {
 void validate(const Data& d) {
   const int n = d.num_points();
   if (n < 3) throw InputError("a circle needs at least 3 points, found " + std::to_string(n));
-  const double scale = data_scale(d);
-  if (!std::isfinite(scale)) {
-    throw InputError("coordinates are too large: their squares overflow double precision");
-  }
   const double magnitude = d.points.cwiseAbs().maxCoeff();
+  if (magnitude > kMaxCoordinate) {
+    throw InputError("coordinates beyond 1e100 are not supported (products of them overflow)");
+  }
+  const double scale = data_scale(d);
   if (scale == 0.0 || !(scale > 1e-12 * magnitude)) throw InputError("all points coincide");
+  if (scale < kMinScale) {
+    throw InputError("the points span less than 1e-100: below the supported range");
+  }
   if ((d.end() - d.start()).norm() <= kDegenerate * scale) {
     throw InputError("start and end coincide: the circle through them is not determined");
   }
@@ -60,8 +66,9 @@ void validate(const Data& d) {
 
 double data_scale(const Data& data) {
   const Eigen::Vector3d c = data.points.rowwise().mean();
-  return std::sqrt((data.points.colwise() - c).squaredNorm() /
-                   static_cast<double>(data.points.cols()));
+  // stableNorm: no overflow or underflow of the squares at extreme units.
+  return (data.points.colwise() - c).stableNorm() /
+         std::sqrt(static_cast<double>(data.points.cols()));
 }
 
 Data from_json(const nlohmann::json& doc) {

@@ -11,7 +11,8 @@
 //
 // Both formulations are normalised: lengths divided by L (data_scale()), origin at M.
 // Each point between contributes two residuals, z and ρ − R, so ½‖r‖² = ½ Σ dist² / L² and the
-// residual is smooth even where the distance is zero (a noise-free arc).
+// residual is smooth even where the distance is zero (a noise-free arc), and (see
+// point_residuals) on the circle's axis.
 //
 // * ReducedFormulation — x = [φ, s/L]: the circle passes through S and E by construction.
 // * ConstrainedFormulation — x = [C/L (3), n (3), R/L]: five equalities put S and E on the
@@ -48,7 +49,10 @@ void point_residuals(const T* q, const T* c, const T* n, const T& R, T* r) {
   T w[3];
   for (int k = 0; k < 3; ++k) w[k] = d[k] - z * n[k];
   r[0] = z;
-  r[1] = sqrt(dot3(w, w)) - R;
+  // ρ = |w| has no derivative at ρ = 0 (a point on the circle's axis); the 1e-24 (in units of
+  // L², i.e. ρ resolved to 1e-12 L) keeps the residual differentiable there and moves it by
+  // less than 1e-24 / ρ elsewhere.
+  r[1] = sqrt(dot3(w, w) + lift<T>(1e-24)) - R;
 }
 
 }  // namespace detail

@@ -18,6 +18,7 @@ std::string format(double v) {
 }  // namespace
 
 SphereFit paper_sphere(const Data& data, Frame frame) {
+  // (In kRaw, nothing is rescaled: the published system in the data's own units.)
   SphereFit fit;
   const int n = data.num_points();
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
@@ -67,18 +68,20 @@ SphereFit paper_sphere(const Data& data, Frame frame) {
   return fit;
 }
 
-PaperCircle paper_circle(const Data& data) {
+PaperCircle paper_circle(const Data& data, Frame frame) {
   PaperCircle out;
-  out.sphere = paper_sphere(data);
+  out.sphere = paper_sphere(data, frame);
   if (!out.sphere.ok) {
     out.reason = out.sphere.reason;
     return out;
   }
-  // Eq. 56–62: the plane through start, end and the centre.
+  // Eq. 56–62: the plane through start, end and the centre, from unit vectors so that neither
+  // huge nor tiny units overflow or underflow.
   const Eigen::Vector3d c = out.sphere.center;
-  const Eigen::Vector3d to_start = data.start() - c, to_end = data.end() - c;
+  const Eigen::Vector3d to_start = (data.start() - c).stableNormalized();
+  const Eigen::Vector3d to_end = (data.end() - c).stableNormalized();
   const Eigen::Vector3d normal = to_start.cross(to_end);
-  if (!(normal.norm() > 1e-12 * to_start.norm() * to_end.norm())) {
+  if (!(normal.norm() > 1e-12)) {
     out.reason =
         "the sphere's centre lies on the line through start and end: the plane of Eq. 56-58 is "
         "not determined";
@@ -122,6 +125,18 @@ PaperProjection paper_projection(const Data& data) {
     const double x01 = (-B + disc) / (2 * A), x02 = (-B - disc) / (2 * A);
     const double x0 = std::abs(xi - x01) < std::abs(xi - x02) ? x01 : x02;
     const Eigen::Vector3d on_sphere(x0, l * x0 - m, pp * x0 - q);  // Eq. 48–49
+    // Eq. 50 loses precision as 2x + a → 0 (it divides by it): compare with the same point
+    // found without that division, C + R (P − C)/|P − C| (the sphere's normal through P), and
+    // fail rather than return a point the formula no longer resolves.
+    const Eigen::Vector3d centre(-a / 2, -b / 2, -c / 2);
+    const double r = std::sqrt(centre.squaredNorm() - d);
+    const Eigen::Vector3d radial = centre + r * (p - centre).normalized();
+    if (!((on_sphere - radial).norm() <= 1e-9 * r)) {
+      out.reason = "Eq. 50 divides by 2x + a, which nearly vanishes for point " +
+                   std::to_string(k + 1) + ": the projection it gives is off by " +
+                   format((on_sphere - radial).norm() / r) + " of the radius";
+      return out;
+    }
     out.projected.col(k) = origin + unit * on_sphere;
   }
   out.ok = true;

@@ -13,7 +13,7 @@
 // along the sphere's normal onto the sphere (the nearer root of Eq. 52); the projected points
 // joined are the path, not a circle.
 //
-// What the method does, measured rather than hidden (tests/circle_fit_paper_test.cc):
+// What the method does, measured rather than hidden (tests/circle_fit_test.cc, CirclePaper):
 // * The endpoints are two rows of a least-squares system, not constraints: the sphere, and so
 //   the circle, miss start and end whenever the system is inconsistent (`endpoint_error`).
 // * Points on one circle are coplanar and lie on infinitely many spheres: A is rank deficient
@@ -23,8 +23,11 @@
 //   equations ~ L³), so in raw coordinates the fitted sphere depends on the units and the origin.
 //   kinbench therefore assembles the system in coordinates centred on the points' centroid
 //   and divided by their RMS radius — the published equations, in dimensionless form — so
-//   that the same data in mm or m give the same circle. paper_sphere(…, Frame::kRaw) keeps the
-//   raw form for the test that shows the dependence.
+//   that the same data in mm or m give the same circle. Solver `paper:raw` runs the system in
+//   the data's own units, exactly as printed, to show the dependence.
+// * Algorithm II's circle passes through the sphere's centre (a great circle), and its plane
+//   through start and end; when the sphere misses start and end, so does the circle: the path
+//   (circle.h) still starts and ends exactly at them, so it jumps by `endpoint_error` there.
 //
 // Printed misprints, read as their only consistent meaning: Eq. 46 has (z_i + c) for
 // (2 z_i + c); Eq. 47 has (c x_i − a x_i) for (c x_i − a z_i), as Eq. 50 confirms; Eq. 49 has
@@ -65,7 +68,7 @@ struct PaperCircle {
 };
 
 // Algorithm II.
-PaperCircle paper_circle(const Data& data);
+PaperCircle paper_circle(const Data& data, Frame frame = Frame::kNormalized);
 
 struct PaperProjection {
   bool ok = false;

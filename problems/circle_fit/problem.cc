@@ -2,6 +2,8 @@
 // the arc path, metrics and validation.
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 
 #include "problems/circle_fit/circle.h"
 #include "problems/circle_fit/direct.h"
@@ -74,11 +76,13 @@ class CircleInstance final : public Instance {
     out.solver = solver;
     std::optional<Circle> circle;
     Metrics metrics;
-    if (solver == "paper" || solver == "paper:projection" || solver == "direct") {
+    if (solver == "paper" || solver == "paper:raw" || solver == "paper:projection" ||
+        solver == "direct") {
       out.formulation = kClosedForm;
       Stopwatch timer;
-      if (solver == "paper") {
-        const PaperCircle p = paper_circle(data_);
+      if (solver == "paper" || solver == "paper:raw") {
+        const PaperCircle p =
+            paper_circle(data_, solver == "paper" ? Frame::kNormalized : Frame::kRaw);
         out.result.solve_time_s = timer.seconds();
         metrics.condition = p.sphere.condition;
         if (!p.ok) return failed(std::move(out), p.reason, metrics);
@@ -118,13 +122,24 @@ class CircleInstance final : public Instance {
     out.solution["normal"] = vec(arc.circle.normal);
     out.solution["radius"] = arc.circle.radius;
     out.solution["sweep_deg"] = arc.sweep * 180.0 / M_PI;
-    out.solution["path"] = path_json(sample_path(arc, data_, data_.step));
+    const Path path = sample_path(arc, data_, data_.step);
+    out.solution["path"] = path_json(path.points);
+    out.solution["path_step"] = path.step;
     finish(solver, metrics, &out);
     return out;
   }
 
  private:
   const ChordFrame& frame() const { return direct_.ok ? direct_.frame : fallback_frame_; }
+
+  // kEndpointTolerance of the data's size, plus the rounding of distances computed from
+  // absolute coordinates (a few ulps of |centre| + R): data far from the origin keep their
+  // verdict.
+  double endpoint_tolerance() const {
+    const double reach = direct_.ok ? direct_.circle.center.norm() + direct_.circle.radius
+                                    : data_.points.cwiseAbs().maxCoeff();
+    return kEndpointTolerance * scale_ + 16.0 * std::numeric_limits<double>::epsilon() * reach;
+  }
 
   Circle decode(std::string_view formulation, const std::vector<double>& x) const {
     const ChordFrame& f = frame();
@@ -143,7 +158,8 @@ class CircleInstance final : public Instance {
     out.result.status = Status::kFailed;
     out.result.reason = reason;
     out.result.raw_status = "closed form";
-    if (std::isfinite(m.condition)) out.metrics = {{"condition", m.condition}};
+    // The condition number is the reason's evidence: kept even when infinite (JSON null).
+    if (!std::isnan(m.condition)) out.metrics = {{"condition", m.condition}};
     return out;
   }
 
@@ -153,14 +169,15 @@ class CircleInstance final : public Instance {
     Metrics m;
     m.condition = p.sphere.condition;
     double sum = 0.0;
-    std::vector<Eigen::Vector3d> path = {data_.start()};
+    Path path;
+    path.points = {data_.start()};
     for (int k = 0; k < p.projected.cols(); ++k) {
       const double d = (p.projected.col(k) - data_.points.col(k + 1)).norm();
       sum += d * d;
       m.max_distance = std::max(m.max_distance, d);
-      path.push_back(p.projected.col(k));
+      path.points.push_back(p.projected.col(k));
     }
-    path.push_back(data_.end());
+    path.points.push_back(data_.end());
     m.rms_distance = std::sqrt(sum / p.projected.cols());
     auto off_sphere = [&](const Eigen::Vector3d& q) {
       return std::abs((q - p.sphere.center).norm() - p.sphere.radius);
@@ -168,7 +185,7 @@ class CircleInstance final : public Instance {
     m.endpoint_error = std::max(off_sphere(data_.start()), off_sphere(data_.end()));
     out.solution = {{"sphere_center", vec(p.sphere.center)},
                     {"sphere_radius", p.sphere.radius},
-                    {"path", path_json(path)}};
+                    {"path", path_json(path.points)}};
     out.result.status = Status::kOk;
     out.result.raw_status = "closed form";
     out.metrics = as_list(m);
@@ -180,18 +197,20 @@ class CircleInstance final : public Instance {
     out->metrics = as_list(m);
     const double between = data_.num_points() - 2;
     out->result.objective = m.rms_distance * m.rms_distance * between;  // Σ dist²
-    if (out->result.status != Status::kOk || solver == "paper") return;
-    if (!(m.endpoint_error <= kEndpointTolerance * scale_)) {
+    if (out->result.status != Status::kOk || solver.starts_with("paper")) return;
+    if (!(m.endpoint_error <= endpoint_tolerance())) {
       out->result.status = Status::kWrongSolution;
-      out->result.reason = "the circle misses start or end by " +
-                           std::to_string(m.endpoint_error / scale_) + " of the data's size";
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.3g", m.endpoint_error / scale_);
+      out->result.reason =
+          std::string("the circle misses start or end by ") + buf + " of the data's size";
       return;
     }
     if (solver != "direct") {
       // A geometric fit starts at the direct fit and must not end worse than it.
       const double direct_rms = circle_metrics(data_, direct_.circle).rms_distance;
       // Below kEndpointTolerance of the data's size two RMS distances are the same answer.
-      if (m.rms_distance > direct_rms * (1.0 + 1e-9) + kEndpointTolerance * scale_) {
+      if (m.rms_distance > direct_rms * (1.0 + 1e-9) + endpoint_tolerance()) {
         out->result.status = Status::kWrongSolution;
         out->result.reason = "RMS distance above that of the direct fit it started from";
       }
@@ -204,8 +223,13 @@ class CircleInstance final : public Instance {
   ChordFrame fallback_frame_ = chord_frame(data_);
 };
 
-int get_int(const nlohmann::json& params, const char* key, int fallback) {
-  return params.contains(key) ? static_cast<int>(read_finite(params[key], key)) : fallback;
+double get_integer(const nlohmann::json& params, const char* key, double fallback) {
+  if (!params.contains(key)) return fallback;
+  const double v = read_finite(params[key], key);
+  if (v != std::floor(v) || v < 0 || v > 9007199254740992.0) {
+    throw InputError(std::string(key) + " must be a non-negative integer (at most 2^53)");
+  }
+  return v;
 }
 double get_double(const nlohmann::json& params, const char* key, double fallback) {
   return params.contains(key) ? read_finite(params[key], key) : fallback;
@@ -229,6 +253,9 @@ ProblemEntry circle_fit_entry() {
       {{"paper",
         "Kim et al. sphere fit (Eq. 9-27) and Algorithm II: plane through start, end, "
         "centre (Eq. 56-69)"},
+       {"paper:raw",
+        "the same, with the sphere system in the data's own units as printed "
+        "(its result depends on the units)"},
        {"paper:projection",
         "Kim et al. Algorithm I: points between projected on the sphere "
         "(Eq. 28-55); not a circle"},
@@ -242,15 +269,18 @@ ProblemEntry circle_fit_entry() {
       {"points", "radius", "sweep_deg", "noise", "seed"},
       [](const nlohmann::json& params) {
         circle::GeneratorParams p;
-        p.num_points = circle::get_int(params, "points", p.num_points);
+        p.num_points =
+            static_cast<int>(std::min(1e7, circle::get_integer(params, "points", p.num_points)));
         p.radius = circle::get_double(params, "radius", p.radius);
         p.sweep_deg = circle::get_double(params, "sweep_deg", p.sweep_deg);
         p.noise = circle::get_double(params, "noise", p.noise);
-        p.seed = static_cast<std::uint64_t>(circle::get_int(params, "seed", 1));
+        p.seed = static_cast<std::uint64_t>(circle::get_integer(params, "seed", 1));
         if (p.num_points < 3 || p.num_points > 1'000'000) {
           throw InputError("points must be between 3 and 1000000");
         }
-        if (!(p.radius > 0.0)) throw InputError("radius must be positive");
+        if (!(p.radius > 0.0 && p.radius <= 1e50)) {
+          throw InputError("radius must be positive and at most 1e50");
+        }
         if (!(p.sweep_deg >= 5.0 && p.sweep_deg <= 355.0)) {
           throw InputError("sweep_deg must be between 5 and 355");
         }

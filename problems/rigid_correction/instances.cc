@@ -29,8 +29,13 @@ double rms_radius(const Eigen::Matrix3Xd& points) {
 // Points that are all one point up to rounding: their spread is zero or lost in the digits of
 // their coordinates.
 void check_not_coincident(const Eigen::Matrix3Xd& points, const char* pose) {
-  const double spread = rms_radius(points);
   const double magnitude = points.cwiseAbs().maxCoeff();
+  // Squares and products of lengths must stay normal doubles (as in circle_fit).
+  if (magnitude > 1e100) {
+    throw InputError(std::string("coordinates of ") + pose +
+                     " beyond 1e100 are not supported (products of them overflow)");
+  }
+  const double spread = rms_radius(points);
   if (!std::isfinite(spread)) {
     throw InputError(std::string("coordinates of ") + pose +
                      " are too large: their squares overflow double precision");
