@@ -158,7 +158,8 @@ TEST_F(Cli, WrongProblemTag) {
 }
 
 TEST_F(Cli, HugeCoordinatesWhoseSquaresOverflow) {
-  expect_rejected(R"({"pose1": [[0,0,0],[1e200,0,0],[0,1,0]], )" + kTriangle2 + "}", "too large");
+  expect_rejected(R"({"pose1": [[0,0,0],[1e200,0,0],[0,1,0]], )" + kTriangle2 + "}",
+                  "beyond 1e100 are not supported");
 }
 
 TEST_F(Cli, APoseCollapsedRelativeToTheOther) {

@@ -36,10 +36,6 @@ void check_not_coincident(const Eigen::Matrix3Xd& points, const char* pose) {
                      " beyond 1e100 are not supported (products of them overflow)");
   }
   const double spread = rms_radius(points);
-  if (!std::isfinite(spread)) {
-    throw InputError(std::string("coordinates of ") + pose +
-                     " are too large: their squares overflow double precision");
-  }
   if (!(spread > 1e-12 * magnitude) || spread == 0.0) {
     throw InputError(std::string("all points of ") + pose + " coincide");
   }
