@@ -48,6 +48,9 @@ add_library(kinbench
   problems/circle_fit/paper.cc
   problems/circle_fit/direct.cc
   problems/circle_fit/problem.cc
+  problems/stewart_fk/instances.cc
+  problems/stewart_fk/paper.cc
+  problems/stewart_fk/problem.cc
   solvers/solver.cc
   solvers/registry.cc
   solvers/ceres.cc

@@ -144,6 +144,7 @@ int cmd_list(const std::string& problem_filter) {
 struct SolveArgs {
   std::string problem, input, solver, formulation;
   double step = 0.0;  // circle_fit path spacing; 0: the instance's or the default
+  std::string init;   // initial-guess kind for iterative solvers (Instance::initial_guess)
   int max_iterations = 1000;
   double time_limit = 60.0;
 };
@@ -177,7 +178,19 @@ int cmd_solve(const SolveArgs& a) {
   if (formulation.empty() && !is_direct(entry, solver)) {
     formulation = default_formulation(entry, *instance, solver);
   }
-  const kb::Outcome o = instance->solve(solver, formulation, options_of(a));
+  kb::SolveOptions options = options_of(a);
+  if (!a.init.empty()) {
+    if (is_direct(entry, solver) && solver != "newton") {
+      throw UsageError{"--init", "'" + solver + "' needs no initial guess"};
+    }
+    try {
+      options.initial_guess =
+          instance->initial_guess(formulation.empty() ? "rotvec" : formulation, a.init);
+    } catch (const kb::InputError& e) {
+      throw UsageError{"--init", e.what()};
+    }
+  }
+  const kb::Outcome o = instance->solve(solver, formulation, options);
   std::cout << outcome_json(entry, *instance, o).dump(2) << "\n";
   return 0;
 }
@@ -326,6 +339,9 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   solve_cmd->add_option("--time-limit", solve.time_limit, "time limit per solve, seconds")
       ->check(CLI::PositiveNumber);
+  solve_cmd->add_option("--init", solve.init,
+                        "initial guess of iterative solvers: default, or the problem's kinds "
+                        "(stewart_fk: home, truth-perturbed)");
   solve_cmd->add_option("--step", solve.step,
                         "circle_fit: arc length between path points (default: the instance's "
                         "\"step\", else about 1 degree of arc)");

@@ -47,6 +47,14 @@ class Instance {
   // Runs a direct solver of the problem, or a registered backend on `formulation`.
   virtual Outcome solve(std::string_view solver, std::string_view formulation,
                         const SolveOptions& options) const = 0;
+  // The initial guess of kind `init` for a formulation (the CSV's `init` column). "default"
+  // is the formulation's own; problems add their kinds (stewart_fk: home, truth-perturbed).
+  // Throws InputError for a kind the problem or instance does not have.
+  virtual std::vector<double> initial_guess(std::string_view formulation,
+                                            std::string_view init) const {
+    if (init.empty() || init == "default") return this->formulation(formulation)->initial_guess();
+    throw InputError("this problem has no initial guess '" + std::string(init) + "' (default)");
+  }
 };
 
 struct NamedItem {

@@ -6,6 +6,7 @@ const std::vector<ProblemEntry>& problem_registry() {
   static const std::vector<ProblemEntry> registry = {
       rigid_correction_entry(),
       circle_fit_entry(),
+      stewart_fk_entry(),
   };
   return registry;
 }

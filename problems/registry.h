@@ -15,5 +15,6 @@ const ProblemEntry* find_problem(std::string_view name);
 // Each problem's entry (defined in problems/<id>/problem.cc).
 ProblemEntry rigid_correction_entry();
 ProblemEntry circle_fit_entry();
+ProblemEntry stewart_fk_entry();
 
 }  // namespace kinbench

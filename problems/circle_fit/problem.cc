@@ -96,9 +96,11 @@ class CircleInstance final : public Instance {
         if (!p.ok) return failed(std::move(out), p.reason, metrics);
         return projection_outcome(std::move(out), p);
       } else {
+        // Timed here; the instance's cached copy (the backends' start) is the same fit.
+        const DirectFit fit = direct_fit(data_);
         out.result.solve_time_s = timer.seconds();
-        if (!direct_.ok) return failed(std::move(out), direct_.reason, metrics);
-        circle = direct_.circle;
+        if (!fit.ok) return failed(std::move(out), fit.reason, metrics);
+        circle = fit.circle;
       }
       out.result.status = Status::kOk;
       out.result.raw_status = "closed form";

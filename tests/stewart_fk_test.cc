@@ -1,0 +1,213 @@
+// stewart_fk: reproduction of Lee & Shim (2001) Sec. 4, the elimination's properties, the
+// backends, and a sweep over random geometries and poses.
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <fstream>
+
+#include "problems/registry.h"
+#include "problems/stewart_fk/paper.h"
+#include "solvers/registry.h"
+#include "tests/testing/derivative_check.h"
+
+namespace kinbench::stewart {
+namespace {
+
+Data load(const std::string& name) {
+  std::ifstream in(std::string(KINBENCH_SOURCE_DIR) + "/problems/stewart_fk/instances/" + name +
+                   ".json");
+  return from_json(nlohmann::json::parse(in));
+}
+
+std::unique_ptr<Instance> instance_of(const Data& d) {
+  return find_problem("stewart_fk")->from_json(to_json(d));
+}
+
+double metric(const Outcome& o, const std::string& name) {
+  for (const auto& [k, v] : o.metrics) {
+    if (k == name) return v;
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+const Eigen::Vector3d kP(1, 2, 10), kC(1, 2, 3);  // Sec. 4: the stated pose
+
+// Printed with 7 decimals: agreement within half a unit of the last digit.
+constexpr double kPrinted7 = 5e-8;
+
+void expect_printed(const Eigen::Vector3d& got, const Eigen::Vector3d& want, const char* what) {
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(got(k), want(k), kPrinted7) << what << "[" << k << "]";
+}
+
+// Table 1's lengths regenerated from the stated pose: all agree to rounding except L6, which
+// prints 17.2568826848884 (L4's value) for 12.6806939873179.
+TEST(LeeShimTable1, PrintedLengthsAgainstTheStatedPose) {
+  const Data printed = load("lee_shim2001_table1_printed");
+  const Eigen::Matrix<double, 7, 1> regenerated = leg_lengths(printed, kP, cayley_rotation(kC));
+  for (int i = 0; i < 7; ++i) {
+    if (i == 5) {
+      EXPECT_NEAR(regenerated(i), 12.6806939873179, 1e-12);
+      EXPECT_NEAR(printed.lengths(i) - regenerated(i), 4.576188697570, 1e-9);
+    } else {
+      // Printed with 15 significant digits: 1e-12 is their rounding at lengths of 10 to 17.
+      EXPECT_NEAR(regenerated(i), printed.lengths(i), 1e-12) << "L" << i + 1;
+    }
+  }
+  EXPECT_EQ(printed.lengths(5), printed.lengths(3));
+}
+
+// Sec. 4: "p0 = [0.99999999999936, 2.00000000000002, 10.0], c0 = [0.99999999999992,
+// 2.00000000000003, 3.0]": the stated pose to 1e-9 (issue #4), here to 1e-11.
+TEST(LeeShimTable1, PaperRecoversTheStatedPose) {
+  const PaperSolution s = paper_solve(load("lee_shim2001_table1"));
+  ASSERT_TRUE(s.ok) << s.reason;
+  EXPECT_LT((s.p - kP).norm(), 1e-11);
+  EXPECT_LT((s.c - kC).norm(), 1e-11);
+  ASSERT_EQ(s.polynomial.size(), 9u);
+}
+
+// Table 2: c3 = 3 is a root ("2.99999999999999"). The other seven printed values are not roots
+// of this instance's polynomial: ours are −3.58779, −1.89962, −1.40263, −0.22688, 0.86118 and
+// 2.33984 ± 0.92454i (measured). Replacing the four common rows of M_6/M_7/M' (legs 2–5) by
+// other legs leaves all eight unchanged (checked while writing this test), so they belong to the
+// geometry and lengths, not to an arbitrary choice in the elimination; with everything else of
+// Sec. 4 reproduced to the printed digits from this instance, Table 2's seven remain
+// unexplained — they are recorded here as not agreeing.
+TEST(LeeShimTable2, TrueRootPresentOtherPrintedRootsDisagree) {
+  const PaperSolution s = paper_solve(load("lee_shim2001_table1"));
+  ASSERT_TRUE(s.ok);
+  double nearest = 1e300;
+  for (const auto& r : s.roots)
+    nearest = std::min(nearest, std::abs(r - std::complex<double>(3.0)));
+  EXPECT_LT(nearest, 1e-9);
+  auto relative_value = [&](std::complex<double> z) {
+    std::complex<double> v = 0.0;
+    double magnitude = 0.0;
+    for (int i = 8; i >= 0; --i) {
+      v = v * z + s.polynomial[i];
+      magnitude = magnitude * std::abs(z) + std::abs(s.polynomial[i]);
+    }
+    return std::abs(v) / magnitude;
+  };
+  EXPECT_LT(relative_value(3.0), 1e-12);
+  const std::complex<double> printed[] = {-0.884945990455167,
+                                          1.38966565483335,
+                                          -2.22097549463538,
+                                          {-0.144234291873568, 2.13432456211199},
+                                          {-0.186494697895484, 1.03361396089361}};
+  for (const auto& z : printed) EXPECT_GT(relative_value(z), 1e-3) << z;  // not roots
+}
+
+// Sec. 4 with the sensor reading 12.47: p̄, c̄, D (Eq. 37); the perturbed solve at
+// 12.471 (ε = 0.001) and D' (Eq. 38); one secant step L7'' (Eq. 39) and p̄'', c̄''.
+TEST(LeeShimSensorCorrection, ReproducesEveryPrintedNumber) {
+  const Data d = load("lee_shim2001_sensor_12.47");
+  PaperSolution bar, bar1, bar2;
+  const double D = sensor_mismatch(d, 12.47, &bar);
+  expect_printed(bar.p, {0.7739088, 2.1838937, 10.4470925}, "p-bar");
+  expect_printed(bar.c, {0.8911307, 1.9387967, 2.6742798}, "c-bar");
+  EXPECT_NEAR(D, 9.5100684, kPrinted7);
+  const double D1 = sensor_mismatch(d, 12.471, &bar1);
+  expect_printed(bar1.p, {0.7653878, 2.1900731, 10.4625566}, "p-bar'");
+  expect_printed(bar1.c, {0.8877729, 1.9369748, 2.6639949}, "c-bar'");
+  EXPECT_NEAR(D1, 9.8473300, kPrinted7);
+  const double l7 = 12.47 - D * 0.001 / (D1 - D);  // Eq. 36 / 39
+  EXPECT_NEAR(l7, 12.4418021, kPrinted7);
+  sensor_mismatch(d, l7, &bar2);
+  expect_printed(bar2.p, {1.0004747, 1.9995639, 9.9989645}, "p-bar''");
+  expect_printed(bar2.c, {1.0002796, 2.0001608, 3.0008186}, "c-bar''");
+}
+
+// "Iterating converges to the true L7": the theoretical 12.4418648119966 of Table 1.
+TEST(LeeShimSensorCorrection, IterationConvergesToTheTrueSensorLength) {
+  const CorrectedSolution c = paper_corrected(load("lee_shim2001_sensor_12.47"));
+  ASSERT_TRUE(c.solution.ok) << c.solution.reason;
+  EXPECT_NEAR(c.corrected_sensor_length, 12.4418648119966, 1e-10);
+  EXPECT_LT((c.solution.p - kP).norm(), 1e-9);
+  EXPECT_LT((c.solution.c - kC).norm(), 1e-9);
+  EXPECT_LE(c.steps, 6);
+  // Through the problem interface, with the steps and the corrected length in the solution.
+  const Outcome o =
+      instance_of(load("lee_shim2001_sensor_12.47"))->solve("paper:corrected", "", {});
+  EXPECT_EQ(o.result.status, Status::kOk);
+  EXPECT_NEAR(o.solution["corrected_sensor_length"].get<double>(), 12.4418648119966, 1e-10);
+}
+
+// The table as printed fits no pose: never a clean `ok` from any solver.
+TEST(LeeShimTable1, PrintedLengthsNeverGiveACleanOk) {
+  const auto inst = instance_of(load("lee_shim2001_table1_printed"));
+  std::vector<std::string> solvers = {"paper", "paper:corrected", "newton"};
+  for (const auto& s : solver_registry()) solvers.push_back(s.name);
+  for (const auto& solver : solvers) {
+    for (const char* f : {"cayley", "rotvec"}) {
+      const Outcome o = inst->solve(solver, f, {});
+      const bool clean_ok = o.result.status == Status::kOk && o.result.reason.empty();
+      EXPECT_FALSE(clean_ok) << solver << " / " << f;
+      if (o.result.status == Status::kOk) {
+        EXPECT_EQ(o.result.reason.rfind("warning: the lengths fit no pose", 0), 0u) << solver;
+        EXPECT_GT(metric(o, "leg_max"), 0.1);
+      }
+    }
+  }
+}
+
+TEST(StewartJacobian, BothFormulationsMatchCentralDifferences) {
+  const auto inst = instance_of(load("lee_shim2001_table1"));
+  for (const char* f : {"cayley", "rotvec"}) {
+    const auto p = inst->formulation(f);
+    std::vector<double> x = inst->initial_guess(f, "truth-perturbed");
+    EXPECT_TRUE(testing::derivatives_match(*p, x, {})) << f;
+    EXPECT_TRUE(testing::ceres_cost_matches(*p, x)) << f;
+  }
+}
+
+// From a start near the truth every backend and Newton-Raphson reach it.
+TEST(StewartBackends, EveryBackendConvergesFromATruthPerturbedStart) {
+  const auto inst = instance_of(load("lee_shim2001_table1"));
+  for (const auto& s : solver_registry()) {
+    for (const char* f : {"cayley", "rotvec"}) {
+      SolveOptions options;
+      options.initial_guess = inst->initial_guess(f, "truth-perturbed");
+      const Outcome o = inst->solve(s.name, f, options);
+      if (s.name == "nlopt:cobyla" && o.result.status == Status::kMaxIterations) {
+        // COBYLA's linear models crawl on this smooth least-squares problem: measured, the
+        // 35000-evaluation budget ends 4e-5 (rotvec) and 0.25 (cayley) from the pose. That is
+        // its honest result; it must not claim `ok`.
+        continue;
+      }
+      ASSERT_EQ(o.result.status, Status::kOk) << s.name << " / " << f << ": " << o.result.reason;
+      // Consistent lengths: the solution is the pose, to the solvers' tolerances.
+      EXPECT_LT(metric(o, "position_error"), 1e-6) << s.name << " / " << f;
+      EXPECT_LT(metric(o, "leg_max"), 1e-6) << s.name << " / " << f;
+    }
+  }
+  SolveOptions options;
+  options.initial_guess = inst->initial_guess("rotvec", "truth-perturbed");
+  const Outcome newton = inst->solve("newton", "", options);
+  ASSERT_EQ(newton.result.status, Status::kOk) << newton.result.reason;
+  EXPECT_LT(metric(newton, "position_error"), 1e-9);
+}
+
+// ≥ 200 seeded random non-symmetric geometries × poses (first joints off the origins, so the
+// transform is exercised): every outcome of `paper` is a status; where it is ok the pose is the
+// truth to 1e-8 of the size.
+TEST(StewartRandom, PaperRecoversRandomPosesOrReportsWhy) {
+  int ok = 0, failed = 0;
+  for (int seed = 1; seed <= 200; ++seed) {
+    const Data d = generate(nlohmann::json{{"seed", seed}, {"rotation_deg", 60.0}});
+    const Outcome o = instance_of(d)->solve("paper", "", {});
+    if (o.result.status == Status::kOk) {
+      ++ok;
+      EXPECT_LT(metric(o, "position_error"), 1e-8 * length_scale(d)) << "seed " << seed;
+      EXPECT_LT(metric(o, "rotation_error_deg"), 1e-8 * 180 / M_PI) << "seed " << seed;
+    } else {
+      ++failed;
+      EXPECT_FALSE(o.result.reason.empty()) << "seed " << seed;
+    }
+  }
+  std::cout << "paper on 200 random geometries: " << ok << " ok, " << failed << " not ok\n";
+  EXPECT_GE(ok, 190);  // measured: see the printed line
+}
+
+}  // namespace
+}  // namespace kinbench::stewart
