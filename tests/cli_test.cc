@@ -279,6 +279,63 @@ TEST_F(Cli, CircleFitStepOptionSetsThePathSpacing) {
             2);
 }
 
+// stewart_fk: invalid, inconsistent and degenerate input (issue #4).
+TEST_F(Cli, StewartRejectsInvalidInput) {
+  const std::string base = R"("base": [[0,0,0],[6,0,0],[6,3,0],[5,6,0],[0,6,0],[-2,4,0],[2,3,0]])";
+  const std::string platform =
+      R"("platform": [[0,0,0],[4,0,0],[5,2,0],[4,5,0],[1,5,0],[-1,2,0],[2,2,0]])";
+  const std::string lengths = R"("lengths": [10.2, 13.9, 15.4, 17.2, 15.6, 12.6, 12.4])";
+  const struct {
+    std::string doc;
+    const char* words;
+  } cases[] = {
+      {"{" + base + "," + platform + R"(, "lengths": [10, 13, 15, 17, 15, -12, 12]})",
+       "\"lengths\"[5] must be positive"},
+      {"{" + base + "," + platform + R"(, "lengths": [10, 13, 15, 17, 15, 0, 12]})",
+       "must be positive"},
+      {"{" + base + "," + platform + R"(, "lengths": [10, 13, 15, 17, 15, 12]})", "must hold 7"},
+      {"{" + base + "," + platform + R"(, "lengths": [10, 13, NaN, 17, 15, 12, 12]})",
+       "malformed JSON"},
+      {R"({"base": [[0,0,0],[6,0,0],[6,3,0],[5,6,0],[0,6,0],[-2,4,0]], )" + platform + "," +
+           lengths + "}",
+       "\"base\" has 6 joints, expected 7"},
+      {R"({"base": [[0,0,0],[6,0,0],[6,3,0.5],[5,6,0],[0,6,0],[-2,4,0],[2,3,0]], )" + platform +
+           "," + lengths + "}",
+       "joint 3 of \"base\" is off the plane z = 0"},
+      {"{" + base + R"(, "platform": [[0,0,0],[4,0,0],[4,0,0],[4,5,0],[1,5,0],[-1,2,0],[2,2,0]], )" +
+           lengths + "}",
+       "joints 2 and 3 of \"platform\" coincide"},
+      {"{" + base + "," + platform + "}", "missing key \"lengths\""},
+  };
+  for (const auto& c : cases) {
+    const fs::path f = write("bad_stewart.json", c.doc);
+    const CliRun r = run("solve --problem stewart_fk --input " + f.string());
+    SCOPED_TRACE(c.doc);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_TRUE(r.out.empty()) << r.out;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.err.find(f.string()), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(c.words), std::string::npos) << r.err;
+  }
+}
+
+TEST_F(Cli, StewartSolvesThePaperInstanceAndTakesAnInitialGuessKind) {
+  const std::string input =
+      " --input " KINBENCH_SOURCE_DIR "/problems/stewart_fk/instances/lee_shim2001_table1.json";
+  CliRun r = run("solve --problem stewart_fk" + input);
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "ok");
+  EXPECT_EQ(j["solver"], "paper");
+  // Sec. 4: p = [1, 2, 10].
+  EXPECT_NEAR(j["solution"]["p"][2].get<double>(), 10.0, 1e-9);
+  r = run("solve --problem stewart_fk --solver ceres --init truth-perturbed" + input);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["status"], "ok");
+  EXPECT_EQ(run("solve --problem stewart_fk --solver ceres --init sideways" + input).code, 2);
+  EXPECT_EQ(run("solve --problem stewart_fk --solver paper --init home" + input).code, 2);
+}
+
 TEST_F(Cli, MissingFile) {
   const CliRun r = run("solve --problem rigid_correction --input " + (dir_ / "nope.json").string());
   EXPECT_EQ(r.code, 2);
