@@ -302,7 +302,8 @@ TEST_F(Cli, StewartRejectsInvalidInput) {
       {R"({"base": [[0,0,0],[6,0,0],[6,3,0.5],[5,6,0],[0,6,0],[-2,4,0],[2,3,0]], )" + platform +
            "," + lengths + "}",
        "joint 3 of \"base\" is off the plane z = 0"},
-      {"{" + base + R"(, "platform": [[0,0,0],[4,0,0],[4,0,0],[4,5,0],[1,5,0],[-1,2,0],[2,2,0]], )" +
+      {"{" + base +
+           R"(, "platform": [[0,0,0],[4,0,0],[4,0,0],[4,5,0],[1,5,0],[-1,2,0],[2,2,0]], )" +
            lengths + "}",
        "joints 2 and 3 of \"platform\" coincide"},
       {"{" + base + "," + platform + "}", "missing key \"lengths\""},

@@ -100,26 +100,26 @@ PaperSolution paper_solve(const Data& in) {
   // N (Eq. 22): det N = U1 c1 + U2 c2 (Eq. 24), so U1 = det N at (c1, c2) = (1, 0), etc.
   const UPoly zero{0.0};
   auto det_n = [&](double c1, double c2) {
-    std::vector<std::vector<UPoly>> N = {
-        {g1[0] * UPoly{c1}, g1[1], g1[2], g1[3], zero},
-        {g2[0] * UPoly{c1}, g2[1], g2[2], g2[3], zero},
-        {g1[0] * UPoly{c2}, zero, g1[1], g1[2], g1[3]},
-        {g2[0] * UPoly{c2}, zero, g2[1], g2[2], g2[3]},
-        {T1 * UPoly{c1} + T2 * UPoly{c2}, T3[0], T3[1], T3[2], T3[3]}};
-    return determinant(N);
+    const std::array<std::array<UPoly, 5>, 5> N = {
+        {{g1[0] * UPoly{c1}, g1[1], g1[2], g1[3], zero},
+         {g2[0] * UPoly{c1}, g2[1], g2[2], g2[3], zero},
+         {g1[0] * UPoly{c2}, zero, g1[1], g1[2], g1[3]},
+         {g2[0] * UPoly{c2}, zero, g2[1], g2[2], g2[3]},
+         {T1 * UPoly{c1} + T2 * UPoly{c2}, T3[0], T3[1], T3[2], T3[3]}}};
+    return determinant<5>(N);
   };
   const UPoly U1 = det_n(1, 0), U2 = det_n(0, 1);
 
   // Q (Eq. 26–28).
-  const std::vector<std::vector<UPoly>> Q = {{g1[0], g1[1], g1[2], g1[3]},
-                                             {g2[0], g2[1], g2[2], g2[3]},
-                                             {zero, U1, U2, zero},
-                                             {zero, zero, U1, U2}};
-  UPoly s = determinant(Q);
-  s.a.resize(9, 0.0);
-  out.polynomial = s.a;
+  const std::array<std::array<UPoly, 4>, 4> Q = {{{g1[0], g1[1], g1[2], g1[3]},
+                                                  {g2[0], g2[1], g2[2], g2[3]},
+                                                  {zero, U1, U2, zero},
+                                                  {zero, zero, U1, U2}}};
+  UPoly s = determinant<4>(Q);
+  s.size = 9;
+  out.polynomial.assign(s.a.begin(), s.a.end());
   double biggest = 0.0;
-  for (double v : s.a) biggest = std::max(biggest, std::abs(v));
+  for (double v : out.polynomial) biggest = std::max(biggest, std::abs(v));
   if (!(std::abs(s.a[8]) > 1e-12 * biggest)) {
     out.reason =
         "the leading coefficient of the degree-8 polynomial vanishes (a rotation near "
@@ -171,16 +171,12 @@ PaperSolution paper_solve(const Data& in) {
       // Eq. 31: (p_x, p_y, q_x, q_y) from legs 2..5 with F at c.
       const double delta = 1.0 + c.squaredNorm();
       Eigen::Vector4d F;
-      for (int r = 0; r < 4; ++r) {
-        double v = 0.0;
-        for (int i = 0; i <= 4; ++i)
-          for (int j = 0; j <= 4; ++j)
-            for (int l = 0; l <= 4; ++l) {
-              const double coef = f[r].at(i, j, l);
-              if (coef != 0.0)
-                v += coef * std::pow(c(0), i) * std::pow(c(1), j) * std::pow(c(2), l);
-            }
-        F(r) = v / delta;
+      for (int r = 0; r < 4; ++r) {  // ΔF's six monomials (delta_f)
+        const TriPoly& q = f[r];
+        F(r) =
+            (q.at(0, 0, 0) + c(2) * (q.at(0, 0, 1) + c(2) * q.at(0, 0, 2)) +
+             c(0) * (c(0) * q.at(2, 0, 0) + c(1) * q.at(1, 1, 0)) + c(1) * c(1) * q.at(0, 2, 0)) /
+            delta;
       }
       const Eigen::Vector4d u = A.topRows<4>().fullPivLu().solve(-F);
       const double px = u(0), py = u(1), qx = u(2), qy = u(3);

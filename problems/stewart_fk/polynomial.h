@@ -5,72 +5,81 @@
 
 #include <algorithm>
 #include <array>
-#include <vector>
 
 namespace kinbench::stewart {
 
-// a_0 + a_1 x + ... (ascending coefficients).
+// a_0 + a_1 x + ... + a_d x^d, with a fixed capacity so that the elimination's arithmetic
+// never touches the heap (every polynomial it forms has degree <= 8).
 struct UPoly {
-  std::vector<double> a;
+  static constexpr int kCapacity = 9;
+  std::array<double, kCapacity> a{};
+  int size = 1;  // number of coefficients held: degree + 1
 
   UPoly() = default;
-  UPoly(std::initializer_list<double> c) : a(c) {}
-  static UPoly constant(double v) { return UPoly{v}; }
+  UPoly(std::initializer_list<double> c) : size(static_cast<int>(c.size())) {
+    std::copy(c.begin(), c.end(), a.begin());
+  }
 
-  int degree() const { return static_cast<int>(a.size()) - 1; }
+  int degree() const { return size - 1; }
+  bool is_zero() const {
+    for (int i = 0; i < size; ++i) {
+      if (a[i] != 0.0) return false;
+    }
+    return true;
+  }
   double operator()(double x) const {
     double v = 0.0;
-    for (auto it = a.rbegin(); it != a.rend(); ++it) v = v * x + *it;
+    for (int i = size - 1; i >= 0; --i) v = v * x + a[i];
     return v;
   }
   double derivative(double x) const {
     double v = 0.0;
-    for (int k = degree(); k >= 1; --k) v = v * x + k * a[k];
+    for (int k = size - 1; k >= 1; --k) v = v * x + k * a[k];
     return v;
   }
   friend UPoly operator+(const UPoly& p, const UPoly& q) {
     UPoly r;
-    r.a.assign(std::max(p.a.size(), q.a.size()), 0.0);
-    for (size_t i = 0; i < p.a.size(); ++i) r.a[i] += p.a[i];
-    for (size_t i = 0; i < q.a.size(); ++i) r.a[i] += q.a[i];
+    r.size = std::max(p.size, q.size);
+    for (int i = 0; i < p.size; ++i) r.a[i] += p.a[i];
+    for (int i = 0; i < q.size; ++i) r.a[i] += q.a[i];
     return r;
   }
   friend UPoly operator-(const UPoly& p) {
     UPoly r = p;
-    for (double& v : r.a) v = -v;
+    for (int i = 0; i < r.size; ++i) r.a[i] = -r.a[i];
     return r;
   }
   friend UPoly operator-(const UPoly& p, const UPoly& q) { return p + (-q); }
   friend UPoly operator*(const UPoly& p, const UPoly& q) {
     UPoly r;
-    if (p.a.empty() || q.a.empty()) return r;
-    r.a.assign(p.a.size() + q.a.size() - 1, 0.0);
-    for (size_t i = 0; i < p.a.size(); ++i) {
-      for (size_t j = 0; j < q.a.size(); ++j) r.a[i + j] += p.a[i] * q.a[j];
+    r.size = std::min(kCapacity, p.size + q.size - 1);
+    for (int i = 0; i < p.size; ++i) {
+      if (p.a[i] == 0.0) continue;
+      for (int j = 0; j < q.size; ++j) {
+        // The elimination's degree bounds (paper.h) keep i + j below the capacity; a term
+        // beyond it would be a bug, and is caught by the tests' reproduction of Eq. 28.
+        if (i + j < kCapacity) r.a[i + j] += p.a[i] * q.a[j];
+      }
     }
     return r;
   }
 };
 
-// Determinant of a small square matrix of polynomials by Laplace expansion along the first
-// row: exact in the polynomial ring (no division), n! products for n <= 5.
-inline UPoly determinant(const std::vector<std::vector<UPoly>>& m) {
-  const size_t n = m.size();
-  if (n == 1) return m[0][0];
+// Determinant of an N×N matrix of polynomials by Laplace expansion along the rows: exact in the
+// polynomial ring (no division), N! products, no allocation.
+template <int N>
+UPoly determinant(const std::array<std::array<UPoly, N>, N>& m, int row = 0,
+                  unsigned used_columns = 0) {
+  if (row == N) return UPoly{1.0};
   UPoly det{0.0};
-  for (size_t j = 0; j < n; ++j) {
-    if (m[0][j].a.empty() ||
-        std::all_of(m[0][j].a.begin(), m[0][j].a.end(), [](double v) { return v == 0.0; })) {
-      continue;
+  int sign_index = 0;  // position of the column among the unused ones
+  for (int j = 0; j < N; ++j) {
+    if (used_columns & (1u << j)) continue;
+    if (!m[row][j].is_zero()) {
+      const UPoly term = m[row][j] * determinant<N>(m, row + 1, used_columns | (1u << j));
+      det = (sign_index % 2 == 0) ? det + term : det - term;
     }
-    std::vector<std::vector<UPoly>> minor(n - 1);
-    for (size_t i = 1; i < n; ++i) {
-      for (size_t k = 0; k < n; ++k) {
-        if (k != j) minor[i - 1].push_back(m[i][k]);
-      }
-    }
-    const UPoly term = m[0][j] * determinant(minor);
-    det = (j % 2 == 0) ? det + term : det - term;
+    ++sign_index;
   }
   return det;
 }
@@ -93,26 +102,38 @@ struct TriPoly {
     for (double& v : r.k) v *= s;
     return r;
   }
-  // Product; the caller guarantees the result stays within the degree bound.
+  // Product over the nonzero terms only (the elimination's factors have at most six); the
+  // caller guarantees the result stays within the degree bound.
   friend TriPoly operator*(const TriPoly& p, const TriPoly& q) {
+    struct Term {
+      int i, j, l;
+      double v;
+    };
+    auto terms = [](const TriPoly& t, std::array<Term, 125>& out) {
+      int n = 0;
+      for (int i = 0; i <= kMax; ++i)
+        for (int j = 0; j <= kMax; ++j)
+          for (int l = 0; l <= kMax; ++l)
+            if (const double v = t.at(i, j, l); v != 0.0) out[n++] = {i, j, l, v};
+      return n;
+    };
+    std::array<Term, 125> tp, tq;
+    const int np = terms(p, tp), nq = terms(q, tq);
     TriPoly r;
-    for (int i = 0; i <= kMax; ++i)
-      for (int j = 0; j <= kMax; ++j)
-        for (int l = 0; l <= kMax; ++l) {
-          const double v = p.at(i, j, l);
-          if (v == 0.0) continue;
-          for (int i2 = 0; i + i2 <= kMax; ++i2)
-            for (int j2 = 0; j + j2 <= kMax; ++j2)
-              for (int l2 = 0; l + l2 <= kMax; ++l2)
-                r.at(i + i2, j + j2, l + l2) += v * q.at(i2, j2, l2);
-        }
+    for (int a = 0; a < np; ++a) {
+      for (int b = 0; b < nq; ++b) {
+        const int i = tp[a].i + tq[b].i, j = tp[a].j + tq[b].j, l = tp[a].l + tq[b].l;
+        if (i <= kMax && j <= kMax && l <= kMax) r.at(i, j, l) += tp[a].v * tq[b].v;
+      }
+    }
     return r;
   }
   // The coefficient of c1^i c2^j as a polynomial in c3.
   UPoly in_c3(int i, int j) const {
     UPoly r;
-    for (int l = 0; l <= kMax; ++l) r.a.push_back(at(i, j, l));
-    while (r.a.size() > 1 && r.a.back() == 0.0) r.a.pop_back();
+    r.size = kMax + 1;
+    for (int l = 0; l <= kMax; ++l) r.a[l] = at(i, j, l);
+    while (r.size > 1 && r.a[r.size - 1] == 0.0) --r.size;
     return r;
   }
 };
