@@ -209,5 +209,57 @@ TEST(StewartRandom, PaperRecoversRandomPosesOrReportsWhy) {
   EXPECT_GE(ok, 190);  // measured: see the printed line
 }
 
+// A half turn has an infinite Cayley vector: the root c3 runs to infinity and the leading
+// coefficient of Eq. 28 vanishes. Measured: |s8| 5e-11 at 170°, 3e-13 at 179.9°, 5e-25 at
+// 180° (relative to the largest coefficient: below 1e-12 only at 180°).
+TEST(StewartDegenerate, HalfTurnFailsWithTheReasonNearlyHalfTurnStillSolves) {
+  const Data base = generate(nlohmann::json{{"seed", 5}});
+  const Eigen::Vector3d p(0.1, -0.2, 1.2), axis = Eigen::Vector3d(0.3, 0.2, 0.9).normalized();
+  for (double deg : {179.9, 180.0}) {
+    Data d = base;
+    d.truth.reset();
+    d.lengths = leg_lengths(d, p, Eigen::AngleAxisd(deg * M_PI / 180, axis).toRotationMatrix());
+    const PaperSolution s = paper_solve(d);
+    if (deg < 180.0) {
+      ASSERT_TRUE(s.ok) << s.reason;
+      EXPECT_LT((s.p - p).norm(), 1e-9);
+    } else {
+      EXPECT_FALSE(s.ok);
+      EXPECT_NE(s.reason.find("leading coefficient"), std::string::npos) << s.reason;
+    }
+  }
+}
+
+// Noise on all seven lengths (σ = 1e-3, 40 seeds): least squares over the seven lengths
+// (ceres, rotvec, from a truth-perturbed start) against the paper's correction of L7 alone,
+// which trusts legs 1–6 exactly. Measured: the correction fails on 22 seeds (no real
+// candidate, or the secant step undefined); where it converges, least squares is closer to the
+// truth on 17 of 18, mean position error 0.0069 against 0.0345.
+TEST(StewartNoise, LeastSquaresBeatsTheSensorCorrectionWhenEveryLengthIsNoisy) {
+  double ls_sum = 0.0, corrected_sum = 0.0;
+  int both = 0, ls_better = 0;
+  for (int seed = 1; seed <= 40; ++seed) {
+    const Data d = generate(nlohmann::json{{"seed", seed}, {"noise", 1e-3}, {"noise_all", 1}});
+    const auto inst = instance_of(d);
+    SolveOptions options;
+    options.initial_guess = inst->initial_guess("rotvec", "truth-perturbed");
+    const Outcome ls = inst->solve("ceres", "rotvec", options);
+    const Outcome corrected = inst->solve("paper:corrected", "", {});
+    ASSERT_EQ(ls.result.status, Status::kOk) << "seed " << seed << ": " << ls.result.reason;
+    if (corrected.result.status != Status::kOk) {
+      EXPECT_FALSE(corrected.result.reason.empty()) << "seed " << seed;
+      continue;
+    }
+    ++both;
+    const double a = metric(ls, "position_error"), b = metric(corrected, "position_error");
+    ls_sum += a;
+    corrected_sum += b;
+    ls_better += a < b ? 1 : 0;
+  }
+  ASSERT_GT(both, 10);
+  EXPECT_LT(ls_sum, corrected_sum);
+  EXPECT_GE(ls_better, both * 3 / 4);
+}
+
 }  // namespace
 }  // namespace kinbench::stewart
