@@ -211,8 +211,9 @@ TEST(StewartRandom, PaperRecoversRandomPosesOrReportsWhy) {
 
 // A half turn has an infinite Cayley vector: the root c3 runs to infinity and the leading
 // coefficient of Eq. 28 vanishes. Measured: |s8| 5e-11 at 170°, 3e-13 at 179.9°, 5e-25 at
-// 180° (relative to the largest coefficient: below 1e-12 only at 180°).
-TEST(StewartDegenerate, HalfTurnFailsWithTheReasonNearlyHalfTurnStillSolves) {
+// 180° (relative to the largest coefficient: below 1e-12 only at 180°). paper_solve then turns
+// the platform frame about z and solves again (paper.h).
+TEST(StewartDegenerate, HalfTurnIsSolvedAfterAPreRotation) {
   const Data base = generate(nlohmann::json{{"seed", 5}});
   const Eigen::Vector3d p(0.1, -0.2, 1.2), axis = Eigen::Vector3d(0.3, 0.2, 0.9).normalized();
   for (double deg : {179.9, 180.0}) {
@@ -220,14 +221,26 @@ TEST(StewartDegenerate, HalfTurnFailsWithTheReasonNearlyHalfTurnStillSolves) {
     d.truth.reset();
     d.lengths = leg_lengths(d, p, Eigen::AngleAxisd(deg * M_PI / 180, axis).toRotationMatrix());
     const PaperSolution s = paper_solve(d);
-    if (deg < 180.0) {
-      ASSERT_TRUE(s.ok) << s.reason;
-      EXPECT_LT((s.p - p).norm(), 1e-9);
-    } else {
-      EXPECT_FALSE(s.ok);
-      EXPECT_NE(s.reason.find("leading coefficient"), std::string::npos) << s.reason;
-    }
+    ASSERT_TRUE(s.ok) << s.reason;
+    EXPECT_LT((s.p - p).norm(), 1e-9) << deg;
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(deg * M_PI / 180, axis).toRotationMatrix();
+    EXPECT_LT((s.R - R).norm(), 1e-9) << deg;
+    EXPECT_EQ(s.pre_rotation, deg < 180.0 ? 0.0 : kPreRotation);
   }
+}
+
+// A special geometry: legs 2-5 with b_i = a_i make the 4×4 block of Eq. 31 rank 2; the
+// method cannot separate p from q there and says so.
+TEST(StewartDegenerate, SingularBlockOfLegsTwoToFiveFailsWithTheReason) {
+  Data d = generate(nlohmann::json{{"seed", 3}});
+  for (int i = 1; i <= 4; ++i) d.platform.col(i) = d.base.col(i);
+  d.truth.reset();
+  d.lengths = leg_lengths(d, Eigen::Vector3d(0.1, 0.2, 1.1), cayley_rotation({0.1, -0.2, 0.3}));
+  const PaperSolution s = paper_solve(d);
+  EXPECT_FALSE(s.ok);
+  EXPECT_NE(s.reason.find("4x4 block"), std::string::npos) << s.reason;
+  const Outcome o = instance_of(d)->solve("paper", "", {});
+  EXPECT_EQ(o.result.status, Status::kFailed);
 }
 
 // Noise on all seven lengths (σ = 1e-3, 40 seeds): least squares over the seven lengths

@@ -19,8 +19,9 @@ namespace kb = kinbench;
 namespace {
 
 void run_solve(benchmark::State& state, std::shared_ptr<kb::Instance> instance, std::string solver,
-               std::string formulation) {
-  const kb::SolveOptions options;
+               std::string formulation, std::vector<double> initial_guess) {
+  kb::SolveOptions options;
+  options.initial_guess = std::move(initial_guess);
   kb::Outcome last;
   for (auto _ : state) {
     last = instance->solve(solver, formulation, options);
@@ -49,7 +50,7 @@ void register_all() {
       const std::string prefix = problem.name + "/" + instance->name() + "/";
       for (const auto& d : problem.direct_solvers) {
         benchmark::RegisterBenchmark((prefix + kb::kClosedForm + "/" + d.name).c_str(), run_solve,
-                                     instance, d.name, std::string());
+                                     instance, d.name, std::string(), std::vector<double>());
       }
       for (const auto& s : kb::solver_registry()) {
         const auto backend = s.make();
@@ -58,7 +59,15 @@ void register_all() {
             continue;
           }
           benchmark::RegisterBenchmark((prefix + f.name + "/" + s.name).c_str(), run_solve,
-                                       instance, s.name, f.name);
+                                       instance, s.name, f.name, std::vector<double>());
+          // A warm start where the problem has one (stewart_fk: truth-perturbed).
+          try {
+            const auto warm = instance->initial_guess(f.name, "truth-perturbed");
+            benchmark::RegisterBenchmark(
+                (prefix + f.name + "/" + s.name + "/init=truth-perturbed").c_str(), run_solve,
+                instance, s.name, f.name, warm);
+          } catch (const kb::InputError&) {
+          }
         }
       }
     }

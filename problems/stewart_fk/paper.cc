@@ -25,7 +25,9 @@ double det3(const Eigen::Matrix3d& m) { return m.determinant(); }
 
 }  // namespace
 
-PaperSolution paper_solve(const Data& in) {
+namespace {
+
+PaperSolution solve_once(const Data& in) {
   PaperSolution out;
   // The method needs a_1 = b_1 = 0: shift both frames (and shift the pose back at the end).
   Data d = in;
@@ -44,6 +46,16 @@ PaperSolution paper_solve(const Data& in) {
     const double k =
         0.5 * (a.col(i).squaredNorm() + b.col(i).squaredNorm() - L(i) * L(i) + L(0) * L(0));
     f[i - 1] = delta_f(a.col(i), b.col(i), k);
+  }
+  // Eq. 31 solves legs 2..5 for (p_x, p_y, q_x, q_y): their 4×4 block must be regular. It is
+  // singular for special geometries (e.g. two of those legs with parallel joint vectors).
+  {
+    const Eigen::Matrix4d block = A.topRows<4>();
+    const double size = block.cwiseAbs().maxCoeff();
+    if (!(std::abs(block.determinant()) > 1e-10 * std::pow(size, 4))) {
+      out.reason = "the 4x4 block of legs 2-5 (Eq. 13, 31) is singular for this geometry";
+      return out;
+    }
   }
   // Φ1, Φ2 (Eq. 15–16): det M = Σ_r F_r Cof(r, 5), the cofactors constant.
   auto phi_of_row = [&](int extra) {
@@ -210,9 +222,37 @@ PaperSolution paper_solve(const Data& in) {
       [](const Candidate& x, const Candidate& y) { return x.eq33_residual < y.eq33_residual; });
   // Back to the caller's frames: p' = p + R b_1 − a_1  =>  p = p' − R b_1 + a_1.
   out.c = best->c;
-  out.p = best->p - cayley_rotation(best->c) * b1 + a1;
+  out.R = cayley_rotation(best->c);
+  out.p = best->p - out.R * b1 + a1;
   for (auto& cand : out.candidates) cand.p = cand.p - cayley_rotation(cand.c) * b1 + a1;
   out.ok = true;
+  return out;
+}
+
+Eigen::Vector3d cayley_vector(const Eigen::Matrix3d& R) {
+  const Eigen::AngleAxisd aa(R);
+  return std::tan(aa.angle() / 2.0) * aa.axis();
+}
+
+}  // namespace
+
+PaperSolution paper_solve(const Data& in) {
+  PaperSolution first = solve_once(in);
+  if (first.ok || first.reason.find("leading coefficient") == std::string::npos) return first;
+  const Eigen::Matrix3d Rz =
+      Eigen::AngleAxisd(kPreRotation, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  Data turned = in;
+  turned.platform = Rz * in.platform;
+  PaperSolution out = solve_once(turned);
+  out.pre_rotation = kPreRotation;
+  if (!out.ok) {
+    out.reason = first.reason + "; again after turning the platform frame: " + out.reason;
+    return out;
+  }
+  // x = p + R' b' = p + R' R_z b: the caller's rotation is R' R_z.
+  out.R = out.R * Rz;
+  out.c = cayley_vector(out.R);
+  for (auto& cand : out.candidates) cand.c = cayley_vector(cayley_rotation(cand.c) * Rz);
   return out;
 }
 
@@ -221,8 +261,7 @@ double sensor_mismatch(const Data& data, double l7, PaperSolution* solution) {
   d.lengths(6) = l7;
   PaperSolution s = paper_solve(d);
   // Eq. 34–35 in the shifted frame, where |p'| is leg 1's length.
-  const Eigen::Vector3d p_shifted =
-      s.p + cayley_rotation(s.c) * data.platform.col(0) - data.base.col(0);
+  const Eigen::Vector3d p_shifted = s.p + s.R * data.platform.col(0) - data.base.col(0);
   const double D = s.ok ? p_shifted.squaredNorm() - data.lengths(0) * data.lengths(0)
                         : std::numeric_limits<double>::quiet_NaN();
   if (solution) *solution = std::move(s);

@@ -42,12 +42,19 @@ struct PaperSolution {
   bool ok = false;
   std::string reason;
   Eigen::Vector3d p = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // R(c); also when c is infinite (half turn)
+  double pre_rotation = 0.0;  // radians about z applied to the platform frame (see paper_solve)
   std::vector<double> polynomial;           // s_0..s_8 of Eq. 28
   std::vector<std::complex<double>> roots;  // all eight c3 roots
   std::vector<Candidate> candidates;        // real, p_z > 0 (in the data's frame)
 };
 
-// Forward kinematics from the seven lengths, no initial guess.
+// Forward kinematics from the seven lengths, no initial guess. When the leading coefficient
+// of Eq. 28 vanishes (the relative rotation is a half turn, where c is infinite), the solve is
+// repeated once with the platform frame turned by kPreRotation about z (b_i' = R_z b_i), which
+// moves the rotation to be found, R R_zᵀ, away from the half turn; the pose is mapped back
+// (R = R' R_z) and `pre_rotation` says so.
+inline constexpr double kPreRotation = 1.0;
 PaperSolution paper_solve(const Data& data);
 
 struct CorrectedSolution {

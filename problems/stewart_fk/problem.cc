@@ -121,7 +121,8 @@ class StewartInstance final : public Instance {
       } else {
         out.result.status = Status::kOk;
       }
-      pose = Pose{s.p, cayley_rotation(s.c)};
+      pose = Pose{s.p, s.R};
+      if (s.pre_rotation != 0.0) out.solution["pre_rotation_rad"] = s.pre_rotation;
     } else if (solver == "newton") {
       out.formulation = "rotvec";
       pose = newton(options, &out.result);
