@@ -48,4 +48,23 @@ std::vector<std::array<double, 3>> read_points(const nlohmann::json& doc, const 
   return points;
 }
 
+Eigen::Vector3d read_vector3(const nlohmann::json& obj, const std::string& key,
+                             const std::string& where) {
+  const std::string what = where + ".\"" + key + "\"";
+  if (!obj.contains(key) || !obj[key].is_array() || obj[key].size() != 3) {
+    throw InputError(what + " is not a 3-vector");
+  }
+  Eigen::Vector3d v;
+  for (int i = 0; i < 3; ++i) v(i) = read_finite(obj[key][i], what + " entry");
+  return v;
+}
+
+nlohmann::json vector_json(const Eigen::Vector3d& v) { return {v(0), v(1), v(2)}; }
+
+nlohmann::json points_json(const Eigen::Ref<const Eigen::Matrix3Xd>& points) {
+  auto list = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < points.cols(); ++i) list.push_back(vector_json(points.col(i)));
+  return list;
+}
+
 }  // namespace kinbench

@@ -6,6 +6,7 @@
 // own solution JSON and metrics.
 #pragma once
 
+#include <Eigen/Core>
 #include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -90,5 +91,12 @@ SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
 // JSON readers shared by the problems' instance parsers; each throws InputError naming `what`.
 double read_finite(const nlohmann::json& value, const std::string& what);
 std::vector<std::array<double, 3>> read_points(const nlohmann::json& doc, const std::string& key);
+// obj[key] as a finite 3-vector; `where` names obj in the error ("\"truth\"").
+Eigen::Vector3d read_vector3(const nlohmann::json& obj, const std::string& key,
+                             const std::string& where);
+
+// JSON writers: a 3-vector, and points (one column each) as [[x, y, z], ...].
+nlohmann::json vector_json(const Eigen::Vector3d& v);
+nlohmann::json points_json(const Eigen::Ref<const Eigen::Matrix3Xd>& points);
 
 }  // namespace kinbench

@@ -50,9 +50,10 @@ class Cli : public ::testing::Test {
   }
 
   // Exit code 2, exactly one line on stderr containing the file name and `words`, no stdout.
-  void expect_rejected(const std::string& text, const std::string& words) {
+  void expect_rejected(const std::string& text, const std::string& words,
+                       const std::string& problem = "rigid_correction") {
     const fs::path f = write("bad.json", text);
-    const CliRun r = run("solve --problem rigid_correction --input " + f.string());
+    const CliRun r = run("solve --problem " + problem + " --input " + f.string());
     SCOPED_TRACE(text);
     EXPECT_EQ(r.code, 2);
     EXPECT_TRUE(r.out.empty()) << r.out;
@@ -236,16 +237,7 @@ TEST_F(Cli, CircleFitRejectsDegenerateInput) {
       {R"({"problem": "stewart_fk", "points": [[1,0,0],[0,1,0],[-1,0,0]]})",
        "expected \"circle_fit\""},
   };
-  for (const auto& c : cases) {
-    const fs::path f = write("bad_circle.json", c.doc);
-    const CliRun r = run("solve --problem circle_fit --input " + f.string());
-    SCOPED_TRACE(c.doc);
-    EXPECT_EQ(r.code, 2);
-    EXPECT_TRUE(r.out.empty()) << r.out;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-    EXPECT_NE(r.err.find(f.string()), std::string::npos) << r.err;
-    EXPECT_NE(r.err.find(c.words), std::string::npos) << r.err;
-  }
+  for (const auto& c : cases) expect_rejected(c.doc, c.words, "circle_fit");
 }
 
 // The degeneracy verdicts are relative: the same nearly-collinear points at 1e-6 and 1e6 get
@@ -308,16 +300,7 @@ TEST_F(Cli, StewartRejectsInvalidInput) {
        "joints 2 and 3 of \"platform\" coincide"},
       {"{" + base + "," + platform + "}", "missing key \"lengths\""},
   };
-  for (const auto& c : cases) {
-    const fs::path f = write("bad_stewart.json", c.doc);
-    const CliRun r = run("solve --problem stewart_fk --input " + f.string());
-    SCOPED_TRACE(c.doc);
-    EXPECT_EQ(r.code, 2);
-    EXPECT_TRUE(r.out.empty()) << r.out;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-    EXPECT_NE(r.err.find(f.string()), std::string::npos) << r.err;
-    EXPECT_NE(r.err.find(c.words), std::string::npos) << r.err;
-  }
+  for (const auto& c : cases) expect_rejected(c.doc, c.words, "stewart_fk");
 }
 
 TEST_F(Cli, StewartSolvesThePaperInstanceAndTakesAnInitialGuessKind) {

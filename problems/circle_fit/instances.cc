@@ -23,17 +23,6 @@ Eigen::Matrix3Xd to_matrix(const std::vector<std::array<double, 3>>& points) {
   return m;
 }
 
-nlohmann::json vec(const Eigen::Vector3d& v) { return {v(0), v(1), v(2)}; }
-
-Eigen::Vector3d read_vector(const nlohmann::json& doc, const std::string& key) {
-  if (!doc.contains(key) || !doc[key].is_array() || doc[key].size() != 3) {
-    throw InputError("\"truth\".\"" + key + "\" is not a 3-vector");
-  }
-  Eigen::Vector3d v;
-  for (int i = 0; i < 3; ++i) v(i) = read_finite(doc[key][i], "\"truth\".\"" + key + "\" entry");
-  return v;
-}
-
 void validate(const Data& d) {
   const int n = d.num_points();
   if (n < 3) throw InputError("a circle needs at least 3 points, found " + std::to_string(n));
@@ -89,8 +78,8 @@ Data from_json(const nlohmann::json& doc) {
     const auto& t = doc.at("truth");
     if (!t.is_object()) throw InputError("\"truth\" is not an object");
     Truth truth;
-    truth.center = read_vector(t, "center");
-    truth.normal = read_vector(t, "normal");
+    truth.center = read_vector3(t, "center", "\"truth\"");
+    truth.normal = read_vector3(t, "normal", "\"truth\"");
     if (!(truth.normal.norm() > 0.0)) throw InputError("\"truth\".\"normal\" is zero");
     truth.normal.normalize();
     if (!t.contains("radius")) throw InputError("missing key \"truth\".\"radius\"");
@@ -105,13 +94,11 @@ nlohmann::json to_json(const Data& d) {
   doc["problem"] = "circle_fit";
   doc["name"] = d.name;
   if (!d.source.empty()) doc["source"] = d.source;
-  auto points = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < d.points.cols(); ++i) points.push_back(vec(d.points.col(i)));
-  doc["points"] = points;
+  doc["points"] = points_json(d.points);
   if (d.step) doc["step"] = *d.step;
   if (d.truth) {
-    doc["truth"] = {{"center", vec(d.truth->center)},
-                    {"normal", vec(d.truth->normal)},
+    doc["truth"] = {{"center", vector_json(d.truth->center)},
+                    {"normal", vector_json(d.truth->normal)},
                     {"radius", d.truth->radius}};
   }
   return doc;

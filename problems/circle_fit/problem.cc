@@ -16,11 +16,9 @@
 namespace kinbench::circle {
 namespace {
 
-nlohmann::json vec(const Eigen::Vector3d& v) { return {v(0), v(1), v(2)}; }
-
 nlohmann::json path_json(const std::vector<Eigen::Vector3d>& path) {
   auto list = nlohmann::json::array();
-  for (const auto& p : path) list.push_back(vec(p));
+  for (const auto& p : path) list.push_back(vector_json(p));
   return list;
 }
 
@@ -87,7 +85,7 @@ class CircleInstance final : public Instance {
         metrics.condition = p.sphere.condition;
         if (!p.ok) return failed(std::move(out), p.reason, metrics);
         circle = p.circle;
-        out.solution["sphere_center"] = vec(p.sphere.center);
+        out.solution["sphere_center"] = vector_json(p.sphere.center);
         out.solution["sphere_radius"] = p.sphere.radius;
       } else if (solver == "paper:projection") {
         const PaperProjection p = paper_projection(data_);
@@ -120,8 +118,8 @@ class CircleInstance final : public Instance {
     const double condition = metrics.condition;
     metrics = circle_metrics(data_, arc.circle);
     metrics.condition = condition;
-    out.solution["center"] = vec(arc.circle.center);
-    out.solution["normal"] = vec(arc.circle.normal);
+    out.solution["center"] = vector_json(arc.circle.center);
+    out.solution["normal"] = vector_json(arc.circle.normal);
     out.solution["radius"] = arc.circle.radius;
     out.solution["sweep_deg"] = arc.sweep * 180.0 / M_PI;
     const Path path = sample_path(arc, data_, data_.step);
@@ -185,7 +183,7 @@ class CircleInstance final : public Instance {
       return std::abs((q - p.sphere.center).norm() - p.sphere.radius);
     };
     m.endpoint_error = std::max(off_sphere(data_.start()), off_sphere(data_.end()));
-    out.solution = {{"sphere_center", vec(p.sphere.center)},
+    out.solution = {{"sphere_center", vector_json(p.sphere.center)},
                     {"sphere_radius", p.sphere.radius},
                     {"path", path_json(path.points)}};
     out.result.status = Status::kOk;

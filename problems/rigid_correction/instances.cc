@@ -15,12 +15,6 @@ Eigen::Matrix3Xd to_matrix(const std::vector<std::array<double, 3>>& points) {
   return m;
 }
 
-nlohmann::json points_json(const Eigen::Matrix3Xd& m) {
-  auto list = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < m.cols(); ++i) list.push_back({m(0, i), m(1, i), m(2, i)});
-  return list;
-}
-
 double rms_radius(const Eigen::Matrix3Xd& points) {
   const Eigen::Vector3d c = points.rowwise().mean();
   return std::sqrt((points.colwise() - c).squaredNorm() / static_cast<double>(points.cols()));

@@ -59,16 +59,10 @@ std::vector<std::array<int, 2>> rigid_pairs(const Eigen::Matrix3Xd& p) {
 
 namespace {
 
-nlohmann::json matrix_json(const Eigen::Matrix3Xd& m) {
-  auto list = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < m.cols(); ++i) list.push_back({m(0, i), m(1, i), m(2, i)});
-  return list;
-}
-
 nlohmann::json solution_json(const Correction& c) {
   const auto& R = c.motion.R;
-  return {{"pose1", matrix_json(c.pose1)},
-          {"pose2", matrix_json(c.pose2)},
+  return {{"pose1", points_json(c.pose1)},
+          {"pose2", points_json(c.pose2)},
           {"R",
            {{R(0, 0), R(0, 1), R(0, 2)}, {R(1, 0), R(1, 1), R(1, 2)}, {R(2, 0), R(2, 1), R(2, 2)}}},
           {"t", {c.motion.t(0), c.motion.t(1), c.motion.t(2)}}};

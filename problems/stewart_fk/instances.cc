@@ -41,21 +41,6 @@ void check_joints(const Eigen::Matrix<double, 3, 7>& m, const char* key) {
   }
 }
 
-nlohmann::json columns(const Eigen::Matrix<double, 3, 7>& m) {
-  auto list = nlohmann::json::array();
-  for (int i = 0; i < 7; ++i) list.push_back({m(0, i), m(1, i), m(2, i)});
-  return list;
-}
-
-Eigen::Vector3d read_vector(const nlohmann::json& t, const char* key) {
-  if (!t.contains(key) || !t[key].is_array() || t[key].size() != 3) {
-    throw InputError(std::string("\"truth\".\"") + key + "\" is not a 3-vector");
-  }
-  Eigen::Vector3d v;
-  for (int i = 0; i < 3; ++i) v(i) = read_finite(t[key][i], std::string("\"truth\".") + key);
-  return v;
-}
-
 }  // namespace
 
 double length_scale(const Data& data) { return data.lengths.mean(); }
@@ -102,7 +87,7 @@ Data from_json(const nlohmann::json& doc) {
   if (doc.contains("truth")) {
     const auto& t = doc.at("truth");
     if (!t.is_object()) throw InputError("\"truth\" is not an object");
-    d.truth = Truth{read_vector(t, "p"), read_vector(t, "c")};
+    d.truth = Truth{read_vector3(t, "p", "\"truth\""), read_vector3(t, "c", "\"truth\"")};
   }
   return d;
 }
@@ -112,8 +97,8 @@ nlohmann::json to_json(const Data& d) {
   doc["problem"] = "stewart_fk";
   doc["name"] = d.name;
   if (!d.source.empty()) doc["source"] = d.source;
-  doc["base"] = columns(d.base);
-  doc["platform"] = columns(d.platform);
+  doc["base"] = points_json(d.base);
+  doc["platform"] = points_json(d.platform);
   doc["lengths"] = std::vector<double>(d.lengths.data(), d.lengths.data() + 7);
   if (d.truth) {
     doc["truth"] = {{"p", {d.truth->p(0), d.truth->p(1), d.truth->p(2)}},

@@ -24,8 +24,6 @@ constexpr double kConsistency = 1e-6;
 constexpr double kAssemblyPosition = 0.2;
 constexpr double kAssemblyRotationDeg = 20.0;
 
-nlohmann::json vec(const Eigen::Vector3d& v) { return {v(0), v(1), v(2)}; }
-
 Eigen::Vector3d cayley_of(const Eigen::Matrix3d& R) {
   const Eigen::AngleAxisd aa(R);
   return std::tan(aa.angle() / 2.0) * aa.axis();  // infinite at a half turn
@@ -108,7 +106,7 @@ class StewartInstance final : public Instance {
       auto candidates = nlohmann::json::array();
       for (const auto& c : s.candidates) {
         candidates.push_back(
-            {{"p", vec(c.p)}, {"c", vec(c.c)}, {"eq33_residual", c.eq33_residual}});
+            {{"p", vector_json(c.p)}, {"c", vector_json(c.c)}, {"eq33_residual", c.eq33_residual}});
       }
       out.solution["candidates"] = candidates;
       auto roots = nlohmann::json::array();
@@ -231,8 +229,8 @@ class StewartInstance final : public Instance {
                  leg_max = legs.cwiseAbs().maxCoeff();
     const Eigen::Vector3d c = cayley_of(pose.R);
     const Eigen::Matrix3d& R = pose.R;
-    out->solution["p"] = vec(pose.p);
-    out->solution["c"] = c.allFinite() ? vec(c) : nlohmann::json(nullptr);
+    out->solution["p"] = vector_json(pose.p);
+    out->solution["c"] = c.allFinite() ? vector_json(c) : nlohmann::json(nullptr);
     out->solution["R"] = {
         {R(0, 0), R(0, 1), R(0, 2)}, {R(1, 0), R(1, 1), R(1, 2)}, {R(2, 0), R(2, 1), R(2, 2)}};
     out->solution["leg_residuals"] = std::vector<double>(legs.data(), legs.data() + 7);
