@@ -274,5 +274,28 @@ TEST(StewartNoise, LeastSquaresBeatsTheSensorCorrectionWhenEveryLengthIsNoisy) {
   EXPECT_GE(ls_better, both * 3 / 4);
 }
 
+// A smooth trajectory solved step by step with the previous step's result as the initial guess
+// (init `previous`): the iterative solvers track the true pose, and so does `paper`, which
+// needs no guess.
+TEST(StewartTrajectory, PreviousPoseInitialGuessTracksTheTruth) {
+  const auto steps = generate_trajectory(nlohmann::json{{"seed", 11}, {"rotation_deg", 40.0}}, 30);
+  ASSERT_EQ(steps.size(), 30u);
+  for (const char* solver : {"ceres", "newton", "ipopt"}) {
+    std::vector<double> previous;
+    for (size_t k = 0; k < steps.size(); ++k) {
+      const auto inst = instance_of(steps[k]);
+      SolveOptions options;
+      options.initial_guess = k == 0 ? inst->initial_guess("rotvec", "truth-perturbed") : previous;
+      const Outcome o = inst->solve(solver, "rotvec", options);
+      ASSERT_EQ(o.result.status, Status::kOk) << solver << " step " << k << ": " << o.result.reason;
+      EXPECT_LT(metric(o, "position_error"), 1e-8) << solver << " step " << k;
+      previous = o.result.x;
+    }
+  }
+  for (const auto& d : steps) {
+    EXPECT_EQ(instance_of(d)->solve("paper", "", {}).result.status, Status::kOk) << d.name;
+  }
+}
+
 }  // namespace
 }  // namespace kinbench::stewart

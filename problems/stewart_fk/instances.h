@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace kinbench::stewart {
 
@@ -35,6 +36,12 @@ nlohmann::json to_json(const Data& data);
 // Gaussian noise σ = `noise` on L7 (or on all lengths with noise_all = 1). Parameters (all
 // optional): seed, noise, noise_all, rotation_deg (largest rotation), radius (base size).
 Data generate(const nlohmann::json& params);
+
+// A smooth trajectory of `steps` poses on the geometry of generate(params): the position moves
+// on a closed loop of 0.1 the base radius about the first pose, the rotation turns steadily by
+// up to 20° about a fixed axis; each step's lengths get their own noise. A suite solves the
+// steps in order with the previous step's result as the initial guess (init `previous`).
+std::vector<Data> generate_trajectory(const nlohmann::json& params, int steps);
 
 // R = (I − C)⁻¹(I + C) of Eq. 3–5 for the Cayley vector c.
 Eigen::Matrix3d cayley_rotation(const Eigen::Vector3d& c);

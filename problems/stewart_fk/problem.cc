@@ -322,6 +322,39 @@ Data generate(const nlohmann::json& params) {
   return d;
 }
 
+std::vector<Data> generate_trajectory(const nlohmann::json& params, int steps) {
+  nlohmann::json noiseless = params;
+  noiseless["noise"] = 0.0;
+  const Data first = generate(noiseless);
+  const double radius = get(params, "radius", 1.0), noise = get(params, "noise", 0.0);
+  const bool noise_all = get(params, "noise_all", 0.0) != 0.0;
+  std::mt19937_64 rng(static_cast<std::uint64_t>(get(params, "seed", 1)) + 0x9e3779b97f4a7c15ULL);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  const Eigen::Matrix3d R0 = cayley_rotation(first.truth->c);
+  const Eigen::Vector3d axis = Eigen::Vector3d(0.2, -0.5, 0.8).normalized();
+  std::vector<Data> out;
+  for (int k = 0; k < steps; ++k) {
+    const double t = steps > 1 ? static_cast<double>(k) / (steps - 1) : 0.0;
+    Data d = first;
+    Truth truth;
+    truth.p =
+        first.truth->p + 0.1 * radius *
+                             Eigen::Vector3d(std::sin(2 * M_PI * t), std::cos(2 * M_PI * t) - 1.0,
+                                             0.5 * std::sin(4 * M_PI * t));
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(20.0 * M_PI / 180.0 * t, axis) * R0;
+    truth.c = cayley_of(R);
+    d.truth = truth;
+    d.lengths = leg_lengths(d, truth.p, R);
+    for (int i = 0; i < 7; ++i) {
+      if (i == 6 || noise_all) d.lengths(i) += noise * normal(rng);
+    }
+    d.name = first.name + "_step" + std::to_string(k);
+    d.source = "kinbench stewart_fk trajectory generator";
+    out.push_back(d);
+  }
+  return out;
+}
+
 }  // namespace kinbench::stewart
 
 namespace kinbench {
