@@ -95,7 +95,7 @@ PaperSolution solve_once(const Data& in) {
         if (col != j) minor3.col(k++) = rest.col(col);
       }
       const double sign_j = ((3 + j) % 2 == 0) ? 1.0 : -1.0;
-      phi3 += (f[r] * m[j]).scaled(sign_r * sign_j * det3(minor3));
+      phi3.add_product(f[r], m[j], sign_r * sign_j * det3(minor3));
     }
   }
 
@@ -109,18 +109,26 @@ PaperSolution solve_once(const Data& in) {
   std::array<UPoly, 4> T3;
   for (int j = 0; j < 4; ++j) T3[j] = phi3.in_c3(3 - j, j);
 
-  // N (Eq. 22): det N = U1 c1 + U2 c2 (Eq. 24), so U1 = det N at (c1, c2) = (1, 0), etc.
+  // N (Eq. 22): only its first column holds c1 and c2 (G1 c1, G2 c1, G1 c2, G2 c2,
+  // T1 c1 + T2 c2), so expanding det N along it gives Φ3' = U1 c1 + U2 c2 (Eq. 24) with
+  //   U1 = G1 K1 + G2 K2 + T1 K5,   U2 = G1 K3 + G2 K4 + T2 K5,
+  // K_r the cofactors of that column (polynomials in c3 from the other four columns).
   const UPoly zero{0.0};
-  auto det_n = [&](double c1, double c2) {
-    const std::array<std::array<UPoly, 5>, 5> N = {
-        {{g1[0] * UPoly{c1}, g1[1], g1[2], g1[3], zero},
-         {g2[0] * UPoly{c1}, g2[1], g2[2], g2[3], zero},
-         {g1[0] * UPoly{c2}, zero, g1[1], g1[2], g1[3]},
-         {g2[0] * UPoly{c2}, zero, g2[1], g2[2], g2[3]},
-         {T1 * UPoly{c1} + T2 * UPoly{c2}, T3[0], T3[1], T3[2], T3[3]}}};
-    return determinant<5>(N);
-  };
-  const UPoly U1 = det_n(1, 0), U2 = det_n(0, 1);
+  const std::array<std::array<UPoly, 4>, 5> rest = {{{g1[1], g1[2], g1[3], zero},
+                                                     {g2[1], g2[2], g2[3], zero},
+                                                     {zero, g1[1], g1[2], g1[3]},
+                                                     {zero, g2[1], g2[2], g2[3]},
+                                                     {T3[0], T3[1], T3[2], T3[3]}}};
+  std::array<UPoly, 5> K;
+  for (int r = 0; r < 5; ++r) {
+    std::array<std::array<UPoly, 4>, 4> minor;
+    for (int i = 0, k = 0; i < 5; ++i) {
+      if (i != r) minor[k++] = rest[i];
+    }
+    K[r] = (r % 2 == 0) ? determinant<4>(minor) : -determinant<4>(minor);
+  }
+  const UPoly U1 = g1[0] * K[0] + g2[0] * K[1] + T1 * K[4];
+  const UPoly U2 = g1[0] * K[2] + g2[0] * K[3] + T2 * K[4];
 
   // Q (Eq. 26–28).
   const std::array<std::array<UPoly, 4>, 4> Q = {{{g1[0], g1[1], g1[2], g1[3]},
@@ -139,10 +147,13 @@ PaperSolution solve_once(const Data& in) {
     return out;
   }
 
-  Eigen::PolynomialSolver<double, 8> solver;
-  Eigen::Matrix<double, 9, 1> coeffs(s.a.data());
-  solver.compute(coeffs);
-  for (int i = 0; i < 8; ++i) out.roots.push_back(solver.roots()(i));
+  // The eigenvalues of the balanced companion matrix: what Eigen's PolynomialSolver does, but
+  // without the eigenvectors (and the Schur vectors they need), which are never used here.
+  const Eigen::Matrix<double, 9, 1> coeffs(s.a.data());
+  Eigen::internal::companion<double, 8> companion(coeffs);
+  companion.balance();
+  const Eigen::EigenSolver<Eigen::Matrix<double, 8, 8>> eigen(companion.denseMatrix(), false);
+  for (int i = 0; i < 8; ++i) out.roots.push_back(eigen.eigenvalues()(i));
 
   const double l1sq = L(0) * L(0);
   for (const auto& root : out.roots) {

@@ -128,6 +128,24 @@ struct TriPoly {
     }
     return r;
   }
+  // *this += w · p · q, over the nonzero terms only.
+  void add_product(const TriPoly& p, const TriPoly& q, double w) {
+    for (int i = 0; i <= kMax; ++i)
+      for (int j = 0; i + j <= 2 * kMax; ++j) {
+        if (j > kMax) break;
+        for (int l = 0; l <= kMax; ++l) {
+          const double v = p.at(i, j, l);
+          if (v == 0.0) continue;
+          for (int i2 = 0; i + i2 <= kMax; ++i2)
+            for (int j2 = 0; j + j2 <= kMax; ++j2)
+              for (int l2 = 0; l + l2 <= kMax; ++l2) {
+                const double u = q.at(i2, j2, l2);
+                if (u != 0.0) at(i + i2, j + j2, l + l2) += w * v * u;
+              }
+        }
+      }
+  }
+
   // The coefficient of c1^i c2^j as a polynomial in c3.
   UPoly in_c3(int i, int j) const {
     UPoly r;
