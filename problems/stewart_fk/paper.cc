@@ -81,6 +81,12 @@ PaperSolution solve_once(const Data& in) {
   m[1].at(0, 1, 0) = 1, m[1].at(1, 0, 1) = 1;
   m[2].at(1, 0, 0) = -1, m[2].at(0, 1, 1) = -1;
   m[3].at(0, 1, 0) = -1, m[3].at(1, 0, 1) = 1;
+  std::array<std::array<TriPoly::Term, 125>, 4> f_terms, m_terms;
+  std::array<int, 4> nf{}, nm{};
+  for (int k = 0; k < 4; ++k) {
+    nf[k] = f[k].terms(f_terms[k]);
+    nm[k] = m[k].terms(m_terms[k]);
+  }
   TriPoly phi3;
   for (int r = 0; r < 4; ++r) {
     // Cof(r, 5) = (−1)^(r+5) det(rows ≠ r of A, then m): expand that minor along m.
@@ -95,7 +101,8 @@ PaperSolution solve_once(const Data& in) {
         if (col != j) minor3.col(k++) = rest.col(col);
       }
       const double sign_j = ((3 + j) % 2 == 0) ? 1.0 : -1.0;
-      phi3.add_product(f[r], m[j], sign_r * sign_j * det3(minor3));
+      phi3.add_product(f_terms[r].data(), nf[r], m_terms[j].data(), nm[j],
+                       sign_r * sign_j * det3(minor3));
     }
   }
 
@@ -114,19 +121,31 @@ PaperSolution solve_once(const Data& in) {
   //   U1 = G1 K1 + G2 K2 + T1 K5,   U2 = G1 K3 + G2 K4 + T2 K5,
   // K_r the cofactors of that column (polynomials in c3 from the other four columns).
   const UPoly zero{0.0};
-  const std::array<std::array<UPoly, 4>, 5> rest = {{{g1[1], g1[2], g1[3], zero},
-                                                     {g2[1], g2[2], g2[3], zero},
-                                                     {zero, g1[1], g1[2], g1[3]},
-                                                     {zero, g2[1], g2[2], g2[3]},
-                                                     {T3[0], T3[1], T3[2], T3[3]}}};
+  // Rows 1–4 of those columns are constants (g_i4..g_i6), row 5 the linear T3j: a cofactor
+  // K_r (r < 5) expands along the T3 row into 3×3 constant determinants; K_5 is constant.
+  Eigen::Matrix4d G;
+  G << g1[1].a[0], g1[2].a[0], g1[3].a[0], 0.0,  //
+      g2[1].a[0], g2[2].a[0], g2[3].a[0], 0.0,   //
+      0.0, g1[1].a[0], g1[2].a[0], g1[3].a[0],   //
+      0.0, g2[1].a[0], g2[2].a[0], g2[3].a[0];
   std::array<UPoly, 5> K;
-  for (int r = 0; r < 5; ++r) {
-    std::array<std::array<UPoly, 4>, 4> minor;
-    for (int i = 0, k = 0; i < 5; ++i) {
-      if (i != r) minor[k++] = rest[i];
+  for (int r = 0; r < 4; ++r) {
+    Eigen::Matrix<double, 3, 4> rows;
+    for (int i = 0, k = 0; i < 4; ++i) {
+      if (i != r) rows.row(k++) = G.row(i);
     }
-    K[r] = (r % 2 == 0) ? determinant<4>(minor) : -determinant<4>(minor);
+    UPoly cofactor{0.0};
+    for (int col = 0; col < 4; ++col) {
+      Eigen::Matrix3d m3;
+      for (int c = 0, k = 0; c < 4; ++c) {
+        if (c != col) m3.col(k++) = rows.col(c);
+      }
+      const double sign = ((3 + col) % 2 == 0) ? 1.0 : -1.0;  // T3 row is row 4 of the minor
+      cofactor = cofactor + T3[col] * UPoly{sign * m3.determinant()};
+    }
+    K[r] = (r % 2 == 0) ? cofactor : -cofactor;
   }
+  K[4] = UPoly{G.determinant()};  // (−1)^(4+0) = +1
   const UPoly U1 = g1[0] * K[0] + g2[0] * K[1] + T1 * K[4];
   const UPoly U2 = g1[0] * K[2] + g2[0] * K[3] + T2 * K[4];
 
@@ -152,8 +171,34 @@ PaperSolution solve_once(const Data& in) {
   const Eigen::Matrix<double, 9, 1> coeffs(s.a.data());
   Eigen::internal::companion<double, 8> companion(coeffs);
   companion.balance();
-  const Eigen::EigenSolver<Eigen::Matrix<double, 8, 8>> eigen(companion.denseMatrix(), false);
-  for (int i = 0; i < 8; ++i) out.roots.push_back(eigen.eigenvalues()(i));
+  // The (balanced) companion matrix is already upper Hessenberg: go straight to the real Schur
+  // form, then read the eigenvalues off its 1×1 and 2×2 diagonal blocks.
+  using Matrix8d = Eigen::Matrix<double, 8, 8>;
+  Eigen::RealSchur<Matrix8d> schur;
+  schur.computeFromHessenberg(Matrix8d(companion.denseMatrix()), Matrix8d::Identity(), false);
+  if (schur.info() != Eigen::Success) {
+    out.reason = "the QR iteration for the roots of Eq. 28 did not converge";
+    return out;
+  }
+  const Matrix8d& T = schur.matrixT();
+  for (int i = 0; i < 8;) {
+    if (i == 7 || T(i + 1, i) == 0.0) {
+      out.roots.emplace_back(T(i, i), 0.0);
+      ++i;
+    } else {  // eigenvalues of [[t11, t12], [t21, t22]]: mid ± sqrt(half² + t12 t21)
+      const double t11 = T(i, i), t12 = T(i, i + 1), t21 = T(i + 1, i), t22 = T(i + 1, i + 1);
+      const double mid = 0.5 * (t11 + t22), half = 0.5 * (t11 - t22);
+      const double disc = half * half + t12 * t21;
+      if (disc >= 0.0) {
+        out.roots.emplace_back(mid + std::sqrt(disc), 0.0);
+        out.roots.emplace_back(mid - std::sqrt(disc), 0.0);
+      } else {
+        out.roots.emplace_back(mid, std::sqrt(-disc));
+        out.roots.emplace_back(mid, -std::sqrt(-disc));
+      }
+      i += 2;
+    }
+  }
 
   const double l1sq = L(0) * L(0);
   for (const auto& root : out.roots) {

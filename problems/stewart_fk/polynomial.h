@@ -102,48 +102,28 @@ struct TriPoly {
     for (double& v : r.k) v *= s;
     return r;
   }
-  // Product over the nonzero terms only (the elimination's factors have at most six); the
-  // caller guarantees the result stays within the degree bound.
-  friend TriPoly operator*(const TriPoly& p, const TriPoly& q) {
-    struct Term {
-      int i, j, l;
-      double v;
-    };
-    auto terms = [](const TriPoly& t, std::array<Term, 125>& out) {
-      int n = 0;
-      for (int i = 0; i <= kMax; ++i)
-        for (int j = 0; j <= kMax; ++j)
-          for (int l = 0; l <= kMax; ++l)
-            if (const double v = t.at(i, j, l); v != 0.0) out[n++] = {i, j, l, v};
-      return n;
-    };
-    std::array<Term, 125> tp, tq;
-    const int np = terms(p, tp), nq = terms(q, tq);
-    TriPoly r;
+  struct Term {
+    int i, j, l;
+    double v;
+  };
+  // The nonzero terms (the elimination's factors have at most six).
+  int terms(std::array<Term, 125>& out) const {
+    int n = 0;
+    for (int i = 0; i <= kMax; ++i)
+      for (int j = 0; j <= kMax; ++j)
+        for (int l = 0; l <= kMax; ++l)
+          if (const double v = at(i, j, l); v != 0.0) out[n++] = {i, j, l, v};
+    return n;
+  }
+
+  // *this += w · p · q, for p and q given by their terms(); the caller guarantees the product
+  // stays within the degree bound (quadratic × quadratic).
+  void add_product(const Term* p, int np, const Term* q, int nq, double w) {
     for (int a = 0; a < np; ++a) {
       for (int b = 0; b < nq; ++b) {
-        const int i = tp[a].i + tq[b].i, j = tp[a].j + tq[b].j, l = tp[a].l + tq[b].l;
-        if (i <= kMax && j <= kMax && l <= kMax) r.at(i, j, l) += tp[a].v * tq[b].v;
+        at(p[a].i + q[b].i, p[a].j + q[b].j, p[a].l + q[b].l) += w * p[a].v * q[b].v;
       }
     }
-    return r;
-  }
-  // *this += w · p · q, over the nonzero terms only.
-  void add_product(const TriPoly& p, const TriPoly& q, double w) {
-    for (int i = 0; i <= kMax; ++i)
-      for (int j = 0; i + j <= 2 * kMax; ++j) {
-        if (j > kMax) break;
-        for (int l = 0; l <= kMax; ++l) {
-          const double v = p.at(i, j, l);
-          if (v == 0.0) continue;
-          for (int i2 = 0; i + i2 <= kMax; ++i2)
-            for (int j2 = 0; j + j2 <= kMax; ++j2)
-              for (int l2 = 0; l + l2 <= kMax; ++l2) {
-                const double u = q.at(i2, j2, l2);
-                if (u != 0.0) at(i + i2, j + j2, l + l2) += w * v * u;
-              }
-        }
-      }
   }
 
   // The coefficient of c1^i c2^j as a polynomial in c3.
