@@ -209,6 +209,31 @@ TEST(StewartRandom, PaperRecoversRandomPosesOrReportsWhy) {
   EXPECT_GE(ok, 190);  // measured: see the printed line
 }
 
+// The fast root finder (Aberth–Ehrlich) against the balanced companion matrix's eigenvalues on
+// the polynomials of 200 random instances and of Table 1: the same eight roots, each to 1e-8
+// of its size (roots of a degree-8 polynomial are conditioned no better than that).
+TEST(StewartRoots, AberthAgreesWithTheCompanionEigenvalues) {
+  std::vector<Data> instances = {load("lee_shim2001_table1")};
+  for (int seed = 1; seed <= 200; ++seed) {
+    instances.push_back(generate(nlohmann::json{{"seed", seed}, {"rotation_deg", 60.0}}));
+  }
+  for (const auto& d : instances) {
+    const PaperSolution s = paper_solve(d);
+    ASSERT_TRUE(s.ok) << d.name << ": " << s.reason;
+    std::array<double, 9> coefficients;
+    std::copy(s.polynomial.begin(), s.polynomial.end(), coefficients.begin());
+    const auto fast = polynomial_roots(coefficients);
+    const auto reference = polynomial_roots(coefficients, /*force_companion=*/true);
+    ASSERT_EQ(fast.size(), 8u);
+    ASSERT_EQ(reference.size(), 8u);
+    for (const auto& r : reference) {
+      double nearest = 1e300;
+      for (const auto& f : fast) nearest = std::min(nearest, std::abs(f - r));
+      EXPECT_LT(nearest, 1e-8 * (1.0 + std::abs(r))) << d.name << " root " << r;
+    }
+  }
+}
+
 // A half turn has an infinite Cayley vector: the root c3 runs to infinity and the leading
 // coefficient of Eq. 28 vanishes. Measured: |s8| 5e-11 at 170°, 3e-13 at 179.9°, 5e-25 at
 // 180° (relative to the largest coefficient: below 1e-12 only at 180°). paper_solve then turns

@@ -166,38 +166,12 @@ PaperSolution solve_once(const Data& in) {
     return out;
   }
 
-  // The eigenvalues of the balanced companion matrix: what Eigen's PolynomialSolver does, but
-  // without the eigenvectors (and the Schur vectors they need), which are never used here.
-  const Eigen::Matrix<double, 9, 1> coeffs(s.a.data());
-  Eigen::internal::companion<double, 8> companion(coeffs);
-  companion.balance();
-  // The (balanced) companion matrix is already upper Hessenberg: go straight to the real Schur
-  // form, then read the eigenvalues off its 1×1 and 2×2 diagonal blocks.
-  using Matrix8d = Eigen::Matrix<double, 8, 8>;
-  Eigen::RealSchur<Matrix8d> schur;
-  schur.computeFromHessenberg(Matrix8d(companion.denseMatrix()), Matrix8d::Identity(), false);
-  if (schur.info() != Eigen::Success) {
+  std::array<double, 9> coefficients;
+  std::copy(s.a.begin(), s.a.end(), coefficients.begin());
+  out.roots = polynomial_roots(coefficients);
+  if (out.roots.empty()) {
     out.reason = "the QR iteration for the roots of Eq. 28 did not converge";
     return out;
-  }
-  const Matrix8d& T = schur.matrixT();
-  for (int i = 0; i < 8;) {
-    if (i == 7 || T(i + 1, i) == 0.0) {
-      out.roots.emplace_back(T(i, i), 0.0);
-      ++i;
-    } else {  // eigenvalues of [[t11, t12], [t21, t22]]: mid ± sqrt(half² + t12 t21)
-      const double t11 = T(i, i), t12 = T(i, i + 1), t21 = T(i + 1, i), t22 = T(i + 1, i + 1);
-      const double mid = 0.5 * (t11 + t22), half = 0.5 * (t11 - t22);
-      const double disc = half * half + t12 * t21;
-      if (disc >= 0.0) {
-        out.roots.emplace_back(mid + std::sqrt(disc), 0.0);
-        out.roots.emplace_back(mid - std::sqrt(disc), 0.0);
-      } else {
-        out.roots.emplace_back(mid, std::sqrt(-disc));
-        out.roots.emplace_back(mid, -std::sqrt(-disc));
-      }
-      i += 2;
-    }
   }
 
   const double l1sq = L(0) * L(0);
@@ -290,7 +264,79 @@ Eigen::Vector3d cayley_vector(const Eigen::Matrix3d& R) {
   return std::tan(aa.angle() / 2.0) * aa.axis();
 }
 
+std::vector<std::complex<double>> companion_roots(const std::array<double, 9>& s) {
+  const Eigen::Matrix<double, 9, 1> coeffs(s.data());
+  Eigen::internal::companion<double, 8> companion(coeffs);
+  companion.balance();
+  // The (balanced) companion matrix is already upper Hessenberg: go straight to the real Schur
+  // form, then read the eigenvalues off its 1×1 and 2×2 diagonal blocks.
+  using Matrix8d = Eigen::Matrix<double, 8, 8>;
+  Eigen::RealSchur<Matrix8d> schur;
+  schur.computeFromHessenberg(Matrix8d(companion.denseMatrix()), Matrix8d::Identity(), false);
+  std::vector<std::complex<double>> roots;
+  if (schur.info() != Eigen::Success) return roots;
+  const Matrix8d& T = schur.matrixT();
+  for (int i = 0; i < 8;) {
+    if (i == 7 || T(i + 1, i) == 0.0) {
+      roots.emplace_back(T(i, i), 0.0);
+      ++i;
+    } else {  // eigenvalues of [[t11, t12], [t21, t22]]: mid ± sqrt(half² + t12 t21)
+      const double t11 = T(i, i), t12 = T(i, i + 1), t21 = T(i + 1, i), t22 = T(i + 1, i + 1);
+      const double mid = 0.5 * (t11 + t22), half = 0.5 * (t11 - t22);
+      const double disc = half * half + t12 * t21;
+      if (disc >= 0.0) {
+        roots.emplace_back(mid + std::sqrt(disc), 0.0);
+        roots.emplace_back(mid - std::sqrt(disc), 0.0);
+      } else {
+        roots.emplace_back(mid, std::sqrt(-disc));
+        roots.emplace_back(mid, -std::sqrt(-disc));
+      }
+      i += 2;
+    }
+  }
+  return roots;
+}
+
 }  // namespace
+
+std::vector<std::complex<double>> polynomial_roots(const std::array<double, 9>& s,
+                                                   bool force_companion) {
+  if (force_companion) return companion_roots(s);
+  using C = std::complex<double>;
+  // Start: a circle of radius |s0/s8|^(1/8) (the geometric mean of the moduli), rotated off
+  // the real axis so that no start is real or symmetric.
+  const double radius = std::pow(std::abs(s[0] / s[8]), 1.0 / 8.0);
+  const double r0 = (std::isfinite(radius) && radius > 0.0) ? radius : 1.0;
+  std::array<C, 8> z;
+  for (int k = 0; k < 8; ++k) z[k] = std::polar(r0, 2.0 * M_PI * k / 8.0 + 0.4);
+  // 1/w as conj(w)/|w|², which the compiler inlines (std::complex division is a library call
+  // that guards against overflow the dimensionless roots here do not approach).
+  auto inverse = [](C w) { return std::conj(w) / std::norm(w); };
+  for (int sweep = 0; sweep < 100; ++sweep) {
+    double largest_step = 0.0;
+    for (int k = 0; k < 8; ++k) {
+      C p = s[8], dp = 0.0;
+      for (int i = 7; i >= 0; --i) {
+        dp = dp * z[k] + p;
+        p = p * z[k] + s[i];
+      }
+      if (p == 0.0) continue;  // an exact root
+      const C ratio = p * inverse(dp);
+      C sum = 0.0;
+      for (int j = 0; j < 8; ++j) {
+        if (j != k) sum += inverse(z[k] - z[j]);
+      }
+      const C step = ratio * inverse(1.0 - ratio * sum);
+      z[k] -= step;
+      largest_step = std::max(largest_step, std::norm(step) / (1.0 + std::norm(z[k])));
+    }
+    if (!(largest_step <= 1e-30)) continue;  // relative step below 1e-15
+    // Converged: conjugate pairs are exact conjugates in exact arithmetic; real roots keep a
+    // rounding-size imaginary part, which the caller's real test removes.
+    return std::vector<C>(z.begin(), z.end());
+  }
+  return companion_roots(s);
+}
 
 PaperSolution paper_solve(const Data& in) {
   PaperSolution first = solve_once(in);

@@ -11,8 +11,9 @@
 // Eq. 26 gives the degree-8 polynomial Σ s_i c3^i (Eq. 28). Every step is exact polynomial
 // arithmetic on the matrix entries (polynomial.h).
 //
-// Roots: all eight, as the eigenvalues of the balanced companion matrix (Eigen's
-// PolynomialSolver), each real one polished by Newton's method on the polynomial. For each real
+// Roots: all eight, by the Aberth–Ehrlich iteration with the balanced companion matrix's
+// eigenvalues as the fallback (polynomial_roots below), each real one polished by Newton's
+// method on the polynomial. For each real
 // root: (c1², c1c2, c2²) from Eq. 29, (c1, c2) from Eq. 30 (two signs), (p_x, p_y) from Eq. 31,
 // p_z from Eq. 32; of each mirror pair (c, p) / (−c1, −c2, c3, p_x, p_y, −p_z) the one with
 // p_z > 0 (platform above the base); then the candidate that best satisfies Eq. 33,
@@ -25,6 +26,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
+#include <complex>
 #include <string>
 #include <vector>
 
@@ -48,6 +51,14 @@ struct PaperSolution {
   std::vector<std::complex<double>> roots;  // all eight c3 roots
   std::vector<Candidate> candidates;        // real, p_z > 0 (in the data's frame)
 };
+
+// All roots of Σ s_i x^i (degree 8, s_8 != 0). The fast path is the Aberth–Ehrlich
+// simultaneous iteration (cubically convergent for simple roots, started on a circle whose
+// radius is the geometric mean of the roots' moduli); if it has not converged in 100 sweeps
+// (clustered or multiple roots converge only linearly), the eigenvalues of the balanced
+// companion matrix are taken instead (Eigen's real Schur form). Both are tested to agree.
+std::vector<std::complex<double>> polynomial_roots(const std::array<double, 9>& s,
+                                                   bool force_companion = false);
 
 // Forward kinematics from the seven lengths, no initial guess. When the leading coefficient
 // of Eq. 28 vanishes (the relative rotation is a half turn, where c is infinite), the solve is
