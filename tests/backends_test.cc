@@ -9,6 +9,7 @@
 #include "problems/registry.h"
 #include "problems/rigid_correction/instances.h"
 #include "solvers/registry.h"
+#include "tests/testing/outcomes.h"
 
 namespace kinbench {
 namespace {
@@ -18,12 +19,7 @@ constexpr double kF0RelativeTolerance = 1e-8;
 // Rigidity of the answer, relative to the body's size (issue #2).
 constexpr double kRigidityTolerance = 1e-9;
 
-double metric(const Outcome& o, const std::string& name) {
-  for (const auto& [k, v] : o.metrics) {
-    if (k == name) return v;
-  }
-  return std::numeric_limits<double>::quiet_NaN();
-}
+using testing::metric;
 
 struct Case {
   std::string label;
@@ -77,18 +73,8 @@ TEST_P(EveryBackend, ReachesTheExactOptimumOrSkipsWithAReason) {
   }
 }
 
-std::vector<std::string> backend_names() {
-  std::vector<std::string> names;
-  for (const auto& s : solver_registry()) names.push_back(s.name);
-  return names;
-}
-
-INSTANTIATE_TEST_SUITE_P(Registry, EveryBackend, ::testing::ValuesIn(backend_names()),
-                         [](const ::testing::TestParamInfo<std::string>& param) {
-                           std::string n = param.param;
-                           for (char& ch : n) ch = std::isalnum(ch) ? ch : '_';
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(Registry, EveryBackend, ::testing::ValuesIn(testing::backend_names()),
+                         testing::backend_test_name);
 
 // COBYLA skips constrained formulations beyond 100 parameters (solvers/nlopt.cc) and says so.
 TEST(Backends, CobylaSkipsLargeConstrainedFormulationsWithAReason) {

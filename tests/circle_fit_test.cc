@@ -11,6 +11,7 @@
 #include "problems/registry.h"
 #include "solvers/registry.h"
 #include "tests/testing/derivative_check.h"
+#include "tests/testing/outcomes.h"
 
 namespace kinbench::circle {
 namespace {
@@ -25,12 +26,7 @@ std::unique_ptr<Instance> instance_of(const Data& d) {
   return find_problem("circle_fit")->from_json(to_json(d));
 }
 
-double metric(const Outcome& o, const std::string& name) {
-  for (const auto& [k, v] : o.metrics) {
-    if (k == name) return v;
-  }
-  return std::numeric_limits<double>::quiet_NaN();
-}
+using testing::metric;
 
 Eigen::Vector3d vec(const nlohmann::json& j) {
   return Eigen::Vector3d(j[0].get<double>(), j[1].get<double>(), j[2].get<double>());
@@ -185,12 +181,6 @@ TEST(CircleFit, DirectRecoversNoiseFreeArcsExactly) {
   }
 }
 
-std::vector<std::string> backend_names() {
-  std::vector<std::string> names;
-  for (const auto& s : solver_registry()) names.push_back(s.name);
-  return names;
-}
-
 class EveryBackend : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(EveryBackend, RecoversNoiseFreeArcsExactly) {
@@ -258,12 +248,8 @@ TEST_P(EveryBackend, NoisyArcsGeometricFitBeatsDirectBeatsPaper) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Registry, EveryBackend, ::testing::ValuesIn(backend_names()),
-                         [](const ::testing::TestParamInfo<std::string>& param) {
-                           std::string n = param.param;
-                           for (char& ch : n) ch = std::isalnum(ch) ? ch : '_';
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(Registry, EveryBackend, ::testing::ValuesIn(testing::backend_names()),
+                         testing::backend_test_name);
 
 // Both formulations reach the same optimum on noisy data (they parametrise the same family).
 TEST(CircleFit, ReducedAndConstrainedAgree) {

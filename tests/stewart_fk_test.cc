@@ -9,6 +9,7 @@
 #include "problems/stewart_fk/paper.h"
 #include "solvers/registry.h"
 #include "tests/testing/derivative_check.h"
+#include "tests/testing/outcomes.h"
 
 namespace kinbench::stewart {
 namespace {
@@ -23,12 +24,7 @@ std::unique_ptr<Instance> instance_of(const Data& d) {
   return find_problem("stewart_fk")->from_json(to_json(d));
 }
 
-double metric(const Outcome& o, const std::string& name) {
-  for (const auto& [k, v] : o.metrics) {
-    if (k == name) return v;
-  }
-  return std::numeric_limits<double>::quiet_NaN();
-}
+using testing::metric;
 
 const Eigen::Vector3d kP(1, 2, 10), kC(1, 2, 3);  // Sec. 4: the stated pose
 
