@@ -59,6 +59,24 @@ Eigen::Vector3d read_vector3(const nlohmann::json& obj, const std::string& key,
   return v;
 }
 
+InstanceHeader read_header(const nlohmann::json& doc, const std::string& problem) {
+  if (!doc.is_object()) throw InputError("the instance is not a JSON object");
+  if (doc.contains("problem") && doc.at("problem") != problem) {
+    throw InputError("\"problem\" is " + doc.at("problem").dump() + ", expected \"" + problem +
+                     "\"");
+  }
+  return {doc.value("name", std::string("unnamed")), doc.value("source", std::string())};
+}
+
+nlohmann::json header_json(const std::string& problem, const std::string& name,
+                           const std::string& source) {
+  nlohmann::json doc;
+  doc["problem"] = problem;
+  doc["name"] = name;
+  if (!source.empty()) doc["source"] = source;
+  return doc;
+}
+
 nlohmann::json vector_json(const Eigen::Vector3d& v) { return {v(0), v(1), v(2)}; }
 
 nlohmann::json points_json(const Eigen::Ref<const Eigen::Matrix3Xd>& points) {

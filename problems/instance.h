@@ -95,6 +95,16 @@ std::vector<std::array<double, 3>> read_points(const nlohmann::json& doc, const 
 Eigen::Vector3d read_vector3(const nlohmann::json& obj, const std::string& key,
                              const std::string& where);
 
+// The keys every instance file shares (docs/instances.md): checks that `doc` is an object whose
+// optional "problem" names `problem`, and reads "name" (default "unnamed") and "source".
+struct InstanceHeader {
+  std::string name, source;
+};
+InstanceHeader read_header(const nlohmann::json& doc, const std::string& problem);
+// A new instance document holding those keys.
+nlohmann::json header_json(const std::string& problem, const std::string& name,
+                           const std::string& source);
+
 // JSON writers: a 3-vector, and points (one column each) as [[x, y, z], ...].
 nlohmann::json vector_json(const Eigen::Vector3d& v);
 nlohmann::json points_json(const Eigen::Ref<const Eigen::Matrix3Xd>& points);

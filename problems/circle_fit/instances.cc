@@ -61,13 +61,10 @@ double data_scale(const Data& data) {
 }
 
 Data from_json(const nlohmann::json& doc) {
-  if (!doc.is_object()) throw InputError("the instance is not a JSON object");
-  if (doc.contains("problem") && doc.at("problem") != "circle_fit") {
-    throw InputError("\"problem\" is " + doc.at("problem").dump() + ", expected \"circle_fit\"");
-  }
+  const InstanceHeader header = read_header(doc, "circle_fit");
   Data d;
-  d.name = doc.value("name", std::string("unnamed"));
-  d.source = doc.value("source", std::string());
+  d.name = header.name;
+  d.source = header.source;
   d.points = to_matrix(read_points(doc, "points"));
   if (doc.contains("step")) {
     d.step = read_finite(doc.at("step"), "\"step\"");
@@ -90,10 +87,7 @@ Data from_json(const nlohmann::json& doc) {
 }
 
 nlohmann::json to_json(const Data& d) {
-  nlohmann::json doc;
-  doc["problem"] = "circle_fit";
-  doc["name"] = d.name;
-  if (!d.source.empty()) doc["source"] = d.source;
+  nlohmann::json doc = header_json("circle_fit", d.name, d.source);
   doc["points"] = points_json(d.points);
   if (d.step) doc["step"] = *d.step;
   if (d.truth) {

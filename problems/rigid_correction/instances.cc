@@ -72,14 +72,10 @@ double body_scale(const Data& data) {
 }
 
 Data from_json(const nlohmann::json& doc) {
-  if (!doc.is_object()) throw InputError("the instance is not a JSON object");
-  if (doc.contains("problem") && doc.at("problem") != "rigid_correction") {
-    throw InputError("\"problem\" is " + doc.at("problem").dump() +
-                     ", expected \"rigid_correction\"");
-  }
+  const InstanceHeader header = read_header(doc, "rigid_correction");
   Data data;
-  data.name = doc.value("name", std::string("unnamed"));
-  data.source = doc.value("source", std::string());
+  data.name = header.name;
+  data.source = header.source;
   data.pose1 = to_matrix(read_points(doc, "pose1"));
   data.pose2 = to_matrix(read_points(doc, "pose2"));
   if (data.pose1.cols() != data.pose2.cols()) {
@@ -105,10 +101,7 @@ Data from_json(const nlohmann::json& doc) {
 }
 
 nlohmann::json to_json(const Data& data) {
-  nlohmann::json doc;
-  doc["problem"] = "rigid_correction";
-  doc["name"] = data.name;
-  if (!data.source.empty()) doc["source"] = data.source;
+  nlohmann::json doc = header_json("rigid_correction", data.name, data.source);
   doc["pose1"] = points_json(data.pose1);
   doc["pose2"] = points_json(data.pose2);
   if (data.truth) {

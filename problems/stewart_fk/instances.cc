@@ -62,13 +62,10 @@ Eigen::Matrix<double, 7, 1> leg_lengths(const Data& data, const Eigen::Vector3d&
 }
 
 Data from_json(const nlohmann::json& doc) {
-  if (!doc.is_object()) throw InputError("the instance is not a JSON object");
-  if (doc.contains("problem") && doc.at("problem") != "stewart_fk") {
-    throw InputError("\"problem\" is " + doc.at("problem").dump() + ", expected \"stewart_fk\"");
-  }
+  const InstanceHeader header = read_header(doc, "stewart_fk");
   Data d;
-  d.name = doc.value("name", std::string("unnamed"));
-  d.source = doc.value("source", std::string());
+  d.name = header.name;
+  d.source = header.source;
   d.base = joints(doc, "base");
   d.platform = joints(doc, "platform");
   check_joints(d.base, "base");
@@ -93,10 +90,7 @@ Data from_json(const nlohmann::json& doc) {
 }
 
 nlohmann::json to_json(const Data& d) {
-  nlohmann::json doc;
-  doc["problem"] = "stewart_fk";
-  doc["name"] = d.name;
-  if (!d.source.empty()) doc["source"] = d.source;
+  nlohmann::json doc = header_json("stewart_fk", d.name, d.source);
   doc["base"] = points_json(d.base);
   doc["platform"] = points_json(d.platform);
   doc["lengths"] = std::vector<double>(d.lengths.data(), d.lengths.data() + 7);
