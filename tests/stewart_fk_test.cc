@@ -186,23 +186,27 @@ TEST(StewartBackends, EveryBackendConvergesFromATruthPerturbedStart) {
 
 // ≥ 200 seeded random non-symmetric geometries × poses (first joints off the origins, so the
 // transform is exercised): every outcome of `paper` is a status; where it is ok the pose is the
-// truth to 1e-8 of the size.
+// truth to 1e-8 of the size. Without the Newton polish of paper.cc the elimination alone misses
+// this on seeds 99, 250 and 627 (position errors up to 3e-7 of the size, with leg residuals of
+// the same size: the leg Jacobians are well conditioned, the rounding is the method's).
 TEST(StewartRandom, PaperRecoversRandomPosesOrReportsWhy) {
-  int ok = 0, failed = 0;
-  for (int seed = 1; seed <= 200; ++seed) {
+  int ok = 0, failed = 0, polished = 0;
+  for (int seed = 1; seed <= 1000; ++seed) {
     const Data d = generate(nlohmann::json{{"seed", seed}, {"rotation_deg", 60.0}});
     const Outcome o = instance_of(d)->solve("paper", "", {});
     if (o.result.status == Status::kOk) {
       ++ok;
       EXPECT_LT(metric(o, "position_error"), 1e-8 * length_scale(d)) << "seed " << seed;
       EXPECT_LT(metric(o, "rotation_error_deg"), 1e-8 * 180 / M_PI) << "seed " << seed;
+      polished += o.solution.value("polish_steps", 0) > 0;
     } else {
       ++failed;
       EXPECT_FALSE(o.result.reason.empty()) << "seed " << seed;
     }
   }
-  std::cout << "paper on 200 random geometries: " << ok << " ok, " << failed << " not ok\n";
-  EXPECT_GE(ok, 190);  // measured: see the printed line
+  std::cout << "paper on 1000 random geometries: " << ok << " ok, " << failed << " not ok, "
+            << polished << " polished\n";
+  EXPECT_GE(ok, 950);  // measured: see the printed line
 }
 
 // The fast root finder (Aberth–Ehrlich) against the balanced companion matrix's eigenvalues on

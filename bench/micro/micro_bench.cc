@@ -8,6 +8,8 @@
 #include <fstream>
 
 #include "problems/registry.h"
+#include "problems/stewart_fk/instances.h"
+#include "problems/stewart_fk/paper.h"
 #include "solvers/registry.h"
 
 #ifndef KINBENCH_SOURCE_DIR
@@ -34,6 +36,32 @@ void run_solve(benchmark::State& state, std::shared_ptr<kb::Instance> instance, 
   }
   state.counters["iterations"] = last.result.iterations;
   state.counters["evaluations"] = last.result.evaluations;
+}
+
+// The paper's method alone on the paper's instance: the elimination, the roots, the
+// back-substitution and the selection, without the instance layer's JSON and metrics
+// (issue #4's speed goal is about this number).
+void register_core() {
+  const std::filesystem::path dir =
+      std::filesystem::path(KINBENCH_SOURCE_DIR) / "problems/stewart_fk/instances";
+  for (const std::string name : {"lee_shim2001_table1", "lee_shim2001_sensor_12.47"}) {
+    std::ifstream in(dir / (name + ".json"));
+    const auto data = kb::stewart::from_json(nlohmann::json::parse(in));
+    benchmark::RegisterBenchmark(("stewart_fk/" + name + "/core/paper_solve").c_str(),
+                                 [data](benchmark::State& state) {
+                                   for (auto _ : state) {
+                                     auto s = kb::stewart::paper_solve(data);
+                                     benchmark::DoNotOptimize(s.p);
+                                   }
+                                 });
+    benchmark::RegisterBenchmark(("stewart_fk/" + name + "/core/paper_corrected").c_str(),
+                                 [data](benchmark::State& state) {
+                                   for (auto _ : state) {
+                                     auto s = kb::stewart::paper_corrected(data);
+                                     benchmark::DoNotOptimize(s.corrected_sensor_length);
+                                   }
+                                 });
+  }
 }
 
 void register_all() {
@@ -78,6 +106,7 @@ void register_all() {
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
+  register_core();
   register_all();
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

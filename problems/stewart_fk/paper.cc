@@ -8,24 +8,57 @@
 namespace kinbench::stewart {
 namespace {
 
-// ΔF_i as a TriPoly (see paper.h), for planar a_i, b_i.
-TriPoly delta_f(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double k) {
+// ΔF_i (paper.h) by its six monomials, in this order.
+enum Monomial { k1, kC3, kC3C3, kC1C1, kC1C2, kC2C2 };
+using Quadric = Eigen::Matrix<double, 6, 1>;
+
+Quadric delta_f(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double k) {
   const double ax = a(0), ay = a(1), bx = b(0), by = b(1);
-  TriPoly f;
-  f.at(0, 0, 0) = -(ax * bx + ay * by) + k;
-  f.at(0, 0, 1) = 2.0 * (ax * by - ay * bx);
-  f.at(0, 0, 2) = (ax * bx + ay * by) + k;
-  f.at(2, 0, 0) = -(ax * bx - ay * by) + k;
-  f.at(1, 1, 0) = -2.0 * (ax * by + ay * bx);
-  f.at(0, 2, 0) = (ax * bx - ay * by) + k;
+  Quadric f;
+  f(k1) = -(ax * bx + ay * by) + k;
+  f(kC3) = 2.0 * (ax * by - ay * bx);
+  f(kC3C3) = (ax * bx + ay * by) + k;
+  f(kC1C1) = -(ax * bx - ay * by) + k;
+  f(kC1C2) = -2.0 * (ax * by + ay * bx);
+  f(kC2C2) = (ax * bx - ay * by) + k;
   return f;
 }
 
-double det3(const Eigen::Matrix3d& m) { return m.determinant(); }
-
-}  // namespace
-
-namespace {
+// Newton's method on the six equations the elimination solves (legs 2..7 against leg 1, in
+// the shifted frame a_1 = b_1 = 0), in p and a rotation increment ω (R ← exp(ω×) R):
+//   r_i = |p + R b_i − a_i|² − |p|² − (L_i² − L_1²)
+//       = 2 pᵀ(R b_i − a_i) + |R b_i − a_i|² − L_i² + L_1²,
+//   ∂r_i/∂p = 2 (R b_i − a_i)ᵀ,   ∂r_i/∂ω = 2 ((R b_i) × (p − a_i))ᵀ.
+// The elimination's rounding is not backward stable: on some instances whose leg Jacobian is
+// well conditioned its pose misses the legs by up to 3e-7 of the size (2000 seeded random
+// geometries; tests/stewart_fk_test.cc names three). Newton's method on the same equations
+// converges to the same root, so the method's answer is unchanged, only computed to rounding:
+// it stops as soon as |r| is at rounding level (most instances: no step at all).
+int polish(const Eigen::Matrix<double, 3, 7>& a, const Eigen::Matrix<double, 3, 7>& b,
+           const Eigen::Matrix<double, 7, 1>& L, Eigen::Vector3d& p, Eigen::Matrix3d& R) {
+  const double scale = L.mean();
+  for (int steps = 0;; ++steps) {
+    Eigen::Matrix<double, 6, 1> r;
+    std::array<Eigen::Vector3d, 6> rb;
+    for (int i = 1; i < 7; ++i) {
+      rb[i - 1] = R * b.col(i);
+      const Eigen::Vector3d v = rb[i - 1] - a.col(i);
+      r(i - 1) = 2.0 * p.dot(v) + v.squaredNorm() - L(i) * L(i) + L(0) * L(0);
+    }
+    // Rounding level of r: a few ulps of its terms (lengths² ~ scale²).
+    if (steps == kMaxPolishSteps || r.cwiseAbs().maxCoeff() <= 1e-14 * scale * scale) return steps;
+    Eigen::Matrix<double, 6, 6> J;
+    for (int i = 1; i < 7; ++i) {
+      J.row(i - 1) << 2.0 * (rb[i - 1] - a.col(i)).transpose(),
+          2.0 * rb[i - 1].cross(p - a.col(i)).transpose();
+    }
+    const Eigen::Matrix<double, 6, 1> step = J.partialPivLu().solve(-r);
+    if (!step.allFinite()) return steps;
+    p += step.head<3>();
+    const Eigen::Vector3d w = step.tail<3>();
+    if (w.norm() > 0.0) R = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * R;
+  }
+}
 
 PaperSolution solve_once(const Data& in) {
   PaperSolution out;
@@ -40,87 +73,71 @@ PaperSolution solve_once(const Data& in) {
 
   // Rows (legs 2..7, index 1..6): the constant part [−a_x −a_y b_x b_y] and ΔF.
   Eigen::Matrix<double, 6, 4> A;
-  std::array<TriPoly, 6> f;
+  Eigen::Matrix<double, 6, 6> f;  // row i − 1: ΔF_i's monomial coefficients
   for (int i = 1; i < 7; ++i) {
     A.row(i - 1) << -a(0, i), -a(1, i), b(0, i), b(1, i);
     const double k =
         0.5 * (a.col(i).squaredNorm() + b.col(i).squaredNorm() - L(i) * L(i) + L(0) * L(0));
-    f[i - 1] = delta_f(a.col(i), b.col(i), k);
+    f.row(i - 1) = delta_f(a.col(i), b.col(i), k).transpose();
   }
-  // Eq. 31 solves legs 2..5 for (p_x, p_y, q_x, q_y): their 4×4 block must be regular. It is
+  // Eq. 31 solves legs 2..5 for (p_x, p_y, q_x, q_y): their 4×4 block B must be regular. It is
   // singular for special geometries (e.g. two of those legs with parallel joint vectors).
-  {
-    const Eigen::Matrix4d block = A.topRows<4>();
-    const double size = block.cwiseAbs().maxCoeff();
-    if (!(std::abs(block.determinant()) > 1e-10 * std::pow(size, 4))) {
-      out.reason = "the 4x4 block of legs 2-5 (Eq. 13, 31) is singular for this geometry";
-      return out;
-    }
+  const Eigen::Matrix4d B = A.topRows<4>();
+  const double det_b = B.determinant();
+  if (!(std::abs(det_b) > 1e-10 * std::pow(B.cwiseAbs().maxCoeff(), 4))) {
+    out.reason = "the 4x4 block of legs 2-5 (Eq. 13, 31) is singular for this geometry";
+    return out;
   }
-  // Φ1, Φ2 (Eq. 15–16): det M = Σ_r F_r Cof(r, 5), the cofactors constant.
-  auto phi_of_row = [&](int extra) {
-    Eigen::Matrix<double, 5, 4> rows;
-    rows.topRows<4>() = A.topRows<4>();
-    rows.row(4) = A.row(extra);
-    TriPoly phi;
-    for (int r = 0; r < 5; ++r) {
-      Eigen::Matrix4d minor;
-      for (int i = 0, k = 0; i < 5; ++i) {
-        if (i != r) minor.row(k++) = rows.row(i);
-      }
-      const double cofactor = ((r + 4) % 2 == 0 ? 1.0 : -1.0) * minor.determinant();
-      phi += f[r < 4 ? r : extra].scaled(cofactor);
-    }
-    return phi;
-  };
-  const TriPoly phi1 = phi_of_row(4), phi2 = phi_of_row(5);
+  // Every cofactor the elimination needs is one of B's: Cof_B(r, j) = det B · (B⁻¹)(j, r).
+  const Eigen::Matrix4d B_inv = B.partialPivLu().inverse();
 
-  // Φ3 (Eq. 18–20): last row m = [c1 − c2c3, c2 + c1c3, −c1 − c2c3, −c2 + c1c3, 0].
-  std::array<TriPoly, 4> m;
-  m[0].at(1, 0, 0) = 1, m[0].at(0, 1, 1) = -1;
-  m[1].at(0, 1, 0) = 1, m[1].at(1, 0, 1) = 1;
-  m[2].at(1, 0, 0) = -1, m[2].at(0, 1, 1) = -1;
-  m[3].at(0, 1, 0) = -1, m[3].at(1, 0, 1) = 1;
-  std::array<std::array<TriPoly::Term, 125>, 4> f_terms, m_terms;
-  std::array<int, 4> nf{}, nm{};
-  for (int k = 0; k < 4; ++k) {
-    nf[k] = f[k].terms(f_terms[k]);
-    nm[k] = m[k].terms(m_terms[k]);
-  }
-  TriPoly phi3;
-  for (int r = 0; r < 4; ++r) {
-    // Cof(r, 5) = (−1)^(r+5) det(rows ≠ r of A, then m): expand that minor along m.
-    Eigen::Matrix<double, 3, 4> rest;
-    for (int i = 0, k = 0; i < 4; ++i) {
-      if (i != r) rest.row(k++) = A.row(i);
-    }
-    const double sign_r = ((r + 4) % 2 == 0) ? 1.0 : -1.0;
-    for (int j = 0; j < 4; ++j) {
-      Eigen::Matrix3d minor3;
-      for (int col = 0, k = 0; col < 4; ++col) {
-        if (col != j) minor3.col(k++) = rest.col(col);
-      }
-      const double sign_j = ((3 + j) % 2 == 0) ? 1.0 : -1.0;
-      phi3.add_product(f_terms[r].data(), nf[r], m_terms[j].data(), nm[j],
-                       sign_r * sign_j * det3(minor3));
-    }
-  }
+  // Φ1, Φ2 (Eq. 15–16): det M_6 = Σ_r ΔF_r Cof(r, 5), expanded along the ΔF column. With B's
+  // rows first and leg 6 (or 7) last, those cofactors are det B · [−a_6ᵀ B⁻¹, 1], so
+  //   Φ = det B · (ΔF_6 − Σ_r (a_6ᵀ B⁻¹)_r ΔF_r).
+  const Eigen::Matrix<double, 2, 4> X = A.bottomRows<2>() * B_inv;
+  const Eigen::Matrix<double, 2, 6> phi12 =
+      det_b * (f.bottomRows<2>() - X * f.topRows<4>());  // rows: Φ1, Φ2
 
-  // The coefficients named in Eq. 16 and 20–21.
-  auto g = [](const TriPoly& phi) {
-    return std::array<UPoly, 4>{phi.in_c3(0, 0), UPoly{phi.at(2, 0, 0)}, UPoly{phi.at(1, 1, 0)},
-                                UPoly{phi.at(0, 2, 0)}};
+  // Φ3 (Eq. 18–20): the 5×5 of B's rows and ΔF, with last row m = [m_0..m_3, 0],
+  //   m = [c1 − c2c3, c2 + c1c3, −c1 − c2c3, −c2 + c1c3].
+  // Expanding along the ΔF column and then along m gives
+  //   Φ3 = Σ_r (−1)^(r+4) ΔF_r (−1)^(3−r) Σ_j m_j Cof_B(r, j) = −det B Σ_j m_j H_j,
+  // H = B⁻¹ ΔF_(2..5). Writing m_j = α_j c1 + β_j c2 (α, β linear in c3):
+  //   Σ_j α_j H_j = (H_0 − H_2) + c3 (H_1 + H_3) =: P0 + c3 P1,
+  //   Σ_j β_j H_j = (H_1 − H_3) − c3 (H_0 + H_2) =: Q0 + c3 Q1,
+  // and Φ3 = −det B (c1 (P0 + c3 P1) + c2 (Q0 + c3 Q1)), each P, Q a quadric in ΔF's monomials.
+  const Eigen::Matrix<double, 4, 6> H = B_inv * f.topRows<4>();
+  const Quadric P0 = -det_b * (H.row(0) - H.row(2)).transpose();
+  const Quadric P1 = -det_b * (H.row(1) + H.row(3)).transpose();
+  const Quadric Q0 = -det_b * (H.row(1) - H.row(3)).transpose();
+  const Quadric Q1 = det_b * (H.row(0) + H.row(2)).transpose();
+  // Φ3's coefficients as polynomials in c3 (Eq. 20–21): T1 c1 + T2 c2 + Σ_j T3j c1^(3−j) c2^j.
+  auto quadratic_part = [](const Quadric& q0, const Quadric& q1) {  // (q0 + c3 q1)'s 1, c3, c3²
+    return UPoly{q0(k1), q0(kC3) + q1(k1), q0(kC3C3) + q1(kC3), q1(kC3C3)};
   };
-  const auto g1 = g(phi1), g2 = g(phi2);  // {G, g4, g5, g6}
-  const UPoly T1 = phi3.in_c3(1, 0), T2 = phi3.in_c3(0, 1);
-  std::array<UPoly, 4> T3;
-  for (int j = 0; j < 4; ++j) T3[j] = phi3.in_c3(3 - j, j);
+  auto linear = [](const Quadric& q0, const Quadric& q1, Monomial m) {
+    return UPoly{q0(m), q1(m)};
+  };
+  const UPoly T1 = quadratic_part(P0, P1), T2 = quadratic_part(Q0, Q1);
+  const std::array<UPoly, 4> T3 = {
+      linear(P0, P1, kC1C1),
+      linear(P0, P1, kC1C2) + linear(Q0, Q1, kC1C1),
+      linear(P0, P1, kC2C2) + linear(Q0, Q1, kC1C2),
+      linear(Q0, Q1, kC2C2),
+  };
+
+  // The coefficients named in Eq. 16: Φ_i = G_i(c3) + g_i4 c1² + g_i5 c1c2 + g_i6 c2².
+  auto g = [&](int i) {
+    return std::array<UPoly, 4>{UPoly{phi12(i, k1), phi12(i, kC3), phi12(i, kC3C3)},
+                                UPoly{phi12(i, kC1C1)}, UPoly{phi12(i, kC1C2)},
+                                UPoly{phi12(i, kC2C2)}};
+  };
+  const auto g1 = g(0), g2 = g(1);  // {G, g4, g5, g6}
 
   // N (Eq. 22): only its first column holds c1 and c2 (G1 c1, G2 c1, G1 c2, G2 c2,
   // T1 c1 + T2 c2), so expanding det N along it gives Φ3' = U1 c1 + U2 c2 (Eq. 24) with
   //   U1 = G1 K1 + G2 K2 + T1 K5,   U2 = G1 K3 + G2 K4 + T2 K5,
   // K_r the cofactors of that column (polynomials in c3 from the other four columns).
-  const UPoly zero{0.0};
   // Rows 1–4 of those columns are constants (g_i4..g_i6), row 5 the linear T3j: a cofactor
   // K_r (r < 5) expands along the T3 row into 3×3 constant determinants; K_5 is constant.
   Eigen::Matrix4d G;
@@ -149,12 +166,14 @@ PaperSolution solve_once(const Data& in) {
   const UPoly U1 = g1[0] * K[0] + g2[0] * K[1] + T1 * K[4];
   const UPoly U2 = g1[0] * K[2] + g2[0] * K[3] + T2 * K[4];
 
-  // Q (Eq. 26–28).
-  const std::array<std::array<UPoly, 4>, 4> Q = {{{g1[0], g1[1], g1[2], g1[3]},
-                                                  {g2[0], g2[1], g2[2], g2[3]},
-                                                  {zero, U1, U2, zero},
-                                                  {zero, zero, U1, U2}}};
-  UPoly s = determinant<4>(Q);
+  // Q (Eq. 26–28), rows [G1 g14 g15 g16], [G2 g24 g25 g26], [0 U1 U2 0], [0 0 U1 U2]:
+  // expanded along its first column,
+  //   det Q = G1 (g24 U2² − g25 U1U2 + g26 U1²) − G2 (g14 U2² − g15 U1U2 + g16 U1²).
+  const UPoly U11 = U1 * U1, U12 = U1 * U2, U22 = U2 * U2;
+  auto minor = [&](const std::array<UPoly, 4>& gi) {
+    return U22 * gi[1] - U12 * gi[2] + U11 * gi[3];
+  };
+  UPoly s = g1[0] * minor(g2) - g2[0] * minor(g1);
   s.size = 9;
   out.polynomial.assign(s.a.begin(), s.a.end());
   double biggest = 0.0;
@@ -188,9 +207,12 @@ PaperSolution solve_once(const Data& in) {
     m29 << g1[1].a[0], g1[2].a[0], g1[3].a[0], g2[1].a[0], g2[2].a[0], g2[3].a[0], U1(c3), U2(c3),
         0.0;
     const Eigen::Vector3d rhs(-g1[0](c3), -g2[0](c3), 0.0);
-    const Eigen::FullPivLU<Eigen::Matrix3d> lu(m29);
-    if (!lu.isInvertible()) continue;
-    const Eigen::Vector3d sq = lu.solve(rhs);
+    // Cramer's rule by cross products of the rows; singular relative to Hadamard's bound.
+    const Eigen::Vector3d r0 = m29.row(0), r1 = m29.row(1), r2 = m29.row(2);
+    const Eigen::Vector3d x12 = r1.cross(r2), x20 = r2.cross(r0);
+    const double det29 = r0.dot(x12);
+    if (!(std::abs(det29) > 1e-12 * r0.norm() * r1.norm() * r2.norm())) continue;
+    const Eigen::Vector3d sq = (rhs(0) * x12 + rhs(1) * x20) / det29;  // rhs(2) = 0
     const double scale = 1.0 + std::abs(sq(0)) + std::abs(sq(2));
     if (sq(0) < -1e-9 * scale || sq(2) < -1e-9 * scale) continue;  // complex c1 or c2 (Sec. 3.5)
     std::vector<Eigen::Vector3d> cs;
@@ -212,15 +234,9 @@ PaperSolution solve_once(const Data& in) {
     for (const Eigen::Vector3d& c : cs) {
       // Eq. 31: (p_x, p_y, q_x, q_y) from legs 2..5 with F at c.
       const double delta = 1.0 + c.squaredNorm();
-      Eigen::Vector4d F;
-      for (int r = 0; r < 4; ++r) {  // ΔF's six monomials (delta_f)
-        const TriPoly& q = f[r];
-        F(r) =
-            (q.at(0, 0, 0) + c(2) * (q.at(0, 0, 1) + c(2) * q.at(0, 0, 2)) +
-             c(0) * (c(0) * q.at(2, 0, 0) + c(1) * q.at(1, 1, 0)) + c(1) * c(1) * q.at(0, 2, 0)) /
-            delta;
-      }
-      const Eigen::Vector4d u = A.topRows<4>().fullPivLu().solve(-F);
+      const Quadric monomials(1.0, c(2), c(2) * c(2), c(0) * c(0), c(0) * c(1), c(1) * c(1));
+      const Eigen::Vector4d F = f.topRows<4>() * monomials / delta;
+      const Eigen::Vector4d u = -B_inv * F;
       const double px = u(0), py = u(1), qx = u(2), qy = u(3);
       double pz;
       if (c12_zero) {
@@ -250,10 +266,14 @@ PaperSolution solve_once(const Data& in) {
   const auto best = std::min_element(
       out.candidates.begin(), out.candidates.end(),
       [](const Candidate& x, const Candidate& y) { return x.eq33_residual < y.eq33_residual; });
+  Eigen::Vector3d p = best->p;
+  Eigen::Matrix3d R = cayley_rotation(best->c);
+  out.polish_steps = polish(a, b, L, p, R);
   // Back to the caller's frames: p' = p + R b_1 − a_1  =>  p = p' − R b_1 + a_1.
-  out.c = best->c;
-  out.R = cayley_rotation(best->c);
-  out.p = best->p - out.R * b1 + a1;
+  const Eigen::Quaterniond q(R);
+  out.c = q.vec() / q.w();
+  out.R = R;
+  out.p = p - out.R * b1 + a1;
   for (auto& cand : out.candidates) cand.p = cand.p - cayley_rotation(cand.c) * b1 + a1;
   out.ok = true;
   return out;
@@ -303,38 +323,90 @@ std::vector<std::complex<double>> polynomial_roots(const std::array<double, 9>& 
                                                    bool force_companion) {
   if (force_companion) return companion_roots(s);
   using C = std::complex<double>;
-  // Start: a circle of radius |s0/s8|^(1/8) (the geometric mean of the moduli), rotated off
-  // the real axis so that no start is real or symmetric.
-  const double radius = std::pow(std::abs(s[0] / s[8]), 1.0 / 8.0);
-  const double r0 = (std::isfinite(radius) && radius > 0.0) ? radius : 1.0;
-  std::array<C, 8> z;
-  for (int k = 0; k < 8; ++k) z[k] = std::polar(r0, 2.0 * M_PI * k / 8.0 + 0.4);
-  // 1/w as conj(w)/|w|², which the compiler inlines (std::complex division is a library call
-  // that guards against overflow the dimensionless roots here do not approach).
-  auto inverse = [](C w) { return std::conj(w) / std::norm(w); };
-  for (int sweep = 0; sweep < 100; ++sweep) {
-    double largest_step = 0.0;
-    for (int k = 0; k < 8; ++k) {
-      C p = s[8], dp = 0.0;
-      for (int i = 7; i >= 0; --i) {
-        dp = dp * z[k] + p;
-        p = p * z[k] + s[i];
-      }
-      if (p == 0.0) continue;  // an exact root
-      const C ratio = p * inverse(dp);
-      C sum = 0.0;
-      for (int j = 0; j < 8; ++j) {
-        if (j != k) sum += inverse(z[k] - z[j]);
-      }
-      const C step = ratio * inverse(1.0 - ratio * sum);
-      z[k] -= step;
-      largest_step = std::max(largest_step, std::norm(step) / (1.0 + std::norm(z[k])));
-    }
-    if (!(largest_step <= 1e-30)) continue;  // relative step below 1e-15
-    // Converged: conjugate pairs are exact conjugates in exact arithmetic; real roots keep a
-    // rounding-size imaginary part, which the caller's real test removes.
-    return std::vector<C>(z.begin(), z.end());
+  // Starts (Bini 1996): the upper convex hull of the points (i, log|s_i|) splits the roots
+  // into groups by modulus. A hull edge from i to j says that j − i roots have moduli near
+  // (|s_i| / |s_j|)^(1/(j−i)); they start evenly on that circle, turned off the real axis (and
+  // from group to group) so that no start is real or symmetric.
+  std::array<double, 9> logs;
+  for (int i = 0; i < 9; ++i) {
+    logs[i] = s[i] != 0.0 ? std::log(std::abs(s[i])) : -std::numeric_limits<double>::infinity();
   }
+  std::array<int, 9> hull;
+  int nh = 0;
+  for (int i = 0; i < 9; ++i) {
+    if (!std::isfinite(logs[i])) continue;
+    // Pop while the last hull point lies on or below the chord from the one before it to i.
+    while (nh >= 2 && (logs[hull[nh - 1]] - logs[hull[nh - 2]]) * (i - hull[nh - 2]) <=
+                          (logs[i] - logs[hull[nh - 2]]) * (hull[nh - 1] - hull[nh - 2])) {
+      --nh;
+    }
+    hull[nh++] = i;
+  }
+  std::array<C, 8> z;
+  int placed = 0;
+  if (hull[0] > 0) {  // s_0 = 0: zero roots (a start at 0 is returned at once below)
+    for (; placed < hull[0]; ++placed) z[placed] = 0.0;
+  }
+  for (int e = 0; e + 1 < nh; ++e) {
+    const int n = hull[e + 1] - hull[e];
+    const double radius = std::exp((logs[hull[e]] - logs[hull[e + 1]]) / n);
+    for (int m = 0; m < n; ++m, ++placed) {
+      z[placed] = std::polar(radius, 2.0 * M_PI * m / n + 2.0 * M_PI * e / 8.0 + 0.4);
+    }
+  }
+  // A root whose last correction was below 1e-10 of its size is frozen (its error is then of
+  // the order of that correction cubed for a simple root); the others keep iterating against
+  // it. Real roots are polished by Newton's method on the polynomial afterwards (solve_once).
+  std::array<bool, 8> done{};
+  int remaining = 8;
+  // Real and imaginary parts held apart: std::complex's operators guard against overflow and
+  // NaN (and std::norm goes through hypot) which these dimensionless values never approach.
+  // Each sweep updates all roots from the previous sweep's values (Jacobi order), so that the
+  // eight Horner chains are independent and run side by side.
+  std::array<double, 8> re, im;
+  for (int k = 0; k < 8; ++k) re[k] = z[k].real(), im[k] = z[k].imag();
+  for (int sweep = 0; sweep < 100 && remaining > 0; ++sweep) {
+    std::array<double, 8> pr, pi, dr, di;  // p(z_k) and p'(z_k) by Horner
+    for (int k = 0; k < 8; ++k) pr[k] = s[8], pi[k] = 0.0, dr[k] = 0.0, di[k] = 0.0;
+    for (int i = 7; i >= 0; --i) {
+      for (int k = 0; k < 8; ++k) {
+        const double x = re[k], y = im[k];
+        const double ndr = dr[k] * x - di[k] * y + pr[k], ndi = dr[k] * y + di[k] * x + pi[k];
+        const double npr = pr[k] * x - pi[k] * y + s[i], npi = pr[k] * y + pi[k] * x;
+        dr[k] = ndr, di[k] = ndi, pr[k] = npr, pi[k] = npi;
+      }
+    }
+    std::array<double, 8> sr{}, si{};  // Σ_j 1 / (z_k − z_j)
+    for (int k = 0; k < 8; ++k) {
+      for (int j = k + 1; j < 8; ++j) {
+        const double ur = re[k] - re[j], ui = im[k] - im[j];
+        const double inv = 1.0 / (ur * ur + ui * ui);
+        sr[k] += ur * inv, si[k] -= ui * inv;
+        sr[j] -= ur * inv, si[j] += ui * inv;
+      }
+    }
+    for (int k = 0; k < 8; ++k) {
+      if (done[k]) continue;
+      if (pr[k] == 0.0 && pi[k] == 0.0) {  // an exact root
+        done[k] = true, --remaining;
+        continue;
+      }
+      // ratio = p / p', then step = ratio / (1 − ratio · sum)
+      const double dn = 1.0 / (dr[k] * dr[k] + di[k] * di[k]);
+      const double rr = (pr[k] * dr[k] + pi[k] * di[k]) * dn;
+      const double ri = (pi[k] * dr[k] - pr[k] * di[k]) * dn;
+      const double qr = 1.0 - (rr * sr[k] - ri * si[k]), qi = -(rr * si[k] + ri * sr[k]);
+      const double qn = 1.0 / (qr * qr + qi * qi);
+      const double str = (rr * qr + ri * qi) * qn, sti = (ri * qr - rr * qi) * qn;
+      re[k] -= str, im[k] -= sti;
+      const double step2 = str * str + sti * sti;
+      if (!(step2 > 1e-20 * (1.0 + re[k] * re[k] + im[k] * im[k]))) done[k] = true, --remaining;
+    }
+  }
+  for (int k = 0; k < 8; ++k) z[k] = C(re[k], im[k]);
+  // Converged: conjugate pairs are exact conjugates in exact arithmetic; real roots keep a
+  // rounding-size imaginary part, which the caller's real test removes.
+  if (remaining == 0) return std::vector<C>(z.begin(), z.end());
   return companion_roots(s);
 }
 

@@ -18,6 +18,8 @@
 // p_z from Eq. 32; of each mirror pair (c, p) / (−c1, −c2, c3, p_x, p_y, −p_z) the one with
 // p_z > 0 (platform above the base); then the candidate that best satisfies Eq. 33,
 // |p|² = L_1². A root with c1 = c2 = 0 is taken only when it is a triple root (Sec. 3.5).
+// The selected pose is then refined by Newton's method on the same six equations, because the
+// elimination's rounding is not backward stable for every geometry (paper.cc, polish).
 //
 // Misprints: Eq. 22 writes G_1 = g_1 + g_2 c_3 + g_3 c_3² for g_11 + g_12 c3 + g_13 c3²;
 // Eq. 36's denominator prints D(L̄7) − D(L̄7) for D(L̄7') − D(L̄7) (Eq. 39 computes the latter).
@@ -46,15 +48,20 @@ struct PaperSolution {
   std::string reason;
   Eigen::Vector3d p = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // R(c); also when c is infinite (half turn)
+  int polish_steps = 0;       // Newton steps refining the selected pose (paper.cc: polish)
   double pre_rotation = 0.0;  // radians about z applied to the platform frame (see paper_solve)
   std::vector<double> polynomial;           // s_0..s_8 of Eq. 28
   std::vector<std::complex<double>> roots;  // all eight c3 roots
-  std::vector<Candidate> candidates;        // real, p_z > 0 (in the data's frame)
+  std::vector<Candidate> candidates;        // real, p_z > 0 (in the data's frame), unpolished
 };
 
+// Newton steps on the elimination's own six equations refining the selected candidate: the
+// elimination is not backward stable for every geometry (paper.cc, polish).
+inline constexpr int kMaxPolishSteps = 2;
+
 // All roots of Σ s_i x^i (degree 8, s_8 != 0). The fast path is the Aberth–Ehrlich
-// simultaneous iteration (cubically convergent for simple roots, started on a circle whose
-// radius is the geometric mean of the roots' moduli); if it has not converged in 100 sweeps
+// simultaneous iteration (cubically convergent for simple roots), started on the circles of
+// the Newton polygon of the coefficients (Bini 1996); if it has not converged in 100 sweeps
 // (clustered or multiple roots converge only linearly), the eigenvalues of the balanced
 // companion matrix are taken instead (Eigen's real Schur form). Both are tested to agree.
 std::vector<std::complex<double>> polynomial_roots(const std::array<double, 9>& s,

@@ -121,6 +121,7 @@ class StewartInstance final : public Instance {
       }
       pose = Pose{s.p, s.R};
       if (s.pre_rotation != 0.0) out.solution["pre_rotation_rad"] = s.pre_rotation;
+      out.solution["polish_steps"] = s.polish_steps;
     } else if (solver == "newton") {
       out.formulation = "rotvec";
       pose = newton(options, &out.result);
