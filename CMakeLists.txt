@@ -26,6 +26,7 @@ else()
 endif()
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
+find_package(tomlplusplus 3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 
@@ -57,6 +58,9 @@ add_library(kinbench
   solvers/nlopt.cc
   solvers/ipopt.cc
   bench/csv.cc
+  bench/suite.cc
+  bench/runner.cc
+  bench/meta.cc
 )
 target_include_directories(kinbench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(kinbench PRIVATE ${KINBENCH_WARNINGS})
@@ -64,7 +68,11 @@ target_compile_options(kinbench PRIVATE ${KINBENCH_WARNINGS})
 # third-party, so they are included as system headers to keep -Werror ours.
 target_link_libraries(kinbench
   PUBLIC Eigen3::Eigen Ceres::ceres nlohmann_json::nlohmann_json
-  PRIVATE ${KINBENCH_NLOPT} PkgConfig::IPOPT)
+  PRIVATE ${KINBENCH_NLOPT} PkgConfig::IPOPT tomlplusplus::tomlplusplus)
+# What meta.json records about the build (bench/meta.cc).
+string(TOUPPER "${CMAKE_BUILD_TYPE}" _build_type)
+set_source_files_properties(bench/meta.cc PROPERTIES COMPILE_DEFINITIONS
+  "KINBENCH_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";KINBENCH_CXX_COMPILER=\"${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}\";KINBENCH_CXX_FLAGS=\"${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_build_type}}\";KINBENCH_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\"")
 get_target_property(_ipopt_inc PkgConfig::IPOPT INTERFACE_INCLUDE_DIRECTORIES)
 target_include_directories(kinbench SYSTEM PRIVATE ${_ipopt_inc})
 
@@ -72,6 +80,7 @@ add_executable(kinbench_cli bench/main.cc)
 set_target_properties(kinbench_cli PROPERTIES OUTPUT_NAME kinbench)
 target_compile_options(kinbench_cli PRIVATE ${KINBENCH_WARNINGS})
 target_link_libraries(kinbench_cli PRIVATE kinbench CLI11::CLI11)
+target_compile_definitions(kinbench_cli PRIVATE KINBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 if(KINBENCH_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

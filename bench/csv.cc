@@ -83,3 +83,49 @@ std::string csv_row(const RowKey& key, const Outcome& o,
 }
 
 }  // namespace kinbench
+
+namespace kinbench {
+
+std::vector<std::vector<std::string>> csv_parse(const std::string& text, size_t* complete) {
+  std::vector<std::vector<std::string>> records;
+  std::vector<std::string> record;
+  std::string field;
+  bool quoted = false, field_started = false;
+  size_t done = 0;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (quoted) {
+      if (c == '"') {
+        if (i + 1 < text.size() && text[i + 1] == '"') {
+          field += '"';
+          ++i;
+        } else {
+          quoted = false;
+        }
+      } else {
+        field += c;
+      }
+    } else if (c == '"' && !field_started) {
+      quoted = field_started = true;
+    } else if (c == ',') {
+      record.push_back(std::move(field));
+      field.clear();
+      field_started = false;
+    } else if (c == '\n' || c == '\r') {
+      if (c == '\r' && i + 1 < text.size() && text[i + 1] == '\n') ++i;
+      record.push_back(std::move(field));
+      field.clear();
+      field_started = false;
+      records.push_back(std::move(record));
+      record.clear();
+      done = i + 1;
+    } else {
+      field += c;
+      field_started = true;
+    }
+  }
+  if (complete) *complete = done;
+  return records;
+}
+
+}  // namespace kinbench

@@ -33,3 +33,11 @@ std::string csv_row(const RowKey& key, const Outcome& outcome,
 std::string csv_escape(const std::string& field);
 
 }  // namespace kinbench
+
+namespace kinbench {
+
+// RFC 4180 records of `text`. `complete` is set to the length of the prefix that holds only
+// whole records (each ended by a line break): what a crash mid-write leaves after it is cut.
+std::vector<std::vector<std::string>> csv_parse(const std::string& text, size_t* complete);
+
+}  // namespace kinbench

@@ -14,10 +14,17 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <tuple>
 
 #include "bench/csv.h"
+#include "bench/runner.h"
+#include "bench/suite.h"
 #include "problems/registry.h"
 #include "solvers/registry.h"
+
+#ifndef KINBENCH_SOURCE_DIR
+#define KINBENCH_SOURCE_DIR "."
+#endif
 
 namespace kb = kinbench;
 
@@ -196,82 +203,103 @@ int cmd_solve(const SolveArgs& a) {
 }
 
 struct RunArgs {
-  std::string problem, out, suite = "adhoc";
+  std::string suite, out = "results", shard = "1/1";
+  bool resume = false, no_progress = false;
+  int jobs = 1;
+  // Ad hoc: a one-group suite from the command line.
+  std::string problem;
   std::vector<std::string> inputs, solvers;
   int repeats = 5;
-  SolveArgs solve;
+  double time_limit = 10.0;
 };
 
-int cmd_run(const RunArgs& a) {
-  const auto& entry = problem_or_die(a.problem);
-  std::vector<std::string> solvers = a.solvers;
-  if (solvers.empty()) {
-    for (const auto& d : entry.direct_solvers) solvers.push_back(d.name);
-    for (const auto& s : kb::solver_registry()) solvers.push_back(s.name);
+std::pair<int, int> parse_shard(const std::string& text) {
+  int k = 0, n = 0;
+  char extra = 0;
+  if (std::sscanf(text.c_str(), "%d/%d%c", &k, &n, &extra) != 2 || n < 1 || k < 1 || k > n) {
+    throw UsageError{"--shard", "'" + text + "' is not K/N with 1 <= K <= N"};
   }
-  for (const auto& s : solvers) check_solver(entry, s);
-  std::vector<std::unique_ptr<kb::Instance>> instances;
-  for (const auto& path : a.inputs) instances.push_back(load_instance(entry, path));
-  if (a.repeats < 1) throw UsageError{"--repeats", "must be at least 1"};
+  return {k, n};
+}
 
-  // Written beside the target and renamed at the end: a crash leaves no half-written CSV.
-  const std::filesystem::path out(a.out);
-  std::error_code ec;
-  if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path(), ec);
-  if (ec) throw UsageError{a.out, "cannot create its directory: " + ec.message()};
-  if (std::filesystem::is_directory(out)) throw UsageError{a.out, "is a directory"};
-  const std::filesystem::path tmp = out.string() + ".partial";
-  std::ofstream csv(tmp);
-  if (!csv) throw UsageError{a.out, "cannot write the file"};
-  csv << kb::csv_header(entry.metrics) << "\n";
-  const kb::SolveOptions options = options_of(a.solve);
-  int rows = 0;
-  for (const auto& instance : instances) {
-    for (const auto& solver : solvers) {
-      std::vector<std::string> formulations = {""};
-      if (!is_direct(entry, solver)) {
-        formulations.clear();
-        for (const auto& f : entry.formulations) formulations.push_back(f.name);
+int cmd_run(const RunArgs& a, const std::string& command_line) {
+  kb::Suite suite;
+  try {
+    if (!a.suite.empty()) {
+      if (!a.problem.empty() || !a.inputs.empty() || !a.solvers.empty()) {
+        throw UsageError{"--suite",
+                         "takes no --problem, --input or --solver (the suite names them)"};
       }
-      for (const auto& formulation : formulations) {
-        // One warm-up solve, then `repeats` timed ones; the row keeps the last outcome with
-        // the median and minimum solve times.
-        kb::Outcome o = instance->solve(solver, formulation, options);
-        std::vector<double> times;
-        for (int k = 0; k < a.repeats && o.result.status != kb::Status::kSkipped; ++k) {
-          o = instance->solve(solver, formulation, options);
-          times.push_back(o.result.solve_time_s);
-        }
-        kb::RowKey key{a.suite,
-                       entry.name,
-                       instance->name(),
-                       0,
-                       "",
-                       "",
-                       "default",
-                       static_cast<int>(times.size()),
-                       o.result.solve_time_s};
-        if (!times.empty()) {
-          std::sort(times.begin(), times.end());
-          const size_t mid = times.size() / 2;
-          o.result.solve_time_s =
-              times.size() % 2 ? times[mid] : 0.5 * (times[mid - 1] + times[mid]);
-          key.solve_time_min_s = times.front();
-        }
-        csv << kb::csv_row(key, o, entry.metrics) << "\n";
-        ++rows;
-        std::cerr << "kinbench: " << instance->name() << " " << o.formulation << " " << solver
-                  << ": " << kb::to_string(o.result.status) << "\n";
+      suite = kb::read_suite(a.suite, std::string(KINBENCH_SOURCE_DIR) + "/bench/suites");
+    } else {
+      if (a.problem.empty() || a.inputs.empty()) {
+        throw UsageError{"run", "needs --suite, or --problem with --input files"};
       }
+      problem_or_die(a.problem);
+      nlohmann::json group = {{"problem", a.problem}};
+      std::vector<std::string> files;
+      for (const auto& f : a.inputs) files.push_back(std::filesystem::absolute(f).string());
+      group["files"] = files;
+      if (!a.solvers.empty()) group["solvers"] = a.solvers;
+      const nlohmann::json doc = {{"name", "adhoc"},
+                                  {"repeats", a.repeats},
+                                  {"time_limit_s", a.time_limit},
+                                  {"group", nlohmann::json::array({group})}};
+      suite = kb::suite_from_json(doc, "the command line", ".");
+      suite.hash = "fnv1a64:" + kb::fnv1a64(doc.dump());
     }
+  } catch (const kb::SuiteError& e) {
+    std::cerr << "kinbench: " << e.what() << "\n";
+    return 2;
   }
-  csv.close();
-  std::filesystem::rename(tmp, out, ec);
-  if (ec) {
-    std::filesystem::remove(tmp);
-    throw UsageError{a.out, "cannot write the file: " + ec.message()};
+  kb::RunOptions options;
+  options.out_dir = a.out;
+  options.resume = a.resume;
+  std::tie(options.shard, options.shards) = parse_shard(a.shard);
+  options.jobs = a.jobs;
+  options.command_line = command_line;
+  options.progress = !a.no_progress;
+  kb::RunSummary s;
+  try {
+    s = kb::run_suite(suite, options);
+  } catch (const kb::SuiteError& e) {
+    std::cerr << "kinbench: " << e.what() << "\n";
+    return 2;
   }
-  std::cerr << "kinbench: wrote " << rows << " rows to " << a.out << "\n";
+  char wall[32];
+  std::snprintf(wall, sizeof wall, "%.1f", s.wall_s);
+  std::cerr << "kinbench: " << (s.interrupted ? "interrupted; " : "") << "wrote " << s.rows_written
+            << " rows to " << s.csv_path << " (" << s.jobs_total << " jobs, " << s.jobs_resumed
+            << " already present) in " << wall << " s; metadata in " << s.meta_path << "\n";
+  if (s.interrupted) {
+    std::cerr << "kinbench: the CSV holds every finished row; --resume runs the rest\n";
+    return 130;
+  }
+  return 0;
+}
+
+int cmd_merge(const std::vector<std::string>& inputs, const std::string& out) {
+  int duplicates = 0;
+  std::string text;
+  try {
+    text = kb::merge_csv(inputs, &duplicates);
+  } catch (const kb::SuiteError& e) {
+    std::cerr << "kinbench: " << e.what() << "\n";
+    return 2;
+  }
+  if (out.empty()) {
+    std::cout << text;
+  } else {
+    const std::string tmp = out + ".partial";
+    {
+      std::ofstream f(tmp, std::ios::binary);
+      if (!f) throw UsageError{out, "cannot write the file"};
+      f << text;
+    }
+    std::filesystem::rename(tmp, out);
+  }
+  std::cerr << "kinbench: merged " << inputs.size() << " files; " << duplicates
+            << " duplicate rows dropped\n";
   return 0;
 }
 
@@ -347,15 +375,33 @@ int main(int argc, char** argv) {
                         "\"step\", else about 1 degree of arc)");
 
   RunArgs run;
-  auto* run_cmd = app.add_subcommand("run", "solve instances with many solvers; writes a CSV");
-  run_cmd->add_option("--problem", run.problem, "problem id")->required();
-  run_cmd->add_option("--input", run.inputs, "instance JSON files")->required();
-  run_cmd->add_option("--out", run.out, "CSV file to write")->required();
-  run_cmd->add_option("--solver", run.solvers, "solvers (default: all)");
-  run_cmd->add_option("--repeats", run.repeats, "timed solves per row after one warm-up");
-  run_cmd->add_option("--suite", run.suite, "value of the suite column");
-  run_cmd->add_option("--time-limit", run.solve.time_limit, "time limit per solve, seconds")
+  auto* run_cmd = app.add_subcommand(
+      "run",
+      "run a suite (or ad hoc instance files) in isolated workers; writes results.csv "
+      "and meta.json into --out");
+  run_cmd->add_option("--suite", run.suite,
+                      "suite file (.toml/.json) or the name of a shipped one (paper, default, "
+                      "stress)");
+  run_cmd->add_option("--out", run.out, "output directory (default: results)");
+  run_cmd->add_flag("--resume", run.resume, "continue an existing results CSV: run missing rows");
+  run_cmd->add_option("--shard", run.shard, "K/N: run the K-th of N deterministic parts");
+  run_cmd->add_option("--jobs", run.jobs, "concurrent worker processes (default 1)")
       ->check(CLI::PositiveNumber);
+  run_cmd->add_flag("--no-progress", run.no_progress, "no progress on stderr");
+  run_cmd->add_option("--problem", run.problem, "ad hoc: problem id");
+  run_cmd->add_option("--input", run.inputs, "ad hoc: instance JSON files");
+  run_cmd->add_option("--solver", run.solvers, "ad hoc: solvers or globs (default: all)");
+  run_cmd->add_option("--repeats", run.repeats, "ad hoc: timed solves after one warm-up")
+      ->check(CLI::PositiveNumber);
+  run_cmd->add_option("--time-limit", run.time_limit, "ad hoc: time limit per solve, seconds")
+      ->check(CLI::PositiveNumber);
+
+  std::vector<std::string> merge_inputs;
+  std::string merge_out;
+  auto* merge_cmd = app.add_subcommand(
+      "merge", "merge results CSVs (e.g. shards): same header, duplicate rows dropped");
+  merge_cmd->add_option("csv", merge_inputs, "CSV files")->required();
+  merge_cmd->add_option("--out", merge_out, "write here instead of stdout");
 
   GenerateArgs gen;
   auto* gen_cmd = app.add_subcommand("generate", "print a synthetic instance with ground truth");
@@ -377,11 +423,16 @@ int main(int argc, char** argv) {
   }
   try {
     // CLI11's number checks let NaN through (every comparison with NaN is false).
-    require_finite("--time-limit", *solve_cmd ? solve.time_limit : run.solve.time_limit);
+    require_finite("--time-limit", *solve_cmd ? solve.time_limit : run.time_limit);
     require_finite("--step", solve.step);
     if (*list) return cmd_list(list_problem);
     if (*solve_cmd) return cmd_solve(solve);
-    if (*run_cmd) return cmd_run(run);
+    if (*run_cmd) {
+      std::string command_line;
+      for (int i = 0; i < argc; ++i) (command_line += i ? " " : "") += argv[i];
+      return cmd_run(run, command_line);
+    }
+    if (*merge_cmd) return cmd_merge(merge_inputs, merge_out);
     if (*gen_cmd) return cmd_generate(gen);
   } catch (const UsageError& e) {
     std::cerr << "kinbench: " << e.where << ": " << e.what << "\n";

@@ -18,7 +18,16 @@ SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
   }
   const auto backend = entry->make();
   if (auto why = backend->unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
-  return backend->solve(problem, options);
+  // A backend's exception is a result (status error), not the end of the run.
+  try {
+    return backend->solve(problem, options);
+  } catch (const std::exception& e) {
+    SolveResult result;
+    result.status = Status::kError;
+    result.reason = std::string("the backend threw: ") + e.what();
+    result.raw_status = "exception";
+    return result;
+  }
 }
 
 double read_finite(const nlohmann::json& value, const std::string& what) {

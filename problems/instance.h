@@ -56,11 +56,20 @@ class Instance {
     if (init.empty() || init == "default") return this->formulation(formulation)->initial_guess();
     throw InputError("this problem has no initial guess '" + std::string(init) + "' (default)");
   }
+  // The initial guess `previous` of a trajectory: the pose another instance's outcome found
+  // (its solution JSON), as parameters of `formulation` of this instance. Throws InputError
+  // where the problem has no trajectories or the outcome has no solution.
+  virtual std::vector<double> initial_guess_from(std::string_view formulation,
+                                                 const Outcome& previous) const {
+    (void)formulation, (void)previous;
+    throw InputError("this problem has no trajectories (init 'previous')");
+  }
 };
 
 struct NamedItem {
   std::string name;
   std::string description;
+  bool uses_initial_guess = false;  // a direct solver that starts from SolveOptions::initial_guess
 };
 
 struct FormulationInfo {
@@ -81,6 +90,9 @@ struct ProblemEntry {
   // those keys, every one optional) -> instance JSON with truth. Throws InputError.
   std::vector<std::string> generator_params;
   std::function<nlohmann::json(const nlohmann::json&)> generate;
+  // Optional: a smooth trajectory of `steps` instances from the same params (suites with
+  // "steps"; the init `previous` starts each step from the one before).
+  std::function<std::vector<nlohmann::json>(const nlohmann::json&, int steps)> generate_trajectory;
 };
 
 // Runs the backend `solver` on `problem` (skipped when the backend cannot take it, error when

@@ -1,9 +1,13 @@
 #include "solvers/registry.h"
 
+#include <stdexcept>
+
 namespace kinbench {
 
-const std::vector<SolverEntry>& solver_registry() {
-  static const std::vector<SolverEntry> registry = {
+namespace {
+
+std::vector<SolverEntry>& registry() {
+  static std::vector<SolverEntry> entries = {
       {"ceres", "Ceres Levenberg-Marquardt, dense QR, autodiff on the model (unconstrained only)",
        [] { return make_ceres_solver(false); }},
       {"ceres:dogleg", "Ceres Powell dogleg trust region (unconstrained only)",
@@ -19,7 +23,19 @@ const std::vector<SolverEntry>& solver_registry() {
       {"ipopt:lbfgs", "Ipopt interior point with its limited-memory quasi-Newton Hessian",
        [] { return make_ipopt_solver(true); }},
   };
-  return registry;
+  return entries;
+}
+
+}  // namespace
+
+const std::vector<SolverEntry>& solver_registry() { return registry(); }
+
+void register_solver(SolverEntry entry) {
+  if (entry.name.empty() || find_solver(entry.name) != nullptr || !entry.make) {
+    throw std::invalid_argument("register_solver: the name '" + entry.name +
+                                "' is empty or taken, or the entry has no factory");
+  }
+  registry().push_back(std::move(entry));
 }
 
 const SolverEntry* find_solver(std::string_view name) {

@@ -17,6 +17,9 @@ struct SolverEntry {
 };
 
 const std::vector<SolverEntry>& solver_registry();
+// Adds a backend (before any suite or solve uses the registry; not thread-safe). Throws
+// std::invalid_argument for an empty or taken name. docs/adding-a-backend.md.
+void register_solver(SolverEntry entry);
 // nullptr when no backend has that name.
 const SolverEntry* find_solver(std::string_view name);
 

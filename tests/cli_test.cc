@@ -193,12 +193,14 @@ TEST_F(Cli, CommandLineFaultsAreOneLineAndExitTwo) {
   }
 }
 
-TEST_F(Cli, RunRejectsAnOutputThatIsADirectory) {
+TEST_F(Cli, RunRejectsAnOutputThatIsAFile) {
+  const fs::path file = write("a_file", "x");
   const CliRun r = run("run --problem rigid_correction --solver kabsch --input " KINBENCH_SOURCE_DIR
                        "/problems/rigid_correction/instances/choo1983_case1.json --out " +
-                       dir_.string());
+                       file.string());
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("is a directory"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("cannot create the output directory"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
 }
 
 TEST_F(Cli, GenerateWritesAnInstanceTheSolverReads) {
@@ -365,12 +367,12 @@ TEST_F(Cli, ScaledInstancesGiveTheSameRelativeResult) {
 }
 
 TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
-  const fs::path csv = dir_ / "out" / "r.csv";
+  const fs::path csv = dir_ / "out" / "results.csv";
   const CliRun r =
       run("run --problem rigid_correction --repeats 1 --solver kabsch --solver ceres "
-          "--input " KINBENCH_SOURCE_DIR
+          "--no-progress --input " KINBENCH_SOURCE_DIR
           "/problems/rigid_correction/instances/choo1983_case1.json --out " +
-          csv.string());
+          (dir_ / "out").string());
   ASSERT_EQ(r.code, 0) << r.err;
   std::istringstream lines(slurp(csv));
   std::string header, row;
@@ -381,8 +383,15 @@ TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
             "metric_sum_delta,metric_f0,metric_max_distance_mismatch,metric_f0_excess");
   int rows = 0;
   while (std::getline(lines, row)) ++rows;
-  EXPECT_EQ(rows, 3);  // kabsch; ceres on reduced and (skipped) constrained
-  EXPECT_FALSE(fs::exists(csv.string() + ".partial"));
+  EXPECT_EQ(rows, 2);  // kabsch; ceres on reduced (it takes no equalities: no constrained row)
+  EXPECT_TRUE(fs::exists(dir_ / "out" / "meta.json"));
+  // A second run into the same directory does not clobber it.
+  const CliRun again = run(
+      "run --problem rigid_correction --solver kabsch --no-progress --input " KINBENCH_SOURCE_DIR
+      "/problems/rigid_correction/instances/choo1983_case1.json --out " +
+      (dir_ / "out").string());
+  EXPECT_EQ(again.code, 2);
+  EXPECT_NE(again.err.find("--resume"), std::string::npos) << again.err;
 }
 
 }  // namespace

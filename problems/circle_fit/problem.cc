@@ -287,6 +287,7 @@ ProblemEntry circle_fit_entry() {
         if (!(p.noise >= 0.0)) throw InputError("noise must not be negative");
         return circle::to_json(circle::generate(p));
       },
+      {},  // no trajectories
   };
 }
 

@@ -235,6 +235,7 @@ ProblemEntry rigid_correction_entry() {
         if (!(p.noise >= 0.0)) throw InputError("noise must not be negative");
         return rigid::to_json(rigid::generate(p));
       },
+      {},  // no trajectories
   };
 }
 

@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <random>
 
 #include "problems/instance.h"
@@ -59,13 +60,24 @@ class StewartInstance final : public Instance {
       const Eigen::Vector3d p = data_.base.rowwise().mean() - data_.platform.rowwise().mean() +
                                 Eigen::Vector3d(0, 0, scale_);
       for (int k = 0; k < 3; ++k) x[k] = p(k) / scale_;
-    } else if (init == "truth-perturbed") {
+    } else if (init.substr(0, 15) == "truth-perturbed") {
       if (!data_.truth) throw InputError("init 'truth-perturbed' needs an instance with \"truth\"");
-      // Deterministic: 5 % of the mean length along (1, −1, 1)/√3 and 5° about (1, 2, 3)/√14.
+      // Deterministic: 5 % of the mean length along (1, −1, 1)/√3 and 5° about (1, 2, 3)/√14,
+      // both times f for "truth-perturbed:f" (0 < f <= 20).
+      double f = 1.0;
+      if (init.size() > 15) {
+        const std::string tail(init.substr(15));
+        char* end = nullptr;
+        f = tail[0] == ':' ? std::strtod(tail.c_str() + 1, &end) : 0.0;
+        if (tail[0] != ':' || end != tail.c_str() + tail.size() || !(f > 0.0 && f <= 20.0)) {
+          throw InputError("init '" + std::string(init) +
+                           "': expected truth-perturbed:f with 0 < f <= 20");
+        }
+      }
       const Eigen::Vector3d p =
-          data_.truth->p + 0.05 * scale_ * Eigen::Vector3d(1, -1, 1).normalized();
+          data_.truth->p + 0.05 * f * scale_ * Eigen::Vector3d(1, -1, 1).normalized();
       const Eigen::Matrix3d R =
-          Eigen::AngleAxisd(5.0 * M_PI / 180.0, Eigen::Vector3d(1, 2, 3).normalized()) *
+          Eigen::AngleAxisd(5.0 * f * M_PI / 180.0, Eigen::Vector3d(1, 2, 3).normalized()) *
           cayley_rotation(data_.truth->c);
       for (int k = 0; k < 3; ++k) x[k] = p(k) / scale_;
       const Eigen::AngleAxisd aa(R);
@@ -76,8 +88,29 @@ class StewartInstance final : public Instance {
       throw InputError("init 'previous' needs a trajectory of poses (a suite), not one instance");
     } else {
       throw InputError("stewart_fk has no initial guess '" + std::string(init) +
-                       "' (home, truth-perturbed, previous)");
+                       "' (home, truth-perturbed, truth-perturbed:f, previous)");
     }
+    return x;
+  }
+
+  std::vector<double> initial_guess_from(std::string_view formulation,
+                                         const Outcome& previous) const override {
+    const auto& s = previous.solution;
+    if (!s.is_object() || !s.contains("p") || !s.contains("R")) {
+      throw InputError("init 'previous': the previous step has no pose");
+    }
+    Eigen::Vector3d p;
+    Eigen::Matrix3d R;
+    for (int k = 0; k < 3; ++k) p(k) = s["p"][k].get<double>();
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) R(i, j) = s["R"][i][j].get<double>();
+    }
+    std::vector<double> x(6);
+    for (int k = 0; k < 3; ++k) x[k] = p(k) / scale_;
+    const Eigen::AngleAxisd aa(R);
+    const Eigen::Vector3d r =
+        formulation == "cayley" ? cayley_of(R) : Eigen::Vector3d(aa.angle() * aa.axis());
+    for (int k = 0; k < 3; ++k) x[3 + k] = r(k);
     return x;
   }
 
@@ -372,7 +405,8 @@ ProblemEntry stewart_fk_entry() {
         "selection (Eq. 7-33)"},
        {"paper:corrected",
         "the same with the sensor reading corrected by secant steps (Eq. 34-36)"},
-       {"newton", "plain Newton-Raphson on the six legs from the initial guess (rotation vector)"}},
+       {"newton", "plain Newton-Raphson on the six legs from the initial guess (rotation vector)",
+        true}},
       {"leg_rms", "leg_max", "num_real_candidates", "position_error", "rotation_error_deg",
        "assembly_ok"},
       [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
@@ -380,6 +414,13 @@ ProblemEntry stewart_fk_entry() {
       },
       {"seed", "noise", "noise_all", "rotation_deg", "radius"},
       [](const nlohmann::json& params) { return stewart::to_json(stewart::generate(params)); },
+      [](const nlohmann::json& params, int steps) {
+        std::vector<nlohmann::json> out;
+        for (const auto& d : stewart::generate_trajectory(params, steps)) {
+          out.push_back(stewart::to_json(d));
+        }
+        return out;
+      },
   };
 }
 

@@ -1,0 +1,545 @@
+#include "bench/runner.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "bench/csv.h"
+#include "bench/meta.h"
+
+namespace kinbench {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+volatile std::sig_atomic_t g_interrupted = 0;
+void on_interrupt(int) { g_interrupted = 1; }
+
+std::string read_all(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+void write_all(int fd, const std::string& bytes) {
+  size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return;
+    done += static_cast<size_t>(n);
+  }
+}
+
+// Atomic replace: write beside, then rename.
+void write_file(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    out << text;
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+}
+
+std::string duration_text(double s) {
+  if (!std::isfinite(s) || s < 0) return "?";
+  const long t = std::lround(s);
+  char buf[32];
+  if (t >= 3600) {
+    std::snprintf(buf, sizeof buf, "%ldh%02ldm", t / 3600, (t / 60) % 60);
+  } else {
+    std::snprintf(buf, sizeof buf, "%ldm%02lds", t / 60, t % 60);
+  }
+  return buf;
+}
+
+// The row of a solve that produced no outcome of its own (crash, timeout, worker error, not
+// run after an earlier step's failure).
+std::string failure_row(const Job& job, const RowId& id, const std::string& suite, Status status,
+                        const std::string& reason, const std::vector<std::string>& metrics) {
+  Outcome o;
+  o.solver = job.solver;
+  o.formulation = job.formulation;
+  o.result.status = status;
+  o.result.reason = reason;
+  o.result.solve_time_s = NAN;
+  o.result.setup_time_s = NAN;
+  RowKey key{suite, id.problem, id.instance, id.trial, id.seed, id.noise, id.init, 0, NAN};
+  return csv_row(key, o, metrics);
+}
+
+// Column indices of the RowId fields in a results CSV header.
+struct IdColumns {
+  int problem, instance, formulation, solver, trial, seed, noise, init;
+};
+
+IdColumns id_columns(const std::vector<std::string>& header, const std::string& where) {
+  auto at = [&](const char* name) {
+    const auto it = std::find(header.begin(), header.end(), name);
+    if (it == header.end()) throw SuiteError(where + ": the header has no column '" + name + "'");
+    return static_cast<int>(it - header.begin());
+  };
+  return {at("problem"), at("instance"), at("formulation"), at("solver"),
+          at("trial"),   at("seed"),     at("noise"),       at("init")};
+}
+
+std::string key_of(const std::vector<std::string>& record, const IdColumns& c) {
+  RowId id{record[c.problem],
+           record[c.instance],
+           record[c.formulation],
+           record[c.solver],
+           std::atoi(record[c.trial].c_str()),
+           record[c.seed],
+           record[c.noise],
+           record[c.init]};
+  return id.key();
+}
+
+// A running worker.
+struct Worker {
+  pid_t pid = -1;
+  int fd = -1;
+  size_t job = 0;
+  std::string buffer;  // bytes received, not yet a whole frame
+  size_t rows = 0;     // rows received
+  std::string error;   // an 'E' frame: the worker failed outside a solve
+  Clock::time_point deadline;
+  bool killed_for_time = false;
+};
+
+// Frames from a worker: 'R' or 'E', then the 8-byte length, then the bytes.
+void send_frame(int fd, char type, const std::string& payload) {
+  std::string frame(1, type);
+  const std::uint64_t n = payload.size();
+  frame.append(reinterpret_cast<const char*>(&n), sizeof n);
+  frame += payload;
+  write_all(fd, frame);
+}
+
+bool next_frame(std::string& buffer, char* type, std::string* payload) {
+  constexpr size_t head = 1 + sizeof(std::uint64_t);
+  if (buffer.size() < head) return false;
+  std::uint64_t n = 0;
+  std::memcpy(&n, buffer.data() + 1, sizeof n);
+  if (buffer.size() < head + n) return false;
+  *type = buffer[0];
+  *payload = buffer.substr(head, n);
+  buffer.erase(0, head + n);
+  return true;
+}
+
+double job_budget_s(const Job& job) {
+  // Warm-up plus repeats, each under the solve time limit (backends stop themselves there).
+  return (job.repeats + 1) * job.time_limit_s;
+}
+
+}  // namespace
+
+std::string results_name(const RunOptions& o) {
+  if (o.shards <= 1) return "results.csv";
+  return "results.shard-" + std::to_string(o.shard) + "-of-" + std::to_string(o.shards) + ".csv";
+}
+
+std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
+                                     const std::vector<std::string>& metrics,
+                                     const std::function<void(const std::string&)>& emit) {
+  std::vector<std::string> rows;
+  const bool direct = job.formulation == kClosedForm;
+  Outcome previous;
+  for (size_t k = 0; k < job.instances.size(); ++k) {
+    const Instance& instance = *job.instances[k];
+    const RowId& id = job.rows[k];
+    SolveOptions options;
+    options.max_iterations = job.max_iterations;
+    options.time_limit_s = job.time_limit_s;
+    Outcome o;
+    bool have_outcome = false;
+    try {
+      if (job.init == "previous") {
+        // The first step starts near its (known) pose; each later one from the step before.
+        options.initial_guess = k == 0 || previous.solution.is_null()
+                                    ? instance.initial_guess(job.formulation, "truth-perturbed")
+                                    : instance.initial_guess_from(job.formulation, previous);
+      } else if (job.init != "none" && job.init != "default") {
+        options.initial_guess = instance.initial_guess(job.formulation, job.init);
+      }
+      const std::string formulation = direct ? "" : job.formulation;
+      o = instance.solve(job.solver, formulation, options);  // warm-up
+      std::vector<double> times;
+      for (int r = 0; r < job.repeats && o.result.status != Status::kSkipped; ++r) {
+        o = instance.solve(job.solver, formulation, options);
+        times.push_back(o.result.solve_time_s);
+      }
+      RowKey key{suite_name, id.problem, id.instance, id.trial,
+                 id.seed,    id.noise,   id.init,     static_cast<int>(times.size()),
+                 NAN};
+      if (!times.empty()) {
+        std::sort(times.begin(), times.end());
+        const size_t mid = times.size() / 2;
+        o.result.solve_time_s = times.size() % 2 ? times[mid] : 0.5 * (times[mid - 1] + times[mid]);
+        key.solve_time_min_s = times.front();
+      }
+      o.formulation = job.formulation;
+      rows.push_back(csv_row(key, o, metrics));
+      have_outcome = true;
+    } catch (const InputError& e) {
+      rows.push_back(failure_row(job, id, suite_name, Status::kInvalidInput, e.what(), metrics));
+    } catch (const std::exception& e) {
+      rows.push_back(failure_row(job, id, suite_name, Status::kError,
+                                 std::string("exception: ") + e.what(), metrics));
+    }
+    if (emit) emit(rows.back());
+    previous = have_outcome ? o : Outcome{};
+  }
+  return rows;
+}
+
+RunSummary run_suite(const Suite& suite, const RunOptions& options) {
+  const auto started = Clock::now();
+  RunSummary summary;
+  if (options.shards < 1 || options.shard < 1 || options.shard > options.shards) {
+    throw SuiteError("--shard: expected K/N with 1 <= K <= N");
+  }
+  if (options.jobs < 1) throw SuiteError("--jobs: must be at least 1");
+  std::error_code ec;
+  fs::create_directories(options.out_dir, ec);
+  if (ec || !fs::is_directory(options.out_dir)) {
+    throw SuiteError(options.out_dir + ": cannot create the output directory");
+  }
+  const std::string csv_path = (fs::path(options.out_dir) / results_name(options)).string();
+  std::string meta_name = results_name(options);
+  meta_name.replace(0, 7, "meta");  // results[.shard-K-of-N].csv -> meta[...].json
+  meta_name.replace(meta_name.size() - 4, 4, ".json");
+  const std::string meta_path = (fs::path(options.out_dir) / meta_name).string();
+  summary.csv_path = csv_path;
+  summary.meta_path = meta_path;
+
+  const std::vector<std::string> metrics = suite_metrics(suite);
+  const std::string header = csv_header(metrics);
+  const std::vector<Job> all = expand(suite);
+
+  // Resume: the keys of the rows already written, and the file cut after its last whole row.
+  std::set<std::string> present;
+  if (fs::exists(csv_path)) {
+    if (!options.resume) {
+      throw SuiteError(csv_path + ": exists; add --resume to continue it, or choose another --out");
+    }
+    const std::string text = read_all(csv_path);
+    size_t complete = 0;
+    const auto records = csv_parse(text, &complete);
+    if (records.empty() || records.front().empty()) {
+      throw SuiteError(csv_path + ": not a results CSV (no header)");
+    }
+    std::string found;
+    for (size_t i = 0; i < records.front().size(); ++i) {
+      (found += i ? "," : "") += records.front()[i];
+    }
+    if (found != header) {
+      throw SuiteError(csv_path +
+                       ": its header differs from this suite's (another suite, or "
+                       "another kinbench version); choose another --out");
+    }
+    const IdColumns cols = id_columns(records.front(), csv_path);
+    for (size_t i = 1; i < records.size(); ++i) {
+      if (records[i].size() == records.front().size()) present.insert(key_of(records[i], cols));
+    }
+    if (complete < text.size()) fs::resize_file(csv_path, complete, ec);  // a torn last row
+  }
+
+  // This shard's jobs, minus those whose rows are all present.
+  std::vector<size_t> queue;
+  int rows_total = 0;
+  for (size_t j = 0; j < all.size(); ++j) {
+    if (static_cast<int>(j % options.shards) != options.shard - 1) continue;
+    ++summary.jobs_total;
+    const bool done = std::all_of(all[j].rows.begin(), all[j].rows.end(),
+                                  [&](const RowId& id) { return present.count(id.key()) > 0; });
+    if (done) {
+      ++summary.jobs_resumed;
+    } else {
+      queue.push_back(j);
+      rows_total += static_cast<int>(all[j].rows.size());
+    }
+  }
+
+  const int fd = ::open(csv_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) throw SuiteError(csv_path + ": cannot write the file: " + std::strerror(errno));
+  if (fs::file_size(csv_path, ec) == 0) write_all(fd, header + "\n");
+
+  nlohmann::json meta = build_and_machine_info();
+  meta["suite"] = {{"name", suite.name}, {"file", suite.path}, {"hash", suite.hash}};
+  meta["command_line"] = options.command_line;
+  meta["started"] = utc_now();
+  meta["shard"] = {{"k", options.shard}, {"n", options.shards}};
+  meta["jobs"] = options.jobs;
+  meta["repeats"] = suite.repeats;
+  meta["time_limit_s"] = suite.time_limit_s;
+  nlohmann::json seeds = nlohmann::json::array();
+  for (size_t g = 0; g < suite.groups.size(); ++g) {
+    if (suite.groups[g].generated) {
+      seeds.push_back({{"group", g + 1},
+                       {"problem", suite.groups[g].problem},
+                       {"base_seed", suite.groups[g].seed},
+                       {"trials", suite.groups[g].trials}});
+    }
+  }
+  meta["seeds"] = seeds;
+  meta["timing"] =
+      "one warm-up solve, then `repeats` timed solves (steady clock); solve_time_s is their "
+      "median, solve_time_min_s the minimum; docs/benchmarking.md";
+  meta["status"] = "running";
+  write_file(meta_path, meta.dump(2) + "\n");
+
+  struct sigaction action {};
+  action.sa_handler = on_interrupt;
+  sigemptyset(&action.sa_mask);
+  struct sigaction old_int {
+  }, old_term{};
+  sigaction(SIGINT, &action, &old_int);
+  sigaction(SIGTERM, &action, &old_term);
+  g_interrupted = 0;
+
+  const bool tty = options.progress && isatty(STDERR_FILENO);
+  int rows_done = 0;
+  auto last_report = Clock::now();
+  auto report = [&](bool final) {
+    if (!options.progress) return;
+    const double elapsed = std::chrono::duration<double>(Clock::now() - started).count();
+    const double eta =
+        rows_done > 0 ? elapsed * (rows_total - rows_done) / rows_done : std::nan("");
+    if (tty) {
+      const int width = 30;
+      const int filled = rows_total > 0 ? width * rows_done / rows_total : width;
+      std::fprintf(stderr, "\r[%s%s] %d/%d rows  %s elapsed  ETA %s   ",
+                   std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(),
+                   rows_done, rows_total, duration_text(elapsed).c_str(),
+                   duration_text(eta).c_str());
+      if (final) std::fputc('\n', stderr);
+    } else if (final || Clock::now() - last_report > std::chrono::seconds(5)) {
+      std::fprintf(stderr, "kinbench: %d/%d rows, %s elapsed, ETA %s\n", rows_done, rows_total,
+                   duration_text(elapsed).c_str(), duration_text(eta).c_str());
+      last_report = Clock::now();
+    }
+  };
+
+  auto write_row = [&](const Job& job, const RowId& id, const std::string& row) {
+    if (present.insert(id.key()).second) {
+      write_all(fd, row + "\n");
+      ++summary.rows_written;
+    }
+    (void)job;
+    ++rows_done;
+  };
+
+  std::vector<Worker> running;
+  size_t next = 0;
+  // Solvers run single-threaded unless the user says otherwise.
+  setenv("OMP_NUM_THREADS", "1", 0);
+
+  auto launch = [&](size_t j) {
+    int pipe_fds[2];
+    if (pipe2(pipe_fds, O_CLOEXEC) != 0)
+      throw SuiteError(std::string("pipe: ") + std::strerror(errno));
+    std::fflush(nullptr);
+    const pid_t pid = fork();
+    if (pid < 0) throw SuiteError(std::string("fork: ") + std::strerror(errno));
+    if (pid == 0) {
+      // The worker: interrupts are the parent's to handle (it kills the workers).
+      signal(SIGINT, SIG_IGN);
+      signal(SIGTERM, SIG_DFL);
+      ::close(pipe_fds[0]);
+      const int out = pipe_fds[1];
+      try {
+        execute_job(all[j], suite.name, metrics,
+                    [&](const std::string& row) { send_frame(out, 'R', row); });
+      } catch (const std::exception& e) {
+        send_frame(out, 'E', e.what());
+        _exit(3);
+      } catch (...) {
+        send_frame(out, 'E', "an exception that is not a std::exception");
+        _exit(3);
+      }
+      _exit(0);
+    }
+    ::close(pipe_fds[1]);
+    Worker w;
+    w.pid = pid;
+    w.fd = pipe_fds[0];
+    w.job = j;
+    w.deadline =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                           std::chrono::duration<double>(job_budget_s(all[j]) + options.grace_s));
+    running.push_back(std::move(w));
+  };
+
+  // A finished worker: its rows are in; the first missing one says why, the rest were not run.
+  auto finish = [&](Worker& w, int wait_status) {
+    const Job& job = all[w.job];
+    std::string why;
+    Status status = Status::kError;
+    if (w.killed_for_time) {
+      status = Status::kTimeout;
+      why = "the worker outran the watchdog (" +
+            std::to_string(job_budget_s(job) + options.grace_s) +
+            " s for warm-up and repeats at the time limit, plus grace) and was killed";
+    } else if (WIFSIGNALED(wait_status)) {
+      status = Status::kCrash;
+      const int sig = WTERMSIG(wait_status);
+      why = "the worker died of signal " + std::to_string(sig) + " (" + strsignal(sig) + ")";
+    } else if (!w.error.empty()) {
+      why = "the worker failed outside a solve: " + w.error;
+    } else if (WIFEXITED(wait_status) && WEXITSTATUS(wait_status) != 0) {
+      why = "the worker exited with code " + std::to_string(WEXITSTATUS(wait_status));
+    } else if (w.rows < job.rows.size()) {
+      why = "the worker ended without all its rows";
+    }
+    for (size_t k = w.rows; k < job.rows.size(); ++k) {
+      if (k == w.rows) {
+        write_row(job, job.rows[k],
+                  failure_row(job, job.rows[k], suite.name, status, why, metrics));
+      } else {
+        write_row(job, job.rows[k],
+                  failure_row(job, job.rows[k], suite.name, Status::kSkipped,
+                              "not run: an earlier step of this trajectory ended with " +
+                                  std::string(to_string(status)),
+                              metrics));
+      }
+    }
+  };
+
+  while ((next < queue.size() || !running.empty()) && !g_interrupted) {
+    while (running.size() < static_cast<size_t>(options.jobs) && next < queue.size()) {
+      launch(queue[next++]);
+    }
+    std::vector<pollfd> fds;
+    for (const auto& w : running) fds.push_back({w.fd, POLLIN, 0});
+    const int ready = poll(fds.data(), fds.size(), 100);
+    if (ready < 0 && errno != EINTR) throw SuiteError(std::string("poll: ") + std::strerror(errno));
+    for (size_t i = 0; i < running.size(); ++i) {
+      Worker& w = running[i];
+      bool eof = false;
+      if (ready > 0 && (fds[i].revents & (POLLIN | POLLHUP | POLLERR))) {
+        char buf[65536];
+        const ssize_t n = ::read(w.fd, buf, sizeof buf);
+        if (n > 0) {
+          w.buffer.append(buf, static_cast<size_t>(n));
+        } else if (n == 0 || errno != EINTR) {
+          eof = true;
+        }
+        char type;
+        std::string payload;
+        while (next_frame(w.buffer, &type, &payload)) {
+          const Job& job = all[w.job];
+          if (type == 'R' && w.rows < job.rows.size()) {
+            write_row(job, job.rows[w.rows], payload);
+            ++w.rows;
+            w.deadline = Clock::now() +
+                         std::chrono::duration_cast<Clock::duration>(
+                             std::chrono::duration<double>(job_budget_s(job) + options.grace_s));
+          } else if (type == 'E') {
+            w.error = payload;
+          }
+        }
+      }
+      if (!eof && Clock::now() > w.deadline && !w.killed_for_time) {
+        kill(w.pid, SIGKILL);
+        w.killed_for_time = true;
+      }
+      if (eof) {
+        int status = 0;
+        waitpid(w.pid, &status, 0);
+        ::close(w.fd);
+        finish(w, status);
+        w.pid = -1;
+      }
+    }
+    running.erase(
+        std::remove_if(running.begin(), running.end(), [](const Worker& w) { return w.pid < 0; }),
+        running.end());
+    report(false);
+  }
+  if (g_interrupted) {
+    for (auto& w : running) {
+      kill(w.pid, SIGKILL);
+      int status = 0;
+      waitpid(w.pid, &status, 0);
+      ::close(w.fd);
+    }
+    running.clear();
+    summary.interrupted = true;
+  }
+  report(true);
+  ::close(fd);
+  sigaction(SIGINT, &old_int, nullptr);
+  sigaction(SIGTERM, &old_term, nullptr);
+
+  summary.wall_s = std::chrono::duration<double>(Clock::now() - started).count();
+  meta["finished"] = utc_now();
+  meta["wall_time_s"] = summary.wall_s;
+  meta["status"] = summary.interrupted ? "interrupted" : "complete";
+  meta["rows_written"] = summary.rows_written;
+  meta["jobs"] = {{"workers", options.jobs},
+                  {"total", summary.jobs_total},
+                  {"already_present", summary.jobs_resumed}};
+  write_file(meta_path, meta.dump(2) + "\n");
+  return summary;
+}
+
+std::string merge_csv(const std::vector<std::string>& paths, int* duplicates) {
+  std::string out, header_line;
+  std::vector<std::string> header;
+  std::set<std::string> seen;
+  int dropped = 0;
+  for (const auto& path : paths) {
+    if (!fs::is_regular_file(path)) throw SuiteError(path + ": no such file");
+    const std::string text = read_all(path);
+    size_t complete = 0;
+    const auto records = csv_parse(text, &complete);
+    if (records.empty()) throw SuiteError(path + ": empty (no header)");
+    if (complete < text.size()) throw SuiteError(path + ": its last row is cut off");
+    if (header.empty()) {
+      header = records.front();
+      for (size_t i = 0; i < header.size(); ++i) (header_line += i ? "," : "") += header[i];
+      out = header_line + "\n";
+    } else if (records.front() != header) {
+      throw SuiteError(path + ": its header differs from " + paths.front() + "'s");
+    }
+    const IdColumns cols = id_columns(header, path);
+    for (size_t i = 1; i < records.size(); ++i) {
+      if (records[i].size() != header.size()) {
+        throw SuiteError(path + ": row " + std::to_string(i + 1) + " has " +
+                         std::to_string(records[i].size()) + " fields, the header " +
+                         std::to_string(header.size()));
+      }
+      if (!seen.insert(key_of(records[i], cols)).second) {
+        ++dropped;
+        continue;
+      }
+      std::string line;
+      for (size_t c = 0; c < records[i].size(); ++c) {
+        (line += c ? "," : "") += csv_escape(records[i][c]);
+      }
+      out += line + "\n";
+    }
+  }
+  if (duplicates) *duplicates = dropped;
+  return out;
+}
+
+}  // namespace kinbench

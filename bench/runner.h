@@ -1,0 +1,54 @@
+// The harness: runs a suite's jobs in worker processes under a watchdog and appends one CSV
+// row per solve (docs/benchmarking.md). A worker that dies of a signal, outlives its time
+// limit, or fails outside a solve yields rows with status crash, timeout or error, and the run
+// goes on. Rows are written whole and flushed as they arrive; an interrupt (SIGINT, SIGTERM)
+// stops the workers and leaves a valid CSV that --resume continues.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "bench/suite.h"
+
+namespace kinbench {
+
+struct RunOptions {
+  std::string out_dir;
+  bool resume = false;
+  int shard = 1, shards = 1;  // run jobs j (0-based, suite order) with j % shards == shard - 1
+  int jobs = 1;               // concurrent workers
+  std::string command_line;   // recorded in meta.json
+  bool progress = true;       // on stderr
+  // Seconds a worker may run past the sum of its solves' time limits before it is killed.
+  double grace_s = 5.0;
+};
+
+struct RunSummary {
+  std::string csv_path, meta_path;
+  int jobs_total = 0;    // in this shard
+  int jobs_resumed = 0;  // skipped: all their rows were already in the CSV
+  int rows_written = 0;
+  bool interrupted = false;
+  double wall_s = 0.0;
+};
+
+// Throws SuiteError for what the user must fix (the output exists without --resume, its
+// header differs, the directory cannot be written).
+RunSummary run_suite(const Suite& suite, const RunOptions& options);
+
+// The CSV file names of a run: results.csv, or results.shard-K-of-N.csv.
+std::string results_name(const RunOptions& options);
+
+// Runs one job in this process and returns its CSV rows (what a worker does); `emit` sees each
+// row as soon as it is made.
+std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
+                                     const std::vector<std::string>& metrics,
+                                     const std::function<void(const std::string&)>& emit = nullptr);
+
+// Merges result CSVs: identical headers required, duplicate rows (same RowId) dropped (the
+// first is kept). Returns the merged text; `duplicates` counts the dropped rows. Throws
+// SuiteError naming the file at fault.
+std::string merge_csv(const std::vector<std::string>& paths, int* duplicates);
+
+}  // namespace kinbench

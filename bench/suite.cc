@@ -1,0 +1,483 @@
+#include "bench/suite.h"
+
+#include <fnmatch.h>
+#include <toml++/toml.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "solvers/registry.h"
+
+namespace kinbench {
+namespace fs = std::filesystem;
+namespace {
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw SuiteError(path + ": cannot open the file");
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// Shortest text of a number that reads back the same (the grid values in instance names).
+std::string number_text(double v) {
+  char buf[32];
+  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, end);
+}
+
+void check_keys(const nlohmann::json& table, const std::set<std::string>& known,
+                const std::string& where) {
+  for (const auto& [key, value] : table.items()) {
+    if (!known.count(key)) {
+      std::string list;
+      for (const auto& k : known) (list += list.empty() ? "" : ", ") += k;
+      throw SuiteError(where + ": unknown key '" + key + "' (known: " + list + ")");
+    }
+  }
+}
+
+std::vector<std::string> string_list(const nlohmann::json& table, const std::string& key,
+                                     const std::string& where) {
+  if (!table.contains(key)) return {};
+  const auto& v = table.at(key);
+  if (v.is_string()) return {v.get<std::string>()};
+  if (!v.is_array()) throw SuiteError(where + ": '" + key + "' is not a string or a list");
+  std::vector<std::string> out;
+  for (const auto& item : v) {
+    if (!item.is_string()) throw SuiteError(where + ": '" + key + "' holds a non-string");
+    out.push_back(item.get<std::string>());
+  }
+  return out;
+}
+
+double number(const nlohmann::json& table, const std::string& key, double fallback, double lo,
+              double hi, const std::string& where) {
+  if (!table.contains(key)) return fallback;
+  const auto& v = table.at(key);
+  if (!v.is_number()) throw SuiteError(where + ": '" + key + "' is not a number");
+  const double x = v.get<double>();
+  if (!std::isfinite(x) || x < lo || x > hi) {
+    throw SuiteError(where + ": '" + key + "' = " + number_text(x) + " is outside [" +
+                     number_text(lo) + ", " + number_text(hi) + "]");
+  }
+  return x;
+}
+
+int integer(const nlohmann::json& table, const std::string& key, int fallback, int lo, int hi,
+            const std::string& where) {
+  const double x = number(table, key, fallback, lo, hi, where);
+  if (x != std::floor(x)) throw SuiteError(where + ": '" + key + "' is not an integer");
+  return static_cast<int>(x);
+}
+
+// The problem's solvers, direct ones first, in their registry order.
+std::vector<std::string> all_solvers(const ProblemEntry& entry) {
+  std::vector<std::string> out;
+  for (const auto& d : entry.direct_solvers) out.push_back(d.name);
+  for (const auto& s : solver_registry()) out.push_back(s.name);
+  return out;
+}
+
+bool glob_match(const std::string& pattern, const std::string& name) {
+  return fnmatch(pattern.c_str(), name.c_str(), 0) == 0;
+}
+
+// Files matching `pattern` (wildcards in the last component only), sorted.
+std::vector<std::string> resolve_files(const std::string& pattern, const std::string& base_dir,
+                                       const std::string& where) {
+  fs::path p(pattern);
+  if (p.is_relative()) p = fs::path(base_dir) / p;
+  const fs::path dir = p.parent_path(), leaf = p.filename();
+  std::vector<std::string> out;
+  const bool wild = leaf.string().find_first_of("*?[") != std::string::npos;
+  if (!wild) {
+    if (!fs::is_regular_file(p)) throw SuiteError(where + ": no file " + p.string());
+    return {p.lexically_normal().string()};
+  }
+  if (!fs::is_directory(dir)) throw SuiteError(where + ": no file matches " + p.string());
+  std::error_code ec;
+  for (const auto& f : fs::directory_iterator(dir, ec)) {
+    if (f.is_regular_file() && glob_match(leaf.string(), f.path().filename().string())) {
+      out.push_back(f.path().lexically_normal().string());
+    }
+  }
+  if (ec) throw SuiteError(where + ": cannot list " + dir.string() + ": " + ec.message());
+  if (out.empty()) throw SuiteError(where + ": no file matches " + p.string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+const NamedItem* direct_solver(const ProblemEntry& entry, const std::string& name) {
+  for (const auto& d : entry.direct_solvers) {
+    if (d.name == name) return &d;
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+std::string fnv1a64(const std::string& bytes) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : bytes) {
+    h ^= c;
+    h *= 0x100000001b3ULL;
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+std::string RowId::key() const {
+  const char sep = '\x1f';  // ASCII unit separator: in no name, number or kind
+  return problem + sep + instance + sep + formulation + sep + solver + sep + std::to_string(trial) +
+         sep + seed + sep + noise + sep + init;
+}
+
+Suite read_suite(const std::string& name_or_path, const std::string& suites_dir) {
+  std::string path = name_or_path;
+  if (name_or_path.find('/') == std::string::npos && fs::path(name_or_path).extension().empty()) {
+    for (const char* ext : {".toml", ".json"}) {
+      const fs::path candidate = fs::path(suites_dir) / (name_or_path + ext);
+      if (fs::is_regular_file(candidate)) {
+        path = candidate.string();
+        break;
+      }
+    }
+  }
+  const std::string text = read_file(path);
+  nlohmann::json doc;
+  const std::string ext = fs::path(path).extension().string();
+  if (ext == ".toml") {
+    try {
+      const toml::table table = toml::parse(text, path);
+      std::stringstream json;
+      json << toml::json_formatter{table};
+      doc = nlohmann::json::parse(json.str());
+    } catch (const toml::parse_error& e) {
+      const auto& where = e.source().begin;
+      throw SuiteError(path + ":" + std::to_string(where.line) + ":" +
+                       std::to_string(where.column) +
+                       ": malformed TOML: " + std::string(e.description()));
+    }
+  } else if (ext == ".json") {
+    try {
+      doc = nlohmann::json::parse(text);
+    } catch (const nlohmann::json::exception& e) {
+      throw SuiteError(path + ": malformed JSON: " + e.what());
+    }
+  } else {
+    throw SuiteError(path + ": a suite is a .toml or .json file");
+  }
+  Suite suite = suite_from_json(doc, path, fs::path(path).parent_path().string());
+  suite.path = path;
+  suite.hash = "fnv1a64:" + fnv1a64(text);
+  if (suite.name.empty()) suite.name = fs::path(path).stem().string();
+  return suite;
+}
+
+Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
+                      const std::string& base_dir) {
+  if (!doc.is_object()) throw SuiteError(where + ": a suite is a table (object)");
+  check_keys(doc, {"name", "description", "repeats", "time_limit_s", "max_iterations", "group"},
+             where);
+  Suite suite;
+  if (doc.contains("name")) {
+    if (!doc["name"].is_string()) throw SuiteError(where + ": 'name' is not a string");
+    suite.name = doc["name"].get<std::string>();
+  }
+  suite.repeats = integer(doc, "repeats", suite.repeats, 1, 1000, where);
+  suite.time_limit_s = number(doc, "time_limit_s", suite.time_limit_s, 1e-3, 86400, where);
+  suite.max_iterations = integer(doc, "max_iterations", suite.max_iterations, 1, 10000000, where);
+  if (!doc.contains("group") || !doc["group"].is_array() || doc["group"].empty()) {
+    throw SuiteError(where + ": no [[group]] (a suite needs at least one)");
+  }
+  int index = 0;
+  for (const auto& g : doc["group"]) {
+    const std::string at = where + ": group " + std::to_string(++index);
+    if (!g.is_object()) throw SuiteError(at + ": not a table");
+    check_keys(g,
+               {"problem", "solvers", "formulations", "init", "files", "generate", "repeats",
+                "time_limit_s"},
+               at);
+    SuiteGroup group;
+    if (!g.contains("problem") || !g["problem"].is_string()) {
+      throw SuiteError(at + ": 'problem' (a string) is missing");
+    }
+    group.problem = g["problem"].get<std::string>();
+    const ProblemEntry* entry = find_problem(group.problem);
+    if (entry == nullptr) throw SuiteError(at + ": unknown problem '" + group.problem + "'");
+    const std::string pat = at + " (" + group.problem + ")";
+    group.solvers = string_list(g, "solvers", pat);
+    if (group.solvers.empty()) group.solvers = {"*"};
+    const auto known = all_solvers(*entry);
+    for (const auto& s : group.solvers) {
+      if (std::none_of(known.begin(), known.end(),
+                       [&](const std::string& n) { return glob_match(s, n); })) {
+        std::string list;
+        for (const auto& n : known) (list += list.empty() ? "" : ", ") += n;
+        throw SuiteError(pat + ": solver '" + s + "' matches none of " + list);
+      }
+    }
+    group.formulations = string_list(g, "formulations", pat);
+    for (const auto& f : group.formulations) {
+      if (std::none_of(entry->formulations.begin(), entry->formulations.end(),
+                       [&](const FormulationInfo& i) { return i.name == f; })) {
+        throw SuiteError(pat + ": unknown formulation '" + f + "'");
+      }
+    }
+    group.inits = string_list(g, "init", pat);
+    if (group.inits.empty()) group.inits = {"default"};
+    for (const auto& f : string_list(g, "files", pat)) {
+      for (auto& file : resolve_files(f, base_dir, pat)) group.files.push_back(std::move(file));
+    }
+    group.repeats = integer(g, "repeats", 0, 1, 1000, pat);
+    group.time_limit_s = number(g, "time_limit_s", 0.0, 1e-3, 86400, pat);
+    if (g.contains("generate")) {
+      const auto& gen = g["generate"];
+      const std::string gat = pat + ": generate";
+      if (!gen.is_object()) throw SuiteError(gat + ": not a table");
+      group.generated = true;
+      group.trials = integer(gen, "trials", 1, 1, 100000, gat);
+      group.seed = static_cast<std::uint64_t>(number(gen, "seed", 1, 0, 9e15, gat));
+      group.steps = integer(gen, "steps", 0, 0, 100000, gat);
+      if (group.steps > 0 && !entry->generate_trajectory) {
+        throw SuiteError(gat + ": " + group.problem + " has no trajectories ('steps')");
+      }
+      for (const auto& [key, value] : gen.items()) {
+        if (key == "trials" || key == "seed" || key == "steps") continue;
+        if (std::find(entry->generator_params.begin(), entry->generator_params.end(), key) ==
+            entry->generator_params.end()) {
+          std::string list = "trials, seed";
+          if (entry->generate_trajectory) list += ", steps";
+          for (const auto& k : entry->generator_params) {
+            if (k != "seed") list += ", " + k;
+          }
+          throw SuiteError(gat + ": unknown parameter '" + key + "' (known: " + list + ")");
+        }
+        std::vector<double> values;
+        const auto add = [&](const nlohmann::json& v) {
+          if (!v.is_number() || !std::isfinite(v.get<double>())) {
+            throw SuiteError(gat + ": '" + key + "' holds a value that is not a finite number");
+          }
+          values.push_back(v.get<double>());
+        };
+        if (value.is_array()) {
+          for (const auto& v : value) add(v);
+          if (values.empty()) throw SuiteError(gat + ": '" + key + "' is an empty list");
+        } else {
+          add(value);
+        }
+        group.grid.emplace_back(key, values);
+      }
+    }
+    if (group.files.empty() && !group.generated) {
+      throw SuiteError(pat + ": neither 'files' nor 'generate'");
+    }
+    const bool previous =
+        std::find(group.inits.begin(), group.inits.end(), "previous") != group.inits.end();
+    if (previous && group.steps == 0) {
+      throw SuiteError(pat + ": init 'previous' needs trajectories (generate.steps > 0)");
+    }
+    suite.groups.push_back(std::move(group));
+  }
+  return suite;
+}
+
+std::vector<std::string> suite_metrics(const Suite& suite) {
+  std::vector<std::string> out;
+  for (const auto& p : problem_registry()) {
+    const bool used = std::any_of(suite.groups.begin(), suite.groups.end(),
+                                  [&](const SuiteGroup& g) { return g.problem == p.name; });
+    if (!used) continue;
+    for (const auto& m : p.metrics) {
+      if (std::find(out.begin(), out.end(), m) == out.end()) out.push_back(m);
+    }
+  }
+  return out;
+}
+
+namespace {
+
+// One source of a group: one instance, or the steps of one trajectory.
+struct Source {
+  std::vector<std::shared_ptr<const Instance>> instances;
+  std::vector<std::string> names;  // the rows' instance column
+  int trial = 0;
+  std::string seed, noise;
+  bool trajectory = false;
+};
+
+std::shared_ptr<const Instance> build(const ProblemEntry& entry, const nlohmann::json& doc,
+                                      const std::string& where) {
+  try {
+    return entry.from_json(doc);
+  } catch (const InputError& e) {
+    throw SuiteError(where + ": " + e.what());
+  } catch (const nlohmann::json::exception& e) {
+    throw SuiteError(where + ": unexpected JSON structure: " + e.what());
+  }
+}
+
+std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
+                               const std::string& at) {
+  std::vector<Source> out;
+  for (const auto& file : g.files) {
+    nlohmann::json doc;
+    try {
+      doc = nlohmann::json::parse(read_file(file));
+    } catch (const nlohmann::json::exception& e) {
+      throw SuiteError(file + ": malformed JSON: " + e.what());
+    }
+    Source s;
+    s.instances.push_back(build(entry, doc, file));
+    s.names.push_back(s.instances.back()->name());
+    out.push_back(std::move(s));
+  }
+  if (!g.generated) return out;
+  // The grid's points in odometer order (the last key varies fastest).
+  std::vector<size_t> at_index(g.grid.size(), 0);
+  while (true) {
+    nlohmann::json params = nlohmann::json::object();
+    std::string label = g.steps > 0 ? "trajectory" : "synthetic";
+    std::string noise;
+    for (size_t k = 0; k < g.grid.size(); ++k) {
+      const double v = g.grid[k].second[at_index[k]];
+      params[g.grid[k].first] = v;
+      if (g.grid[k].first == "noise") {
+        noise = number_text(v);
+      } else {
+        label += ":" + g.grid[k].first + "=" + number_text(v);
+      }
+    }
+    for (int t = 0; t < g.trials; ++t) {
+      Source s;
+      s.trial = t;
+      const std::uint64_t seed = g.seed + static_cast<std::uint64_t>(t);
+      s.seed = std::to_string(seed);
+      s.noise = noise;
+      params["seed"] = static_cast<double>(seed);
+      const std::string where = at + ": generate " + params.dump();
+      try {
+        if (g.steps > 0) {
+          s.trajectory = true;
+          const auto steps = entry.generate_trajectory(params, g.steps);
+          for (size_t k = 0; k < steps.size(); ++k) {
+            s.instances.push_back(build(entry, steps[k], where));
+            s.names.push_back(label + ":step=" + std::to_string(k));
+          }
+        } else {
+          s.instances.push_back(build(entry, entry.generate(params), where));
+          s.names.push_back(label);
+        }
+      } catch (const InputError& e) {
+        throw SuiteError(where + ": " + e.what());
+      }
+      out.push_back(std::move(s));
+    }
+    size_t k = g.grid.size();
+    while (k > 0 && ++at_index[k - 1] == g.grid[k - 1].second.size()) at_index[--k] = 0;
+    if (k == 0) break;
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<Job> expand(const Suite& suite) {
+  std::vector<Job> jobs;
+  std::set<std::string> seen;
+  for (size_t gi = 0; gi < suite.groups.size(); ++gi) {
+    const SuiteGroup& g = suite.groups[gi];
+    const ProblemEntry& entry = *find_problem(g.problem);
+    const std::string at = suite.path + ": group " + std::to_string(gi + 1);
+    std::vector<std::string> solvers;
+    for (const auto& name : all_solvers(entry)) {
+      if (std::any_of(g.solvers.begin(), g.solvers.end(),
+                      [&](const std::string& p) { return glob_match(p, name); })) {
+        solvers.push_back(name);
+      }
+    }
+    std::vector<std::string> formulations = g.formulations;
+    if (formulations.empty()) {
+      for (const auto& f : entry.formulations) formulations.push_back(f.name);
+    }
+    // Per init kind: "" once some instance provided it, else the last refusal.
+    std::map<std::string, std::string> init_ok;
+    for (const Source& source : sources_of(g, entry, at)) {
+      for (const auto& solver : solvers) {
+        const NamedItem* direct = direct_solver(entry, solver);
+        std::vector<std::pair<std::string, std::string>> runs;  // formulation, init
+        if (direct != nullptr) {
+          if (direct->uses_initial_guess) {
+            for (const auto& init : g.inits) runs.emplace_back(kClosedForm, init);
+          } else {
+            runs.emplace_back(kClosedForm, "none");
+          }
+        } else {
+          const auto backend = find_solver(solver)->make();
+          for (const auto& f : formulations) {
+            // Structure only (as `kinbench list`): a backend that cannot take equalities gets
+            // no job; one that skips an instance for its size writes a `skipped` row.
+            FormulationTraits traits;
+            traits.has_equalities =
+                source.instances.front()->formulation(f)->traits().has_equalities;
+            if (!backend->unsupported_reason(traits).empty()) continue;
+            for (const auto& init : g.inits) runs.emplace_back(f, init);
+          }
+        }
+        for (const auto& [formulation, init] : runs) {
+          // An init kind this instance cannot provide (truth-perturbed without a truth) is
+          // no solve of it: no job, no row (docs/suites.md).
+          if (init != "none" && init != "default" && init != "previous") {
+            try {
+              (void)source.instances.front()->initial_guess(formulation, init);
+              init_ok[init] = "";
+            } catch (const InputError& e) {
+              if (!init_ok.count(init)) init_ok[init] = e.what();
+              continue;
+            }
+          }
+          Job job;
+          job.group = static_cast<int>(gi);
+          job.problem = &entry;
+          job.solver = solver;
+          job.formulation = formulation;
+          job.init = init;
+          job.repeats = g.repeats > 0 ? g.repeats : suite.repeats;
+          job.time_limit_s = g.time_limit_s > 0 ? g.time_limit_s : suite.time_limit_s;
+          job.max_iterations = suite.max_iterations;
+          job.instances = source.instances;
+          job.trajectory = source.trajectory;
+          for (const auto& name : source.names) {
+            RowId id{entry.name,   name,        formulation,  solver,
+                     source.trial, source.seed, source.noise, init};
+            if (!seen.insert(id.key()).second) {
+              throw SuiteError(at + ": the row (" + entry.name + ", " + name + ", " + formulation +
+                               ", " + solver + ", trial " + std::to_string(source.trial) +
+                               ", init " + init + ") is already in the suite");
+            }
+            job.rows.push_back(std::move(id));
+          }
+          jobs.push_back(std::move(job));
+        }
+      }
+    }
+    for (const auto& [init, why] : init_ok) {
+      if (!why.empty()) {
+        throw SuiteError(at + ": init '" + init + "' fits none of the group's instances: " + why);
+      }
+    }
+  }
+  return jobs;
+}
+
+}  // namespace kinbench

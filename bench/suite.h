@@ -1,0 +1,95 @@
+// Benchmark suites (docs/suites.md): a file names problems, instance sources (shipped files,
+// generators with parameter grids, trajectories), solvers, formulations, initial guesses,
+// repeats and a time limit. A suite expands into a deterministic list of jobs; a job is one
+// solver × formulation × init on one instance (or on every step of one trajectory, in order)
+// and yields one CSV row per instance.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "problems/instance.h"
+#include "problems/registry.h"
+
+namespace kinbench {
+
+// A suite file that cannot be used; the message names the file and the fault.
+class SuiteError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// One [[group]] of a suite: one problem, its sources, what solves them.
+struct SuiteGroup {
+  std::string problem;
+  std::vector<std::string> solvers;       // names or globs over the problem's solvers
+  std::vector<std::string> formulations;  // empty: all of the problem's
+  std::vector<std::string> inits;         // initial-guess kinds of iterative solvers
+  std::vector<std::string> files;         // instance files (resolved, sorted)
+  // The generator: every combination of the grid's values, `trials` seeds each.
+  bool generated = false;
+  int trials = 1;
+  std::uint64_t seed = 1;
+  std::vector<std::pair<std::string, std::vector<double>>> grid;  // generator parameter lists
+  int steps = 0;                                                  // > 0: trajectories
+  int repeats = 0;                                                // 0: the suite's
+  double time_limit_s = 0.0;                                      // 0: the suite's
+};
+
+struct Suite {
+  std::string name;
+  std::string path;  // the file it was read from ("" for an ad hoc suite)
+  std::string hash;  // of the file's bytes ("fnv1a64:<hex>")
+  int repeats = 5;
+  double time_limit_s = 10.0;
+  int max_iterations = 1000;
+  std::vector<SuiteGroup> groups;
+};
+
+// Reads a .toml or .json suite. `name_or_path` is a path, or the name of a shipped suite
+// (bench/suites/<name>.toml or .json under `suites_dir`). Throws SuiteError.
+Suite read_suite(const std::string& name_or_path, const std::string& suites_dir);
+// Validates and resolves a suite given as JSON (the TOML reader converts to this);
+// `base_dir` resolves relative instance paths.
+Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
+                      const std::string& base_dir);
+
+// The identity of a row (the resume and merge key, docs/csv-schema.md).
+struct RowId {
+  std::string problem, instance, formulation, solver;
+  int trial = 0;
+  std::string seed, noise, init;
+  std::string key() const;  // the eight fields joined with a separator no field holds
+};
+
+// One unit of work: every row it yields shares solver, formulation and init.
+struct Job {
+  int group = 0;
+  const ProblemEntry* problem = nullptr;
+  std::string solver, formulation, init;  // formulation "closed_form" for direct solvers
+  int repeats = 1;
+  double time_limit_s = 10.0;
+  int max_iterations = 1000;
+  // The instances in order (one, or the steps of a trajectory) and their row ids.
+  std::vector<std::shared_ptr<const Instance>> instances;
+  std::vector<RowId> rows;
+  bool trajectory = false;
+};
+
+// The suite's jobs in a fixed order: groups in order; within a group, instances (files, then
+// grid points × trials), then solvers in the problem's order, formulations, inits. Builds
+// (generates) every instance. Throws SuiteError for an instance that cannot be built.
+std::vector<Job> expand(const Suite& suite);
+
+// The union of the metric names of the suite's problems, in registry order: the CSV's
+// metric_<name> columns.
+std::vector<std::string> suite_metrics(const Suite& suite);
+
+// fnv1a64 of a byte string, as 16 hex digits.
+std::string fnv1a64(const std::string& bytes);
+
+}  // namespace kinbench

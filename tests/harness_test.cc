@@ -1,0 +1,423 @@
+// The benchmark harness (issue #5): suite parsing and expansion, worker isolation (crash,
+// hang, throw), resume, shards + merge, Ctrl-C, trajectories with init `previous`.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "bench/csv.h"
+#include "bench/runner.h"
+#include "bench/suite.h"
+#include "testing/faulty_solvers.h"
+
+extern char** environ;
+
+namespace kinbench {
+namespace {
+namespace fs = std::filesystem;
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class Harness : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("kinbench_harness_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  fs::path write(const std::string& name, const std::string& text) {
+    const fs::path p = dir_ / name;
+    std::ofstream(p) << text;
+    return p;
+  }
+  Suite suite(const std::string& toml) {
+    return read_suite(write("suite.toml", toml).string(), dir_.string());
+  }
+  RunOptions options(const std::string& out) {
+    RunOptions o;
+    o.out_dir = (dir_ / out).string();
+    o.progress = false;
+    return o;
+  }
+
+  // status by row key, checking that the file is whole and every row has the header's width.
+  std::map<std::string, std::string> rows(const fs::path& csv) {
+    const std::string text = slurp(csv);
+    size_t complete = 0;
+    const auto records = csv_parse(text, &complete);
+    EXPECT_EQ(complete, text.size()) << csv;
+    std::map<std::string, std::string> out;
+    if (records.empty()) return out;
+    const auto& h = records.front();
+    auto col = [&](const char* name) {
+      return static_cast<size_t>(std::find(h.begin(), h.end(), name) - h.begin());
+    };
+    for (size_t i = 1; i < records.size(); ++i) {
+      const auto& r = records[i];
+      EXPECT_EQ(r.size(), h.size()) << csv << " row " << i;
+      if (r.size() != h.size()) continue;
+      const RowId id{
+          r[col("problem")],          r[col("instance")], r[col("formulation")], r[col("solver")],
+          std::stoi(r[col("trial")]), r[col("seed")],     r[col("noise")],       r[col("init")]};
+      EXPECT_TRUE(out.emplace(id.key(), r[col("status")]).second) << "duplicate row " << i;
+    }
+    return out;
+  }
+
+  fs::path dir_;
+};
+
+constexpr const char* kCase1 =
+    KINBENCH_SOURCE_DIR "/problems/rigid_correction/instances/choo1983_case1.json";
+
+TEST_F(Harness, ExpandsGridsTrialsSolversFormulationsAndInits) {
+  const Suite s = suite(R"(
+name = "t"
+repeats = 2
+[[group]]
+problem = "circle_fit"
+solvers = ["direct", "ceres*"]
+[group.generate]
+trials = 3
+seed = 40
+points = [5, 9]
+sweep_deg = [60, 120, 240]
+noise = 0.01
+)");
+  EXPECT_EQ(s.name, "t");
+  EXPECT_EQ(s.repeats, 2);
+  const auto jobs = expand(s);
+  // 2 × 3 grid points × 3 trials = 18 instances; direct (1) + ceres, ceres:dogleg on the
+  // unconstrained formulation only (the constrained one has equalities): 3 jobs each.
+  EXPECT_EQ(jobs.size(), 18u * 3u);
+  std::set<std::string> instances, seeds;
+  for (const auto& j : jobs) {
+    ASSERT_EQ(j.rows.size(), 1u);
+    instances.insert(j.rows[0].instance);
+    seeds.insert(j.rows[0].seed);
+    EXPECT_EQ(j.rows[0].noise, "0.01");
+    EXPECT_EQ(j.repeats, 2);
+  }
+  EXPECT_EQ(instances.size(), 6u);
+  EXPECT_TRUE(instances.count("synthetic:points=9:sweep_deg=240")) << *instances.begin();
+  EXPECT_EQ(seeds, (std::set<std::string>{"40", "41", "42"}));
+  // The same suite expands the same way (the shards rely on it).
+  const auto again = expand(s);
+  ASSERT_EQ(again.size(), jobs.size());
+  for (size_t i = 0; i < jobs.size(); ++i) EXPECT_EQ(jobs[i].rows[0].key(), again[i].rows[0].key());
+}
+
+TEST_F(Harness, JsonSuitesReadLikeToml) {
+  const fs::path p = write("s.json", R"({"name": "j", "group": [{"problem": "rigid_correction",
+      "files": [")" + std::string(kCase1) +
+                                         R"("], "solvers": ["paper", "kabsch"]}]})");
+  const Suite s = read_suite(p.string(), dir_.string());
+  EXPECT_EQ(expand(s).size(), 2u);
+  EXPECT_EQ(s.hash.rfind("fnv1a64:", 0), 0u);
+}
+
+TEST_F(Harness, SuiteErrorsNameTheFileAndTheFault) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"[[group]\nproblem = 1", "malformed TOML"},
+      {"name = \"x\"", "no [[group]]"},
+      {"[[group]]\nproblem = \"nope\"\nfiles = []", "unknown problem 'nope'"},
+      {"[[group]]\nproblem = \"circle_fit\"\nsolvrs = [\"x\"]", "unknown key 'solvrs'"},
+      {"[[group]]\nproblem = \"circle_fit\"\nsolvers = [\"cerez*\"]\n[group.generate]",
+       "solver 'cerez*' matches none"},
+      {"[[group]]\nproblem = \"circle_fit\"\n[group.generate]\nsweep = [1]",
+       "unknown parameter 'sweep'"},
+      {"[[group]]\nproblem = \"circle_fit\"\n[group.generate]\nnoise = [\"a\"]",
+       "not a finite number"},
+      {"[[group]]\nproblem = \"circle_fit\"\nfiles = [\"none/*.json\"]", "no file matches"},
+      {"[[group]]\nproblem = \"circle_fit\"\n[group.generate]\nsteps = 3", "no trajectories"},
+      {"[[group]]\nproblem = \"stewart_fk\"\ninit = [\"previous\"]\n[group.generate]",
+       "needs trajectories"},
+      {"repeats = 0\n[[group]]\nproblem = \"circle_fit\"\n[group.generate]", "'repeats' = 0"},
+      {"[[group]]\nproblem = \"circle_fit\"", "neither 'files' nor 'generate'"},
+  };
+  for (const auto& [text, words] : cases) {
+    SCOPED_TRACE(text);
+    try {
+      (void)suite(text);
+      ADD_FAILURE() << "no error";
+    } catch (const SuiteError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("suite.toml"), std::string::npos) << what;
+      EXPECT_NE(what.find(words), std::string::npos) << what;
+    }
+  }
+  // A typo in an init kind fits no instance: an error, not a silently empty group.
+  const Suite s = suite(
+      "[[group]]\nproblem = \"stewart_fk\"\nsolvers = [\"ceres\"]\ninit = [\"hom\"]\n"
+      "[group.generate]");
+  EXPECT_THROW(
+      {
+        try {
+          (void)expand(s);
+        } catch (const SuiteError& e) {
+          EXPECT_NE(std::string(e.what()).find("init 'hom'"), std::string::npos) << e.what();
+          throw;
+        }
+      },
+      SuiteError);
+}
+
+// The three isolation cases: a crash (signal), a hang (past the watchdog), a throw. Each is a
+// row with its status; the solves after them still run.
+TEST_F(Harness, FaultySolversBecomeRowsAndTheRunGoesOn) {
+  testing::register_faulty_solvers();
+  const Suite s = suite(std::string(R"(
+repeats = 1
+time_limit_s = 0.2
+[[group]]
+problem = "rigid_correction"
+formulations = ["reduced"]
+solvers = ["test:crash", "test:hang", "test:throw", "kabsch", "ceres"]
+files = [")") + kCase1 + "\"]\n");
+  RunOptions o = options("out");
+  o.grace_s = 0.5;
+  o.jobs = 2;
+  const auto t0 = std::chrono::steady_clock::now();
+  const RunSummary summary = run_suite(s, o);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_FALSE(summary.interrupted);
+  EXPECT_EQ(summary.rows_written, 5);
+  EXPECT_LT(wall, 10.0);  // the hang was cut at (1 + 1) × 0.2 s + 0.5 s
+  std::map<std::string, std::string> by_solver;
+  const std::string text = slurp(summary.csv_path);
+  const auto records = csv_parse(text, nullptr);
+  for (size_t i = 1; i < records.size(); ++i) {
+    by_solver[records[i][4]] = records[i][9];
+    if (records[i][4] == "test:crash") {
+      EXPECT_NE(records[i][10].find("signal 11"), std::string::npos) << records[i][10];
+    }
+    if (records[i][4] == "test:throw") {
+      EXPECT_NE(records[i][10].find("the faulty test solver throws"), std::string::npos);
+    }
+  }
+  EXPECT_EQ(by_solver["test:crash"], "crash");
+  EXPECT_EQ(by_solver["test:hang"], "timeout");
+  EXPECT_EQ(by_solver["test:throw"], "error");
+  EXPECT_EQ(by_solver["kabsch"], "ok");
+  EXPECT_EQ(by_solver["ceres"], "ok");
+  const auto meta = nlohmann::json::parse(slurp(summary.meta_path));
+  EXPECT_EQ(meta["status"], "complete");
+  for (const char* key : {"git", "compiler", "flags", "build_type", "versions", "cpu", "started",
+                          "command_line", "suite", "seeds"}) {
+    EXPECT_TRUE(meta.contains(key)) << key;
+  }
+  EXPECT_EQ(meta["suite"]["hash"], s.hash);
+  EXPECT_FALSE(meta["versions"]["ceres"].get<std::string>().empty());
+}
+
+const char* kSmall = R"(
+repeats = 1
+[[group]]
+problem = "rigid_correction"
+solvers = ["paper", "kabsch", "ceres"]
+[group.generate]
+trials = 3
+seed = 7
+points = [4, 6]
+noise = [0.0, 0.01]
+[[group]]
+problem = "stewart_fk"
+solvers = ["paper", "ceres"]
+formulations = ["rotvec"]
+init = ["home", "truth-perturbed"]
+[group.generate]
+trials = 2
+noise = 0.001
+)";
+
+TEST_F(Harness, ResumeRunsOnlyTheMissingRowsAndMendsATornLastRow) {
+  const Suite s = suite(kSmall);
+  const RunSummary full = run_suite(s, options("full"));
+  const auto reference = rows(full.csv_path);
+  ASSERT_EQ(static_cast<int>(reference.size()), full.rows_written);
+  // rigid: 4 grid points × 3 trials × (paper, kabsch, ceres on reduced); stewart: 2 trials ×
+  // (paper, ceres from two inits).
+  ASSERT_EQ(reference.size(), 4u * 3u * 3u + 2u * 3u);
+
+  // Keep the header, six rows and most of the seventh (a crash mid-write).
+  const std::string text = slurp(full.csv_path);
+  size_t cut = 0;
+  for (int line = 0; line < 7; ++line) cut = text.find('\n', cut) + 1;
+  const size_t torn = text.find('\n', cut) - 10;
+  fs::create_directories(dir_ / "partial");
+  std::ofstream(dir_ / "partial" / "results.csv", std::ios::binary) << text.substr(0, torn);
+
+  RunOptions again = options("partial");
+  EXPECT_THROW(run_suite(s, again), SuiteError);  // exists, no --resume: never clobbered
+  again.resume = true;
+  const RunSummary resumed = run_suite(s, again);
+  EXPECT_EQ(resumed.jobs_resumed, 6);
+  EXPECT_EQ(resumed.rows_written, full.rows_written - 6);
+  const auto mended = rows(resumed.csv_path);
+  EXPECT_EQ(mended.size(), reference.size());
+  for (const auto& [key, status] : reference) EXPECT_EQ(mended.count(key), 1u);
+  // Resuming a complete run does nothing.
+  const RunSummary nothing = run_suite(s, again);
+  EXPECT_EQ(nothing.rows_written, 0);
+}
+
+TEST_F(Harness, ShardsMergeToTheFullRun) {
+  const Suite s = suite(kSmall);
+  const auto reference = rows(run_suite(s, options("full")).csv_path);
+  std::vector<std::string> parts;
+  size_t total = 0;
+  for (int k = 1; k <= 3; ++k) {
+    RunOptions o = options("shards");
+    o.shard = k;
+    o.shards = 3;
+    const RunSummary part = run_suite(s, o);
+    EXPECT_EQ(fs::path(part.csv_path).filename(),
+              "results.shard-" + std::to_string(k) + "-of-3.csv");
+    EXPECT_TRUE(fs::exists(part.meta_path));
+    total += rows(part.csv_path).size();
+    parts.push_back(part.csv_path);
+  }
+  EXPECT_EQ(total, reference.size());  // a partition: no row twice, none missing
+  parts.push_back(parts.front());      // a duplicate file: its rows are dropped
+  int duplicates = 0;
+  const fs::path merged = write("merged.csv", merge_csv(parts, &duplicates));
+  EXPECT_EQ(duplicates, static_cast<int>(rows(parts.front()).size()));
+  const auto all = rows(merged);
+  EXPECT_EQ(all.size(), reference.size());
+  for (const auto& [key, status] : reference) {
+    ASSERT_EQ(all.count(key), 1u);
+    EXPECT_EQ(all.at(key), status);  // deterministic solves: the same verdicts
+  }
+  // A header that differs is refused, naming the file.
+  const fs::path other = write("other.csv", "suite,problem\nx,y\n");
+  try {
+    merge_csv({parts[0], other.string()}, nullptr);
+    ADD_FAILURE() << "no error";
+  } catch (const SuiteError& e) {
+    EXPECT_NE(std::string(e.what()).find("other.csv"), std::string::npos);
+  }
+}
+
+TEST_F(Harness, TrajectoriesStartEachStepFromThePrevious) {
+  const Suite s = suite(R"(
+repeats = 1
+[[group]]
+problem = "stewart_fk"
+solvers = ["ceres", "newton", "paper"]
+formulations = ["rotvec"]
+init = ["previous"]
+[group.generate]
+steps = 12
+noise = 0.0
+)");
+  const auto jobs = expand(s);
+  ASSERT_EQ(jobs.size(), 3u);
+  for (const auto& j : jobs) {
+    EXPECT_TRUE(j.trajectory);
+    ASSERT_EQ(j.rows.size(), 12u);
+    EXPECT_EQ(j.rows[11].instance, "trajectory:step=11");
+    EXPECT_EQ(j.rows[0].init, j.solver == "paper" ? "none" : "previous");
+  }
+  // ceres along the trajectory, from the previous step and (for comparison) from home.
+  auto iterations_of = [&](const Job& job) {
+    const auto out = execute_job(job, "t", suite_metrics(s));
+    std::string text = csv_header(suite_metrics(s)) + "\n";
+    for (const auto& r : out) text += r + "\n";
+    const auto records = csv_parse(text, nullptr);
+    const auto& h = records.front();
+    const size_t status = std::find(h.begin(), h.end(), "status") - h.begin();
+    const size_t iterations = std::find(h.begin(), h.end(), "iterations") - h.begin();
+    std::vector<int> its;
+    for (size_t i = 1; i < records.size(); ++i) {
+      EXPECT_EQ(records[i][status], "ok") << job.init << " step " << i - 1;
+      its.push_back(std::stoi(records[i][iterations]));
+    }
+    return its;
+  };
+  const auto ceres =
+      std::find_if(jobs.begin(), jobs.end(), [](const Job& j) { return j.solver == "ceres"; });
+  ASSERT_NE(ceres, jobs.end());
+  const auto previous = iterations_of(*ceres);
+  Job from_home = *ceres;
+  from_home.init = "home";
+  const auto home = iterations_of(from_home);
+  ASSERT_EQ(previous.size(), 12u);
+  ASSERT_EQ(home.size(), 12u);
+  for (size_t k = 1; k < 12; ++k) {
+    EXPECT_LT(previous[k], home[k]) << "step " << k;  // a warm start, step after step
+  }
+}
+
+// Ctrl-C: the run stops, the CSV holds only whole rows, meta.json says so, and --resume
+// completes it.
+TEST_F(Harness, InterruptLeavesAValidCsvThatResumeCompletes) {
+  const fs::path suite_file = write("slow.toml", R"(
+repeats = 3
+[[group]]
+problem = "rigid_correction"
+solvers = ["ipopt:lbfgs", "ipopt"]
+[group.generate]
+trials = 12
+points = 8
+noise = 0.01
+)");
+  const std::string out = (dir_ / "out").string();
+  std::vector<std::string> args = {KINBENCH_CLI, "run", "--suite",      suite_file.string(),
+                                   "--out",      out,   "--no-progress"};
+  auto spawn = [&](const std::vector<std::string>& a) {
+    std::vector<char*> argv;
+    for (const auto& s : a) argv.push_back(const_cast<char*>(s.c_str()));
+    argv.push_back(nullptr);
+    pid_t pid = 0;
+    EXPECT_EQ(posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ), 0);
+    return pid;
+  };
+  const pid_t pid = spawn(args);
+  const fs::path csv = dir_ / "out" / "results.csv";
+  for (int i = 0; i < 600; ++i) {  // until 3 rows are in (at most a minute)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const std::string text = fs::exists(csv) ? slurp(csv) : "";
+    if (std::count(text.begin(), text.end(), '\n') >= 4) break;
+  }
+  ASSERT_EQ(kill(pid, SIGINT), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  const auto partial = rows(csv);         // whole rows only (checked inside)
+  const size_t expected = 12u * 2u * 2u;  // 12 instances × 2 solvers × 2 formulations
+  EXPECT_GE(partial.size(), 3u);
+  EXPECT_LT(partial.size(), expected);
+  EXPECT_EQ(nlohmann::json::parse(slurp(dir_ / "out" / "meta.json"))["status"], "interrupted");
+
+  args.push_back("--resume");
+  const pid_t again = spawn(args);
+  ASSERT_EQ(waitpid(again, &status, 0), again);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  const auto complete = rows(csv);
+  EXPECT_EQ(complete.size(), expected);
+  for (const auto& [key, st] : partial) EXPECT_EQ(complete.count(key), 1u);
+  EXPECT_EQ(nlohmann::json::parse(slurp(dir_ / "out" / "meta.json"))["status"], "complete");
+}
+
+}  // namespace
+}  // namespace kinbench
