@@ -2,6 +2,8 @@
 
 #include <ceres/version.h>
 #include <nlopt.h>
+#include <sched.h>
+#include <unistd.h>
 
 #include <Eigen/Core>
 #include <array>
@@ -79,6 +81,12 @@ nlohmann::json build_and_machine_info() {
   }
   int major = 0, minor = 0, bugfix = 0;
   nlopt_version(&major, &minor, &bugfix);
+  char hostname[256] = {};
+  gethostname(hostname, sizeof hostname - 1);
+  const std::string host = hostname;
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  const int allowed = sched_getaffinity(0, sizeof set, &set) == 0 ? CPU_COUNT(&set) : 0;
   const std::string governor =
       file_line("/sys/devices/system/cpu/cpu0/cpufreq/scaling_governor", "");
   return {
@@ -96,8 +104,10 @@ nlohmann::json build_and_machine_info() {
       {"cpu",
        {{"model", file_line("/proc/cpuinfo", "model name")},
         {"cores", std::thread::hardware_concurrency()},
+        {"cores_allowed", allowed},
         {"governor", governor.empty() ? nlohmann::json(nullptr) : nlohmann::json(governor)}}},
       {"os", first_line_of("uname -srm")},
+      {"host", host},
   };
 }
 

@@ -257,7 +257,12 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     }
     const IdColumns cols = id_columns(records.front(), csv_path);
     for (size_t i = 1; i < records.size(); ++i) {
-      if (records[i].size() == records.front().size()) present.insert(key_of(records[i], cols));
+      if (records[i].size() != records.front().size()) continue;
+      if (records[i][0] != suite.name) {
+        throw SuiteError(csv_path + ": holds rows of suite '" + records[i][0] + "', not of '" +
+                         suite.name + "'; choose another --out");
+      }
+      present.insert(key_of(records[i], cols));
     }
     if (complete < text.size()) fs::resize_file(csv_path, complete, ec);  // a torn last row
   }
@@ -283,11 +288,26 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   if (fs::file_size(csv_path, ec) == 0) write_all(fd, header + "\n");
 
   nlohmann::json meta = build_and_machine_info();
+  // A resumed run keeps what the earlier runs into this CSV recorded (they may have been on
+  // another machine or build).
+  if (options.resume && fs::exists(meta_path)) {
+    try {
+      nlohmann::json old = nlohmann::json::parse(read_all(meta_path));
+      nlohmann::json history = old.value("earlier_runs", nlohmann::json::array());
+      old.erase("earlier_runs");
+      history.push_back(old);
+      meta["earlier_runs"] = history;
+    } catch (const nlohmann::json::exception&) {
+      meta["earlier_runs"] = "unreadable";
+    }
+  }
   meta["suite"] = {{"name", suite.name}, {"file", suite.path}, {"hash", suite.hash}};
   meta["command_line"] = options.command_line;
   meta["started"] = utc_now();
   meta["shard"] = {{"k", options.shard}, {"n", options.shards}};
-  meta["jobs"] = options.jobs;
+  meta["jobs"] = {{"workers", options.jobs},
+                  {"total", summary.jobs_total},
+                  {"already_present", summary.jobs_resumed}};
   meta["repeats"] = suite.repeats;
   meta["time_limit_s"] = suite.time_limit_s;
   nlohmann::json seeds = nlohmann::json::array();
@@ -360,9 +380,12 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     const pid_t pid = fork();
     if (pid < 0) throw SuiteError(std::string("fork: ") + std::strerror(errno));
     if (pid == 0) {
-      // The worker: interrupts are the parent's to handle (it kills the workers).
+      // The worker: interrupts are the parent's to handle (it kills the workers with SIGKILL).
+      // Ignoring them here matters when they reach the whole process group (Ctrl-C in a
+      // terminal, a batch system's SIGTERM at its time limit): a worker that died of them
+      // would otherwise look like a crash of its solver.
       signal(SIGINT, SIG_IGN);
-      signal(SIGTERM, SIG_DFL);
+      signal(SIGTERM, SIG_IGN);
       ::close(pipe_fds[0]);
       const int out = pipe_fds[1];
       try {
@@ -465,7 +488,8 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
         int status = 0;
         waitpid(w.pid, &status, 0);
         ::close(w.fd);
-        finish(w, status);
+        // Interrupted meanwhile: what the worker did not finish is for --resume, not a row.
+        if (!g_interrupted) finish(w, status);
         w.pid = -1;
       }
     }
@@ -527,7 +551,8 @@ std::string merge_csv(const std::vector<std::string>& paths, int* duplicates) {
                          std::to_string(records[i].size()) + " fields, the header " +
                          std::to_string(header.size()));
       }
-      if (!seen.insert(key_of(records[i], cols)).second) {
+      // Within one suite a row id is unique; rows of different suites are kept apart.
+      if (!seen.insert(records[i][0] + '\x1f' + key_of(records[i], cols)).second) {
         ++dropped;
         continue;
       }

@@ -386,8 +386,15 @@ noise = 0.01
     std::vector<char*> argv;
     for (const auto& s : a) argv.push_back(const_cast<char*>(s.c_str()));
     argv.push_back(nullptr);
+    // Its own process group, so that the interrupt can go to the whole group, workers
+    // included, as Ctrl-C in a terminal (or a batch system's SIGTERM) does.
+    posix_spawnattr_t attr;
+    posix_spawnattr_init(&attr);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
+    posix_spawnattr_setpgroup(&attr, 0);
     pid_t pid = 0;
-    EXPECT_EQ(posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ), 0);
+    EXPECT_EQ(posix_spawn(&pid, argv[0], nullptr, &attr, argv.data(), environ), 0);
+    posix_spawnattr_destroy(&attr);
     return pid;
   };
   const pid_t pid = spawn(args);
@@ -397,7 +404,7 @@ noise = 0.01
     const std::string text = fs::exists(csv) ? slurp(csv) : "";
     if (std::count(text.begin(), text.end(), '\n') >= 4) break;
   }
-  ASSERT_EQ(kill(pid, SIGINT), 0);
+  ASSERT_EQ(kill(-pid, SIGINT), 0);
   int status = 0;
   ASSERT_EQ(waitpid(pid, &status, 0), pid);
   ASSERT_TRUE(WIFEXITED(status));
@@ -405,6 +412,11 @@ noise = 0.01
   const auto partial = rows(csv);         // whole rows only (checked inside)
   const size_t expected = 12u * 2u * 2u;  // 12 instances × 2 solvers × 2 formulations
   EXPECT_GE(partial.size(), 3u);
+  for (const auto& [key, st] : partial) {  // no interrupted worker counted as a failure
+    EXPECT_NE(st, "crash");
+    EXPECT_NE(st, "timeout");
+    EXPECT_NE(st, "error");
+  }
   EXPECT_LT(partial.size(), expected);
   EXPECT_EQ(nlohmann::json::parse(slurp(dir_ / "out" / "meta.json"))["status"], "interrupted");
 
