@@ -39,6 +39,7 @@ add_library(kinbench
   problems/problem.cc
   problems/instance.cc
   problems/registry.cc
+  problems/reproduction.cc
   problems/rigid_correction/instances.cc
   problems/rigid_correction/kabsch.cc
   problems/rigid_correction/paper.cc

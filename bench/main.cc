@@ -20,6 +20,7 @@
 #include "bench/runner.h"
 #include "bench/suite.h"
 #include "problems/registry.h"
+#include "problems/reproduction.h"
 #include "solvers/registry.h"
 
 #ifndef KINBENCH_SOURCE_DIR
@@ -303,6 +304,37 @@ int cmd_merge(const std::vector<std::string>& inputs, const std::string& out) {
   return 0;
 }
 
+// Every figure the papers print beside kinbench's value (problems/reproduction.h), as CSV.
+int cmd_reproduce(const std::string& out) {
+  const auto figures = kb::all_figures(std::string(KINBENCH_SOURCE_DIR) + "/problems");
+  std::string text = "problem,source,figure,printed,kinbench,difference,tolerance,verdict,note\n";
+  auto num = [](double v) {
+    if (!std::isfinite(v)) return std::string();
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    return std::string(buf);
+  };
+  for (const auto& f : figures) {
+    const std::vector<std::string> fields = {f.problem,        f.source,        f.figure,
+                                             f.printed,        num(f.computed), num(f.difference),
+                                             num(f.tolerance), f.verdict(),     f.note};
+    for (size_t i = 0; i < fields.size(); ++i) (text += i ? "," : "") += kb::csv_escape(fields[i]);
+    text += "\n";
+  }
+  if (out.empty()) {
+    std::cout << text;
+    return 0;
+  }
+  const std::string tmp = out + ".partial";
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    if (!f) throw UsageError{out, "cannot write the file"};
+    f << text;
+  }
+  std::filesystem::rename(tmp, out);
+  return 0;
+}
+
 struct GenerateArgs {
   std::string problem;
   std::vector<std::string> settings;  // key=value
@@ -403,6 +435,11 @@ int main(int argc, char** argv) {
   merge_cmd->add_option("csv", merge_inputs, "CSV files")->required();
   merge_cmd->add_option("--out", merge_out, "write here instead of stdout");
 
+  std::string reproduce_out;
+  auto* reproduce_cmd = app.add_subcommand(
+      "reproduce", "every figure the papers print beside kinbench's value, as CSV");
+  reproduce_cmd->add_option("--out", reproduce_out, "write here instead of stdout");
+
   GenerateArgs gen;
   auto* gen_cmd = app.add_subcommand("generate", "print a synthetic instance with ground truth");
   gen_cmd->add_option("--problem", gen.problem, "problem id")->required();
@@ -433,6 +470,7 @@ int main(int argc, char** argv) {
       return cmd_run(run, command_line);
     }
     if (*merge_cmd) return cmd_merge(merge_inputs, merge_out);
+    if (*reproduce_cmd) return cmd_reproduce(reproduce_out);
     if (*gen_cmd) return cmd_generate(gen);
   } catch (const UsageError& e) {
     std::cerr << "kinbench: " << e.where << ": " << e.what << "\n";

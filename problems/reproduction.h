@@ -1,0 +1,39 @@
+// Every figure the three papers print, beside kinbench's value: the reproduction table of
+// the report (`kinbench reproduce` writes it as results/reproduction.csv; analysis/report.py
+// reads it). The tests pin each verdict (tests/reproduction_test.cc), and the detailed
+// reproduction tests (tests/*_paper_test.cc, stewart_fk_test.cc) explain the readings.
+#pragma once
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+namespace kinbench {
+
+struct Figure {
+  std::string problem;  // the registry name
+  std::string source;   // paper, table / section / equation
+  std::string figure;   // what the number is
+  std::string printed;  // as printed ("(figure only)" where the paper prints no number)
+  double computed = std::nan("");
+  double difference = std::nan("");  // |computed − printed|, or a distance for complex roots
+  double tolerance = std::nan("");   // half a unit of the printed last digit, or as noted
+  std::string note;                  // misprints, readings, explanations
+  // "agree" (difference <= tolerance), "disagree", or "n/a" (nothing printed to compare).
+  std::string verdict() const {
+    if (std::isnan(difference) || std::isnan(tolerance)) return "n/a";
+    return difference <= tolerance ? "agree" : "disagree";
+  }
+};
+
+// Each problem's figures; `instances_dir` is the folder holding the problems' shipped
+// instances (<source>/problems). Throws InputError when an instance file is missing.
+std::vector<Figure> rigid_correction_figures(const std::string& problems_dir);
+std::vector<Figure> circle_fit_figures(const std::string& problems_dir);
+std::vector<Figure> stewart_fk_figures(const std::string& problems_dir);
+std::vector<Figure> all_figures(const std::string& problems_dir);
+
+// Half a unit of the last digit of a printed decimal ("0.211375" -> 5e-7).
+double half_unit_of_last_digit(const std::string& printed);
+
+}  // namespace kinbench
