@@ -14,6 +14,9 @@ option(KINBENCH_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(KINBENCH_BUILD_BENCHMARKS "Build the Google Benchmark micro benchmarks" ON)
 
 # Every dependency is a Debian package (scripts/install-deps installs them).
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
 find_package(NLopt REQUIRED)
@@ -58,12 +61,15 @@ add_library(kinbench
   solvers/ceres.cc
   solvers/nlopt.cc
   solvers/ipopt.cc
+  solvers/tiny.cc
   bench/csv.cc
   bench/suite.cc
   bench/runner.cc
   bench/meta.cc
 )
-target_include_directories(kinbench PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(kinbench PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/kinbench>)
 target_compile_options(kinbench PRIVATE ${KINBENCH_WARNINGS})
 # Ipopt's headers need HAVE_CSTDDEF (from its pkg-config cflags); they are
 # third-party, so they are included as system headers to keep -Werror ours.
@@ -81,7 +87,8 @@ add_executable(kinbench_cli bench/main.cc)
 set_target_properties(kinbench_cli PROPERTIES OUTPUT_NAME kinbench)
 target_compile_options(kinbench_cli PRIVATE ${KINBENCH_WARNINGS})
 target_link_libraries(kinbench_cli PRIVATE kinbench CLI11::CLI11)
-target_compile_definitions(kinbench_cli PRIVATE KINBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(kinbench_cli PRIVATE KINBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  KINBENCH_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/kinbench")
 
 if(KINBENCH_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
@@ -95,3 +102,28 @@ if(KINBENCH_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# cmake --install: the library, its headers, the CLI, the shipped suites and instances, and
+# kinbenchConfig.cmake, so that another project can find_package(kinbench), add a backend and
+# run the suites with it (examples/external-backend).
+set(KINBENCH_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/kinbench)
+install(TARGETS kinbench kinbench_cli EXPORT kinbenchTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY problems solvers bench DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/kinbench
+  FILES_MATCHING PATTERN "*.h" PATTERN "bench/micro" EXCLUDE)
+install(DIRECTORY problems DESTINATION ${KINBENCH_INSTALL_DATADIR}
+  FILES_MATCHING PATTERN "*.json")
+install(DIRECTORY bench/suites DESTINATION ${KINBENCH_INSTALL_DATADIR}/bench
+  FILES_MATCHING PATTERN "*.toml" PATTERN "*.json")
+install(EXPORT kinbenchTargets NAMESPACE kinbench::
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/kinbench)
+configure_package_config_file(cmake/kinbenchConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/kinbenchConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/kinbench
+  PATH_VARS KINBENCH_INSTALL_DATADIR)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/kinbenchConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/kinbenchConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/kinbenchConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/kinbench)

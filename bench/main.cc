@@ -26,10 +26,21 @@
 #ifndef KINBENCH_SOURCE_DIR
 #define KINBENCH_SOURCE_DIR "."
 #endif
+#ifndef KINBENCH_DATA_DIR
+#define KINBENCH_DATA_DIR "/usr/local/share/kinbench"
+#endif
 
 namespace kb = kinbench;
 
 namespace {
+
+// Where the shipped suites and instances are: the source tree this binary was built from, or
+// (an installed binary whose source tree is gone) the install's data directory.
+std::string data_dir() {
+  const std::string source = KINBENCH_SOURCE_DIR;
+  if (std::filesystem::is_directory(source + "/bench/suites")) return source;
+  return KINBENCH_DATA_DIR;
+}
 
 // A fault of the user's input: reported as "kinbench: <where>: <what>", exit code 2.
 struct UsageError {
@@ -231,7 +242,7 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
         throw UsageError{"--suite",
                          "takes no --problem, --input or --solver (the suite names them)"};
       }
-      suite = kb::read_suite(a.suite, std::string(KINBENCH_SOURCE_DIR) + "/bench/suites");
+      suite = kb::read_suite(a.suite, data_dir() + "/bench/suites");
     } else {
       if (a.problem.empty() || a.inputs.empty()) {
         throw UsageError{"run", "needs --suite, or --problem with --input files"};
@@ -306,7 +317,7 @@ int cmd_merge(const std::vector<std::string>& inputs, const std::string& out) {
 
 // Every figure the papers print beside kinbench's value (problems/reproduction.h), as CSV.
 int cmd_reproduce(const std::string& out) {
-  const auto figures = kb::all_figures(std::string(KINBENCH_SOURCE_DIR) + "/problems");
+  const auto figures = kb::all_figures(data_dir() + "/problems");
   std::string text = "problem,source,figure,printed,kinbench,difference,tolerance,verdict,note\n";
   auto num = [](double v) {
     if (!std::isfinite(v)) return std::string();

@@ -22,6 +22,8 @@ std::vector<SolverEntry>& registry() {
        [] { return make_ipopt_solver(false); }},
       {"ipopt:lbfgs", "Ipopt interior point with its limited-memory quasi-Newton Hessian",
        [] { return make_ipopt_solver(true); }},
+      {"tiny", "Ceres TinySolver: small dense Levenberg-Marquardt (unconstrained only)",
+       [] { return make_tiny_solver(); }},
   };
   return entries;
 }

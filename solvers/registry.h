@@ -28,5 +28,6 @@ std::unique_ptr<Solver> make_ceres_solver(bool dogleg);
 std::unique_ptr<Solver> make_nlopt_solver(
     std::string_view algorithm);  // "slsqp", "lbfgs", "cobyla"
 std::unique_ptr<Solver> make_ipopt_solver(bool limited_memory);
+std::unique_ptr<Solver> make_tiny_solver();
 
 }  // namespace kinbench

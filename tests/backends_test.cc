@@ -1,6 +1,7 @@
 // Conformance: every registered backend on every rigid_correction formulation reaches the
-// exact optimum (kabsch's F0) or says why it cannot; and each backend's native terminations
-// map onto the shared statuses.
+// exact optimum (kabsch's F0) or says why it cannot; on every problem, ok means right and
+// anything else says why; and each backend's native terminations map onto the shared
+// statuses.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -75,6 +76,58 @@ TEST_P(EveryBackend, ReachesTheExactOptimumOrSkipsWithAReason) {
 
 INSTANTIATE_TEST_SUITE_P(Registry, EveryBackend, ::testing::ValuesIn(testing::backend_names()),
                          testing::backend_test_name);
+
+// The conformance contract on every problem: for every registered backend and every
+// formulation it takes, on a generated instance with ground truth, the outcome is a status;
+// `ok` means the problem's validation accepted it and the answer is the truth (to the
+// tolerances below); anything else carries a reason and the backend's raw status. A new
+// backend is covered here with no new test code.
+class EveryBackendEveryProblem : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EveryBackendEveryProblem, OkMeansRightAndEverythingElseSaysWhy) {
+  struct Probe {
+    std::string problem;
+    nlohmann::json params;
+    std::string init;   // initial-guess kind for the iterative solvers
+    std::string error;  // metric that must be small when ok
+    double tolerance;   // ... below this (the instance's units; scale 1)
+  };
+  const Probe probes[] = {
+      {"rigid_correction",
+       {{"points", 5}, {"noise", 0.0}, {"seed", 3}},
+       "default",
+       "max_distance_mismatch",
+       1e-9},
+      {"circle_fit",
+       {{"points", 9}, {"sweep_deg", 150}, {"noise", 0.0}, {"seed", 3}},
+       "default",
+       "rms_distance",
+       1e-6},
+      {"stewart_fk", {{"seed", 3}, {"noise", 0.0}}, "truth-perturbed", "position_error", 1e-6},
+  };
+  int ok = 0;
+  for (const auto& probe : probes) {
+    const ProblemEntry& entry = *find_problem(probe.problem);
+    const auto instance = entry.from_json(entry.generate(probe.params));
+    for (const auto& f : entry.formulations) {
+      SCOPED_TRACE(probe.problem + " / " + f.name + " / " + GetParam());
+      SolveOptions options;
+      options.initial_guess = instance->initial_guess(f.name, probe.init);
+      const Outcome o = instance->solve(GetParam(), f.name, options);
+      if (o.result.status == Status::kOk) {
+        ++ok;
+        EXPECT_LT(metric(o, probe.error), probe.tolerance);
+        EXPECT_FALSE(o.result.raw_status.empty());
+      } else {
+        EXPECT_FALSE(o.result.reason.empty()) << to_string(o.result.status);
+      }
+    }
+  }
+  EXPECT_GT(ok, 0) << "a backend that solves nothing";
+}
+
+INSTANTIATE_TEST_SUITE_P(Registry, EveryBackendEveryProblem,
+                         ::testing::ValuesIn(testing::backend_names()), testing::backend_test_name);
 
 // COBYLA skips constrained formulations beyond 100 parameters (solvers/nlopt.cc) and says so.
 TEST(Backends, CobylaSkipsLargeConstrainedFormulationsWithAReason) {

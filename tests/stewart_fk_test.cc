@@ -324,3 +324,36 @@ TEST(StewartTrajectory, PreviousPoseInitialGuessTracksTheTruth) {
 
 }  // namespace
 }  // namespace kinbench::stewart
+
+namespace kinbench::stewart {
+namespace {
+
+// Scale: Table 1's platform in units 1e-6 and 1e6 times smaller or larger gives the same pose
+// relative to the scale, and the same verdicts, from `paper` (whose Eq. 28 coefficients are
+// products of dozens of lengths: before paper.cc worked in units of the mean length, they
+// overflowed at 1e9 and underflowed at 1e-9) and from least squares.
+TEST(StewartScale, SameRelativePoseAndVerdictsAt1eMinus6And1e6) {
+  const Data table1 = load("lee_shim2001_table1");
+  for (double s : {1e-6, 1e6, 1e-9, 1e9}) {
+    Data d = table1;
+    d.base *= s;
+    d.platform *= s;
+    d.lengths *= s;
+    d.truth->p *= s;
+    const auto inst = instance_of(d);
+    for (const char* solver : {"paper", "paper:corrected", "ceres"}) {
+      SCOPED_TRACE(std::string(solver) + " at scale " + std::to_string(s));
+      SolveOptions options;
+      if (std::string(solver) == "ceres")
+        options.initial_guess = inst->initial_guess("rotvec", "home");
+      const Outcome o =
+          inst->solve(solver, std::string(solver) == "ceres" ? "rotvec" : "", options);
+      ASSERT_EQ(o.result.status, Status::kOk) << o.result.reason;
+      EXPECT_LT(metric(o, "position_error"), 1e-8 * s * length_scale(table1));
+      EXPECT_LT(metric(o, "rotation_error_deg"), 1e-6);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace kinbench::stewart

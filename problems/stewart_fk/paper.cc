@@ -67,6 +67,12 @@ PaperSolution solve_once(const Data& in) {
   const Eigen::Vector3d a1 = in.base.col(0), b1 = in.platform.col(0);
   d.base.colwise() -= a1;
   d.platform.colwise() -= b1;
+  // ... and works in units of the mean length: the coefficients of Eq. 28 are products of
+  // dozens of lengths, which overflow (or underflow) double at scales like 1e9 (1e-9).
+  const double unit = in.lengths.mean();
+  d.base /= unit;
+  d.platform /= unit;
+  d.lengths /= unit;
   const auto& a = d.base;
   const auto& b = d.platform;
   const auto& L = d.lengths;
@@ -273,8 +279,11 @@ PaperSolution solve_once(const Data& in) {
   const Eigen::Quaterniond q(R);
   out.c = q.vec() / q.w();
   out.R = R;
-  out.p = p - out.R * b1 + a1;
-  for (auto& cand : out.candidates) cand.p = cand.p - cayley_rotation(cand.c) * b1 + a1;
+  out.p = unit * p - out.R * b1 + a1;
+  for (auto& cand : out.candidates) {
+    cand.p = unit * cand.p - cayley_rotation(cand.c) * b1 + a1;
+    cand.eq33_residual *= unit * unit;
+  }
   out.ok = true;
   return out;
 }

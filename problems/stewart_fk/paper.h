@@ -50,7 +50,7 @@ struct PaperSolution {
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // R(c); also when c is infinite (half turn)
   int polish_steps = 0;       // Newton steps refining the selected pose (paper.cc: polish)
   double pre_rotation = 0.0;  // radians about z applied to the platform frame (see paper_solve)
-  std::vector<double> polynomial;           // s_0..s_8 of Eq. 28
+  std::vector<double> polynomial;           // s_0..s_8 of Eq. 28, lengths in units of their mean
   std::vector<std::complex<double>> roots;  // all eight c3 roots
   std::vector<Candidate> candidates;        // real, p_z > 0 (in the data's frame), unpolished
 };

@@ -1,0 +1,45 @@
+// Runs a kinbench suite with an external backend registered beside kinbench's own:
+//   kinbench_external SUITE.toml OUT_DIR
+// The suite's `solvers` may name "example:*". Exits 0 when the run completes and the external
+// backend solved at least one instance (status ok), 1 otherwise, 2 for a bad suite.
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+
+#include "bench/csv.h"
+#include "bench/runner.h"
+#include "bench/suite.h"
+
+namespace example {
+void register_gauss_newton();
+}
+
+int main(int argc, char** argv) {
+  if (argc != 3) {
+    std::cerr << "usage: kinbench_external SUITE.toml OUT_DIR\n";
+    return 2;
+  }
+  example::register_gauss_newton();
+  kinbench::RunOptions options;
+  options.out_dir = argv[2];
+  options.command_line = std::string(argv[0]) + " " + argv[1] + " " + argv[2];
+  try {
+    const kinbench::Suite suite = kinbench::read_suite(argv[1], ".");
+    const kinbench::RunSummary s = kinbench::run_suite(suite, options);
+    std::ifstream in(s.csv_path);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    int ours = 0, ours_ok = 0;
+    for (const auto& row : kinbench::csv_parse(text, nullptr)) {
+      if (row.size() > 9 && row[4] == "example:gauss-newton") {
+        ++ours;
+        ours_ok += row[9] == "ok";
+      }
+    }
+    std::cerr << "kinbench_external: " << s.rows_written << " rows in " << s.csv_path << "; "
+              << "example:gauss-newton ok on " << ours_ok << " of " << ours << "\n";
+    return !s.interrupted && ours_ok > 0 ? 0 : 1;
+  } catch (const kinbench::SuiteError& e) {
+    std::cerr << "kinbench_external: " << e.what() << "\n";
+    return 2;
+  }
+}

@@ -1,0 +1,136 @@
+// Backend `tiny`: Ceres' TinySolver, a small dense Levenberg–Marquardt that is header-only and
+// allocates nothing per iteration, on the model's own Jacobian (AnyProblem::evaluate, the same
+// Jets as every other backend). Unconstrained, unbounded formulations only; declines
+// Jacobians beyond 4e6 entries.
+//
+// This file and its line in solvers/registry.cc are the whole backend: the worked example of
+// docs/adding-a-backend.md.
+#include <ceres/tiny_solver.h>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "solvers/registry.h"
+#include "solvers/timer.h"
+
+namespace kinbench {
+namespace {
+
+// TinySolver's function concept: sizes, and residuals with a column-major Jacobian.
+struct TinyFunction {
+  using Scalar = double;
+  enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = Eigen::Dynamic };
+
+  const AnyProblem* problem;
+  mutable std::vector<double> row_major;  // AnyProblem's Jacobian layout
+  mutable int evaluations = 0;
+
+  int NumResiduals() const { return problem->num_residuals(); }
+  int NumParameters() const { return problem->num_parameters(); }
+  bool operator()(const double* x, double* residuals, double* jacobian) const {
+    ++evaluations;
+    if (jacobian == nullptr) return problem->evaluate(x, residuals, nullptr);
+    const int m = NumResiduals(), n = NumParameters();
+    row_major.resize(static_cast<size_t>(m) * n);
+    if (!problem->evaluate(x, residuals, row_major.data())) return false;
+    Eigen::Map<Eigen::MatrixXd>(jacobian, m, n) =
+        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+            row_major.data(), m, n);
+    return true;
+  }
+};
+
+using Tiny = ceres::TinySolver<TinyFunction>;
+
+const char* status_name(Tiny::Status s) {
+  switch (s) {
+    case Tiny::GRADIENT_TOO_SMALL:
+      return "GRADIENT_TOO_SMALL";
+    case Tiny::RELATIVE_STEP_SIZE_TOO_SMALL:
+      return "RELATIVE_STEP_SIZE_TOO_SMALL";
+    case Tiny::COST_TOO_SMALL:
+      return "COST_TOO_SMALL";
+    case Tiny::HIT_MAX_ITERATIONS:
+      return "HIT_MAX_ITERATIONS";
+    case Tiny::COST_CHANGE_TOO_SMALL:
+      return "COST_CHANGE_TOO_SMALL";
+  }
+  return "unknown";
+}
+
+// Its Jacobian is one dense matrix: beyond this many entries (32 MB) the backend declines.
+constexpr double kMaxJacobianEntries = 4e6;
+
+class TinyBackend final : public Solver {
+ public:
+  std::string unsupported_reason(const FormulationTraits& traits) const override {
+    if (traits.has_equalities)
+      return "TinySolver has no constraints; use an unconstrained formulation";
+    if (traits.has_bounds) return "TinySolver has no bounds";
+    return {};
+  }
+
+  SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
+    if (auto why = unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
+    const double entries = static_cast<double>(problem.num_residuals()) * problem.num_parameters();
+    if (entries > kMaxJacobianEntries) {
+      return skipped("the dense Jacobian would have " + std::to_string(entries) +
+                     " entries (limit 4e6)");
+    }
+    SolveResult result;
+    Stopwatch setup;
+    const std::vector<double> start = starting_point(problem, options);
+    TinyFunction function{&problem, {}, 0};
+    Tiny solver;
+    solver.options.gradient_tolerance = options.gradient_tolerance;
+    solver.options.parameter_tolerance = options.parameter_tolerance;
+    solver.options.function_tolerance = options.function_tolerance;
+    Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(start.data(), start.size());
+    result.setup_time_s = setup.seconds();
+    // TinySolver has no clock: it runs in chunks of kChunk iterations, the time limit checked
+    // between them (each chunk restarts its trust region, and costs one more evaluation).
+    constexpr int kChunk = 10;
+    Stopwatch timer;
+    Tiny::Status last = Tiny::HIT_MAX_ITERATIONS;
+    bool out_of_time = false;
+    while (result.iterations < options.max_iterations) {
+      solver.options.max_num_iterations =
+          std::min(kChunk, options.max_iterations - result.iterations);
+      const Tiny::Summary& summary = solver.Solve(function, &x);
+      result.iterations += summary.iterations;
+      last = summary.status;
+      if (last != Tiny::HIT_MAX_ITERATIONS || !x.allFinite()) break;
+      if (timer.seconds() >= options.time_limit_s) {
+        out_of_time = true;
+        break;
+      }
+    }
+    result.solve_time_s = timer.seconds();
+    result.evaluations = function.evaluations;
+    result.raw_status = status_name(last);
+    result.x.assign(x.data(), x.data() + x.size());
+    result.objective = problem.cost(result.x.data());
+    if (!x.allFinite() || !std::isfinite(result.objective)) {
+      // TinySolver does not check its evaluations: a non-finite end is a failure.
+      result.status = Status::kFailed;
+      result.reason = "TinySolver ended at a point where the model is not finite";
+    } else if (last != Tiny::HIT_MAX_ITERATIONS) {
+      result.status = Status::kOk;
+    } else if (out_of_time) {
+      result.status = Status::kTimeout;
+      result.reason = "TinySolver reached the time limit";
+    } else {
+      result.status = Status::kMaxIterations;
+      result.reason = "TinySolver reached the iteration limit";
+    }
+    return result;
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<Solver> make_tiny_solver() { return std::make_unique<TinyBackend>(); }
+
+}  // namespace kinbench
