@@ -12,6 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(KINBENCH_WERROR "Treat warnings in kinbench's own code as errors" OFF)
 option(KINBENCH_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(KINBENCH_BUILD_BENCHMARKS "Build the Google Benchmark micro benchmarks" ON)
+option(KINBENCH_BUILD_FUZZERS "Build the libFuzzer targets (clang; the fuzz preset)" OFF)
 
 # Every dependency is a Debian package (scripts/install-deps installs them).
 include(GNUInstallDirs)
@@ -101,6 +102,10 @@ endif()
 if(KINBENCH_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+if(KINBENCH_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 
 # cmake --install: the library, its headers, the CLI, the shipped suites and instances, and
