@@ -87,7 +87,10 @@ def reproduction_section(rep: pd.DataFrame | None) -> str:
         "*Agree* means within half a unit of the last printed digit (or the tolerance in the "
         "note).", ""]
     rows = []
+    previous_note = None
     for _, r in rep.iterrows():
+        note = "(as above)" if r["note"] and r["note"] == previous_note else r["note"]
+        previous_note = r["note"]
         kin = r["kinbench"]
         try:
             kin = f"{float(kin):.10g}"
@@ -98,8 +101,7 @@ def reproduction_section(rep: pd.DataFrame | None) -> str:
             diff = f"{float(diff):.1e}"
         except ValueError:
             pass
-        rows.append([r["source"], r["figure"], r["printed"], kin, diff, r["verdict"],
-                     r["note"]])
+        rows.append([r["source"], r["figure"], r["printed"], kin, diff, r["verdict"], note])
     out.append(md_table(["source", "figure", "printed", "kinbench", "difference", "verdict",
                          "note"], rows))
     return "\n".join(out)
