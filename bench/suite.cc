@@ -252,7 +252,10 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
       if (group.steps > 0 && !entry->generate_trajectory) {
         throw SuiteError(gat + ": " + group.problem + " has no trajectories ('steps')");
       }
-      for (const auto& [key, value] : gen.items()) {
+      for (const auto& item : gen.items()) {
+        // (Not a structured binding: clang 14, which builds the fuzzer, cannot capture one.)
+        const std::string key = item.key();
+        const nlohmann::json& value = item.value();
         if (key == "trials" || key == "seed" || key == "steps") continue;
         if (std::find(entry->generator_params.begin(), entry->generator_params.end(), key) ==
             entry->generator_params.end()) {

@@ -207,7 +207,10 @@ files = [")") + kCase1 + "\"]\n");
   for (size_t i = 1; i < records.size(); ++i) {
     by_solver[records[i][4]] = records[i][9];
     if (records[i][4] == "test:crash") {
-      EXPECT_NE(records[i][10].find("signal 11"), std::string::npos) << records[i][10];
+      // SIGSEGV (11); under AddressSanitizer its handler reports and aborts (SIGABRT, 6).
+      EXPECT_TRUE(records[i][10].find("signal 11") != std::string::npos ||
+                  records[i][10].find("signal 6") != std::string::npos)
+          << records[i][10];
     }
     if (records[i][4] == "test:throw") {
       EXPECT_NE(records[i][10].find("the faulty test solver throws"), std::string::npos);
