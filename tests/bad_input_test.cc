@@ -11,21 +11,19 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "tests/testing/scratch.h"
+
 namespace {
 namespace fs = std::filesystem;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using kinbench::testing::slurp;
 
-TEST(BadInputCorpus, EveryFileGetsItsExitCodeAndWords) {
+class BadInputCorpus : public kinbench::testing::ScratchDirTest {};
+
+TEST_F(BadInputCorpus, EveryFileGetsItsExitCodeAndWords) {
   const fs::path dir = fs::path(KINBENCH_SOURCE_DIR) / "tests/data/bad";
   const auto manifest = nlohmann::json::parse(slurp(dir / "manifest.json"));
-  const fs::path tmp = fs::temp_directory_path() / ("kinbench_bad_" + std::to_string(getpid()));
-  fs::create_directories(tmp);
+  const fs::path& tmp = dir_;
   int files = 0;
   for (const auto& entry : fs::directory_iterator(dir)) {
     const std::string name = entry.path().filename().string();
@@ -60,7 +58,6 @@ TEST(BadInputCorpus, EveryFileGetsItsExitCodeAndWords) {
     }
   }
   EXPECT_EQ(files, static_cast<int>(manifest.size())) << "an expectation without a file";
-  fs::remove_all(tmp);
 }
 
 }  // namespace

@@ -9,6 +9,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "tests/testing/scratch.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -18,29 +20,10 @@ struct CliRun {
   std::string out, err;
 };
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using kinbench::testing::slurp;
 
-class Cli : public ::testing::Test {
+class Cli : public kinbench::testing::ScratchDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("kinbench_cli_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  fs::path write(const std::string& name, const std::string& text) {
-    const fs::path p = dir_ / name;
-    std::ofstream(p) << text;
-    return p;
-  }
-
   CliRun run(const std::string& args) {
     const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
     const std::string cmd =
@@ -61,8 +44,6 @@ class Cli : public ::testing::Test {
     EXPECT_NE(r.err.find(f.string()), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(words), std::string::npos) << r.err;
   }
-
-  fs::path dir_;
 };
 
 const std::string kTriangle2 = R"("pose2": [[0,0,0],[1,0,0],[0,1,0]])";

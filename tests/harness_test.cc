@@ -18,6 +18,7 @@
 #include "bench/runner.h"
 #include "bench/suite.h"
 #include "testing/faulty_solvers.h"
+#include "testing/scratch.h"
 
 extern char** environ;
 
@@ -25,29 +26,10 @@ namespace kinbench {
 namespace {
 namespace fs = std::filesystem;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing::slurp;
 
-class Harness : public ::testing::Test {
+class Harness : public testing::ScratchDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("kinbench_harness_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  fs::path write(const std::string& name, const std::string& text) {
-    const fs::path p = dir_ / name;
-    std::ofstream(p) << text;
-    return p;
-  }
   Suite suite(const std::string& toml) {
     return read_suite(write("suite.toml", toml).string(), dir_.string());
   }
@@ -81,8 +63,6 @@ class Harness : public ::testing::Test {
     }
     return out;
   }
-
-  fs::path dir_;
 };
 
 constexpr const char* kCase1 =
