@@ -358,12 +358,11 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     }
   };
 
-  auto write_row = [&](const Job& job, const RowId& id, const std::string& row) {
+  auto write_row = [&](const RowId& id, const std::string& row) {
     if (present.insert(id.key()).second) {
       write_all(fd, row + "\n");
       ++summary.rows_written;
     }
-    (void)job;
     ++rows_done;
   };
 
@@ -434,10 +433,9 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     }
     for (size_t k = w.rows; k < job.rows.size(); ++k) {
       if (k == w.rows) {
-        write_row(job, job.rows[k],
-                  failure_row(job, job.rows[k], suite.name, status, why, metrics));
+        write_row(job.rows[k], failure_row(job, job.rows[k], suite.name, status, why, metrics));
       } else {
-        write_row(job, job.rows[k],
+        write_row(job.rows[k],
                   failure_row(job, job.rows[k], suite.name, Status::kSkipped,
                               "not run: an earlier step of this trajectory ended with " +
                                   std::string(to_string(status)),
@@ -470,7 +468,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
         while (next_frame(w.buffer, &type, &payload)) {
           const Job& job = all[w.job];
           if (type == 'R' && w.rows < job.rows.size()) {
-            write_row(job, job.rows[w.rows], payload);
+            write_row(job.rows[w.rows], payload);
             ++w.rows;
             w.deadline = Clock::now() +
                          std::chrono::duration_cast<Clock::duration>(
