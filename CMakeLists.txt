@@ -41,6 +41,7 @@ endif()
 
 add_library(kinbench
   problems/problem.cc
+  problems/verdict.cc
   problems/instance.cc
   problems/registry.cc
   problems/reproduction.cc

@@ -17,10 +17,25 @@ std::string number(double v) {
 }  // namespace
 
 const std::vector<std::string>& csv_fixed_columns() {
-  static const std::vector<std::string> columns = {
-      "suite",       "problem",      "instance",     "formulation",      "solver",  "trial",
-      "seed",        "noise",        "init",         "status",           "reason",  "iterations",
-      "evaluations", "setup_time_s", "solve_time_s", "solve_time_min_s", "repeats", "objective"};
+  static const std::vector<std::string> columns = {"suite",
+                                                   "problem",
+                                                   "instance",
+                                                   "formulation",
+                                                   "solver",
+                                                   "trial",
+                                                   "seed",
+                                                   "noise",
+                                                   "init",
+                                                   "status",
+                                                   "reason",
+                                                   "iterations",
+                                                   "evaluations",
+                                                   "setup_time_s",
+                                                   "solve_time_s",
+                                                   "solve_time_min_s",
+                                                   "repeats",
+                                                   "objective",
+                                                   "reference_objective"};
   return columns;
 }
 
@@ -67,7 +82,8 @@ std::string csv_row(const RowKey& key, const Outcome& o,
                                            number(r.solve_time_s),
                                            number(key.solve_time_min_s),
                                            std::to_string(key.repeats),
-                                           number(r.objective)};
+                                           number(o.objective),
+                                           number(o.reference ? o.reference->objective : NAN)};
   std::string line;
   for (size_t i = 0; i < fields.size(); ++i) {
     if (i > 0) line += ',';

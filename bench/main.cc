@@ -107,8 +107,12 @@ std::string default_formulation(const kb::ProblemEntry& entry, const kb::Instanc
                                 const std::string& solver) {
   const auto* backend = kb::find_solver(solver);
   for (const auto& f : entry.formulations) {
-    if (backend->make()->unsupported_reason(instance.formulation(f.name)->traits()).empty()) {
-      return f.name;
+    try {
+      if (backend->make()->unsupported_reason(instance.formulation(f.name)->traits()).empty()) {
+        return f.name;
+      }
+    } catch (const kb::FormulationUnavailable&) {
+      // Not for this instance: the next formulation, or the default's `skipped` with the reason.
     }
   }
   return entry.formulations.front().name;
@@ -127,8 +131,9 @@ nlohmann::json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& i
           {"formulation", o.formulation},
           {"solution", o.solution},
           {"metrics", metrics},
-          {"objective", std::isfinite(o.result.objective) ? nlohmann::json(o.result.objective)
-                                                          : nlohmann::json(nullptr)},
+          {"objective",
+           std::isfinite(o.objective) ? nlohmann::json(o.objective) : nlohmann::json(nullptr)},
+          {"reference", o.reference ? o.reference->to_json() : nlohmann::json(nullptr)},
           {"iterations", o.result.iterations},
           {"evaluations", o.result.evaluations},
           {"setup_time_s", o.result.setup_time_s},
@@ -166,12 +171,14 @@ struct SolveArgs {
   std::string init;   // initial-guess kind for iterative solvers (Instance::initial_guess)
   int max_iterations = 1000;
   double time_limit = 60.0;
+  double target_gap = kb::kDefaultTargetGap;
 };
 
 kb::SolveOptions options_of(const SolveArgs& a) {
   kb::SolveOptions o;
   o.max_iterations = a.max_iterations;
   o.time_limit_s = a.time_limit;
+  o.target_gap = a.target_gap;
   return o;
 }
 
@@ -373,7 +380,13 @@ int cmd_generate(const GenerateArgs& a) {
     params[key] = number;
   }
   try {
-    std::cout << entry.generate(params).dump(2) << "\n";
+    // With its reference, which the reader checks when the file is read back.
+    nlohmann::json doc = entry.generate(params);
+    const auto instance = entry.from_json(doc);
+    nlohmann::json reference = instance->reference().to_json();
+    reference.erase("time_s");
+    doc["reference"] = reference;
+    std::cout << doc.dump(2) << "\n";
   } catch (const kb::InputError& e) {
     throw UsageError{"--set", e.what()};
   }
@@ -413,6 +426,11 @@ int main(int argc, char** argv) {
   solve_cmd->add_option("--init", solve.init,
                         "initial guess of iterative solvers: default, or the problem's kinds "
                         "(stewart_fk: home, truth-perturbed)");
+  solve_cmd
+      ->add_option("--target-gap", solve.target_gap,
+                   "verdict target: ok when (objective - reference) / max(reference, "
+                   "floor) is at most this (default 1e-6; docs/design.md, Verdicts)")
+      ->check(CLI::PositiveNumber);
   solve_cmd->add_option("--step", solve.step,
                         "circle_fit: arc length between path points (default: the instance's "
                         "\"step\", else about 1 degree of arc)");
@@ -473,6 +491,7 @@ int main(int argc, char** argv) {
     // CLI11's number checks let NaN through (every comparison with NaN is false).
     require_finite("--time-limit", *solve_cmd ? solve.time_limit : run.time_limit);
     require_finite("--step", solve.step);
+    require_finite("--target-gap", solve.target_gap);
     if (*list) return cmd_list(list_problem);
     if (*solve_cmd) return cmd_solve(solve);
     if (*run_cmd) {

@@ -71,9 +71,18 @@ std::string duration_text(double s) {
 
 // The row of a solve that produced no outcome of its own (crash, timeout, worker error, not
 // run after an earlier step's failure).
-std::string failure_row(const Job& job, const RowId& id, const std::string& suite, Status status,
+std::string failure_row(const Job& job, size_t k, const std::string& suite, Status status,
                         const std::string& reason, const std::vector<std::string>& metrics) {
+  const RowId& id = job.rows[k];
   Outcome o;
+  // The instance's reference stays in the row: analysis counts it as a target not reached.
+  if (k < job.instances.size()) {
+    try {
+      o.reference =
+          std::shared_ptr<const Reference>(job.instances[k], &job.instances[k]->reference());
+    } catch (const std::exception&) {
+    }
+  }
   o.solver = job.solver;
   o.formulation = job.formulation;
   o.result.status = status;
@@ -168,6 +177,7 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
     SolveOptions options;
     options.max_iterations = job.max_iterations;
     options.time_limit_s = job.time_limit_s;
+    options.target_gap = job.target_gap;
     Outcome o;
     bool have_outcome = false;
     try {
@@ -199,9 +209,9 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
       rows.push_back(csv_row(key, o, metrics));
       have_outcome = true;
     } catch (const InputError& e) {
-      rows.push_back(failure_row(job, id, suite_name, Status::kInvalidInput, e.what(), metrics));
+      rows.push_back(failure_row(job, k, suite_name, Status::kInvalidInput, e.what(), metrics));
     } catch (const std::exception& e) {
-      rows.push_back(failure_row(job, id, suite_name, Status::kError,
+      rows.push_back(failure_row(job, k, suite_name, Status::kError,
                                  std::string("exception: ") + e.what(), metrics));
     }
     if (emit) emit(rows.back());
@@ -283,6 +293,28 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     }
   }
 
+  // Every instance's reference, once, here: outside every timing, before the workers fork (so
+  // each inherits it); meta.json records what they cost.
+  struct ReferenceCost {
+    int instances = 0, certified = 0;
+    double total_s = 0.0, max_s = 0.0;
+  };
+  std::map<std::string, ReferenceCost> reference_costs;
+  {
+    std::set<const Instance*> done;
+    for (size_t j : queue) {
+      for (const auto& instance : all[j].instances) {
+        if (!done.insert(instance.get()).second) continue;
+        const Reference& r = instance->reference();
+        ReferenceCost& c = reference_costs[all[j].problem->name];
+        ++c.instances;
+        c.certified += r.certified ? 1 : 0;
+        c.total_s += r.time_s;
+        c.max_s = std::max(c.max_s, r.time_s);
+      }
+    }
+  }
+
   const int fd = ::open(csv_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   if (fd < 0) throw SuiteError(csv_path + ": cannot write the file: " + std::strerror(errno));
   if (fs::file_size(csv_path, ec) == 0) write_all(fd, header + "\n");
@@ -310,6 +342,16 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
                   {"already_present", summary.jobs_resumed}};
   meta["repeats"] = suite.repeats;
   meta["time_limit_s"] = suite.time_limit_s;
+  meta["target_gap"] = suite.target_gap;
+  nlohmann::json references = nlohmann::json::object();
+  for (const auto& [problem, c] : reference_costs) {
+    references[problem] = {{"instances", c.instances},
+                           {"certified", c.certified},
+                           {"total_time_s", c.total_s},
+                           {"max_time_s", c.max_s},
+                           {"mean_time_s", c.total_s / std::max(1, c.instances)}};
+  }
+  meta["references"] = references;
   nlohmann::json seeds = nlohmann::json::array();
   for (size_t g = 0; g < suite.groups.size(); ++g) {
     if (suite.groups[g].generated) {
@@ -433,10 +475,10 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     }
     for (size_t k = w.rows; k < job.rows.size(); ++k) {
       if (k == w.rows) {
-        write_row(job.rows[k], failure_row(job, job.rows[k], suite.name, status, why, metrics));
+        write_row(job.rows[k], failure_row(job, k, suite.name, status, why, metrics));
       } else {
         write_row(job.rows[k],
-                  failure_row(job, job.rows[k], suite.name, Status::kSkipped,
+                  failure_row(job, k, suite.name, Status::kSkipped,
                               "not run: an earlier step of this trajectory ended with " +
                                   std::string(to_string(status)),
                               metrics));

@@ -187,8 +187,10 @@ Suite read_suite(const std::string& name_or_path, const std::string& suites_dir)
 Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
                       const std::string& base_dir) {
   if (!doc.is_object()) throw SuiteError(where + ": a suite is a table (object)");
-  check_keys(doc, {"name", "description", "repeats", "time_limit_s", "max_iterations", "group"},
-             where);
+  check_keys(
+      doc,
+      {"name", "description", "repeats", "time_limit_s", "max_iterations", "target_gap", "group"},
+      where);
   Suite suite;
   if (doc.contains("name")) {
     if (!doc["name"].is_string()) throw SuiteError(where + ": 'name' is not a string");
@@ -197,6 +199,7 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
   suite.repeats = integer(doc, "repeats", suite.repeats, 1, 1000, where);
   suite.time_limit_s = number(doc, "time_limit_s", suite.time_limit_s, 1e-3, 86400, where);
   suite.max_iterations = integer(doc, "max_iterations", suite.max_iterations, 1, 10000000, where);
+  suite.target_gap = number(doc, "target_gap", suite.target_gap, 1e-15, 1e3, where);
   if (!doc.contains("group") || !doc["group"].is_array() || doc["group"].empty()) {
     throw SuiteError(where + ": no [[group]] (a suite needs at least one)");
   }
@@ -206,7 +209,7 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
     if (!g.is_object()) throw SuiteError(at + ": not a table");
     check_keys(g,
                {"problem", "solvers", "formulations", "init", "files", "generate", "repeats",
-                "time_limit_s"},
+                "time_limit_s", "target_gap"},
                at);
     SuiteGroup group;
     if (!g.contains("problem") || !g["problem"].is_string()) {
@@ -241,6 +244,7 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
     }
     group.repeats = integer(g, "repeats", 0, 1, 1000, pat);
     group.time_limit_s = number(g, "time_limit_s", 0.0, 1e-3, 86400, pat);
+    group.target_gap = number(g, "target_gap", 0.0, 1e-15, 1e3, pat);
     if (g.contains("generate")) {
       const auto& gen = g["generate"];
       const std::string gat = pat + ": generate";
@@ -296,7 +300,7 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
 }
 
 std::vector<std::string> suite_metrics(const Suite& suite) {
-  std::vector<std::string> out;
+  std::vector<std::string> out = {"objective_gap"};  // every problem's (problems/verdict.h)
   for (const auto& p : problem_registry()) {
     const bool used = std::any_of(suite.groups.begin(), suite.groups.end(),
                                   [&](const SuiteGroup& g) { return g.problem == p.name; });
@@ -431,8 +435,9 @@ std::vector<Job> expand(const Suite& suite) {
             // Structure only (as `kinbench list`): a backend that cannot take equalities gets
             // no job; one that skips an instance for its size writes a `skipped` row.
             FormulationTraits traits;
-            traits.has_equalities =
-                source.instances.front()->formulation(f)->traits().has_equalities;
+            for (const auto& info : entry.formulations) {
+              if (info.name == f) traits.has_equalities = info.has_equalities;
+            }
             if (!backend->unsupported_reason(traits).empty()) continue;
             for (const auto& init : g.inits) runs.emplace_back(f, init);
           }
@@ -458,6 +463,7 @@ std::vector<Job> expand(const Suite& suite) {
           job.repeats = g.repeats > 0 ? g.repeats : suite.repeats;
           job.time_limit_s = g.time_limit_s > 0 ? g.time_limit_s : suite.time_limit_s;
           job.max_iterations = suite.max_iterations;
+          job.target_gap = g.target_gap > 0 ? g.target_gap : suite.target_gap;
           job.instances = source.instances;
           job.trajectory = source.trajectory;
           for (const auto& name : source.names) {

@@ -38,6 +38,7 @@ struct SuiteGroup {
   int steps = 0;                                                  // > 0: trajectories
   int repeats = 0;                                                // 0: the suite's
   double time_limit_s = 0.0;                                      // 0: the suite's
+  double target_gap = 0.0;                                        // 0: the suite's
 };
 
 struct Suite {
@@ -47,6 +48,7 @@ struct Suite {
   int repeats = 5;
   double time_limit_s = 10.0;
   int max_iterations = 1000;
+  double target_gap = 1e-6;  // the verdict target (problems/verdict.h)
   std::vector<SuiteGroup> groups;
 };
 
@@ -74,6 +76,7 @@ struct Job {
   int repeats = 1;
   double time_limit_s = 10.0;
   int max_iterations = 1000;
+  double target_gap = 1e-6;
   // The instances in order (one, or the steps of a trajectory) and their row ids.
   std::vector<std::shared_ptr<const Instance>> instances;
   std::vector<RowId> rows;

@@ -3,20 +3,28 @@
 // A problem registers a ProblemEntry (problems/registry.cc): its formulations, its direct
 // solvers (the paper's method and others) and a reader for its instance JSON. Everything a
 // solve produces, whoever solved it, is an Outcome: the shared SolveResult plus the problem's
-// own solution JSON and metrics.
+// objective, the instance's reference, the problem's own solution JSON and metrics. Every
+// solve goes through ProblemInstance::solve, which judges the answer (problems/verdict.h).
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
 #include <functional>
+#include <limits>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "problems/problem.h"
+#include "problems/verdict.h"
 #include "solvers/solver.h"
+#include "solvers/timer.h"
 
 namespace kinbench {
 
@@ -27,12 +35,23 @@ class InputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// An instance cannot give this formulation (e.g. rigid_correction's `constrained` on collinear
+// points, where its anchor frame is undefined): the solve is `skipped` with the message.
+class FormulationUnavailable : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 struct Outcome {
   std::string formulation;  // "closed_form" for direct solvers
   std::string solver;
   SolveResult result;
+  // The problem's objective of the answer: Σ of squared residuals in the user's units, the same
+  // whoever solved it (problems/verdict.h); NaN without an answer.
+  double objective = std::numeric_limits<double>::quiet_NaN();
+  std::shared_ptr<const Reference> reference;           // the instance's, whatever the status
   nlohmann::json solution;                              // problem-specific fields, or null
-  std::vector<std::pair<std::string, double>> metrics;  // in the problem's metric order
+  std::vector<std::pair<std::string, double>> metrics;  // objective_gap and the problem's own
 };
 
 // The formulation column of direct solvers, which solve no AnyProblem.
@@ -43,11 +62,16 @@ class Instance {
   virtual ~Instance() = default;
   virtual const std::string& name() const = 0;
   // A formulation of this instance for the generic backends; throws InputError when the
-  // problem has no formulation of that name.
+  // problem has no formulation of that name, FormulationUnavailable when this instance cannot
+  // give it.
   virtual std::unique_ptr<AnyProblem> formulation(std::string_view name) const = 0;
-  // Runs a direct solver of the problem, or a registered backend on `formulation`.
+  // Runs a direct solver of the problem, or a registered backend on `formulation`, and judges
+  // the answer against the reference (ProblemInstance::solve).
   virtual Outcome solve(std::string_view solver, std::string_view formulation,
                         const SolveOptions& options) const = 0;
+  // The reference optimum, computed once on first use (outside every solve's timing; its cost
+  // is in Reference::time_s).
+  virtual const Reference& reference() const = 0;
   // The initial guess of kind `init` for a formulation (the CSV's `init` column). "default"
   // is the formulation's own; problems add their kinds (stewart_fk: home, truth-perturbed).
   // Throws InputError for a kind the problem or instance does not have.
@@ -64,6 +88,128 @@ class Instance {
     (void)formulation, (void)previous;
     throw InputError("this problem has no trajectories (init 'previous')");
   }
+};
+
+// Runs the backend `solver` on `problem` (skipped when the backend cannot take it, error when
+// no backend has that name). Shared by every problem's Instance::solve.
+SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
+                        const SolveOptions& options);
+
+// The base of every problem's instance: the one solve → assess path. A problem supplies its
+// pieces for its own answer type (a corrected body, a circle, a pose): direct solvers,
+// decoding of backend parameters, the judgement of an answer, the reference, and a polish
+// formulation; the verdict is assess()'s (problems/verdict.h), never the problem's.
+template <class Answer>
+class ProblemInstance : public Instance {
+ public:
+  Outcome solve(std::string_view solver, std::string_view formulation,
+                const SolveOptions& options) const final {
+    Outcome out;
+    out.solver = solver;
+    out.reference = reference_ptr();
+    std::optional<Answer> answer;
+    if (auto direct = run_direct(solver, options)) {
+      out.formulation = kClosedForm;
+      out.result = std::move(direct->result);
+      out.solution = std::move(direct->solution);
+      out.metrics = std::move(direct->metrics);
+      answer = std::move(direct->answer);
+    } else {
+      out.formulation = formulation;
+      std::unique_ptr<AnyProblem> problem;
+      try {
+        problem = this->formulation(formulation);
+      } catch (const FormulationUnavailable& e) {
+        out.result = skipped(e.what());
+        return out;
+      }
+      out.result = run_backend(solver, *problem, options);
+      if (!out.result.x.empty() && out.result.status != Status::kSkipped) {
+        answer = decode(formulation, out.result.x);
+      }
+    }
+    if (!answer) return out;
+    const auto polish = polish_formulation();
+    VerdictContext context;
+    context.reference = out.reference.get();
+    context.floor = objective_floor();
+    context.target_gap = options.target_gap;
+    context.polish = polish.get();
+    context.objective_scale = scale() * scale();
+    assess(context, judge(*answer), &out);
+    return out;
+  }
+
+  const Reference& reference() const final { return *reference_ptr(); }
+
+  // An instance file's "reference": kept when its x is a feasible answer of its objective;
+  // the instance then uses the better of it and its own. Throws InputError.
+  void adopt_file_reference(Reference file) {
+    file_reference_ = file;  // before judge(), which may ask for the reference
+    if (!file.x.empty()) {
+      const auto answer = from_reference_x(file.x);
+      if (!answer) throw InputError("\"reference\".\"x\" is not an answer of this problem");
+      const Judgement j = judge(*answer);
+      if (!j.infeasible.empty()) {
+        throw InputError("\"reference\".\"x\" is infeasible: " + j.infeasible);
+      }
+      // Both are the same sum computed from the same x, up to the rounding of the reference
+      // parameters printed with 17 digits.
+      if (!(std::abs(j.objective - file.objective) <=
+            1e-9 * std::max(file.objective, objective_floor()))) {
+        throw InputError("\"reference\".\"objective\" is " + short_number(file.objective) +
+                         " but its x gives " + short_number(j.objective));
+      }
+    }
+  }
+
+  double objective_floor() const { return kObjectiveFloor * scale() * scale(); }
+
+ protected:
+  // What a direct solver returns: the shared result, the answer when it produced one, and the
+  // solver's own solution fields and metrics (e.g. the paper's candidates, a condition number).
+  struct Direct {
+    SolveResult result;
+    std::optional<Answer> answer;
+    nlohmann::json solution = nlohmann::json::object();
+    std::vector<std::pair<std::string, double>> metrics;
+  };
+  // nullopt when `solver` is not one of the problem's direct solvers.
+  virtual std::optional<Direct> run_direct(std::string_view solver,
+                                           const SolveOptions& options) const = 0;
+  // A backend's parameters of `formulation` as an answer (nullopt when they are not one).
+  virtual std::optional<Answer> decode(std::string_view formulation,
+                                       const std::vector<double>& x) const = 0;
+  // Objective, feasibility, metrics and solution of an answer.
+  virtual Judgement judge(const Answer& answer) const = 0;
+  // The reference from the data alone (called once; its method says how it was found).
+  virtual Reference compute_reference() const = 0;
+  // An answer given by reference parameters (Reference::x), nullopt when x is not one.
+  virtual std::optional<Answer> from_reference_x(const std::vector<double>& x) const = 0;
+  // The unconstrained formulation an answer is polished on: objective = scale()² ‖r‖².
+  virtual std::unique_ptr<AnyProblem> polish_formulation() const = 0;
+  // The data's size: the objective floor is kObjectiveFloor · scale()².
+  virtual double scale() const = 0;
+
+ private:
+  std::shared_ptr<const Reference> reference_ptr() const {
+    std::call_once(reference_once_, [this] {
+      Stopwatch timer;
+      Reference computed = compute_reference();
+      if (file_reference_ && !(computed.objective <= file_reference_->objective)) {
+        Reference file = *file_reference_;
+        file.method = "instance file: " + file.method;
+        computed = std::move(file);
+      }
+      computed.time_s = timer.seconds();
+      reference_ = std::make_shared<const Reference>(std::move(computed));
+    });
+    return reference_;
+  }
+
+  std::optional<Reference> file_reference_;
+  mutable std::once_flag reference_once_;
+  mutable std::shared_ptr<const Reference> reference_;
 };
 
 struct NamedItem {
@@ -94,11 +240,6 @@ struct ProblemEntry {
   // "steps"; the init `previous` starts each step from the one before).
   std::function<std::vector<nlohmann::json>(const nlohmann::json&, int steps)> generate_trajectory;
 };
-
-// Runs the backend `solver` on `problem` (skipped when the backend cannot take it, error when
-// no backend has that name). Shared by every problem's Instance::solve.
-SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
-                        const SolveOptions& options);
 
 // JSON readers shared by the problems' instance parsers; each throws InputError naming `what`.
 double read_finite(const nlohmann::json& value, const std::string& what);

@@ -1,14 +1,29 @@
 #include "problems/registry.h"
 
-namespace kinbench {
+#include <stdexcept>
 
-const std::vector<ProblemEntry>& problem_registry() {
-  static const std::vector<ProblemEntry> registry = {
+namespace kinbench {
+namespace {
+
+std::vector<ProblemEntry>& registry() {
+  static std::vector<ProblemEntry> entries = {
       rigid_correction_entry(),
       circle_fit_entry(),
       stewart_fk_entry(),
   };
-  return registry;
+  return entries;
+}
+
+}  // namespace
+
+const std::vector<ProblemEntry>& problem_registry() { return registry(); }
+
+void register_problem(ProblemEntry entry) {
+  if (entry.name.empty() || find_problem(entry.name) != nullptr || !entry.from_json) {
+    throw std::invalid_argument("register_problem: the name '" + entry.name +
+                                "' is empty or taken, or the entry has no reader");
+  }
+  registry().push_back(std::move(entry));
 }
 
 const ProblemEntry* find_problem(std::string_view name) {

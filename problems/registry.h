@@ -9,6 +9,9 @@
 namespace kinbench {
 
 const std::vector<ProblemEntry>& problem_registry();
+// Adds a problem (before any suite or solve uses the registry: it may move the entries; not
+// thread-safe). Throws std::invalid_argument for an empty or taken name.
+void register_problem(ProblemEntry entry);
 // nullptr when no problem has that name.
 const ProblemEntry* find_problem(std::string_view name);
 

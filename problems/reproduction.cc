@@ -95,7 +95,7 @@ std::vector<Figure> rigid_correction_figures(const std::string& dir) {
   for (const auto& c : cases) {
     const Data data = from_json(read_json(dir + "/rigid_correction/instances/" + c.file + ".json"));
     const PaperOutcome paper = paper_correction(data);
-    const Metrics m = compute_metrics(data, paper.correction, 0.0);
+    const Metrics m = compute_metrics(data, paper.correction);
     out.push_back(number(p, "Choo 1983, Table 1 and Appendix II (" + std::string(c.run) + ")",
                          "sum of delta (Eq. 11), paper's method", c.sum_delta, m.sum_delta));
     for (int pose = 0; pose < 2; ++pose) {
@@ -144,7 +144,7 @@ std::vector<Figure> rigid_correction_figures(const std::string& dir) {
   out.push_back(number(p, "Choo 1983, Sec. V (second run)",
                        "sum of delta without the approximation (the exact optimum, kabsch)",
                        "0.115532",
-                       compute_metrics(case2, kabsch_correction(case2), 0.0).sum_delta));
+                       compute_metrics(case2, kabsch_correction(case2)).sum_delta));
   return out;
 }
 

@@ -7,8 +7,9 @@
 namespace kinbench {
 namespace {
 
-constexpr std::array<std::pair<Status, std::string_view>, 9> kStatusNames = {{
+constexpr std::array<std::pair<Status, std::string_view>, 10> kStatusNames = {{
     {Status::kOk, "ok"},
+    {Status::kInaccurate, "inaccurate"},
     {Status::kWrongSolution, "wrong_solution"},
     {Status::kMaxIterations, "max_iterations"},
     {Status::kFailed, "failed"},

@@ -21,8 +21,9 @@ namespace kinbench {
 
 // The one status vocabulary of every result (docs/design.md).
 enum class Status {
-  kOk,             // converged; the problem's validation accepts the answer
-  kWrongSolution,  // converged, but the problem's validation rejects the answer
+  kOk,             // the answer reaches the instance's reference at the target (kinbench checks)
+  kInaccurate,     // feasible, in the reference's basin, but its objective gap is above target
+  kWrongSolution,  // infeasible, or a local minimum / stall away from the reference
   kMaxIterations,  // iteration or evaluation cap reached
   kFailed,         // the method gave up (singular system, line search failure, ...)
   kError,          // an exception escaped the backend
@@ -49,6 +50,9 @@ struct SolveOptions {
   double time_limit_s = 60.0;
   // Empty: the formulation's default initial guess.
   std::vector<double> initial_guess;
+  // kinbench's verdict target, not a backend option: an answer is `ok` when its objective gap
+  // to the instance's reference is at most this (problems/verdict.h).
+  double target_gap = 1e-6;
 };
 
 struct SolveResult {
@@ -60,6 +64,8 @@ struct SolveResult {
   int evaluations = 0;  // residual (and Jacobian) evaluations
   double setup_time_s = 0.0;
   double solve_time_s = 0.0;
+  // The backend's own final value of ½‖r‖² in the formulation's (normalised) units; the
+  // problem's objective, in the user's units, is Outcome::objective.
   double objective = std::numeric_limits<double>::quiet_NaN();
 };
 

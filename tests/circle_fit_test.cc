@@ -51,7 +51,11 @@ TEST(CirclePaper, OutputIHasAnExactSphereButAGreatCircleFarFromThePointsBetween)
   const Outcome paper = inst->solve("paper", "", {});
   const Outcome direct = inst->solve("direct", "", {});
   const Outcome fit = inst->solve("ceres", "reduced", {});
-  ASSERT_EQ(paper.result.status, Status::kOk);
+  // The great circle passes through start and end (the sphere does): feasible, in the
+  // optimum's basin, but Σ dist² 7.4 times the optimum's (objective gap 6.42): inaccurate.
+  ASSERT_EQ(paper.result.status, Status::kInaccurate) << paper.result.reason;
+  EXPECT_NEAR(metric(paper, "objective_gap"), 6.422, 5e-4);
+  EXPECT_EQ(fit.result.status, Status::kOk) << fit.result.reason;
   EXPECT_LT(metric(paper, "endpoint_error"), 1e-12 * data_scale(d));
   EXPECT_NEAR(metric(paper, "rms_distance"), 1.309, 5e-4);
   EXPECT_NEAR(metric(direct, "rms_distance"), 0.4809, 5e-5);
@@ -59,8 +63,10 @@ TEST(CirclePaper, OutputIHasAnExactSphereButAGreatCircleFarFromThePointsBetween)
   EXPECT_LT(metric(fit, "rms_distance"), metric(direct, "rms_distance"));
   // Algorithm I puts each point between on the sphere; with the sphere through them all
   // nothing moves (the noisy case is SphereMissesStartAndEnd… below).
+  // It gives no circle at all, so no answer to the problem: wrong_solution, saying why.
   const Outcome projection = inst->solve("paper:projection", "", {});
-  ASSERT_EQ(projection.result.status, Status::kOk);
+  ASSERT_EQ(projection.result.status, Status::kWrongSolution);
+  EXPECT_NE(projection.result.reason.find("no circle"), std::string::npos);
   EXPECT_LT(metric(projection, "max_distance"), 1e-12 * data_scale(d));
 }
 
@@ -79,8 +85,13 @@ TEST(CirclePaper, OutputIIIsCoplanarAndTheSphereSystemIsSingular) {
   EXPECT_EQ(o.result.status, Status::kFailed);
   EXPECT_NE(o.result.reason.find("numerically singular"), std::string::npos);
   EXPECT_GT(metric(o, "condition"), kSingularCondition);
-  // The well-posed fits still work on it.
-  EXPECT_EQ(instance_of(d)->solve("direct", "", {}).result.status, Status::kOk);
+  // The well-posed fits still work on it: `direct` gives a circle through start and end (its
+  // objective 5.8 times the optimum's, objective gap 4.84: inaccurate), the geometric fit the
+  // optimum.
+  const Outcome direct = instance_of(d)->solve("direct", "", {});
+  EXPECT_EQ(direct.result.status, Status::kInaccurate) << direct.result.reason;
+  EXPECT_NEAR(metric(direct, "objective_gap"), 4.845, 5e-4);
+  EXPECT_EQ(instance_of(d)->solve("ceres", "reduced", {}).result.status, Status::kOk);
 }
 
 // Flaw 1: start and end are rows of a least-squares system, not constraints. For noisy
@@ -89,7 +100,10 @@ TEST(CirclePaper, OutputIIIsCoplanarAndTheSphereSystemIsSingular) {
 TEST(CirclePaper, SphereMissesStartAndEndWhenTheSystemIsInconsistent) {
   Data d = generate({.num_points = 9, .radius = 1.0, .sweep_deg = 120.0, .noise = 0.05, .seed = 4});
   const Outcome o = instance_of(d)->solve("paper", "", {});
-  ASSERT_EQ(o.result.status, Status::kOk) << o.result.reason;
+  // A circle that misses start or end is no answer to the problem: infeasible.
+  ASSERT_EQ(o.result.status, Status::kWrongSolution) << o.result.reason;
+  EXPECT_EQ(o.result.reason.rfind("infeasible: the circle misses start or end", 0), 0u)
+      << o.result.reason;
   EXPECT_GT(metric(o, "endpoint_error"), 1e-3);
   // While the direct and geometric fits pass through them to rounding.
   EXPECT_LT(metric(instance_of(d)->solve("direct", "", {}), "endpoint_error"), 1e-14);
@@ -218,7 +232,7 @@ TEST_P(EveryBackend, NoisyArcsGeometricFitBeatsDirectBeatsPaper) {
     const auto inst = instance_of(d);
     const double direct = metric(inst->solve("direct", "", {}), "rms_distance");
     const Outcome paper = inst->solve("paper", "", {});
-    ASSERT_EQ(paper.result.status, Status::kOk) << paper.result.reason;
+    ASSERT_EQ(paper.result.status, Status::kWrongSolution) << paper.result.reason;  // misses E
     EXPECT_LT(direct, metric(paper, "rms_distance")) << "seed " << seed;
     // The reference optimum: Ipopt with the exact Hessian on `reduced` (checked against
     // `constrained` in ReducedAndConstrainedAgree).
@@ -235,9 +249,14 @@ TEST_P(EveryBackend, NoisyArcsGeometricFitBeatsDirectBeatsPaper) {
       }
       const Outcome o = inst->solve(GetParam(), f, options);
       if (o.result.status == Status::kSkipped) continue;
-      ASSERT_TRUE(o.result.status == Status::kOk || o.result.status == Status::kWrongSolution)
+      // At the reference (the global minimum of the reduced objective, grid + LM), or in its
+      // basin and close (COBYLA, derivative-free, may stop short).
+      ASSERT_TRUE(o.result.status == Status::kOk || o.result.status == Status::kInaccurate)
           << f << ": " << o.result.reason;
       EXPECT_NEAR(metric(o, "rms_distance"), best, 1e-7 * best) << f << " seed " << seed;
+      if (o.result.status == Status::kOk) {
+        EXPECT_LE(metric(o, "objective_gap"), SolveOptions{}.target_gap);
+      }
       // `reduced` passes through start and end by construction; `constrained` to its
       // equality tolerance (SolveOptions::constraint_tolerance on normalised squares).
       const double endpoint_bound = std::string(f) == "reduced"
@@ -313,20 +332,33 @@ TEST(CircleFit, DataFarFromTheOriginKeepTheirVerdicts) {
   const auto inst = instance_of(d);
   for (const char* solver : {"direct", "ceres", "nlopt", "ipopt"}) {
     const Outcome o = inst->solve(solver, "reduced", {});
-    EXPECT_EQ(o.result.status, Status::kOk) << solver << ": " << o.result.reason;
+    // `direct` is the algebraic fit: 2.6e-4 above the optimum here, as at the origin.
+    const Status want = std::string(solver) == "direct" ? Status::kInaccurate : Status::kOk;
+    EXPECT_EQ(o.result.status, want) << solver << ": " << o.result.reason;
   }
 }
 
 // A point between on the circle's axis (ρ = 0) and an isotropic spread around the chord: the
-// direct fit still gives a start and every backend a result.
+// direct fit still gives a start and every backend a result. Both starts are symmetric points
+// where the gradient vanishes (the axis point sits on a kink of its distance, the isotropic
+// spread makes the direct plane a saddle), so the backends stay there; the verdict must see
+// that it is not a minimum (polishes from beside it descend to the reference: the global
+// minima 0.5 and 1 are checked against a brute-force grid in CircleReference below).
 TEST(CircleFit, AxisPointAndIsotropicSpreadAreHandled) {
-  for (const char* doc : {R"({"points": [[1,0,0],[0,1,0],[0,0,0],[-1,0,0]]})",
-                          R"({"points": [[-1,0,0],[0,1,0],[0,0,1],[1,0,0]]})"}) {
-    const auto inst = find_problem("circle_fit")->from_json(nlohmann::json::parse(doc));
-    EXPECT_EQ(inst->solve("direct", "", {}).result.status, Status::kOk) << doc;
-    for (const char* solver : {"ceres", "nlopt", "ipopt"}) {
+  struct Case {
+    const char* doc;
+    double reference;
+  };
+  for (const Case& c : {Case{R"({"points": [[1,0,0],[0,1,0],[0,0,0],[-1,0,0]]})", 0.5},
+                        Case{R"({"points": [[-1,0,0],[0,1,0],[0,0,1],[1,0,0]]})", 1.0}}) {
+    const auto inst = find_problem("circle_fit")->from_json(nlohmann::json::parse(c.doc));
+    EXPECT_NEAR(inst->reference().objective, c.reference, 1e-12) << c.doc;
+    for (const char* solver : {"direct", "ceres", "nlopt", "ipopt"}) {
       const Outcome o = inst->solve(solver, "reduced", {});
-      EXPECT_EQ(o.result.status, Status::kOk) << doc << " " << solver << ": " << o.result.reason;
+      EXPECT_EQ(o.result.status, Status::kWrongSolution) << c.doc << " " << solver;
+      EXPECT_EQ(o.result.reason.rfind("not at a minimum (a saddle or a kink", 0), 0u)
+          << c.doc << " " << solver << ": " << o.result.reason;
+      EXPECT_TRUE(std::isfinite(o.objective));
     }
   }
 }

@@ -335,7 +335,11 @@ TEST_F(Cli, ScaledInstancesGiveTheSameRelativeResult) {
                            " --input " + f.string());
       ASSERT_EQ(r.code, 0) << r.err;
       const auto j = nlohmann::json::parse(r.out);
-      EXPECT_EQ(j["status"], "ok") << solver << " at scale " << s << ": " << j["reason"];
+      // Choo's linearised closed form is 4.2e-6 above the optimum on this triangle, at every
+      // scale: the same verdict everywhere.
+      EXPECT_EQ(j["status"], std::string(solver) == "paper" ? "inaccurate" : "ok")
+          << solver << " at scale " << s << ": " << j["reason"];
+      EXPECT_TRUE(j["reference"]["certified"].get<bool>());
       const double relative = j["metrics"]["sum_delta"].get<double>() / s;
       if (s == 1.0) {
         reference = relative;
@@ -361,7 +365,8 @@ TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
   EXPECT_EQ(header,
             "suite,problem,instance,formulation,solver,trial,seed,noise,init,status,reason,"
             "iterations,evaluations,setup_time_s,solve_time_s,solve_time_min_s,repeats,objective,"
-            "metric_sum_delta,metric_f0,metric_max_distance_mismatch,metric_f0_excess");
+            "reference_objective,metric_objective_gap,metric_sum_delta,metric_f0,"
+            "metric_max_distance_mismatch");
   int rows = 0;
   while (std::getline(lines, row)) ++rows;
   EXPECT_EQ(rows, 2);  // kabsch; ceres on reduced (it takes no equalities: no constrained row)

@@ -3,6 +3,7 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
+#include <algorithm>
 
 #include "problems/rigid_correction/kabsch.h"
 #include "problems/rigid_correction/metrics.h"
@@ -11,7 +12,7 @@
 namespace kinbench::rigid {
 namespace {
 
-double f0_of(const Data& d, const Correction& c) { return compute_metrics(d, c, 0.0).f0; }
+double f0_of(const Data& d, const Correction& c) { return compute_metrics(d, c).f0; }
 
 TEST(Kabsch, NoiseFreeInstancesRecoverTheMotion) {
   for (std::uint64_t seed = 1; seed <= 20; ++seed) {
@@ -129,25 +130,70 @@ TEST(Kabsch, PlanarBodyHasRankTwoAndAUniqueRotation) {
   EXPECT_LT((k.motion.R - d.truth->R).cwiseAbs().maxCoeff(), 1e-12);
 }
 
-// The pairs are independent constraints: at the measured data the Jacobian of the pose-1
-// squared distances (3n − 6 rows, 3n columns) has full row rank 3n − 6, the number of
-// internal degrees of freedom of n points in space (n = 3: a triangle's 3 sides).
-TEST(RigidPairs, AreIndependentAndAsManyAsTheInternalDegreesOfFreedom) {
+Eigen::VectorXd shape_of(const Eigen::Matrix3Xd& points, const std::array<int, 3>& anchors) {
+  const int n = static_cast<int>(points.cols());
+  Eigen::VectorXd g(3 * n - 6);
+  body_shape(points.data(), n, anchors, g.data());
+  return g;
+}
+
+// body_shape (the equalities of `constrained`) is what makes them globally rigid: it is
+// invariant under proper motions, it tells a body from its mirror image and from a body whose
+// one point is mirrored in the anchor plane (which anchor distances alone cannot), and its
+// Jacobian has full row rank 3n − 6 (the body's internal degrees of freedom), coplanar bodies
+// included.
+TEST(BodyShape, InvariantUnderMotionsAndTellsMirrorsApart) {
   for (int n : {3, 4, 7, 20}) {
     const Data d = generate({.num_points = n, .seed = static_cast<std::uint64_t>(n)});
-    const auto pairs = rigid_pairs(d.pose1);
-    const int rows = static_cast<int>(pairs.size());
-    EXPECT_EQ(rows, n == 3 ? 3 : 3 * n - 6);
-    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(rows, 3 * n);
-    for (int k = 0; k < rows; ++k) {
-      const auto [i, j] = pairs[k];
-      const Eigen::Vector3d diff = d.pose1.col(i) - d.pose1.col(j);
-      J.block<1, 3>(k, 3 * i) = 2 * diff.transpose();
-      J.block<1, 3>(k, 3 * j) = -2 * diff.transpose();
+    const Anchors anchors = choose_anchors(d.pose1);
+    ASSERT_GT(anchors.height, 0.0);
+    const Eigen::VectorXd g = shape_of(d.pose1, anchors.index);
+    const Eigen::Matrix3d R =
+        Eigen::AngleAxisd(2.1, Eigen::Vector3d(1, -2, 0.5).normalized()).toRotationMatrix();
+    const Eigen::Matrix3Xd moved = (R * d.pose1).colwise() + Eigen::Vector3d(3, -1, 7);
+    // The shape is of order one (the cube of edge 1); rounding of a few ulps.
+    EXPECT_LT((shape_of(moved, anchors.index) - g).cwiseAbs().maxCoeff(), 1e-13) << "n " << n;
+    // A reflection (x -> -x) keeps every distance but not the shape: e3 turns over, so every
+    // point off the anchor plane changes its e3 coordinate's sign.
+    Eigen::Matrix3Xd mirrored = d.pose1;
+    mirrored.row(0) *= -1.0;
+    if (n > 3) EXPECT_GT((shape_of(mirrored, anchors.index) - g).cwiseAbs().maxCoeff(), 1e-3);
+    // One point mirrored in the anchor plane: the same distances to a, b and c.
+    if (n > 3) {
+      int p = 0;
+      while (std::find(anchors.index.begin(), anchors.index.end(), p) != anchors.index.end()) ++p;
+      const Eigen::Vector3d a = d.pose1.col(anchors.index[0]);
+      const Eigen::Vector3d e3 =
+          (d.pose1.col(anchors.index[1]) - a).cross(d.pose1.col(anchors.index[2]) - a).normalized();
+      Eigen::Matrix3Xd flipped = d.pose1;
+      flipped.col(p) -= 2.0 * (d.pose1.col(p) - a).dot(e3) * e3;
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_NEAR((flipped.col(p) - d.pose1.col(anchors.index[k])).norm(),
+                    (d.pose1.col(p) - d.pose1.col(anchors.index[k])).norm(), 1e-12);
+      }
+      EXPECT_GT((shape_of(flipped, anchors.index) - g).cwiseAbs().maxCoeff(), 1e-6) << "n " << n;
     }
-    Eigen::JacobiSVD<Eigen::MatrixXd> svd(J);
-    svd.setThreshold(1e-10);
-    EXPECT_EQ(svd.rank(), rows) << "n = " << n;
+  }
+}
+
+TEST(BodyShape, JacobianHasFullRankEvenForCoplanarBodies) {
+  for (int n : {3, 4, 7, 20}) {
+    for (bool coplanar : {false, true}) {
+      Data d = generate({.num_points = n, .seed = static_cast<std::uint64_t>(n)});
+      if (coplanar) d.pose1.row(2).setZero();
+      const Anchors anchors = choose_anchors(d.pose1);
+      // Central differences of a smooth function of order one: step 1e-6, error ~1e-10.
+      Eigen::MatrixXd J(3 * n - 6, 3 * n);
+      for (int c = 0; c < 3 * n; ++c) {
+        Eigen::Matrix3Xd plus = d.pose1, minus = d.pose1;
+        plus.data()[c] += 1e-6;
+        minus.data()[c] -= 1e-6;
+        J.col(c) = (shape_of(plus, anchors.index) - shape_of(minus, anchors.index)) / 2e-6;
+      }
+      Eigen::JacobiSVD<Eigen::MatrixXd> svd(J);
+      svd.setThreshold(1e-6);
+      EXPECT_EQ(svd.rank(), 3 * n - 6) << "n = " << n << (coplanar ? " coplanar" : "");
+    }
   }
 }
 

@@ -13,6 +13,7 @@
 #include "problems/rigid_correction/kabsch.h"
 #include "problems/rigid_correction/metrics.h"
 #include "problems/rigid_correction/paper.h"
+#include "tests/testing/outcomes.h"
 
 namespace kinbench::rigid {
 namespace {
@@ -58,7 +59,7 @@ TEST(ChooPaper, Case1AppendixIICoordinatesAndSumOfDelta) {
       points({{-1.609437, 5.968923, 0.0}, {-1.983376, 2.326049, 0.0}, {1.612855, 4.204950, 0.0}}),
       "pose2");
   // Table 1 and Appendix II: SUM OF DELTA = .211375 (Eq. 11).
-  const Metrics m = compute_metrics(data, out.correction, 0.0);
+  const Metrics m = compute_metrics(data, out.correction);
   EXPECT_NEAR(m.sum_delta, 0.211375, kPrinted6);
   // The corrected triangles are congruent: Eq. 2 holds to rounding.
   EXPECT_LT(m.max_distance_mismatch, 1e-14);
@@ -81,7 +82,7 @@ TEST(ChooPaper, Case2AppendixIICoordinatesAndSumOfDelta) {
                         {3.989519, 0.028155, -0.024976},
                         {-0.009160, 3.005952, 0.018923}}),
                 "pose2");
-  const Metrics m = compute_metrics(data, out.correction, 0.0);
+  const Metrics m = compute_metrics(data, out.correction);
   EXPECT_NEAR(m.sum_delta, 0.115525, kPrinted6);  // Table 1 and Appendix II
   EXPECT_LT(m.max_distance_mismatch, 1e-14);
 }
@@ -89,20 +90,44 @@ TEST(ChooPaper, Case2AppendixIICoordinatesAndSumOfDelta) {
 // Sec. V: "without the approximation, Σδ = 0.115532" for case 2: the exact optimum.
 TEST(ChooPaper, Case2ExactOptimumSumOfDelta) {
   const Data data = load("choo1983_case2");
-  const Metrics m = compute_metrics(data, kabsch_correction(data), 0.0);
+  const Metrics m = compute_metrics(data, kabsch_correction(data));
   EXPECT_NEAR(m.sum_delta, 0.115532, kPrinted6);
 }
 
 // Sec. V: the approximate solution is close to the exact one. Measured here: F0 of the
-// paper's correction exceeds the optimum by 2.9e-5 (case 1) and 4.4e-7 (case 2) relative;
-// the test pins the order of magnitude, which is what the paper claims.
-TEST(ChooPaper, ApproximationIsCloseToTheExactOptimum) {
-  for (const char* name : {"choo1983_case1", "choo1983_case2"}) {
-    const Data data = load(name);
-    const double f0_exact = compute_metrics(data, kabsch_correction(data), 0.0).f0;
-    const Metrics m = compute_metrics(data, paper_correction(data).correction, f0_exact);
-    EXPECT_GT(m.f0_excess, 0.0) << name;  // the optimum is the optimum
-    EXPECT_LT(m.f0_excess, 1e-4) << name;
+// paper's correction exceeds the optimum by 2.91e-5 (case 1) and 4.36e-7 (case 2) relative.
+// Through the verdict (problems/verdict.h) that is `inaccurate` for case 1 at the default
+// target 1e-6 (an LM polish from Choo's answer reaches kabsch's optimum: same basin, stopped
+// short by the linearisation), and `ok` for case 2, which becomes `inaccurate` at 1e-7.
+TEST(ChooPaper, VerdictIsInaccurateWithTheLinearisationsGap) {
+  const ProblemEntry& entry = *find_problem("rigid_correction");
+  struct Want {
+    const char* name;
+    double gap;  // measured, to the 3 digits pinned
+    Status at_1e6, at_1e7;
+  };
+  for (const Want& w : {Want{"choo1983_case1", 2.91e-5, Status::kInaccurate, Status::kInaccurate},
+                        Want{"choo1983_case2", 4.36e-7, Status::kOk, Status::kInaccurate}}) {
+    const Data data = load(w.name);
+    const double f0_exact = compute_metrics(data, kabsch_correction(data)).f0;
+    const double f0 = compute_metrics(data, paper_correction(data).correction).f0;
+    EXPECT_NEAR((f0 - f0_exact) / f0_exact, w.gap, 0.005 * w.gap) << w.name;
+    const auto instance = entry.from_json(to_json(data));
+    EXPECT_TRUE(instance->reference().certified);
+    EXPECT_EQ(instance->reference().method, "kabsch");
+    SolveOptions options;
+    for (const auto& [target, want] : {std::pair{1e-6, w.at_1e6}, std::pair{1e-7, w.at_1e7}}) {
+      options.target_gap = target;
+      const Outcome o = instance->solve("paper", "", options);
+      EXPECT_EQ(o.result.status, want) << w.name << " at " << target << ": " << o.result.reason;
+      EXPECT_NEAR(testing::metric(o, "objective_gap"), w.gap, 0.005 * w.gap);
+      EXPECT_EQ(o.result.raw_status, "closed form");
+      if (want == Status::kInaccurate) {
+        EXPECT_NE(o.result.reason.find("an LM polish from the answer reaches the reference"),
+                  std::string::npos)
+            << o.result.reason;
+      }
+    }
   }
 }
 
@@ -149,7 +174,7 @@ TEST(ChooPaper, ProblemInterfaceReportsStatuses) {
                    "/problems/rigid_correction/instances/choo1983_case1.json");
   const auto instance = entry->from_json(nlohmann::json::parse(in));
   const Outcome ok = instance->solve("paper", "", SolveOptions{});
-  EXPECT_EQ(ok.result.status, Status::kOk);
+  EXPECT_EQ(ok.result.status, Status::kInaccurate);  // the linearisation's gap, 2.9e-5
   EXPECT_EQ(ok.formulation, kClosedForm);
   EXPECT_NEAR(ok.solution["pose1"][0][2].get<double>(), 3.037072, kPrinted6);
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <cmath>
 #include <fstream>
 
 #include "problems/registry.h"
@@ -123,9 +124,14 @@ TEST(LeeShimSensorCorrection, IterationConvergesToTheTrueSensorLength) {
   EXPECT_LT((c.solution.c - kC).norm(), 1e-9);
   EXPECT_LE(c.steps, 6);
   // Through the problem interface, with the steps and the corrected length in the solution.
-  const Outcome o =
-      instance_of(load("lee_shim2001_sensor_12.47"))->solve("paper:corrected", "", {});
-  EXPECT_EQ(o.result.status, Status::kOk);
+  // The corrected pose fits legs 1-6 exactly and leaves the measured L7 = 12.47 its whole
+  // error (0.028): least squares over the seven lengths spreads it and is lower, so the
+  // correction is `inaccurate` against that reference (in its basin).
+  const auto inst = instance_of(load("lee_shim2001_sensor_12.47"));
+  const Outcome o = inst->solve("paper:corrected", "", {});
+  EXPECT_EQ(o.result.status, Status::kInaccurate) << o.result.reason;
+  EXPECT_FALSE(inst->reference().certified);  // the lengths fit no pose
+  EXPECT_NEAR(o.objective, std::pow(12.47 - 12.4418648119966, 2), 1e-12);
   EXPECT_NEAR(o.solution["corrected_sensor_length"].get<double>(), 12.4418648119966, 1e-10);
 }
 
@@ -140,7 +146,9 @@ TEST(LeeShimTable1, PrintedLengthsNeverGiveACleanOk) {
       const bool clean_ok = o.result.status == Status::kOk && o.result.reason.empty();
       EXPECT_FALSE(clean_ok) << solver << " / " << f;
       if (o.result.status == Status::kOk) {
-        EXPECT_EQ(o.result.reason.rfind("warning: the lengths fit no pose", 0), 0u) << solver;
+        // Said because kinbench's own best pose (the reference) leaves residuals.
+        EXPECT_NE(o.result.reason.find("the lengths fit no pose exactly"), std::string::npos)
+            << solver << ": " << o.result.reason;
         EXPECT_GT(metric(o, "leg_max"), 0.1);
       }
     }
@@ -171,7 +179,16 @@ TEST(StewartBackends, EveryBackendConvergesFromATruthPerturbedStart) {
         // its honest result; it must not claim `ok`.
         continue;
       }
-      ASSERT_EQ(o.result.status, Status::kOk) << s.name << " / " << f << ": " << o.result.reason;
+      // At the exact pose, or in its basin but stopped short by the backend's own test:
+      // measured on rotvec, nlopt:lbfgs (ftol) at objective 2.2e-15 and tiny (its
+      // COST_TOO_SMALL threshold, ½‖r‖² < machine epsilon in normalised units) at 1.6e-15,
+      // residuals of about 1e-8 of the mean length where the floor asks for 1e-9: `inaccurate`.
+      ASSERT_TRUE(o.result.status == Status::kOk || o.result.status == Status::kInaccurate)
+          << s.name << " / " << f << ": " << o.result.reason;
+      if (o.result.status == Status::kInaccurate) {
+        EXPECT_TRUE(s.name == "nlopt:lbfgs" || s.name == "tiny") << s.name << " / " << f;
+        EXPECT_LT(metric(o, "objective_gap"), 1e-4) << s.name << " / " << f;
+      }
       // Consistent lengths: the solution is the pose, to the solvers' tolerances.
       EXPECT_LT(metric(o, "position_error"), 1e-6) << s.name << " / " << f;
       EXPECT_LT(metric(o, "leg_max"), 1e-6) << s.name << " / " << f;
@@ -284,7 +301,9 @@ TEST(StewartNoise, LeastSquaresBeatsTheSensorCorrectionWhenEveryLengthIsNoisy) {
     const Outcome ls = inst->solve("ceres", "rotvec", options);
     const Outcome corrected = inst->solve("paper:corrected", "", {});
     ASSERT_EQ(ls.result.status, Status::kOk) << "seed " << seed << ": " << ls.result.reason;
-    if (corrected.result.status != Status::kOk) {
+    // The correction gives a pose (it is never the least-squares optimum, so `inaccurate` or
+    // `wrong_solution` against it), or none.
+    if (!corrected.solution.contains("p")) {
       EXPECT_FALSE(corrected.result.reason.empty()) << "seed " << seed;
       continue;
     }

@@ -27,7 +27,7 @@ void run_solve(benchmark::State& state, std::shared_ptr<kb::Instance> instance, 
   kb::Outcome last;
   for (auto _ : state) {
     last = instance->solve(solver, formulation, options);
-    benchmark::DoNotOptimize(last.result.objective);
+    benchmark::DoNotOptimize(last.objective);
   }
   if (last.result.status != kb::Status::kOk) {
     state.SkipWithError(

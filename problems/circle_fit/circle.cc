@@ -81,6 +81,7 @@ Metrics circle_metrics(const Data& data, const Circle& c) {
     sum += d * d;
     m.max_distance = std::max(m.max_distance, d);
   }
+  m.sum_squared_distance = sum;
   m.rms_distance = std::sqrt(sum / between);
   m.endpoint_error =
       std::max(distance_to_circle(c, data.start()), distance_to_circle(c, data.end()));
@@ -103,10 +104,9 @@ const std::vector<std::string>& metric_names() {
 }
 
 std::vector<std::pair<std::string, double>> as_list(const Metrics& m) {
-  return {{"rms_distance", m.rms_distance},        {"max_distance", m.max_distance},
-          {"endpoint_error", m.endpoint_error},    {"condition", m.condition},
-          {"center_error", m.center_error},        {"radius_error", m.radius_error},
-          {"normal_error_deg", m.normal_error_deg}};
+  return {{"rms_distance", m.rms_distance},     {"max_distance", m.max_distance},
+          {"endpoint_error", m.endpoint_error}, {"center_error", m.center_error},
+          {"radius_error", m.radius_error},     {"normal_error_deg", m.normal_error_deg}};
 }
 
 }  // namespace kinbench::circle

@@ -50,16 +50,17 @@ inline constexpr int kMaxPathSegments = 100000;
 Path sample_path(const Arc& arc, const Data& data, std::optional<double> step);
 
 struct Metrics {
-  double rms_distance = 0.0;  // points between start and end to the fitted curve
+  double sum_squared_distance = 0.0;  // the objective (not a metric column)
+  double rms_distance = 0.0;          // points between start and end to the fitted curve
   double max_distance = 0.0;
   double endpoint_error = 0.0;  // the larger distance of start and end from the curve
-  double condition = std::numeric_limits<double>::quiet_NaN();     // paper's sphere system only
   double center_error = std::numeric_limits<double>::quiet_NaN();  // |c − c_true| (with truth)
   double radius_error = std::numeric_limits<double>::quiet_NaN();  // |R − R_true|
   double normal_error_deg = std::numeric_limits<double>::quiet_NaN();  // oriented normals
 };
 
 Metrics circle_metrics(const Data& data, const Circle& c);
+// The metrics of an answer; the paper's solvers add `condition` (their sphere system's).
 std::vector<std::pair<std::string, double>> as_list(const Metrics& m);
 const std::vector<std::string>& metric_names();
 

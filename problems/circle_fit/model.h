@@ -66,22 +66,33 @@ struct ReducedFormulation {
   int num_parameters() const { return 2; }
   int num_residuals() const { return 2 * static_cast<int>(between.size()); }
 
+  // z = q·n (the centre s v lies in the plane), and ρ − R in the cancellation-free form
+  // (ρ² − R²)/(ρ + R) with ρ² − R² = |q|² − η² − 2 s (q·v) − z²: the s² of ρ² and R² cancel
+  // exactly on paper, not in rounding, so that shallow arcs (large s, ρ ≈ R) keep their digits.
   template <class T>
   bool residuals(const T* x, T* r) const {
     using std::cos;
     using std::sin;
     using std::sqrt;
     const T cp = cos(x[0]), sp = sin(x[0]);
-    T n[3], v[3], c[3];
+    T n[3], v[3];
     for (int k = 0; k < 3; ++k) {
       n[k] = cp * lift<T>(e1[k]) + sp * lift<T>(e2[k]);
       v[k] = cp * lift<T>(e2[k]) - sp * lift<T>(e1[k]);  // u × n
-      c[k] = x[1] * v[k];
     }
-    const T R = sqrt(lift<T>(eta * eta) + x[1] * x[1]);
+    const T& s = x[1];
+    const T R = sqrt(lift<T>(eta * eta) + s * s);
     for (size_t i = 0; i < between.size(); ++i) {
       const T q[3] = {lift<T>(between[i][0]), lift<T>(between[i][1]), lift<T>(between[i][2])};
-      detail::point_residuals(q, c, n, R, r + 2 * i);
+      const T z = dot3(q, n);
+      const T qv = dot3(q, v);
+      T w[3];
+      for (int k = 0; k < 3; ++k) w[k] = q[k] - s * v[k] - z * n[k];
+      // As in point_residuals, 1e-24 keeps ρ differentiable on the circle's axis.
+      const T rho = sqrt(dot3(w, w) + lift<T>(1e-24));
+      const T difference = dot3(q, q) - lift<T>(eta * eta) - lift<T>(2.0) * s * qv - z * z;
+      r[2 * i] = z;
+      r[2 * i + 1] = difference / (rho + R);
     }
     return true;
   }

@@ -1,5 +1,6 @@
 // circle_fit as a registered problem: formulations, direct solvers, decoding into a circle,
-// the arc path, metrics and validation.
+// the arc path, the judgement of an answer (Σ dist², through start and end?) and the
+// reference (the global minimum of the reduced objective by a grid and local refinements).
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
@@ -24,11 +25,24 @@ nlohmann::json path_json(const std::vector<Eigen::Vector3d>& path) {
 
 std::array<double, 3> arr(const Eigen::Vector3d& v) { return {v(0), v(1), v(2)}; }
 
-// A circle that must pass through start and end (direct and the geometric fits) may miss them
-// by this fraction of the data's size before it is rejected as `wrong_solution`.
+// A circle must pass through start and end to this fraction of the data's size (plus
+// rounding, endpoint_tolerance()) to be feasible.
 constexpr double kEndpointTolerance = 1e-9;
+// The reference's grid over (φ, ψ), s = h tan ψ: φ in [0, π) (φ + π with −s is the same
+// circle), ψ in (−π/2, π/2) (the edges are the straight-line limit).
+constexpr int kGridPhi = 48;
+constexpr int kGridPsi = 49;
+// Local refinements of the reference: from the best grid point, the direct fit, and up to this
+// many other local minima of the grid.
+constexpr int kGridMinima = 8;
 
-class CircleInstance final : public Instance {
+// An answer: a circle, or (Algorithm I) the points between projected on the paper's sphere.
+struct CircleAnswer {
+  std::optional<Circle> circle;
+  std::optional<PaperProjection> projection;
+};
+
+class CircleInstance final : public ProblemInstance<CircleAnswer> {
  public:
   explicit CircleInstance(Data data)
       : data_(std::move(data)), direct_(direct_fit(data_)), scale_(data_scale(data_)) {}
@@ -40,21 +54,17 @@ class CircleInstance final : public Instance {
       throw InputError("circle_fit has no formulation '" + std::string(name) +
                        "' (reduced, constrained)");
     }
-    // Normalised about the chord's midpoint (model.h); the start is the direct fit when it
-    // exists, else the half circle in the plane through the chord and the first point between.
+    if (!direct_.ok) {
+      // Without the direct fit there is no start point to give the backends.
+      throw FormulationUnavailable("no initial guess: " + direct_.reason);
+    }
+    // Normalised about the chord's midpoint (model.h); the start is the direct fit.
     const ChordFrame& f = frame();
     const double L = scale_;
-    std::vector<std::array<double, 3>> between;
-    for (int i = 1; i + 1 < data_.num_points(); ++i) {
-      between.push_back(arr((data_.points.col(i) - f.mid) / L));
-    }
-    const double s0 = direct_.ok ? direct_.s : 0.0;
-    if (name == "reduced") {
-      return make_problem("reduced", ReducedFormulation{between, arr(f.e1), arr(f.e2),
-                                                        f.half_chord / L, 0.0, s0 / L});
-    }
+    const double s0 = direct_.s;
+    if (name == "reduced") return reduced(0.0, s0 / L);
     ConstrainedFormulation m;
-    m.between = between;
+    m.between = between();
     m.start = arr((data_.start() - f.mid) / L);
     m.end = arr((data_.end() - f.mid) / L);
     const Eigen::Vector3d c = s0 * f.e2 / L;
@@ -68,69 +78,210 @@ class CircleInstance final : public Instance {
     return make_problem("constrained", m);
   }
 
-  Outcome solve(std::string_view solver, std::string_view formulation,
-                const SolveOptions& options) const override {
-    Outcome out;
-    out.solver = solver;
-    std::optional<Circle> circle;
-    Metrics metrics;
-    if (solver == "paper" || solver == "paper:raw" || solver == "paper:projection" ||
-        solver == "direct") {
-      out.formulation = kClosedForm;
-      Stopwatch timer;
-      if (solver == "paper" || solver == "paper:raw") {
-        const PaperCircle p =
-            paper_circle(data_, solver == "paper" ? Frame::kNormalized : Frame::kRaw);
-        out.result.solve_time_s = timer.seconds();
-        metrics.condition = p.sphere.condition;
-        if (!p.ok) return failed(std::move(out), p.reason, metrics);
-        circle = p.circle;
-        out.solution["sphere_center"] = vector_json(p.sphere.center);
-        out.solution["sphere_radius"] = p.sphere.radius;
-      } else if (solver == "paper:projection") {
-        const PaperProjection p = paper_projection(data_);
-        out.result.solve_time_s = timer.seconds();
-        metrics.condition = p.sphere.condition;
-        if (!p.ok) return failed(std::move(out), p.reason, metrics);
-        return projection_outcome(std::move(out), p);
-      } else {
-        // Timed here; the instance's cached copy (the backends' start) is the same fit.
-        const DirectFit fit = direct_fit(data_);
-        out.result.solve_time_s = timer.seconds();
-        if (!fit.ok) return failed(std::move(out), fit.reason, metrics);
-        circle = fit.circle;
-      }
-      out.result.status = Status::kOk;
-      out.result.raw_status = "closed form";
-    } else {
-      out.formulation = formulation;
-      if (!direct_.ok) {
-        // Without the direct fit there is no start point to give the backends.
-        return failed(std::move(out), "no initial guess: " + direct_.reason, metrics);
-      }
-      const auto problem = this->formulation(formulation);
-      out.result = run_backend(solver, *problem, options);
-      if (out.result.x.empty() || out.result.status == Status::kSkipped) return out;
-      circle = decode(formulation, out.result.x);
+ protected:
+  std::optional<Direct> run_direct(std::string_view solver, const SolveOptions&) const override {
+    if (solver != "paper" && solver != "paper:raw" && solver != "paper:projection" &&
+        solver != "direct") {
+      return std::nullopt;
     }
-
-    const Arc arc = arc_for(*circle, data_);
-    const double condition = metrics.condition;
-    metrics = circle_metrics(data_, arc.circle);
-    metrics.condition = condition;
-    out.solution["center"] = vector_json(arc.circle.center);
-    out.solution["normal"] = vector_json(arc.circle.normal);
-    out.solution["radius"] = arc.circle.radius;
-    out.solution["sweep_deg"] = arc.sweep * 180.0 / M_PI;
-    const Path path = sample_path(arc, data_, data_.step);
-    out.solution["path"] = path_json(path.points);
-    out.solution["path_step"] = path.step;
-    finish(solver, metrics, &out);
-    return out;
+    Direct d;
+    d.result.raw_status = "closed form";
+    d.result.status = Status::kOk;
+    Stopwatch timer;
+    auto fail = [&](const std::string& reason) {
+      d.result.status = Status::kFailed;
+      d.result.reason = reason;
+    };
+    if (solver == "paper" || solver == "paper:raw") {
+      const PaperCircle p =
+          paper_circle(data_, solver == "paper" ? Frame::kNormalized : Frame::kRaw);
+      d.result.solve_time_s = timer.seconds();
+      // The condition number is the evidence of a failure: kept even when infinite.
+      d.metrics = {{"condition", p.sphere.condition}};
+      if (!p.ok) {
+        fail(p.reason);
+        return d;
+      }
+      d.answer = CircleAnswer{p.circle, std::nullopt};
+      d.solution = {{"sphere_center", vector_json(p.sphere.center)},
+                    {"sphere_radius", p.sphere.radius}};
+    } else if (solver == "paper:projection") {
+      PaperProjection p = paper_projection(data_);
+      d.result.solve_time_s = timer.seconds();
+      d.metrics = {{"condition", p.sphere.condition}};
+      if (!p.ok) {
+        fail(p.reason);
+        return d;
+      }
+      d.answer = CircleAnswer{std::nullopt, std::move(p)};
+    } else {
+      // Timed here; the instance's cached copy (the backends' start) is the same fit.
+      const DirectFit fit = direct_fit(data_);
+      d.result.solve_time_s = timer.seconds();
+      if (!fit.ok) {
+        fail(fit.reason);
+        return d;
+      }
+      d.answer = CircleAnswer{fit.circle, std::nullopt};
+    }
+    return d;
   }
+
+  std::optional<CircleAnswer> decode(std::string_view formulation,
+                                     const std::vector<double>& x) const override {
+    const double L = scale_;
+    if (formulation == "reduced") return CircleAnswer{circle_of(x[0], x[1]), std::nullopt};
+    const Eigen::Vector3d n(x[3], x[4], x[5]);
+    if (!(n.norm() > 0.0)) return std::nullopt;
+    const ChordFrame& f = frame();
+    return CircleAnswer{
+        Circle{f.mid + L * Eigen::Vector3d(x[0], x[1], x[2]), n.normalized(), L * std::abs(x[6])},
+        std::nullopt};
+  }
+
+  Judgement judge(const CircleAnswer& answer) const override {
+    if (answer.projection) return judge_projection(*answer.projection);
+    Judgement j;
+    const Arc arc = arc_for(*answer.circle, data_);
+    const Metrics m = circle_metrics(data_, arc.circle);
+    j.metrics = as_list(m);
+    j.objective = m.sum_squared_distance;
+    j.solution["center"] = vector_json(arc.circle.center);
+    j.solution["normal"] = vector_json(arc.circle.normal);
+    j.solution["radius"] = arc.circle.radius;
+    j.solution["sweep_deg"] = arc.sweep * 180.0 / M_PI;
+    const Path path = sample_path(arc, data_, data_.step);
+    j.solution["path"] = path_json(path.points);
+    j.solution["path_step"] = path.step;
+    if (!(m.endpoint_error <= endpoint_tolerance())) {
+      j.infeasible = "the circle misses start or end by " +
+                     short_number(m.endpoint_error / scale_) +
+                     " of the data's size (it must pass through both)";
+    }
+    j.polish_x = reduced_parameters(arc.circle);
+    return j;
+  }
+
+  Reference compute_reference() const override {
+    const double floor = objective_floor();
+    const auto problem = reduced(0.0, 0.0);
+    const double L = scale_, eta = frame().half_chord / L;
+    // The objective on the grid, then local refinements from its best points.
+    std::vector<double> grid(kGridPhi * kGridPsi);
+    std::vector<double> r(problem->num_residuals());
+    auto at = [&](int i, int k) -> double& { return grid[i * kGridPsi + k]; };
+    auto point = [&](int i, int k) {
+      const double phi = M_PI * i / kGridPhi;
+      const double psi = -M_PI / 2 + M_PI * (k + 1) / (kGridPsi + 1);
+      return std::vector<double>{phi, eta * std::tan(psi)};
+    };
+    for (int i = 0; i < kGridPhi; ++i) {
+      for (int k = 0; k < kGridPsi; ++k) {
+        const auto x = point(i, k);
+        at(i, k) = problem->evaluate(x.data(), r.data(), nullptr)
+                       ? Eigen::Map<Eigen::VectorXd>(r.data(), r.size()).squaredNorm()
+                       : std::numeric_limits<double>::infinity();
+      }
+    }
+    // A grid point is a local minimum when no neighbour is lower; φ wraps round to π − φ's
+    // neighbour with ψ mirrored (φ + π with −s is the same circle).
+    auto value = [&](int i, int k) {
+      if (k < 0 || k >= kGridPsi) return std::numeric_limits<double>::infinity();
+      if (i < 0) return at(i + kGridPhi, kGridPsi - 1 - k);
+      if (i >= kGridPhi) return at(i - kGridPhi, kGridPsi - 1 - k);
+      return at(i, k);
+    };
+    std::vector<std::pair<double, int>> minima;
+    for (int i = 0; i < kGridPhi; ++i) {
+      for (int k = 0; k < kGridPsi; ++k) {
+        bool lowest = true;
+        for (int di = -1; di <= 1 && lowest; ++di) {
+          for (int dk = -1; dk <= 1 && lowest; ++dk) {
+            if ((di || dk) && value(i + di, k + dk) < at(i, k)) lowest = false;
+          }
+        }
+        if (lowest) minima.push_back({at(i, k), i * kGridPsi + k});
+      }
+    }
+    std::sort(minima.begin(), minima.end());
+    std::vector<std::vector<double>> starts;
+    for (size_t m = 0; m < minima.size() && static_cast<int>(m) < kGridMinima; ++m) {
+      starts.push_back(point(minima[m].second / kGridPsi, minima[m].second % kGridPsi));
+    }
+    if (direct_.ok) starts.push_back({0.0, direct_.s / L});
+    Reference ref = best_of_starts(*problem, starts, L * L, floor);
+    ref.method = "grid " + std::to_string(kGridPhi) + "x" + std::to_string(kGridPsi) +
+                 " + LM from " + std::to_string(ref.starts) + " starts";
+    // The straight-line limit (infinite radius) is the closure's edge: its value is the sum of
+    // squared distances from the chord's line.
+    double line = 0.0;
+    const Eigen::Vector3d u = frame().u;
+    for (int i = 1; i + 1 < data_.num_points(); ++i) {
+      const Eigen::Vector3d d = data_.points.col(i) - frame().mid;
+      line += (d - d.dot(u) * u).squaredNorm();
+    }
+    if (line < ref.objective) {
+      ref.objective = line;
+      ref.x.clear();
+      ref.method = "the straight-line limit (infinite radius), below the " + ref.method;
+    } else {
+      const Circle c = circle_of(ref.x[0], ref.x[1]);
+      ref.x = {c.center(0), c.center(1), c.center(2), c.normal(0),
+               c.normal(1), c.normal(2), c.radius};
+    }
+    // Every objective is >= 0: a reference at zero to rounding is the global minimum.
+    ref.certified = ref.objective <= kZeroObjective * floor;
+    return ref;
+  }
+
+  std::optional<CircleAnswer> from_reference_x(const std::vector<double>& x) const override {
+    const Eigen::Vector3d n(x[3], x[4], x[5]);
+    if (!(n.norm() > 0.0) || !(x[6] > 0.0)) return std::nullopt;
+    return CircleAnswer{Circle{Eigen::Vector3d(x[0], x[1], x[2]), n.normalized(), x[6]},
+                        std::nullopt};
+  }
+
+  std::unique_ptr<AnyProblem> polish_formulation() const override {
+    return reduced(0.0, direct_.ok ? direct_.s / scale_ : 0.0);
+  }
+
+  double scale() const override { return scale_; }
 
  private:
   const ChordFrame& frame() const { return direct_.ok ? direct_.frame : fallback_frame_; }
+
+  std::vector<std::array<double, 3>> between() const {
+    const ChordFrame& f = frame();
+    std::vector<std::array<double, 3>> out;
+    for (int i = 1; i + 1 < data_.num_points(); ++i) {
+      out.push_back(arr((data_.points.col(i) - f.mid) / scale_));
+    }
+    return out;
+  }
+
+  std::unique_ptr<AnyProblem> reduced(double phi0, double sigma0) const {
+    const ChordFrame& f = frame();
+    return make_problem("reduced", ReducedFormulation{between(), arr(f.e1), arr(f.e2),
+                                                      f.half_chord / scale_, phi0, sigma0});
+  }
+
+  // The circle of the reduced parameters: plane angle φ about the chord, centre offset σ = s/L.
+  Circle circle_of(double phi, double sigma) const {
+    const ChordFrame& f = frame();
+    const Eigen::Vector3d n = std::cos(phi) * f.e1 + std::sin(phi) * f.e2;
+    const Eigen::Vector3d v = f.u.cross(n);
+    const double s = sigma * scale_;
+    return {f.mid + s * v, n, std::hypot(f.half_chord, s)};
+  }
+
+  // The inverse for a circle through start and end: its normal is ⊥ the chord and its centre
+  // on the bisector plane (up to the feasibility tolerance).
+  std::vector<double> reduced_parameters(const Circle& c) const {
+    const ChordFrame& f = frame();
+    const double phi = std::atan2(c.normal.dot(f.e2), c.normal.dot(f.e1));
+    const Eigen::Vector3d v = f.u.cross(std::cos(phi) * f.e1 + std::sin(phi) * f.e2);
+    return {phi, (c.center - f.mid).dot(v) / scale_};
+  }
 
   // kEndpointTolerance of the data's size, plus the rounding of distances computed from
   // absolute coordinates (a few ulps of |centre| + R): data far from the origin keep their
@@ -141,33 +292,10 @@ class CircleInstance final : public Instance {
     return kEndpointTolerance * scale_ + 16.0 * std::numeric_limits<double>::epsilon() * reach;
   }
 
-  Circle decode(std::string_view formulation, const std::vector<double>& x) const {
-    const ChordFrame& f = frame();
-    const double L = scale_;
-    if (formulation == "reduced") {
-      const Eigen::Vector3d n = std::cos(x[0]) * f.e1 + std::sin(x[0]) * f.e2;
-      const Eigen::Vector3d v = f.u.cross(n);
-      const double s = x[1] * L;
-      return {f.mid + s * v, n, std::hypot(f.half_chord, s)};
-    }
-    const Eigen::Vector3d n(x[3], x[4], x[5]);
-    return {f.mid + L * Eigen::Vector3d(x[0], x[1], x[2]), n.normalized(), L * std::abs(x[6])};
-  }
-
-  Outcome failed(Outcome out, const std::string& reason, const Metrics& m) const {
-    out.result.status = Status::kFailed;
-    out.result.reason = reason;
-    out.result.raw_status = "closed form";
-    // The condition number is the reason's evidence: kept even when infinite (JSON null).
-    if (!std::isnan(m.condition)) out.metrics = {{"condition", m.condition}};
-    return out;
-  }
-
   // Algorithm I: no circle. The distances are those from the points between to their
   // projections (the sphere), the endpoint error that of start and end from the sphere.
-  Outcome projection_outcome(Outcome out, const PaperProjection& p) const {
+  Judgement judge_projection(const PaperProjection& p) const {
     Metrics m;
-    m.condition = p.sphere.condition;
     double sum = 0.0;
     Path path;
     path.points = {data_.start()};
@@ -183,38 +311,15 @@ class CircleInstance final : public Instance {
       return std::abs((q - p.sphere.center).norm() - p.sphere.radius);
     };
     m.endpoint_error = std::max(off_sphere(data_.start()), off_sphere(data_.end()));
-    out.solution = {{"sphere_center", vector_json(p.sphere.center)},
-                    {"sphere_radius", p.sphere.radius},
-                    {"path", path_json(path.points)}};
-    out.result.status = Status::kOk;
-    out.result.raw_status = "closed form";
-    out.metrics = as_list(m);
-    out.result.objective = sum;
-    return out;
-  }
-
-  void finish(std::string_view solver, const Metrics& m, Outcome* out) const {
-    out->metrics = as_list(m);
-    const double between = data_.num_points() - 2;
-    out->result.objective = m.rms_distance * m.rms_distance * between;  // Σ dist²
-    if (out->result.status != Status::kOk || solver.starts_with("paper")) return;
-    if (!(m.endpoint_error <= endpoint_tolerance())) {
-      out->result.status = Status::kWrongSolution;
-      char buf[64];
-      std::snprintf(buf, sizeof buf, "%.3g", m.endpoint_error / scale_);
-      out->result.reason =
-          std::string("the circle misses start or end by ") + buf + " of the data's size";
-      return;
-    }
-    if (solver != "direct") {
-      // A geometric fit starts at the direct fit and must not end worse than it.
-      const double direct_rms = circle_metrics(data_, direct_.circle).rms_distance;
-      // Below kEndpointTolerance of the data's size two RMS distances are the same answer.
-      if (m.rms_distance > direct_rms * (1.0 + 1e-9) + endpoint_tolerance()) {
-        out->result.status = Status::kWrongSolution;
-        out->result.reason = "RMS distance above that of the direct fit it started from";
-      }
-    }
+    Judgement j;
+    j.metrics = as_list(m);
+    j.solution = {{"sphere_center", vector_json(p.sphere.center)},
+                  {"sphere_radius", p.sphere.radius},
+                  {"path", path_json(path.points)}};
+    j.infeasible =
+        "Algorithm I projects the points between onto the sphere: it gives no circle through "
+        "start and end";
+    return j;
   }
 
   Data data_;
@@ -264,7 +369,11 @@ ProblemEntry circle_fit_entry() {
         "linear least squares"}},
       circle::metric_names(),
       [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
-        return std::make_unique<circle::CircleInstance>(circle::from_json(doc));
+        auto instance = std::make_unique<circle::CircleInstance>(circle::from_json(doc));
+        if (doc.contains("reference")) {
+          instance->adopt_file_reference(read_reference(doc.at("reference"), 7));
+        }
+        return instance;
       },
       {"points", "radius", "sweep_deg", "noise", "seed"},
       [](const nlohmann::json& params) {

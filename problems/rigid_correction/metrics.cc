@@ -5,7 +5,7 @@
 
 namespace kinbench::rigid {
 
-Metrics compute_metrics(const Data& data, const Correction& c, double f0_exact) {
+Metrics compute_metrics(const Data& data, const Correction& c) {
   Metrics m;
   const int n = data.num_points();
   for (int i = 0; i < n; ++i) {
@@ -21,24 +21,21 @@ Metrics compute_metrics(const Data& data, const Correction& c, double f0_exact) 
       m.max_distance_mismatch = std::max(m.max_distance_mismatch, std::abs(d1 - d2));
     }
   }
-  // F0* below (1e-12 L)² per coordinate is rounding, not measurement error.
-  const double floor = std::pow(1e-12 * body_scale(data), 2) * 6 * n;
-  m.f0_excess =
-      f0_exact > floor ? (m.f0 - f0_exact) / f0_exact : std::numeric_limits<double>::quiet_NaN();
   return m;
 }
 
+double correction_f0(const Data& data, const Correction& c) {
+  return (data.pose1 - c.pose1).squaredNorm() + (data.pose2 - c.pose2).squaredNorm();
+}
+
 const std::vector<std::string>& metric_names() {
-  static const std::vector<std::string> names = {"sum_delta", "f0", "max_distance_mismatch",
-                                                 "f0_excess"};
+  static const std::vector<std::string> names = {"sum_delta", "f0", "max_distance_mismatch"};
   return names;
 }
 
 std::vector<std::pair<std::string, double>> as_list(const Metrics& m) {
-  return {{"sum_delta", m.sum_delta},
-          {"f0", m.f0},
-          {"max_distance_mismatch", m.max_distance_mismatch},
-          {"f0_excess", m.f0_excess}};
+  return {
+      {"sum_delta", m.sum_delta}, {"f0", m.f0}, {"max_distance_mismatch", m.max_distance_mismatch}};
 }
 
 }  // namespace kinbench::rigid

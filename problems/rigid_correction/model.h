@@ -15,16 +15,19 @@
 // therefore (corrected − measured) / L and ½‖r‖² = F0 / (2 L²).
 //
 // * ConstrainedFormulation — variables: all corrected points (6n); residuals: corrected −
-//   measured; equalities: equal squared distances in both poses over a rigid set of pairs
-//   (rigid_pairs()). Ceres cannot take it (it has no equality constraints).
+//   measured; equalities: the 3n − 6 shape coordinates of body_shape() equal in both poses,
+//   which hold exactly for the rigid pairs (Suh's NLLS). Ceres cannot take it (it has no
+//   equality constraints).
 // * ReducedFormulation — variables: rotation vector w, translation t, corrected pose-1 points
 //   (6 + 3n); residuals: Y1 − X1 and R(w) Y1 + t − X2. Rigid by construction.
 //
 // Both have the same optimum, the one kabsch_correction() computes in closed form.
+// * MotionFormulation — the motion alone (6), the points eliminated: the verdict's polish.
 #pragma once
 
 #include <Eigen/Core>
 #include <array>
+#include <cmath>
 #include <vector>
 
 #include "problems/geometry.h"
@@ -43,24 +46,73 @@ struct Normalization {
   Eigen::Matrix3Xd unflatten(const double* x, int n, const Eigen::Vector3d& center) const;
 };
 
-// A non-redundant set of 3n − 6 point pairs whose distances make a generic body rigid: the
-// triangle of three well-spread anchor points a, b, c (a farthest from the centroid, b farthest
-// from a, c farthest from the line ab, all in the measured pose 1), and the distances from
-// every other point to a, b and c. Two caveats, both inherent to distance constraints:
-// * a point's distances to a, b, c fix it only up to its mirror image in the plane abc; the
-//   mirror is far from the data, so a solver started at the data does not reach it;
-// * a coplanar body with n >= 4 points can flex out of its plane to first order whatever
-//   distances are chosen, so the equality Jacobian is rank deficient there (use `reduced`).
-std::vector<std::array<int, 2>> rigid_pairs(const Eigen::Matrix3Xd& pose1);
+// The three anchor points of the constrained formulation, from the measured pose 1: a
+// farthest from the centroid, b farthest from a, c farthest from the line ab. `height` is c's
+// distance from that line: the anchor frame is defined only when it is positive (the points
+// are not all on one line).
+struct Anchors {
+  std::array<int, 3> index{};
+  double height = 0.0;
+};
+Anchors choose_anchors(const Eigen::Matrix3Xd& pose1);
 
+// The shape of a body, invariant under proper rigid motions and determining the body up to
+// one: the squared distances |ab|², |ac|², |bc|² of the anchors, then for every other point its
+// three coordinates in the anchor frame (origin a, e1 along ab, e3 normal to the plane abc,
+// e2 = e3 × e1). 3n − 6 smooth functions of the 3n coordinates wherever the anchors are not
+// collinear.
+//
+// Two bodies with the same shape are congruent by a *proper* motion: the distances make the
+// anchor triangles congruent, both frames are right-handed (c has a positive e2 coordinate in
+// each, by construction), and the motion taking frame 1 to frame 2 takes every other point to
+// its partner because its coordinates agree. Conversely a proper motion moves the frames with
+// the points and keeps every coordinate. Distances alone (|pa|, |pb|, |pc| for every other
+// point p) would also admit p's mirror image in the anchor plane.
+template <class T>
+void body_shape(const T* y, int n, const std::array<int, 3>& anchors, T* g) {
+  using std::sqrt;
+  const T* a = y + 3 * anchors[0];
+  const T* b = y + 3 * anchors[1];
+  const T* c = y + 3 * anchors[2];
+  T ab[3], ac[3], bc[3];
+  for (int k = 0; k < 3; ++k) {
+    ab[k] = b[k] - a[k];
+    ac[k] = c[k] - a[k];
+    bc[k] = c[k] - b[k];
+  }
+  g[0] = dot3(ab, ab);
+  g[1] = dot3(ac, ac);
+  g[2] = dot3(bc, bc);
+  T m[3];
+  cross3(ab, ac, m);
+  const T inv_ab = lift<T>(1.0) / sqrt(g[0]);
+  const T inv_m = lift<T>(1.0) / sqrt(dot3(m, m));
+  T e1[3], e2[3], e3[3];
+  for (int k = 0; k < 3; ++k) {
+    e1[k] = ab[k] * inv_ab;
+    e3[k] = m[k] * inv_m;
+  }
+  cross3(e3, e1, e2);
+  int out = 3;
+  for (int i = 0; i < n; ++i) {
+    if (i == anchors[0] || i == anchors[1] || i == anchors[2]) continue;
+    T d[3];
+    for (int k = 0; k < 3; ++k) d[k] = y[3 * i + k] - a[k];
+    g[out++] = dot3(d, e1);
+    g[out++] = dot3(d, e2);
+    g[out++] = dot3(d, e3);
+  }
+}
+
+// Suh's formulation: all corrected points, subject to "pose 2 is pose 1 moved rigidly".
 struct ConstrainedFormulation {
   int n = 0;
   std::vector<double> x1, x2;  // normalised measured points
-  std::vector<std::array<int, 2>> pairs;
+  std::array<int, 3> anchors{};
 
   int num_parameters() const { return 6 * n; }
   int num_residuals() const { return 6 * n; }
-  int num_equalities() const { return static_cast<int>(pairs.size()); }
+  int num_equalities() const { return 3 * n - 6; }
 
   template <class T>
   bool residuals(const T* y, T* r) const {
@@ -71,19 +123,13 @@ struct ConstrainedFormulation {
     return true;
   }
 
+  // h = shape(Y1) − shape(Y2) = 0: the two corrected poses are one body.
   template <class T>
   bool equalities(const T* y, T* h) const {
-    const T* y1 = y;
-    const T* y2 = y + 3 * n;
-    for (size_t k = 0; k < pairs.size(); ++k) {
-      const auto [i, j] = pairs[k];
-      T d1[3], d2[3];
-      for (int c = 0; c < 3; ++c) {
-        d1[c] = y1[3 * i + c] - y1[3 * j + c];
-        d2[c] = y2[3 * i + c] - y2[3 * j + c];
-      }
-      h[k] = dot3(d1, d1) - dot3(d2, d2);
-    }
+    std::vector<T> g1(3 * n - 6), g2(3 * n - 6);
+    body_shape(y, n, anchors, g1.data());
+    body_shape(y + 3 * n, n, anchors, g2.data());
+    for (int k = 0; k < 3 * n - 6; ++k) h[k] = g1[k] - g2[k];
     return true;
   }
 
@@ -91,6 +137,33 @@ struct ConstrainedFormulation {
   void initial_guess(double* y) const {
     std::copy(x1.begin(), x1.end(), y);
     std::copy(x2.begin(), x2.end(), y + 3 * n);
+  }
+};
+
+// The corrected points eliminated: for a motion (R, t) the best corrected points are the
+// midpoints (kabsch.h), and F0 = ½ Σ |R X1_i + t − X2_i|². x = [w (3), t (3)] normalised as
+// the other formulations (t in units of L between the centred poses); residuals
+// (R x1_i + t − x2_i)/√2, so that F0 = L² ‖r‖². Six parameters for any n: the polish and the
+// basin check of the verdict use it.
+struct MotionFormulation {
+  int n = 0;
+  std::vector<double> x1, x2;
+
+  int num_parameters() const { return 6; }
+  int num_residuals() const { return 3 * n; }
+
+  template <class T>
+  bool residuals(const T* x, T* r) const {
+    const T half = lift<T>(M_SQRT1_2);
+    for (int i = 0; i < n; ++i) {
+      const T p[3] = {lift<T>(x1[3 * i]), lift<T>(x1[3 * i + 1]), lift<T>(x1[3 * i + 2])};
+      T moved[3];
+      rotate_by_rotation_vector(x, p, moved);
+      for (int c = 0; c < 3; ++c) {
+        r[3 * i + c] = (moved[c] + x[3 + c] - lift<T>(x2[3 * i + c])) * half;
+      }
+    }
+    return true;
   }
 };
 

@@ -1,5 +1,6 @@
 // rigid_correction as a registered problem: formulations, direct solvers, decoding of the
-// backends' parameters into corrected points, metrics and validation.
+// backends' parameters into corrected points, the judgement of an answer (F0, rigidity,
+// metrics) and the reference (kabsch, certified).
 #include <Eigen/Geometry>
 
 #include "problems/instance.h"
@@ -8,6 +9,7 @@
 #include "problems/rigid_correction/metrics.h"
 #include "problems/rigid_correction/model.h"
 #include "problems/rigid_correction/paper.h"
+#include "problems/rotation.h"
 #include "solvers/timer.h"
 
 namespace kinbench::rigid {
@@ -34,7 +36,7 @@ Eigen::Matrix3Xd Normalization::unflatten(const double* x, int n,
   return points;
 }
 
-std::vector<std::array<int, 2>> rigid_pairs(const Eigen::Matrix3Xd& p) {
+Anchors choose_anchors(const Eigen::Matrix3Xd& p) {
   const int n = static_cast<int>(p.cols());
   const Eigen::Vector3d centroid = p.rowwise().mean();
   int a = 0, b = 0, c = 0;
@@ -47,14 +49,7 @@ std::vector<std::array<int, 2>> rigid_pairs(const Eigen::Matrix3Xd& p) {
     const double off_line = (v - v.dot(u) * u).squaredNorm();
     if (i != a && i != b && off_line > best) best = off_line, c = i;
   }
-  std::vector<std::array<int, 2>> pairs = {{a, b}, {a, c}, {b, c}};
-  for (int i = 0; i < n; ++i) {
-    if (i == a || i == b || i == c) continue;
-    pairs.push_back({i, a});
-    pairs.push_back({i, b});
-    pairs.push_back({i, c});
-  }
-  return pairs;
+  return {{a, b, c}, std::sqrt(std::max(best, 0.0))};
 }
 
 namespace {
@@ -68,30 +63,43 @@ nlohmann::json solution_json(const Correction& c) {
           {"t", {c.motion.t(0), c.motion.t(1), c.motion.t(2)}}};
 }
 
-// An answer must be rigid to this fraction of the body's size to be accepted as `ok`; the
-// backends' constraint tolerance (1e-11 on normalised squared distances) is far tighter.
+// An answer is rigid (feasible) when one proper motion carries its pose 1 onto its pose 2 to
+// this fraction of the body's size; the backends' constraint tolerance is far tighter.
 constexpr double kRigidityTolerance = 1e-8;
-// An iterative solver claiming convergence with F0 this much above the exact optimum stopped
-// somewhere else (a saddle, a stall): `wrong_solution`.
-constexpr double kOptimalityTolerance = 1e-6;
+// The anchor frame of `constrained` needs a triangle: c at least this fraction of the body's
+// size off the line ab.
+constexpr double kAnchorHeight = 1e-6;
 
-class RigidInstance final : public Instance {
+// The best corrected points for a motion: the midpoints (kabsch.h).
+Correction correction_for(const Data& data, const RigidTransform& motion) {
+  Correction c;
+  c.motion = motion;
+  c.pose2 = 0.5 * (((motion.R * data.pose1).colwise() + motion.t) + data.pose2);
+  c.pose1 = motion.R.transpose() * (c.pose2.colwise() - motion.t);
+  return c;
+}
+
+class RigidInstance final : public ProblemInstance<Correction> {
  public:
   explicit RigidInstance(Data data)
       : data_(std::move(data)),
         norm_(Normalization::of(data_)),
-        exact_(kabsch_correction(data_)),
-        f0_exact_(compute_metrics(data_, exact_, 0.0).f0) {}
+        anchors_(choose_anchors(data_.pose1)) {}
 
   const std::string& name() const override { return data_.name; }
 
   std::unique_ptr<AnyProblem> formulation(std::string_view name) const override {
     const int n = data_.num_points();
     if (name == "constrained") {
-      return make_problem("constrained",
-                          ConstrainedFormulation{n, norm_.flatten(data_.pose1, norm_.center1),
-                                                 norm_.flatten(data_.pose2, norm_.center2),
-                                                 rigid_pairs(data_.pose1)});
+      if (!(anchors_.height > kAnchorHeight * norm_.scale)) {
+        throw FormulationUnavailable(
+            "the points are collinear: the anchor frame of the constrained formulation is "
+            "undefined (use reduced)");
+      }
+      return make_problem(
+          "constrained",
+          ConstrainedFormulation{n, norm_.flatten(data_.pose1, norm_.center1),
+                                 norm_.flatten(data_.pose2, norm_.center2), anchors_.index});
     }
     if (name == "reduced") {
       return make_problem("reduced",
@@ -102,58 +110,35 @@ class RigidInstance final : public Instance {
                      "' (constrained, reduced)");
   }
 
-  Outcome solve(std::string_view solver, std::string_view formulation,
-                const SolveOptions& options) const override {
-    Outcome out;
-    out.solver = solver;
-    std::optional<Correction> correction;
-    if (solver == "paper" || solver == "kabsch") {
-      out.formulation = kClosedForm;
-      Stopwatch timer;
-      if (solver == "paper") {
-        PaperOutcome paper = paper_correction(data_);
-        out.result.solve_time_s = timer.seconds();
-        if (paper.ok) {
-          correction = paper.correction;
-          out.solution = solution_json(paper.correction);
-          out.solution["theta"] = paper.theta;
-          out.solution["dx"] = paper.dx;
-          out.solution["dy"] = paper.dy;
-        } else {
-          out.result.status = data_.num_points() == 3 ? Status::kFailed : Status::kSkipped;
-          out.result.reason = paper.reason;
-        }
-      } else {
-        correction = kabsch_correction(data_);
-        out.result.solve_time_s = timer.seconds();
-        out.solution = solution_json(*correction);
-        out.solution["cross_covariance_rank"] = correction->motion.rank;
-        out.solution["rotation_unique"] = correction->motion.rank >= 2;
+ protected:
+  std::optional<Direct> run_direct(std::string_view solver, const SolveOptions&) const override {
+    if (solver != "paper" && solver != "kabsch") return std::nullopt;
+    Direct d;
+    d.result.raw_status = "closed form";
+    Stopwatch timer;
+    if (solver == "paper") {
+      PaperOutcome paper = paper_correction(data_);
+      d.result.solve_time_s = timer.seconds();
+      if (!paper.ok) {
+        d.result.status = data_.num_points() == 3 ? Status::kFailed : Status::kSkipped;
+        d.result.reason = paper.reason;
+        return d;
       }
-      if (correction) {
-        out.result.status = Status::kOk;
-        out.result.raw_status = "closed form";
-      }
+      d.answer = paper.correction;
+      d.solution = {{"theta", paper.theta}, {"dx", paper.dx}, {"dy", paper.dy}};
     } else {
-      out.formulation = formulation;
-      const auto problem = this->formulation(formulation);
-      out.result = run_backend(solver, *problem, options);
-      if (!out.result.x.empty() && out.result.status != Status::kSkipped) {
-        correction = decode(formulation, out.result.x);
-        out.solution = solution_json(*correction);
-      }
+      Correction c = kabsch_correction(data_);
+      d.result.solve_time_s = timer.seconds();
+      d.solution = {{"cross_covariance_rank", c.motion.rank},
+                    {"rotation_unique", c.motion.rank >= 2}};
+      d.answer = std::move(c);
     }
-    if (!correction) return out;
-
-    const Metrics m = compute_metrics(data_, *correction, f0_exact_);
-    out.metrics = as_list(m);
-    out.result.objective = m.f0;
-    if (out.result.status == Status::kOk) validate(solver, m, &out.result);
-    return out;
+    d.result.status = Status::kOk;
+    return d;
   }
 
- private:
-  Correction decode(std::string_view formulation, const std::vector<double>& x) const {
+  std::optional<Correction> decode(std::string_view formulation,
+                                   const std::vector<double>& x) const override {
     const int n = data_.num_points();
     Correction c;
     if (formulation == "constrained") {
@@ -161,11 +146,8 @@ class RigidInstance final : public Instance {
       c.pose2 = norm_.unflatten(x.data() + 3 * n, n, norm_.center2);
       c.motion = fit_rigid_transform(c.pose1, c.pose2);
     } else {
-      const Eigen::Vector3d w(x[0], x[1], x[2]);
+      const Eigen::Matrix3d R = rotation_matrix(Eigen::Vector3d(x[0], x[1], x[2]));
       const Eigen::Vector3d t(x[3], x[4], x[5]);
-      const Eigen::Matrix3d R = w.norm() > 0.0
-                                    ? Eigen::AngleAxisd(w.norm(), w / w.norm()).toRotationMatrix()
-                                    : Eigen::Matrix3d::Identity();
       c.pose1 = norm_.unflatten(x.data() + 6, n, norm_.center1);
       // Y2 = c2 + L (R y1 + t')  and  Y1 = c1 + L y1  give  Y2 = R Y1 + (c2 + L t' − R c1).
       c.motion.R = R;
@@ -175,26 +157,67 @@ class RigidInstance final : public Instance {
     return c;
   }
 
-  void validate(std::string_view solver, const Metrics& m, SolveResult* result) const {
-    const double scale = body_scale(data_);
-    if (!(m.max_distance_mismatch <= kRigidityTolerance * scale)) {
-      result->status = Status::kWrongSolution;
-      result->reason = "corrected body is not rigid: distance mismatch " +
-                       std::to_string(m.max_distance_mismatch / scale) + " of the body size";
-      return;
+  Judgement judge(const Correction& c) const override {
+    const Metrics m = compute_metrics(data_, c);
+    Judgement j;
+    j.objective = m.f0;
+    j.metrics = as_list(m);
+    j.solution = solution_json(c);
+    // Rigid: the best proper motion from its pose 1 to its pose 2 leaves nothing (O(n); the
+    // pairwise distance mismatch is a metric).
+    const RigidTransform fit = fit_rigid_transform(c.pose1, c.pose2);
+    const double miss = ((fit.R * c.pose1).colwise() + fit.t - c.pose2).colwise().norm().maxCoeff();
+    if (!(miss <= kRigidityTolerance * norm_.scale)) {
+      j.infeasible = "the corrected body is not rigid: the best rigid motion of pose 1 misses " +
+                     std::string("pose 2 by ") + short_number(miss / norm_.scale) +
+                     " of the body's size";
     }
-    const bool approximate_by_design = solver == "paper";
-    if (!approximate_by_design && std::isfinite(m.f0_excess) &&
-        m.f0_excess > kOptimalityTolerance) {
-      result->status = Status::kWrongSolution;
-      result->reason = "F0 exceeds the exact optimum by a relative " + std::to_string(m.f0_excess);
-    }
+    j.polish_x = motion_parameters(c.motion);
+    return j;
+  }
+
+  Reference compute_reference() const override {
+    const Correction c = kabsch_correction(data_);
+    Reference r;
+    r.objective = correction_f0(data_, c);
+    r.x = reference_x(c.motion);
+    r.method = "kabsch";
+    r.certified = true;
+    return r;
+  }
+
+  std::optional<Correction> from_reference_x(const std::vector<double>& x) const override {
+    RigidTransform motion;
+    motion.R = rotation_matrix(Eigen::Vector3d(x[0], x[1], x[2]));
+    motion.t = Eigen::Vector3d(x[3], x[4], x[5]);
+    return correction_for(data_, motion);
+  }
+
+  std::unique_ptr<AnyProblem> polish_formulation() const override {
+    return make_problem(
+        "motion", MotionFormulation{data_.num_points(), norm_.flatten(data_.pose1, norm_.center1),
+                                    norm_.flatten(data_.pose2, norm_.center2)});
+  }
+
+  double scale() const override { return norm_.scale; }
+
+ private:
+  // Reference parameters (docs/instances.md): rotation vector w and translation t, user units,
+  // pose2 = R(w) pose1 + t; the corrected points are then the midpoints.
+  static std::vector<double> reference_x(const RigidTransform& m) {
+    const Eigen::Vector3d w = rotation_vector(m.R);
+    return {w(0), w(1), w(2), m.t(0), m.t(1), m.t(2)};
+  }
+  // MotionFormulation's parameters: t' = (t + R c1 − c2) / L between the centred poses.
+  std::vector<double> motion_parameters(const RigidTransform& m) const {
+    const Eigen::Vector3d w = rotation_vector(m.R);
+    const Eigen::Vector3d t = (m.t + m.R * norm_.center1 - norm_.center2) / norm_.scale;
+    return {w(0), w(1), w(2), t(0), t(1), t(2)};
   }
 
   Data data_;
   Normalization norm_;
-  Correction exact_;
-  double f0_exact_;
+  Anchors anchors_;
 };
 
 }  // namespace
@@ -209,12 +232,19 @@ ProblemEntry rigid_correction_entry() {
       {{"reduced",
         "rotation vector, translation, corrected pose-1 points (6 + 3n); rigid by construction",
         false},
-       {"constrained", "all corrected points (6n) with 3n - 6 equal-distance equalities", true}},
+       {"constrained",
+        "all corrected points (6n) with 3n - 6 equalities: the body's shape (anchor distances, "
+        "coordinates in the anchor frame) equal in both poses",
+        true}},
       {{"paper", "Choo's linearised closed form for 3 points (Eq. 4-10, Steps 1-6)"},
        {"kabsch", "exact optimum for any n: SVD Procrustes fit with reflection guard, midpoints"}},
       rigid::metric_names(),
       [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
-        return std::make_unique<rigid::RigidInstance>(rigid::from_json(doc));
+        auto instance = std::make_unique<rigid::RigidInstance>(rigid::from_json(doc));
+        if (doc.contains("reference")) {
+          instance->adopt_file_reference(read_reference(doc.at("reference"), 6));
+        }
+        return instance;
       },
       {"points", "size", "rotation_deg", "translation", "noise", "seed"},
       [](const nlohmann::json& params) {

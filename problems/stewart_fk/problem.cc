@@ -1,5 +1,6 @@
 // stewart_fk as a registered problem: formulations, the paper's solver and its sensor
-// correction, Newton-Raphson, initial guesses, decoding, metrics and validation.
+// correction, Newton-Raphson, initial guesses, decoding, the judgement of a pose (Σ leg
+// residual², metrics) and the reference (the exact pose, or the best of a multi-start).
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <cmath>
@@ -9,6 +10,7 @@
 
 #include "problems/instance.h"
 #include "problems/registry.h"
+#include "problems/rotation.h"
 #include "problems/stewart_fk/instances.h"
 #include "problems/stewart_fk/model.h"
 #include "problems/stewart_fk/paper.h"
@@ -17,23 +19,13 @@
 namespace kinbench::stewart {
 namespace {
 
-// Leg residuals above this fraction of the mean length mean the lengths fit no pose.
-constexpr double kConsistency = 1e-6;
-// The same assembly mode as the truth: other modes sit far away (Table 1's other real
-// candidate: 12.6 length units and 160° off), while a sensor error of 0.03 (Sec. 4, L7 = 12.47)
-// moves the paper's pose by 0.53 units and 5.0°. A heuristic, documented in docs/design.md.
-constexpr double kAssemblyPosition = 0.2;
-constexpr double kAssemblyRotationDeg = 20.0;
+// Seeded random starts of the multi-start reference, besides the paper's candidates, the
+// truth and home.
+constexpr int kRandomStarts = 16;
 
 Eigen::Vector3d cayley_of(const Eigen::Matrix3d& R) {
   const Eigen::AngleAxisd aa(R);
   return std::tan(aa.angle() / 2.0) * aa.axis();  // infinite at a half turn
-}
-
-std::string format(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", v);
-  return buf;
 }
 
 struct Pose {
@@ -41,7 +33,7 @@ struct Pose {
   Eigen::Matrix3d R;
 };
 
-class StewartInstance final : public Instance {
+class StewartInstance final : public ProblemInstance<Pose> {
  public:
   explicit StewartInstance(Data data) : data_(std::move(data)), scale_(length_scale(data_)) {}
 
@@ -53,14 +45,8 @@ class StewartInstance final : public Instance {
 
   std::vector<double> initial_guess(std::string_view formulation,
                                     std::string_view init) const override {
-    std::vector<double> x(6, 0.0);
-    if (init.empty() || init == "default" || init == "home") {
-      // Home: the platform parallel above the base (no rotation), its joints' centroid over
-      // the base joints' centroid, at the mean length.
-      const Eigen::Vector3d p = data_.base.rowwise().mean() - data_.platform.rowwise().mean() +
-                                Eigen::Vector3d(0, 0, scale_);
-      for (int k = 0; k < 3; ++k) x[k] = p(k) / scale_;
-    } else if (init.substr(0, 15) == "truth-perturbed") {
+    if (init.empty() || init == "default" || init == "home") return parameters(formulation, home());
+    if (init.substr(0, 15) == "truth-perturbed") {
       if (!data_.truth) throw InputError("init 'truth-perturbed' needs an instance with \"truth\"");
       // Deterministic: 5 % of the mean length along (1, −1, 1)/√3 and 5° about (1, 2, 3)/√14,
       // both times f for "truth-perturbed:f" (0 < f <= 20).
@@ -79,18 +65,13 @@ class StewartInstance final : public Instance {
       const Eigen::Matrix3d R =
           Eigen::AngleAxisd(5.0 * f * M_PI / 180.0, Eigen::Vector3d(1, 2, 3).normalized()) *
           cayley_rotation(data_.truth->c);
-      for (int k = 0; k < 3; ++k) x[k] = p(k) / scale_;
-      const Eigen::AngleAxisd aa(R);
-      const Eigen::Vector3d r =
-          formulation == "cayley" ? cayley_of(R) : Eigen::Vector3d(aa.angle() * aa.axis());
-      for (int k = 0; k < 3; ++k) x[3 + k] = r(k);
-    } else if (init == "previous") {
-      throw InputError("init 'previous' needs a trajectory of poses (a suite), not one instance");
-    } else {
-      throw InputError("stewart_fk has no initial guess '" + std::string(init) +
-                       "' (home, truth-perturbed, truth-perturbed:f, previous)");
+      return parameters(formulation, {p, R});
     }
-    return x;
+    if (init == "previous") {
+      throw InputError("init 'previous' needs a trajectory of poses (a suite), not one instance");
+    }
+    throw InputError("stewart_fk has no initial guess '" + std::string(init) +
+                     "' (home, truth-perturbed, truth-perturbed:f, previous)");
   }
 
   std::vector<double> initial_guess_from(std::string_view formulation,
@@ -99,78 +80,172 @@ class StewartInstance final : public Instance {
     if (!s.is_object() || !s.contains("p") || !s.contains("R")) {
       throw InputError("init 'previous': the previous step has no pose");
     }
-    Eigen::Vector3d p;
-    Eigen::Matrix3d R;
-    for (int k = 0; k < 3; ++k) p(k) = s["p"][k].get<double>();
+    Pose pose;
+    for (int k = 0; k < 3; ++k) pose.p(k) = s["p"][k].get<double>();
     for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) R(i, j) = s["R"][i][j].get<double>();
+      for (int j = 0; j < 3; ++j) pose.R(i, j) = s["R"][i][j].get<double>();
     }
-    std::vector<double> x(6);
-    for (int k = 0; k < 3; ++k) x[k] = p(k) / scale_;
-    const Eigen::AngleAxisd aa(R);
-    const Eigen::Vector3d r =
-        formulation == "cayley" ? cayley_of(R) : Eigen::Vector3d(aa.angle() * aa.axis());
-    for (int k = 0; k < 3; ++k) x[3 + k] = r(k);
-    return x;
+    return parameters(formulation, pose);
   }
 
-  Outcome solve(std::string_view solver, std::string_view formulation,
-                const SolveOptions& options) const override {
-    Outcome out;
-    out.solver = solver;
-    std::optional<Pose> pose;
-    int num_candidates = -1;
-    if (solver == "paper" || solver == "paper:corrected") {
-      out.formulation = kClosedForm;
-      Stopwatch timer;
-      PaperSolution s;
-      if (solver == "paper") {
-        s = paper_solve(data_);
-      } else {
-        const CorrectedSolution cs = paper_corrected(data_);
-        s = cs.solution;
-        out.result.iterations = cs.steps;
-        out.solution["corrected_sensor_length"] = cs.corrected_sensor_length;
-        out.solution["correction_steps"] = cs.steps;
-      }
-      out.result.solve_time_s = timer.seconds();
-      out.result.raw_status = "closed form";
-      num_candidates = static_cast<int>(s.candidates.size());
-      auto candidates = nlohmann::json::array();
-      for (const auto& c : s.candidates) {
-        candidates.push_back(
-            {{"p", vector_json(c.p)}, {"c", vector_json(c.c)}, {"eq33_residual", c.eq33_residual}});
-      }
-      out.solution["candidates"] = candidates;
-      auto roots = nlohmann::json::array();
-      for (const auto& r : s.roots) roots.push_back({r.real(), r.imag()});
-      out.solution["c3_roots"] = roots;
-      if (!s.ok || !s.reason.empty()) {
-        out.result.status = s.ok ? Status::kMaxIterations : Status::kFailed;
-        out.result.reason = s.reason;
-        if (!s.ok) return out;
-      } else {
-        out.result.status = Status::kOk;
-      }
-      pose = Pose{s.p, s.R};
-      if (s.pre_rotation != 0.0) out.solution["pre_rotation_rad"] = s.pre_rotation;
-      out.solution["polish_steps"] = s.polish_steps;
-    } else if (solver == "newton") {
-      out.formulation = "rotvec";
-      pose = newton(options, &out.result);
+ protected:
+  std::optional<Direct> run_direct(std::string_view solver,
+                                   const SolveOptions& options) const override {
+    if (solver == "newton") return newton(options);
+    if (solver != "paper" && solver != "paper:corrected") return std::nullopt;
+    Direct d;
+    Stopwatch timer;
+    PaperSolution s;
+    if (solver == "paper") {
+      s = paper_solve(data_);
     } else {
-      out.formulation = formulation;
-      const auto problem = this->formulation(formulation);
-      out.result = run_backend(solver, *problem, options);
-      if (out.result.x.empty() || out.result.status == Status::kSkipped) return out;
-      pose = decode(formulation, out.result.x);
+      const CorrectedSolution cs = paper_corrected(data_);
+      s = cs.solution;
+      d.result.iterations = cs.steps;
+      d.solution["corrected_sensor_length"] = cs.corrected_sensor_length;
+      d.solution["correction_steps"] = cs.steps;
     }
-    if (!pose) return out;
-    finish(*pose, num_candidates, &out);
-    return out;
+    d.result.solve_time_s = timer.seconds();
+    d.result.raw_status = "closed form";
+    d.metrics = {{"num_real_candidates", static_cast<double>(s.candidates.size())}};
+    auto candidates = nlohmann::json::array();
+    for (const auto& c : s.candidates) {
+      candidates.push_back(
+          {{"p", vector_json(c.p)}, {"c", vector_json(c.c)}, {"eq33_residual", c.eq33_residual}});
+    }
+    d.solution["candidates"] = candidates;
+    auto roots = nlohmann::json::array();
+    for (const auto& r : s.roots) roots.push_back({r.real(), r.imag()});
+    d.solution["c3_roots"] = roots;
+    if (!s.ok) {
+      d.result.status = Status::kFailed;
+      d.result.reason = s.reason;
+      return d;
+    }
+    d.result.status = s.reason.empty() ? Status::kOk : Status::kMaxIterations;
+    d.result.reason = s.reason;
+    d.answer = Pose{s.p, s.R};
+    if (s.pre_rotation != 0.0) d.solution["pre_rotation_rad"] = s.pre_rotation;
+    d.solution["polish_steps"] = s.polish_steps;
+    return d;
   }
+
+  std::optional<Pose> decode(std::string_view formulation,
+                             const std::vector<double>& x) const override {
+    const Eigen::Vector3d p = scale_ * Eigen::Vector3d(x[0], x[1], x[2]);
+    const Eigen::Vector3d r(x[3], x[4], x[5]);
+    if (formulation == "cayley") return Pose{p, cayley_rotation(r)};
+    return Pose{p, rotation_matrix(r)};
+  }
+
+  Judgement judge(const Pose& pose) const override {
+    Judgement j;
+    const Eigen::Matrix<double, 7, 1> legs = leg_lengths(data_, pose.p, pose.R) - data_.lengths;
+    const double leg_max = legs.cwiseAbs().maxCoeff();
+    j.objective = legs.squaredNorm();
+    const Eigen::Vector3d c = cayley_of(pose.R);
+    const Eigen::Matrix3d& R = pose.R;
+    j.solution["p"] = vector_json(pose.p);
+    j.solution["c"] = c.allFinite() ? vector_json(c) : nlohmann::json(nullptr);
+    j.solution["R"] = {
+        {R(0, 0), R(0, 1), R(0, 2)}, {R(1, 0), R(1, 1), R(1, 2)}, {R(2, 0), R(2, 1), R(2, 2)}};
+    j.solution["leg_residuals"] = std::vector<double>(legs.data(), legs.data() + 7);
+    j.metrics = {{"leg_rms", std::sqrt(legs.squaredNorm() / 7.0)}, {"leg_max", leg_max}};
+    double position_error = NAN, rotation_error = NAN;
+    if (data_.truth) {
+      position_error = (pose.p - data_.truth->p).norm();
+      const Eigen::AngleAxisd d(pose.R.transpose() * cayley_rotation(data_.truth->c));
+      rotation_error = d.angle() * 180.0 / M_PI;
+    }
+    j.metrics.push_back({"position_error", position_error});
+    j.metrics.push_back({"rotation_error_deg", rotation_error});
+    // Said only when kinbench's own best pose leaves residuals: the reference is not zero.
+    const Reference& ref = reference();
+    if (!ref.certified && !ref.x.empty()) {
+      const Pose best = *from_reference_x(ref.x);
+      const double best_max =
+          (leg_lengths(data_, best.p, best.R) - data_.lengths).cwiseAbs().maxCoeff();
+      j.note =
+          "the lengths fit no pose exactly: the best pose kinbench found (the reference) "
+          "leaves a largest leg residual of " +
+          short_number(best_max) + ", " + short_number(best_max / scale_) + " of the mean length";
+      j.solution["warning"] = j.note;
+    }
+    j.polish_x = parameters("rotvec", pose);
+    return j;
+  }
+
+  // Consistent lengths: the exact pose (the paper's, polished), certified by its zero
+  // objective. Measured lengths: the best of local minimisations from every real candidate of
+  // `paper` and `paper:corrected`, the truth when known, home, and seeded random poses.
+  Reference compute_reference() const override {
+    std::vector<Pose> poses;
+    const PaperSolution paper = paper_solve(data_);
+    const CorrectedSolution corrected = paper_corrected(data_);
+    for (const PaperSolution* s : {&paper, &corrected.solution}) {
+      if (s->ok) poses.push_back({s->p, s->R});
+      for (const auto& c : s->candidates) poses.push_back({c.p, cayley_rotation(c.c)});
+    }
+    const int from_paper = static_cast<int>(poses.size());
+    if (data_.truth) poses.push_back({data_.truth->p, cayley_rotation(data_.truth->c)});
+    poses.push_back(home());
+    std::mt19937_64 rng(0x5eed5eedULL);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    std::normal_distribution<double> normal(0.0, 1.0);
+    for (int k = 0; k < kRandomStarts; ++k) {
+      Pose pose = home();
+      pose.p += scale_ * Eigen::Vector3d(0.5 * u(rng), 0.5 * u(rng), 0.4 * u(rng));
+      const Eigen::Vector3d axis =
+          Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+      pose.R = Eigen::AngleAxisd(0.5 * M_PI * (1.0 + u(rng)) * 0.6, axis).toRotationMatrix();
+      poses.push_back(pose);
+    }
+    std::vector<std::vector<double>> starts;
+    for (const Pose& pose : poses) {
+      if (pose.p.allFinite() && pose.R.allFinite()) starts.push_back(parameters("rotvec", pose));
+    }
+    const auto problem = formulation_with("rotvec", 7);
+    Reference ref = best_of_starts(*problem, starts, scale_ * scale_, objective_floor());
+    const Pose best = decode("rotvec", ref.x).value();
+    const Eigen::Vector3d w = rotation_vector(best.R);
+    ref.x = {best.p(0), best.p(1), best.p(2), w(0), w(1), w(2)};
+    ref.certified = ref.objective <= kZeroObjective * objective_floor();
+    if (ref.certified) {
+      ref.method = ref.starts <= from_paper ? "the exact pose: LM from the paper's"
+                                            : "the exact pose: multi-start LM";
+    } else {
+      ref.method = "multi-start LM (the paper's candidates, truth, home, " +
+                   std::to_string(kRandomStarts) + " seeded poses)";
+    }
+    return ref;
+  }
+
+  std::optional<Pose> from_reference_x(const std::vector<double>& x) const override {
+    return Pose{Eigen::Vector3d(x[0], x[1], x[2]),
+                rotation_matrix(Eigen::Vector3d(x[3], x[4], x[5]))};
+  }
+
+  std::unique_ptr<AnyProblem> polish_formulation() const override {
+    return formulation_with("rotvec", 7);
+  }
+
+  double scale() const override { return scale_; }
 
  private:
+  // Home: the platform parallel above the base (no rotation), its joints' centroid over the
+  // base joints' centroid, at the mean length.
+  Pose home() const {
+    return {data_.base.rowwise().mean() - data_.platform.rowwise().mean() +
+                Eigen::Vector3d(0, 0, scale_),
+            Eigen::Matrix3d::Identity()};
+  }
+
+  // A pose as parameters of a formulation: p / L̄, then the Cayley or rotation vector.
+  std::vector<double> parameters(std::string_view formulation, const Pose& pose) const {
+    const Eigen::Vector3d r = formulation == "cayley" ? cayley_of(pose.R) : rotation_vector(pose.R);
+    return {pose.p(0) / scale_, pose.p(1) / scale_, pose.p(2) / scale_, r(0), r(1), r(2)};
+  }
+
   std::unique_ptr<AnyProblem> formulation_with(std::string_view name, int legs) const {
     if (name != "cayley" && name != "rotvec") {
       throw InputError("stewart_fk has no formulation '" + std::string(name) +
@@ -185,35 +260,27 @@ class StewartInstance final : public Instance {
       }
       l.L[i] = data_.lengths(i) / scale_;
     }
-    const auto x0 = initial_guess(name, "home");
+    const auto x0 = parameters(name, home());
     std::array<double, 6> start{};
     std::copy(x0.begin(), x0.end(), start.begin());
     if (name == "cayley") return make_problem("cayley", CayleyFormulation{l, start});
     return make_problem("rotvec", RotvecFormulation{l, start});
   }
 
-  Pose decode(std::string_view formulation, const std::vector<double>& x) const {
-    const Eigen::Vector3d p = scale_ * Eigen::Vector3d(x[0], x[1], x[2]);
-    const Eigen::Vector3d r(x[3], x[4], x[5]);
-    if (formulation == "cayley") return {p, cayley_rotation(r)};
-    const Eigen::Matrix3d R = r.norm() > 0.0
-                                  ? Eigen::AngleAxisd(r.norm(), r / r.norm()).toRotationMatrix()
-                                  : Eigen::Matrix3d::Identity();
-    return {p, R};
-  }
-
   // Plain Newton–Raphson on legs 1..6 (the paper's named alternative), rotation vector, Jet
   // Jacobian of the same model; no line search, no damping.
-  std::optional<Pose> newton(const SolveOptions& options, SolveResult* result) const {
+  std::optional<Direct> newton(const SolveOptions& options) const {
+    Direct d;
+    SolveResult* result = &d.result;
     const auto problem = formulation_with("rotvec", 6);
     Stopwatch timer;
     std::vector<double> x;
     try {
-      x = options.initial_guess.empty() ? initial_guess("rotvec", "home")
+      x = options.initial_guess.empty() ? parameters("rotvec", home())
                                         : starting_point(*problem, options);
     } catch (const std::exception& e) {
       record_exception(e, result);
-      return std::nullopt;
+      return d;
     }
     Eigen::Matrix<double, 6, 1> r;
     Eigen::Matrix<double, 6, 6, Eigen::RowMajor> J;
@@ -250,54 +317,10 @@ class StewartInstance final : public Instance {
     result->solve_time_s = timer.seconds();
     result->raw_status = "newton";
     result->x = x;
-    if (result->status == Status::kFailed &&
-        !Eigen::Map<Eigen::Matrix<double, 6, 1>>(x.data()).allFinite()) {
-      return std::nullopt;
+    if (Eigen::Map<Eigen::Matrix<double, 6, 1>>(x.data()).allFinite()) {
+      d.answer = decode("rotvec", x);
     }
-    return decode("rotvec", x);
-  }
-
-  void finish(const Pose& pose, int num_candidates, Outcome* out) const {
-    const Eigen::Matrix<double, 7, 1> legs = leg_lengths(data_, pose.p, pose.R) - data_.lengths;
-    const double leg_rms = std::sqrt(legs.squaredNorm() / 7.0),
-                 leg_max = legs.cwiseAbs().maxCoeff();
-    const Eigen::Vector3d c = cayley_of(pose.R);
-    const Eigen::Matrix3d& R = pose.R;
-    out->solution["p"] = vector_json(pose.p);
-    out->solution["c"] = c.allFinite() ? vector_json(c) : nlohmann::json(nullptr);
-    out->solution["R"] = {
-        {R(0, 0), R(0, 1), R(0, 2)}, {R(1, 0), R(1, 1), R(1, 2)}, {R(2, 0), R(2, 1), R(2, 2)}};
-    out->solution["leg_residuals"] = std::vector<double>(legs.data(), legs.data() + 7);
-    out->metrics = {{"leg_rms", leg_rms}, {"leg_max", leg_max}};
-    out->metrics.push_back({"num_real_candidates", num_candidates >= 0 ? num_candidates : NAN});
-    out->result.objective = 0.5 * legs.squaredNorm();
-    double position_error = NAN, rotation_error = NAN, assembly = NAN;
-    if (data_.truth) {
-      position_error = (pose.p - data_.truth->p).norm();
-      const Eigen::AngleAxisd d(pose.R.transpose() * cayley_rotation(data_.truth->c));
-      rotation_error = d.angle() * 180.0 / M_PI;
-      assembly =
-          (position_error <= kAssemblyPosition * scale_ && rotation_error <= kAssemblyRotationDeg)
-              ? 1.0
-              : 0.0;
-    }
-    out->metrics.push_back({"position_error", position_error});
-    out->metrics.push_back({"rotation_error_deg", rotation_error});
-    out->metrics.push_back({"assembly_ok", assembly});
-    if (out->result.status != Status::kOk) return;
-    if (assembly == 0.0) {
-      out->result.status = Status::kWrongSolution;
-      out->result.reason = "converged to another assembly mode than the truth's";
-      return;
-    }
-    if (leg_max > kConsistency * scale_) {
-      // Documented choice (docs/design.md): the pose is returned with status ok, and the
-      // reason says that the lengths fit no pose exactly, with the residual.
-      out->result.reason = "warning: the lengths fit no pose exactly (largest leg residual " +
-                           format(leg_max) + ", " + format(leg_max / scale_) +
-                           " of the mean length)";
-      out->solution["warning"] = out->result.reason;
-    }
+    return d;
   }
 
   Data data_;
@@ -407,10 +430,13 @@ ProblemEntry stewart_fk_entry() {
         "the same with the sensor reading corrected by secant steps (Eq. 34-36)"},
        {"newton", "plain Newton-Raphson on the six legs from the initial guess (rotation vector)",
         true}},
-      {"leg_rms", "leg_max", "num_real_candidates", "position_error", "rotation_error_deg",
-       "assembly_ok"},
+      {"leg_rms", "leg_max", "num_real_candidates", "position_error", "rotation_error_deg"},
       [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
-        return std::make_unique<stewart::StewartInstance>(stewart::from_json(doc));
+        auto instance = std::make_unique<stewart::StewartInstance>(stewart::from_json(doc));
+        if (doc.contains("reference")) {
+          instance->adopt_file_reference(read_reference(doc.at("reference"), 6));
+        }
+        return instance;
       },
       {"seed", "noise", "noise_all", "rotation_deg", "radius"},
       [](const nlohmann::json& params) { return stewart::to_json(stewart::generate(params)); },

@@ -1,0 +1,246 @@
+#include "problems/verdict.h"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "problems/instance.h"
+
+namespace kinbench {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+nlohmann::json number_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+void append(std::string* text, const std::string& more) {
+  if (more.empty()) return;
+  if (!text->empty()) *text += "; ";
+  *text += more;
+}
+
+// "reference 0.0164841 (kabsch, certified)".
+std::string reference_text(const Reference& r) {
+  std::string s = "reference " + short_number(r.objective) + " (" + r.method;
+  if (r.certified) s += ", certified";
+  return s + ")";
+}
+
+// The lowest objective that LM polishes reach from the 2n points x ± δ e_i beside x
+// (δ = 1e-3 (1 + |x_i|) in the polish formulation's normalised parameters).
+double lowest_beside(const VerdictContext& c, const std::vector<double>& x) {
+  double lowest = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < x.size(); ++i) {
+    for (double sign : {-1.0, 1.0}) {
+      std::vector<double> start = x;
+      start[i] += sign * 1e-3 * (1.0 + std::abs(x[i]));
+      const LocalMinimum m = local_minimum(*c.polish, start, kPolishIterations);
+      lowest = std::min(lowest, c.objective_scale * m.squared_norm);
+    }
+  }
+  return lowest;
+}
+
+}  // namespace
+
+std::string short_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+nlohmann::json Reference::to_json() const {
+  nlohmann::json j = {{"objective", number_or_null(objective)},
+                      {"x", x},
+                      {"method", method},
+                      {"certified", certified},
+                      {"time_s", time_s}};
+  if (starts > 0) {
+    j["starts"] = starts;
+    j["distinct_minima"] = distinct_minima;
+    j["minima_spread"] = number_or_null(minima_spread);
+  }
+  return j;
+}
+
+Reference read_reference(const nlohmann::json& value, int x_size) {
+  if (!value.is_object()) throw InputError("\"reference\" is not an object");
+  for (const auto& [key, v] : value.items()) {
+    (void)v;
+    static const char* known[] = {"objective", "x",      "method",          "certified",
+                                  "time_s",    "starts", "distinct_minima", "minima_spread"};
+    if (std::find(std::begin(known), std::end(known), key) == std::end(known)) {
+      throw InputError("\"reference\" has an unknown key \"" + key + "\"");
+    }
+  }
+  Reference r;
+  if (!value.contains("objective")) throw InputError("\"reference\" has no \"objective\"");
+  r.objective = read_finite(value.at("objective"), "\"reference\".\"objective\"");
+  if (r.objective < 0.0) throw InputError("\"reference\".\"objective\" is negative");
+  if (value.contains("x") && !value.at("x").is_null()) {
+    const auto& x = value.at("x");
+    if (!x.is_array() || (!x.empty() && static_cast<int>(x.size()) != x_size)) {
+      throw InputError("\"reference\".\"x\" must hold " + std::to_string(x_size) + " numbers");
+    }
+    for (size_t i = 0; i < x.size(); ++i) {
+      r.x.push_back(read_finite(x[i], "\"reference\".\"x\"[" + std::to_string(i) + "]"));
+    }
+  }
+  const auto& method = value.contains("method") ? value.at("method") : nlohmann::json("");
+  if (!method.is_string()) throw InputError("\"reference\".\"method\" is not a string");
+  r.method = method.get<std::string>();
+  if (r.method.empty()) r.method = "unnamed";
+  if (value.contains("certified")) {
+    if (!value.at("certified").is_boolean()) {
+      throw InputError("\"reference\".\"certified\" is not true or false");
+    }
+    r.certified = value.at("certified").get<bool>();
+  }
+  return r;
+}
+
+double objective_gap(double objective, double reference, double floor) {
+  if (!std::isfinite(objective) || !std::isfinite(reference)) return kNaN;
+  return (objective - reference) / std::max(reference, floor);
+}
+
+LocalMinimum local_minimum(const AnyProblem& problem, std::vector<double> x, int max_iterations) {
+  LocalMinimum out;
+  ceres::Problem p;
+  p.AddResidualBlock(problem.new_cost_function(), nullptr, x.data());
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::DENSE_QR;
+  options.max_num_iterations = max_iterations;
+  // Tolerances at rounding: the polish decides between two minima whose objectives may differ
+  // by little, so it must not stop early on a slow approach.
+  options.function_tolerance = 1e-15;
+  options.parameter_tolerance = 1e-14;
+  options.gradient_tolerance = 1e-14;
+  options.num_threads = 1;
+  options.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &p, &summary);
+  out.iterations = static_cast<int>(summary.iterations.size());
+  out.converged = summary.termination_type == ceres::CONVERGENCE;
+  out.squared_norm = 2.0 * problem.cost(x.data());
+  out.x = std::move(x);
+  return out;
+}
+
+Reference best_of_starts(const AnyProblem& problem, const std::vector<std::vector<double>>& starts,
+                         double objective_scale, double floor) {
+  Reference best;
+  std::vector<double> minima;
+  for (const auto& start : starts) {
+    // Zero to rounding is the global minimum of a sum of squares: nothing left to find.
+    if (best.objective <= kZeroObjective * floor) break;
+    const LocalMinimum m = local_minimum(problem, start, 100);
+    const double objective = objective_scale * m.squared_norm;
+    ++best.starts;
+    if (!std::isfinite(objective)) continue;
+    if (m.converged) minima.push_back(objective);
+    if (!(objective >= best.objective)) {
+      best.objective = objective;
+      best.x = m.x;
+    }
+  }
+  std::sort(minima.begin(), minima.end());
+  for (size_t i = 0; i < minima.size(); ++i) {
+    // Two minima are the same when their objectives agree to 1e-9 (relative, or of the floor).
+    if (i == 0 || minima[i] - minima[i - 1] > 1e-9 * std::max(minima[i], floor)) {
+      ++best.distinct_minima;
+    }
+  }
+  if (!minima.empty()) best.minima_spread = minima.back() - minima.front();
+  return best;
+}
+
+void assess(const VerdictContext& c, Judgement j, Outcome* out) {
+  const Reference& ref = *c.reference;
+  out->objective = j.objective;
+  for (auto& [key, value] : j.solution.items()) out->solution[key] = std::move(value);
+  const double gap = objective_gap(j.objective, ref.objective, c.floor);
+  out->metrics.insert(out->metrics.begin(), {"objective_gap", gap});
+  out->metrics.insert(out->metrics.end(), j.metrics.begin(), j.metrics.end());
+  SolveResult& r = out->result;
+  const bool feasible = j.infeasible.empty();
+  if (r.status != Status::kOk) {
+    // The solver stopped by a limit or gave up: that stays its status. Only a fact kinbench
+    // checked is added.
+    if (feasible && gap <= c.target_gap) {
+      append(&r.reason, "kinbench: the answer reaches the reference nonetheless (objective gap " +
+                            short_number(gap) + ")");
+    }
+    return;
+  }
+  if (!feasible) {
+    r.status = Status::kWrongSolution;
+    r.reason = "infeasible: " + j.infeasible;
+    return;
+  }
+  if (!std::isfinite(j.objective) || !std::isfinite(ref.objective)) {
+    r.status = Status::kWrongSolution;
+    r.reason = std::isfinite(j.objective) ? "the instance has no finite reference to judge by"
+                                          : "the answer's objective is not finite";
+    return;
+  }
+  r.reason.clear();
+  if (gap <= c.target_gap) {
+    if (gap < -c.target_gap && !ref.certified) {
+      append(&r.reason, "improved the reference: objective " + short_number(j.objective) +
+                            " below the " + reference_text(ref));
+    }
+    append(&r.reason, j.note);
+    return;
+  }
+  // Above the target: in the reference's basin (stopped short, or approximate by design), or
+  // somewhere else? A Levenberg–Marquardt polish from the answer tells.
+  double polished = kNaN;
+  bool polish_converged = false;
+  if (c.polish != nullptr && !j.polish_x.empty()) {
+    const LocalMinimum m = local_minimum(*c.polish, j.polish_x, kPolishIterations);
+    polished = c.objective_scale * m.squared_norm;
+    polish_converged = m.converged;
+  }
+  const double polished_gap = objective_gap(polished, ref.objective, c.floor);
+  const std::string where = "objective " + short_number(j.objective) + ", " + reference_text(ref);
+  if (polished_gap <= std::max(c.target_gap, 1e-9)) {
+    r.status = Status::kInaccurate;
+    r.reason = "objective gap " + short_number(gap) + " > target " + short_number(c.target_gap) +
+               ": " + where + "; an LM polish from the answer reaches the reference";
+  } else if (polished_gap < -c.target_gap && !ref.certified) {
+    r.status = Status::kInaccurate;
+    r.reason = "objective gap " + short_number(gap) + " > target " + short_number(c.target_gap) +
+               ": " + where + "; an LM polish from the answer goes below the reference, to " +
+               short_number(polished);
+  } else if (std::isfinite(polished)) {
+    r.status = Status::kWrongSolution;
+    // At a local minimum the polish stays where it is (to the target); otherwise the answer
+    // is not a minimum at all and the polish descends to one that is not the reference either.
+    const bool stays = objective_gap(polished, j.objective, c.floor) >= -c.target_gap;
+    // A zero gradient is not yet a minimum (a saddle, or a kink of the objective where a
+    // residual is not differentiable): polishes from just beside the answer must not descend.
+    const double beside = stays && polish_converged ? lowest_beside(c, j.polish_x) : kNaN;
+    if (polish_converged && stays &&
+        !(objective_gap(beside, j.objective, c.floor) < -c.target_gap)) {
+      r.reason = "local minimum: " + where;
+    } else if (polish_converged && stays) {
+      r.reason = "not at a minimum (a saddle or a kink of the objective): " + where +
+                 "; an LM polish from beside it descends to " + short_number(beside);
+    } else {
+      r.reason = "not at a minimum: " + where + "; an LM polish from it ends at " +
+                 short_number(polished) + ", still above the reference";
+    }
+  } else {
+    r.status = Status::kWrongSolution;
+    r.reason = "objective gap " + short_number(gap) + " > target " + short_number(c.target_gap) +
+               ": " + where;
+  }
+  append(&r.reason, j.note);
+}
+
+}  // namespace kinbench

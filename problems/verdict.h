@@ -1,0 +1,113 @@
+// Verdicts (docs/design.md, "Verdicts"): every instance has a reference optimum, and a row's
+// status is kinbench's judgement of the answer against it, never only the solver's own claim.
+//
+//   objective      Σ of squared residuals in the user's units, the same whoever solved it
+//   objective_gap  (objective − reference) / max(reference, floor),  floor = 1e-12 · scale²
+//
+// A solver that claims success is
+//   ok              feasible and gap ≤ target_gap (default 1e-6);
+//   inaccurate      feasible, gap above the target, and a Levenberg–Marquardt polish from its
+//                   answer reaches the reference: it is in the reference's basin but stopped
+//                   short, or is approximate by design (Choo's closed form, `direct`);
+//   wrong_solution  infeasible, or the polish ends elsewhere (a local minimum, a stall).
+// The backend's own claim stays in raw_status. A solver that ends below a reference kinbench
+// could not certify (a best-of-N-starts search) is `ok` and its reason says so.
+//
+// A problem supplies the pieces (problems/instance.h, ProblemInstance): the reference, each
+// answer's Judgement (objective, feasibility, metrics, solution), and a polish formulation
+// whose residuals r satisfy objective = scale² ‖r‖². assess() decides; no problem does.
+#pragma once
+
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "problems/problem.h"
+
+namespace kinbench {
+
+// The objective floor, relative to the square of the data's scale: residuals of a millionth of
+// the data's size. On a zero-residual instance a target of 1e-6 then asks for residuals of
+// about 1e-9 of the size, where the feasibility tolerances also sit.
+inline constexpr double kObjectiveFloor = 1e-12;
+// A reference objective below this fraction of the floor is zero to rounding: no answer can be
+// lower by more than the smallest target the report uses (1e-8), so it is certified.
+inline constexpr double kZeroObjective = 1e-8;
+// The default verdict target (suite key target_gap, `kinbench solve --target-gap`).
+inline constexpr double kDefaultTargetGap = 1e-6;
+// Iterations of the Levenberg–Marquardt polish that decides whether an answer is in the
+// reference's basin (it stops earlier when it converges).
+inline constexpr int kPolishIterations = 50;
+
+// The best objective known for an instance.
+struct Reference {
+  double objective = std::numeric_limits<double>::quiet_NaN();
+  // The optimum in the problem's reference parameters (user units, docs/instances.md); empty
+  // where no answer attains it (circle_fit's straight-line limit).
+  std::vector<double> x;
+  std::string method;       // how it was found
+  bool certified = false;   // proven global: a closed form, or an objective zero to rounding
+  int starts = 0;           // local searches of a multi-start (0 for a closed form)
+  int distinct_minima = 0;  // distinct objective values among the converged local searches
+  double minima_spread = std::numeric_limits<double>::quiet_NaN();  // their largest − smallest
+  double time_s = 0.0;  // to compute it, outside every timing
+
+  nlohmann::json to_json() const;
+};
+
+// Reads an instance file's "reference" object (docs/instances.md): finite objective, x of
+// `x_size` finite numbers (or empty), method, certified. Throws InputError.
+Reference read_reference(const nlohmann::json& value, int x_size);
+
+// (objective − reference) / max(reference, floor); NaN when either is not finite.
+double objective_gap(double objective, double reference, double floor);
+
+// What a problem says of one answer.
+struct Judgement {
+  double objective = std::numeric_limits<double>::quiet_NaN();
+  std::string infeasible;        // what makes the answer infeasible; empty when it is feasible
+  std::vector<double> polish_x;  // the answer as parameters of the polish formulation
+  nlohmann::json solution = nlohmann::json::object();  // merged into the outcome's solution
+  std::vector<std::pair<std::string, double>> metrics;
+  std::string note;  // appended to the reason of a feasible answer (a fact kinbench checked)
+};
+
+// A local minimisation of ‖r‖² (Ceres, Levenberg–Marquardt, dense QR) from x.
+struct LocalMinimum {
+  std::vector<double> x;
+  double squared_norm = std::numeric_limits<double>::quiet_NaN();  // ‖r(x)‖²
+  bool converged = false;  // Ceres stopped on a tolerance, not on the iteration cap
+  int iterations = 0;
+};
+LocalMinimum local_minimum(const AnyProblem& problem, std::vector<double> x, int max_iterations);
+
+// The best of local minimisations of `problem` from `starts`, in order: objective =
+// objective_scale · ‖r‖² at each end. Stops early at an objective zero to rounding (the
+// global minimum; `certified` is the caller's to set). Counts the distinct minima (by
+// objective value) and their spread.
+// `x` of the result is the best end, in the polish parameters (the caller maps it to user
+// units); `method` is left for the caller.
+Reference best_of_starts(const AnyProblem& problem, const std::vector<std::vector<double>>& starts,
+                         double objective_scale, double floor);
+
+struct VerdictContext {
+  const Reference* reference = nullptr;
+  double floor = 0.0;                     // the objective floor in the user's units
+  double target_gap = kDefaultTargetGap;  // ok when objective_gap <= this
+  const AnyProblem* polish = nullptr;     // residuals with objective = objective_scale ‖r‖²
+  double objective_scale = 1.0;
+};
+
+// The one verdict step: sets the outcome's objective, adds the objective_gap metric and the
+// judgement's metrics and solution, and decides ok / inaccurate / wrong_solution for an answer
+// its solver claimed (status ok). Other statuses (max_iterations, timeout, failed, ...) stay:
+// the solver did not finish by its own test.
+struct Outcome;
+void assess(const VerdictContext& context, Judgement judgement, Outcome* outcome);
+
+// Shortest text of a double for reasons ("%.6g").
+std::string short_number(double v);
+
+}  // namespace kinbench
