@@ -143,8 +143,7 @@ std::vector<Figure> rigid_correction_figures(const std::string& dir) {
   const Data case2 = from_json(read_json(dir + "/rigid_correction/instances/choo1983_case2.json"));
   out.push_back(number(p, "Choo 1983, Sec. V (second run)",
                        "sum of delta without the approximation (the exact optimum, kabsch)",
-                       "0.115532",
-                       compute_metrics(case2, kabsch_correction(case2)).sum_delta));
+                       "0.115532", compute_metrics(case2, kabsch_correction(case2)).sum_delta));
   return out;
 }
 

@@ -2,6 +2,8 @@
 
 #include <ceres/ceres.h>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -30,7 +32,7 @@ std::string reference_text(const Reference& r) {
   return s + ")";
 }
 
-// The lowest objective that LM polishes reach from the 2n points x ± δ e_i beside x
+// The lowest objective that local polishes reach from the 2n points x ± δ e_i beside x
 // (δ = 1e-3 (1 + |x_i|) in the polish formulation's normalised parameters).
 double lowest_beside(const VerdictContext& c, const std::vector<double>& x) {
   double lowest = std::numeric_limits<double>::infinity();
@@ -108,6 +110,51 @@ double objective_gap(double objective, double reference, double floor) {
   return (objective - reference) / std::max(reference, floor);
 }
 
+namespace {
+
+// Newton's method on ½‖r‖² with the exact Hessian JᵀJ + Σ r_i ∇²r_i (nested Jets,
+// AnyProblem::lagrangian_hessian), damped à la Levenberg (H + μI, μ raised until it is positive
+// definite and the step descends). Where the residuals stay large at the minimum, Gauss–Newton
+// and so LM converge only linearly (a 10° arc with noise of 6 % of its chord: Ceres' LM takes
+// 988 iterations, Newton 5); Newton converges quadratically. Returns true when it converged:
+// a step of relative size 1e-13, or no decrease left to rounding, at μ below 1e-6 |H|.
+bool newton_polish(const AnyProblem& problem, std::vector<double>* x, int max_iterations) {
+  const int n = problem.num_parameters(), m = problem.num_residuals();
+  Eigen::VectorXd r(m);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> J(m, n), H(n, n);
+  Eigen::Map<Eigen::VectorXd> v(x->data(), n);
+  double cost = problem.cost(x->data());
+  double mu = 0.0;
+  for (int it = 0; it < max_iterations && std::isfinite(cost); ++it) {
+    if (!problem.evaluate(x->data(), r.data(), J.data())) return false;
+    if (!problem.lagrangian_hessian(x->data(), 1.0, nullptr, H.data())) return false;
+    const Eigen::VectorXd g = J.transpose() * r;
+    const double size = std::max(H.diagonal().cwiseAbs().maxCoeff(), 1e-300);
+    mu = std::max(mu / 10.0, 1e-15 * size);
+    bool stepped = false;
+    for (int attempt = 0; attempt < 60 && !stepped; ++attempt, mu *= 4.0) {
+      const Eigen::LLT<Eigen::MatrixXd> llt(H + mu * Eigen::MatrixXd::Identity(n, n));
+      if (llt.info() != Eigen::Success) continue;
+      const Eigen::VectorXd step = llt.solve(-g);
+      if (step.norm() <= 1e-13 * (1.0 + v.norm())) return mu <= 1e-6 * size;
+      std::vector<double> trial(x->begin(), x->end());
+      Eigen::Map<Eigen::VectorXd>(trial.data(), n) += step;
+      const double trial_cost = problem.cost(trial.data());
+      if (trial_cost <= cost) {
+        const bool done = cost - trial_cost <= 1e-16 * cost;
+        *x = std::move(trial);
+        cost = trial_cost;
+        stepped = true;
+        if (done) return mu <= 1e-6 * size;
+      }
+    }
+    if (!stepped) return mu <= 1e-6 * size;  // nothing descends: at a minimum to rounding
+  }
+  return false;
+}
+
+}  // namespace
+
 LocalMinimum local_minimum(const AnyProblem& problem, std::vector<double> x, int max_iterations) {
   LocalMinimum out;
   ceres::Problem p;
@@ -126,6 +173,11 @@ LocalMinimum local_minimum(const AnyProblem& problem, std::vector<double> x, int
   ceres::Solve(options, &p, &summary);
   out.iterations = static_cast<int>(summary.iterations.size());
   out.converged = summary.termination_type == ceres::CONVERGENCE;
+  // Then Newton on the exact Hessian: it finishes what LM approaches linearly, and confirms
+  // (or not) a minimum where LM stopped. Small formulations only (dense n × n Hessian).
+  if (problem.num_parameters() <= 64 && problem.num_equalities() == 0) {
+    out.converged = newton_polish(problem, &x, max_iterations) || out.converged;
+  }
   out.squared_norm = 2.0 * problem.cost(x.data());
   out.x = std::move(x);
   return out;
@@ -208,15 +260,15 @@ void assess(const VerdictContext& c, Judgement j, Outcome* out) {
   }
   const double polished_gap = objective_gap(polished, ref.objective, c.floor);
   const std::string where = "objective " + short_number(j.objective) + ", " + reference_text(ref);
-  if (polished_gap <= std::max(c.target_gap, 1e-9)) {
+  if (polished_gap < -c.target_gap && !ref.certified) {
     r.status = Status::kInaccurate;
     r.reason = "objective gap " + short_number(gap) + " > target " + short_number(c.target_gap) +
-               ": " + where + "; an LM polish from the answer reaches the reference";
-  } else if (polished_gap < -c.target_gap && !ref.certified) {
-    r.status = Status::kInaccurate;
-    r.reason = "objective gap " + short_number(gap) + " > target " + short_number(c.target_gap) +
-               ": " + where + "; an LM polish from the answer goes below the reference, to " +
+               ": " + where + "; a local polish from the answer goes below the reference, to " +
                short_number(polished);
+  } else if (polished_gap <= std::max(c.target_gap, 1e-9)) {
+    r.status = Status::kInaccurate;
+    r.reason = "objective gap " + short_number(gap) + " > target " + short_number(c.target_gap) +
+               ": " + where + "; a local polish from the answer reaches the reference";
   } else if (std::isfinite(polished)) {
     r.status = Status::kWrongSolution;
     // At a local minimum the polish stays where it is (to the target); otherwise the answer
@@ -230,9 +282,9 @@ void assess(const VerdictContext& c, Judgement j, Outcome* out) {
       r.reason = "local minimum: " + where;
     } else if (polish_converged && stays) {
       r.reason = "not at a minimum (a saddle or a kink of the objective): " + where +
-                 "; an LM polish from beside it descends to " + short_number(beside);
+                 "; a local polish from beside it descends to " + short_number(beside);
     } else {
-      r.reason = "not at a minimum: " + where + "; an LM polish from it ends at " +
+      r.reason = "not at a minimum: " + where + "; a local polish from it ends at " +
                  short_number(polished) + ", still above the reference";
     }
   } else {

@@ -6,10 +6,13 @@
 //
 // A solver that claims success is
 //   ok              feasible and gap ≤ target_gap (default 1e-6);
-//   inaccurate      feasible, gap above the target, and a Levenberg–Marquardt polish from its
-//                   answer reaches the reference: it is in the reference's basin but stopped
-//                   short, or is approximate by design (Choo's closed form, `direct`);
-//   wrong_solution  infeasible, or the polish ends elsewhere (a local minimum, a stall).
+//   inaccurate      feasible, gap above the target, and a local polish from its answer
+//                   reaches the reference: it is in the reference's basin but stopped short,
+//                   or is approximate by design (Choo's closed form, `direct`);
+//   wrong_solution  infeasible, or the polish ends elsewhere: a local minimum (polishes from
+//                   beside the answer do not descend either), or not a minimum at all.
+// The polish (local_minimum) is Ceres' Levenberg–Marquardt, then Newton steps on the exact
+// Hessian, which finish what LM approaches only linearly where residuals stay large.
 // The backend's own claim stays in raw_status. A solver that ends below a reference kinbench
 // could not certify (a best-of-N-starts search) is `ok` and its reason says so.
 //
@@ -37,8 +40,8 @@ inline constexpr double kObjectiveFloor = 1e-12;
 inline constexpr double kZeroObjective = 1e-8;
 // The default verdict target (suite key target_gap, `kinbench solve --target-gap`).
 inline constexpr double kDefaultTargetGap = 1e-6;
-// Iterations of the Levenberg–Marquardt polish that decides whether an answer is in the
-// reference's basin (it stops earlier when it converges).
+// Iterations of each phase of the polish that decides whether an answer is in the reference's
+// basin (it stops earlier when it converges).
 inline constexpr int kPolishIterations = 50;
 
 // The best objective known for an instance.
@@ -74,7 +77,8 @@ struct Judgement {
   std::string note;  // appended to the reason of a feasible answer (a fact kinbench checked)
 };
 
-// A local minimisation of ‖r‖² (Ceres, Levenberg–Marquardt, dense QR) from x.
+// A local minimisation of ‖r‖² from x: Ceres' Levenberg–Marquardt (dense QR), then, for up
+// to 64 parameters, Newton's method on the exact Hessian (nested Jets) with Levenberg damping.
 struct LocalMinimum {
   std::vector<double> x;
   double squared_norm = std::numeric_limits<double>::quiet_NaN();  // ‖r(x)‖²

@@ -3,12 +3,15 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <fstream>
+#include <iostream>
 
 #include "problems/circle_fit/circle.h"
 #include "problems/circle_fit/direct.h"
 #include "problems/circle_fit/paper.h"
 #include "problems/registry.h"
+#include "problems/verdict.h"
 #include "solvers/registry.h"
 #include "tests/testing/derivative_check.h"
 #include "tests/testing/outcomes.h"
@@ -296,6 +299,104 @@ TEST(CircleFitJacobian, BothFormulationsMatchCentralDifferences) {
     EXPECT_TRUE(testing::derivatives_match(*p, x, lambda, 0.9)) << f;
     EXPECT_TRUE(testing::ceres_cost_matches(*p, x)) << f;
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The reference: the global minimum of Σ dist² over circles through start and end.
+
+// An independent brute force: circles through S and E by their centre's polar coordinates in
+// the bisector plane, in a frame of its own (the chord's unitOrthogonal, not the direct fit's):
+// c = M + h tan ψ (cos θ a1 + sin θ a2), plane normal u × (c − M), R = |S − c|. The objective is
+// circle.cc's distance_to_circle (the direct form ρ − R, not the reduced model's), on a
+// 180 × 121 grid in (θ ∈ [0, 2π), ψ ∈ (0, π/2)), then a compass search from the 4 best grid
+// points down to steps of 1e-11; the straight-line limit (ψ → π/2) separately.
+double brute_force_minimum(const Data& d) {
+  const Eigen::Vector3d S = d.start(), E = d.end(), M = 0.5 * (S + E);
+  const Eigen::Vector3d u = (E - S).normalized();
+  const Eigen::Vector3d a1 = u.unitOrthogonal(), a2 = u.cross(a1);
+  const double h = 0.5 * (E - S).norm();
+  auto objective = [&](double theta, double psi) {
+    const Eigen::Vector3d dir = std::cos(theta) * a1 + std::sin(theta) * a2;
+    const Circle c{M + h * std::tan(psi) * dir, u.cross(dir),
+                   (S - M - h * std::tan(psi) * dir).norm()};
+    double sum = 0.0;
+    for (int i = 1; i + 1 < d.num_points(); ++i)
+      sum += std::pow(distance_to_circle(c, d.points.col(i)), 2);
+    return sum;
+  };
+  constexpr int kTheta = 180, kPsi = 121;
+  std::vector<std::array<double, 3>> grid;
+  for (int i = 0; i < kTheta; ++i) {
+    for (int k = 1; k <= kPsi; ++k) {
+      const double theta = 2 * M_PI * i / kTheta, psi = M_PI / 2 * k / (kPsi + 1);
+      grid.push_back({objective(theta, psi), theta, psi});
+    }
+  }
+  std::sort(grid.begin(), grid.end());
+  double best = grid.front()[0];
+  for (int start = 0; start < 4; ++start) {
+    double theta = grid[start][1], psi = grid[start][2], f = grid[start][0];
+    double step_theta = 2 * M_PI / kTheta, step_psi = M_PI / 2 / (kPsi + 1);
+    while (step_theta > 1e-11 || step_psi > 1e-11) {
+      bool moved = false;
+      for (const auto& [dt, dp] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+        const double t = theta + dt * step_theta;
+        const double p = std::clamp(psi + dp * step_psi, 1e-15, M_PI / 2 - 1e-15);
+        const double g = objective(t, p);
+        if (g < f) theta = t, psi = p, f = g, moved = true;
+      }
+      if (!moved) step_theta *= 0.5, step_psi *= 0.5;
+    }
+    best = std::min(best, f);
+  }
+  double line = 0.0;
+  for (int i = 1; i + 1 < d.num_points(); ++i) {
+    const Eigen::Vector3d q = d.points.col(i) - M;
+    line += (q - q.dot(u) * u).squaredNorm();
+  }
+  return std::min(best, line);
+}
+
+// On 216 seeded arcs (5, 7 and 12 points; sweeps 10° to 330°; noise 0, 1 %, 10 % and 30 % of
+// the radius, the short noisy ones having several local minima) the reference equals the
+// brute force: never above it by more than 1e-9 (relative, or of the floor), nor below it by
+// more than 1e-6 (the brute force's own accuracy; measured: the largest difference is printed).
+TEST(CircleReference, EqualsAnIndependentBruteForceOnSeededArcs) {
+  int arcs = 0, certified = 0, line_limit = 0;
+  double worst = 0.0;
+  std::uint64_t seed = 100;
+  for (int points : {5, 7, 12}) {
+    for (double sweep : {10.0, 30.0, 60.0, 120.0, 240.0, 330.0}) {
+      for (double noise : {0.0, 0.01, 0.1, 0.3}) {
+        for (int trial = 0; trial < 3; ++trial) {
+          const Data d = generate({.num_points = points,
+                                   .radius = 1.5,
+                                   .sweep_deg = sweep,
+                                   .noise = 1.5 * noise,
+                                   .seed = ++seed});
+          const auto inst = instance_of(d);
+          const Reference& ref = inst->reference();
+          const double brute = brute_force_minimum(d);
+          const double floor = kObjectiveFloor * std::pow(data_scale(d), 2);
+          const double scale = std::max(brute, floor);
+          SCOPED_TRACE("seed " + std::to_string(seed) + " points " + std::to_string(points) +
+                       " sweep " + std::to_string(sweep) + " noise " + std::to_string(noise));
+          EXPECT_LE(ref.objective, brute + 1e-9 * scale) << ref.method;
+          EXPECT_GE(ref.objective, brute - 1e-6 * scale) << ref.method;
+          worst = std::max(worst, std::abs(ref.objective - brute) / scale);
+          ++arcs;
+          certified += ref.certified;
+          line_limit += ref.x.empty();
+          if (noise == 0.0) {
+            EXPECT_TRUE(ref.certified);
+          }
+        }
+      }
+    }
+  }
+  std::cout << arcs << " arcs: " << certified << " references certified (zero), " << line_limit
+            << " at the straight-line limit; largest relative difference from the brute force "
+            << worst << "\n";
 }
 
 // ---------------------------------------------------------------------------------------------

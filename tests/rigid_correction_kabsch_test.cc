@@ -155,11 +155,12 @@ TEST(BodyShape, InvariantUnderMotionsAndTellsMirrorsApart) {
     EXPECT_LT((shape_of(moved, anchors.index) - g).cwiseAbs().maxCoeff(), 1e-13) << "n " << n;
     // A reflection (x -> -x) keeps every distance but not the shape: e3 turns over, so every
     // point off the anchor plane changes its e3 coordinate's sign.
+    if (n == 3) continue;  // a triangle is its own mirror image (up to a proper motion)
     Eigen::Matrix3Xd mirrored = d.pose1;
     mirrored.row(0) *= -1.0;
-    if (n > 3) EXPECT_GT((shape_of(mirrored, anchors.index) - g).cwiseAbs().maxCoeff(), 1e-3);
+    EXPECT_GT((shape_of(mirrored, anchors.index) - g).cwiseAbs().maxCoeff(), 1e-3) << "n " << n;
     // One point mirrored in the anchor plane: the same distances to a, b and c.
-    if (n > 3) {
+    {
       int p = 0;
       while (std::find(anchors.index.begin(), anchors.index.end(), p) != anchors.index.end()) ++p;
       const Eigen::Vector3d a = d.pose1.col(anchors.index[0]);

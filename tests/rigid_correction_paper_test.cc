@@ -97,7 +97,7 @@ TEST(ChooPaper, Case2ExactOptimumSumOfDelta) {
 // Sec. V: the approximate solution is close to the exact one. Measured here: F0 of the
 // paper's correction exceeds the optimum by 2.91e-5 (case 1) and 4.36e-7 (case 2) relative.
 // Through the verdict (problems/verdict.h) that is `inaccurate` for case 1 at the default
-// target 1e-6 (an LM polish from Choo's answer reaches kabsch's optimum: same basin, stopped
+// target 1e-6 (a local polish from Choo's answer reaches kabsch's optimum: same basin, stopped
 // short by the linearisation), and `ok` for case 2, which becomes `inaccurate` at 1e-7.
 TEST(ChooPaper, VerdictIsInaccurateWithTheLinearisationsGap) {
   const ProblemEntry& entry = *find_problem("rigid_correction");
@@ -123,7 +123,7 @@ TEST(ChooPaper, VerdictIsInaccurateWithTheLinearisationsGap) {
       EXPECT_NEAR(testing::metric(o, "objective_gap"), w.gap, 0.005 * w.gap);
       EXPECT_EQ(o.result.raw_status, "closed form");
       if (want == Status::kInaccurate) {
-        EXPECT_NE(o.result.reason.find("an LM polish from the answer reaches the reference"),
+        EXPECT_NE(o.result.reason.find("a local polish from the answer reaches the reference"),
                   std::string::npos)
             << o.result.reason;
       }

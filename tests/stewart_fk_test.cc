@@ -8,6 +8,7 @@
 
 #include "problems/registry.h"
 #include "problems/stewart_fk/paper.h"
+#include "problems/verdict.h"
 #include "solvers/registry.h"
 #include "tests/testing/derivative_check.h"
 #include "tests/testing/outcomes.h"
@@ -199,6 +200,75 @@ TEST(StewartBackends, EveryBackendConvergesFromATruthPerturbedStart) {
   const Outcome newton = inst->solve("newton", "", options);
   ASSERT_EQ(newton.result.status, Status::kOk) << newton.result.reason;
   EXPECT_LT(metric(newton, "position_error"), 1e-9);
+}
+
+// Issue #11: `generate --set seed=17 --set rotation_deg=60` with the truth removed. From the
+// home pose ceres, ipopt, nlopt and tiny all stop at the same local minimum (largest leg
+// residual 0.00697, objective 1.32e-4) while `paper` fits the lengths to rounding; before the
+// verdicts that was `ok` with "the lengths fit no pose exactly". Seeds 15 and 52 (found by
+// scanning seeds 1-60 with ceres from home) have local minima too, 15's at objective 2.3e-8.
+// Consistent lengths get a certified reference (the exact pose), and a local minimum is
+// `wrong_solution` with the reason "local minimum" for every backend that stops there.
+TEST(StewartVerdict, LocalMinimaFromHomeAreWrongSolutions) {
+  for (int seed : {15, 17, 52}) {
+    Data d = generate(nlohmann::json{{"seed", seed}, {"rotation_deg", 60.0}});
+    d.truth.reset();
+    const auto inst = instance_of(d);
+    const Reference& ref = inst->reference();
+    EXPECT_TRUE(ref.certified) << seed;
+    EXPECT_LT(ref.objective, 1e-20 * std::pow(length_scale(d), 2)) << seed;
+    EXPECT_EQ(inst->solve("paper", "", {}).result.status, Status::kOk) << seed;
+    int local = 0;
+    for (const auto& s : solver_registry()) {
+      for (const char* f : {"rotvec", "cayley"}) {
+        const Outcome o = inst->solve(s.name, f, {});  // from home
+        SCOPED_TRACE(std::to_string(seed) + " " + s.name + " / " + f + ": " + o.result.reason);
+        if (o.result.status == Status::kWrongSolution) {
+          EXPECT_EQ(o.result.reason.rfind("local minimum: ", 0), 0u);
+          EXPECT_GT(metric(o, "leg_max"), 1e-6 * length_scale(d));
+          ++local;
+        } else if (o.result.status == Status::kOk) {
+          EXPECT_LT(metric(o, "leg_max"), 1e-8 * length_scale(d));
+        }
+        if (seed == 17 && std::string(f) == "rotvec" &&
+            (s.name == "ceres" || s.name == "ipopt" || s.name == "nlopt" || s.name == "tiny")) {
+          EXPECT_EQ(o.result.status, Status::kWrongSolution);
+          EXPECT_NEAR(metric(o, "leg_max"), 0.00697, 5e-6);
+        }
+      }
+    }
+    EXPECT_GT(local, 0) << seed;
+  }
+}
+
+// Consistent lengths on 100 random geometries: the reference is always the certified exact
+// pose, found from the paper's candidates (the multi-start stops there).
+TEST(StewartVerdict, ConsistentLengthsGetACertifiedExactReference) {
+  for (int seed = 1; seed <= 100; ++seed) {
+    const Data d = generate(nlohmann::json{{"seed", seed}, {"rotation_deg", 60.0}});
+    const auto inst = instance_of(d);
+    const Reference& ref = inst->reference();
+    ASSERT_TRUE(ref.certified) << seed << ": " << ref.method;
+    // The reference pose is the truth (or its mirror below the base, which has the same
+    // lengths; the starts are all above it).
+    EXPECT_LT((Eigen::Vector3d(ref.x[0], ref.x[1], ref.x[2]) - d.truth->p).norm(),
+              1e-8 * length_scale(d))
+        << seed;
+  }
+}
+
+// Measured lengths: a multi-start reference, not certified, with its starts and the distinct
+// minima it met; the note "the lengths fit no pose exactly" is kinbench's own finding.
+TEST(StewartVerdict, MeasuredLengthsGetAMultiStartReference) {
+  const auto inst = instance_of(load("lee_shim2001_sensor_12.47"));
+  const Reference& ref = inst->reference();
+  EXPECT_FALSE(ref.certified);
+  EXPECT_GE(ref.starts, 19);  // candidates, truth, home and the 16 seeded poses
+  EXPECT_GE(ref.distinct_minima, 1);
+  const Outcome o = inst->solve("ceres", "rotvec", {});
+  ASSERT_EQ(o.result.status, Status::kOk) << o.result.reason;
+  EXPECT_NE(o.result.reason.find("the lengths fit no pose exactly"), std::string::npos);
+  EXPECT_NEAR(o.objective, ref.objective, 1e-9 * ref.objective);
 }
 
 // ≥ 200 seeded random non-symmetric geometries × poses (first joints off the origins, so the
