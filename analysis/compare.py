@@ -5,14 +5,16 @@
 
 Per solver configuration (problem, solver, formulation, init), over the rows both runs have
 (same row key): the ratio of median solve times (new / base, of rows ok in both), the change
-in success rate, and the change in the median of the problem's main error metric (ok rows).
-Flags, and exits with 1 when any configuration regresses:
+in the share of each verdict (ok: the reference reached; inaccurate: in its basin but above
+the target; wrong_solution), and the change in the median objective gap (rows with an answer;
+docs/design.md, Verdicts). Flags, and exits with 1 when any configuration regresses:
 
 * slower: the median-time ratio exceeds --time-ratio (default 1.5: this machine's medians
   move by up to 30 % between runs, so smaller ratios are not evidence);
-* less often ok: the success rate drops by more than --success-drop (default 0.02);
-* less accurate: the median error grows by more than --error-ratio (default 10) and to more
-  than --error-floor (default 1e-9; below that both are rounding).
+* less often ok: the ok share drops by more than --success-drop (default 0.02);
+* more often wrong: the wrong_solution share grows by more than --success-drop;
+* less accurate: the median objective gap grows by more than --error-ratio (default 10) and
+  to more than --error-floor (default 1e-9; below that both are rounding).
 
 Exit codes: 0 no regression, 1 regressions (listed), 2 unusable input.
 """
@@ -38,26 +40,31 @@ def compare(base: pd.DataFrame, new: pd.DataFrame, time_ratio=1.5, success_drop=
     both = base.merge(new, on=KEY, suffixes=("_base", "_new"))
     rows = []
     for cfg, g in both.groupby(CONFIG, sort=True):
-        problem = cfg[0]
-        metric = "metric_" + kb.MAIN_METRICS.get(problem, ["?"])[0]
+        metric = "metric_objective_gap"
         okok = g[g["ok_base"] & g["ok_new"]]
         ratio = (float(np.median(okok["solve_time_s_new"]) / np.median(okok["solve_time_s_base"]))
                  if len(okok) and np.median(okok["solve_time_s_base"]) > 0 else np.nan)
-        s_base, s_new = g["ok_base"].mean(), g["ok_new"].mean()
-        e_base = g.loc[g["ok_base"], metric + "_base"].median() if metric + "_base" in g else np.nan
-        e_new = g.loc[g["ok_new"], metric + "_new"].median() if metric + "_new" in g else np.nan
+        share = {(s, side): (g["status_" + side] == s).mean()
+                 for s in ("ok", "inaccurate", "wrong_solution") for side in ("base", "new")}
+        e_base = g[metric + "_base"].median() if metric + "_base" in g else np.nan
+        e_new = g[metric + "_new"].median() if metric + "_new" in g else np.nan
         flags = []
         if np.isfinite(ratio) and ratio > time_ratio:
             flags.append("slower")
-        if s_base - s_new > success_drop:
+        if share["ok", "base"] - share["ok", "new"] > success_drop:
             flags.append("less often ok")
+        if share["wrong_solution", "new"] - share["wrong_solution", "base"] > success_drop:
+            flags.append("more often wrong")
         if (np.isfinite(e_new) and e_new > error_floor
                 and (not np.isfinite(e_base) or e_new > error_ratio * max(e_base, error_floor))):
             flags.append("less accurate")
         rows.append({"problem": cfg[0], "solver": cfg[1], "formulation": cfg[2], "init": cfg[3],
-                     "rows": len(g), "time_ratio": ratio, "success_base": s_base,
-                     "success_new": s_new, "error_metric": metric[len("metric_"):],
-                     "error_base": e_base, "error_new": e_new, "verdict": ", ".join(flags) or "ok"})
+                     "rows": len(g), "time_ratio": ratio, "ok_base": share["ok", "base"],
+                     "ok_new": share["ok", "new"], "inaccurate_base": share["inaccurate", "base"],
+                     "inaccurate_new": share["inaccurate", "new"],
+                     "wrong_base": share["wrong_solution", "base"],
+                     "wrong_new": share["wrong_solution", "new"], "gap_base": e_base,
+                     "gap_new": e_new, "verdict": ", ".join(flags) or "ok"})
     return pd.DataFrame(rows)
 
 
@@ -76,7 +83,15 @@ def main(argv=None) -> int:
         if not path.exists():
             print(f"compare.py: {path}: no such file", file=sys.stderr)
             return 2
-        frames.append(kb.read_csv(path))
+        try:
+            frames.append(kb.read_csv(path))
+        except kb.UnusableInput as e:
+            print(f"compare.py: {e}", file=sys.stderr)
+            return 2
+        if "metric_objective_gap" not in frames[-1]:
+            print(f"compare.py: {path}: no objective_gap column (written before kinbench's "
+                  "verdicts; rerun it)", file=sys.stderr)
+            return 2
     table = compare(*frames, time_ratio=args.time_ratio, success_drop=args.success_drop,
                     error_ratio=args.error_ratio, error_floor=args.error_floor)
     if table.empty:

@@ -300,7 +300,7 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
 }
 
 std::vector<std::string> suite_metrics(const Suite& suite) {
-  std::vector<std::string> out = {"objective_gap"};  // every problem's (problems/verdict.h)
+  std::vector<std::string> out = verdict_metric_names();  // every problem's
   for (const auto& p : problem_registry()) {
     const bool used = std::any_of(suite.groups.begin(), suite.groups.end(),
                                   [&](const SuiteGroup& g) { return g.problem == p.name; });

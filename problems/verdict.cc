@@ -216,10 +216,11 @@ void assess(const VerdictContext& c, Judgement j, Outcome* out) {
   out->objective = j.objective;
   for (auto& [key, value] : j.solution.items()) out->solution[key] = std::move(value);
   const double gap = objective_gap(j.objective, ref.objective, c.floor);
-  out->metrics.insert(out->metrics.begin(), {"objective_gap", gap});
+  const bool feasible = j.infeasible.empty();
+  out->metrics.insert(out->metrics.begin(),
+                      {{"objective_gap", gap}, {"feasible", feasible ? 1.0 : 0.0}});
   out->metrics.insert(out->metrics.end(), j.metrics.begin(), j.metrics.end());
   SolveResult& r = out->result;
-  const bool feasible = j.infeasible.empty();
   if (r.status != Status::kOk) {
     // The solver stopped by a limit or gave up: that stays its status. Only a fact kinbench
     // checked is added.

@@ -64,6 +64,12 @@ struct Reference {
 // `x_size` finite numbers (or empty), method, certified. Throws InputError.
 Reference read_reference(const nlohmann::json& value, int x_size);
 
+// The metrics every answer gets, before the problem's own (the CSV's first metric columns).
+inline const std::vector<std::string>& verdict_metric_names() {
+  static const std::vector<std::string> names = {"objective_gap", "feasible"};
+  return names;
+}
+
 // (objective − reference) / max(reference, floor); NaN when either is not finite.
 double objective_gap(double objective, double reference, double floor);
 
@@ -104,10 +110,10 @@ struct VerdictContext {
   double objective_scale = 1.0;
 };
 
-// The one verdict step: sets the outcome's objective, adds the objective_gap metric and the
-// judgement's metrics and solution, and decides ok / inaccurate / wrong_solution for an answer
-// its solver claimed (status ok). Other statuses (max_iterations, timeout, failed, ...) stay:
-// the solver did not finish by its own test.
+// The one verdict step: sets the outcome's objective, adds the objective_gap and feasible (1 or
+// 0) metrics and the judgement's metrics and solution, and decides ok / inaccurate / wrong_solution
+// for an answer its solver claimed (status ok). Other statuses (max_iterations, timeout, failed,
+// ...) stay: the solver did not finish by its own test.
 struct Outcome;
 void assess(const VerdictContext& context, Judgement judgement, Outcome* outcome);
 

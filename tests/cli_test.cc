@@ -160,6 +160,8 @@ TEST_F(Cli, CommandLineFaultsAreOneLineAndExitTwo) {
         "solve --problem rigid_correction --bogus 1" + in,           // unknown option
         "solve --problem rigid_correction --max-iterations 0" + in,  // out of range
         "solve --problem rigid_correction --time-limit nan" + in,    // NaN
+        "solve --problem rigid_correction --target-gap nan" + in,
+        "solve --problem rigid_correction --target-gap -1" + in,
         "solve --problem rigid_correction --solver paper --formulation reduced" + in,
         "solve --problem rigid_correction --formulation sideways --solver ceres" + in,
         std::string("list --problem nosuch"),
@@ -200,6 +202,49 @@ TEST_F(Cli, GenerateWritesAnInstanceTheSolverReads) {
       EXPECT_NEAR(j["solution"]["R"][i][k].get<double>(), truth["R"][i][k].get<double>(), 1e-12);
     }
   }
+}
+
+// The verdict through the CLI: `reference` is printed, `--target-gap` moves the verdict of the
+// same answer (Choo's case 1: objective gap 2.9e-5), and the backend's claim stays in
+// raw_status.
+TEST_F(Cli, SolvePrintsTheReferenceAndTheTargetGapMovesTheVerdict) {
+  const std::string in =
+      " --input " KINBENCH_SOURCE_DIR "/problems/rigid_correction/instances/choo1983_case1.json";
+  CliRun r = run("solve --problem rigid_correction" + in);
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "inaccurate");
+  EXPECT_EQ(j["raw_status"], "closed form");
+  EXPECT_EQ(j["reference"]["method"], "kabsch");
+  EXPECT_TRUE(j["reference"]["certified"].get<bool>());
+  EXPECT_EQ(j["reference"]["x"].size(), 6u);
+  EXPECT_NEAR(j["metrics"]["objective_gap"].get<double>(), 2.91e-5, 1e-7);
+  EXPECT_EQ(j["metrics"]["feasible"], 1.0);
+  r = run("solve --problem rigid_correction --target-gap 1e-4" + in);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["status"], "ok");
+}
+
+// `generate` writes the reference it computed; reading the file back checks it, and a file
+// whose reference does not match its x is unusable input.
+TEST_F(Cli, GeneratedReferencesAreCheckedWhenReadBack) {
+  const CliRun g =
+      run("generate --problem circle_fit --set points=7 --set noise=0.05 --set seed=3");
+  ASSERT_EQ(g.code, 0) << g.err;
+  auto doc = nlohmann::json::parse(g.out);
+  ASSERT_TRUE(doc.contains("reference"));
+  EXPECT_FALSE(doc["reference"]["certified"].get<bool>());  // noisy: best of the starts
+  EXPECT_EQ(doc["reference"]["x"].size(), 7u);
+  const CliRun r = run("solve --problem circle_fit --solver ceres --input " +
+                       write("gen.json", doc.dump()).string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["status"], "ok") << j["reason"];
+  EXPECT_EQ(j["reference"]["objective"], doc["reference"]["objective"]);
+  doc["reference"]["objective"] = 2.0 * doc["reference"]["objective"].get<double>();
+  expect_rejected(doc.dump(), "\"reference\".\"objective\" is", "circle_fit");
+  doc["reference"] = {{"objective", 1.0}, {"x", {1, 2, 3}}};
+  expect_rejected(doc.dump(), "\"reference\".\"x\" must hold 7 numbers", "circle_fit");
 }
 
 // circle_fit: the invalid and degenerate inputs of issue #3.
@@ -365,7 +410,7 @@ TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
   EXPECT_EQ(header,
             "suite,problem,instance,formulation,solver,trial,seed,noise,init,status,reason,"
             "iterations,evaluations,setup_time_s,solve_time_s,solve_time_min_s,repeats,objective,"
-            "reference_objective,metric_objective_gap,metric_sum_delta,metric_f0,"
+            "reference_objective,metric_objective_gap,metric_feasible,metric_sum_delta,metric_f0,"
             "metric_max_distance_mismatch");
   int rows = 0;
   while (std::getline(lines, row)) ++rows;

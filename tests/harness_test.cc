@@ -201,7 +201,19 @@ files = [")") + kCase1 + "\"]\n");
   EXPECT_EQ(by_solver["test:throw"], "error");
   EXPECT_EQ(by_solver["kabsch"], "ok");
   EXPECT_EQ(by_solver["ceres"], "ok");
+  // Every row, the harness's own included, carries the instance's reference (kabsch's F0 of
+  // Choo's case 1, 0.007502...): analysis counts a crash as a target not reached.
+  const int reference = static_cast<int>(
+      std::find(records[0].begin(), records[0].end(), "reference_objective") - records[0].begin());
+  ASSERT_LT(reference, static_cast<int>(records[0].size()));
+  for (size_t i = 1; i < records.size(); ++i) {
+    EXPECT_NEAR(std::stod(records[i][reference]), 0.007502003, 1e-9) << records[i][4];
+  }
   const auto meta = nlohmann::json::parse(slurp(summary.meta_path));
+  EXPECT_EQ(meta["references"]["rigid_correction"]["instances"], 1);
+  EXPECT_EQ(meta["references"]["rigid_correction"]["certified"], 1);
+  EXPECT_GT(meta["references"]["rigid_correction"]["total_time_s"].get<double>(), 0.0);
+  EXPECT_EQ(meta["target_gap"], 1e-6);
   EXPECT_EQ(meta["status"], "complete");
   for (const char* key : {"git", "compiler", "flags", "build_type", "versions", "cpu", "started",
                           "command_line", "suite", "seeds"}) {

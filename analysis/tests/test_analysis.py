@@ -1,5 +1,6 @@
 """analysis/ on a fixture with hand-computed answers: 2 instances × (kabsch, paper, ceres);
-paper fails on the second."""
+paper fails on the second. Objective gaps: kabsch 0 and 0, paper 5e-7 (ok at the default
+target 1e-6), ceres 1e-12 and 0."""
 
 import math
 import shutil
@@ -42,8 +43,9 @@ def test_failures_are_charged_the_time_limit(frame):
     assert t.loc["kabsch", "sgm_rel"] == pytest.approx(1.0)
     assert t.loc["ceres reduced", "sgm_rel"] == pytest.approx(
         (math.sqrt(41e-6 * 3e-6) - 1e-6) / 1e-6)
-    # accuracy over ok rows only: paper's one ok row
-    assert t.loc["paper", "f0_excess_median"] == pytest.approx(1e-5)
+    # quality over rows with an answer: paper's one answer
+    assert t.loc["paper", "objective_gap_median"] == pytest.approx(5e-7)
+    assert t.loc["paper", "other"] == pytest.approx(0.5)  # the failure
 
 
 def test_performance_profile_by_hand(frame):
@@ -73,15 +75,21 @@ def test_compare_flags_each_kind_of_regression(frame):
     new = frame.copy()
     slow = new["solver"] == "kabsch"
     new.loc[slow, "solve_time_s"] *= 2.0           # 2× slower: beyond 1.5
-    fail = (new["solver"] == "ceres reduced".split()[0]) & (new["trial"] == 1)
+    fail = (new["solver"] == "ceres") & (new["trial"] == 1)
     new.loc[fail, "status"] = "max_iterations"    # ceres: 100 % -> 50 % ok
     new["ok"] = new["status"] == "ok"
     worse = new["solver"] == "paper"
-    new.loc[worse, "metric_f0_excess"] = 1e-3     # 100× the base's 1e-5
+    new.loc[worse, "metric_objective_gap"] = 1e-4  # 200× the base's 5e-7
     v = compare.compare(frame, new).set_index("solver")["verdict"]
     assert v["kabsch"] == "slower"
     assert v["ceres"] == "less often ok"
     assert v["paper"] == "less accurate"
+    # A verdict turning into wrong_solution is flagged as such.
+    wrong = frame.copy()
+    wrong.loc[wrong["solver"] == "ceres", "status"] = "wrong_solution"
+    wrong["ok"] = wrong["status"] == "ok"
+    assert compare.compare(frame, wrong).set_index("solver")["verdict"]["ceres"] == \
+        "less often ok, more often wrong"
     # Within the thresholds: 1.3× slower is noise on this machine, not a regression.
     mild = frame.copy()
     mild["solve_time_s"] *= 1.3
@@ -97,13 +105,59 @@ def test_compare_exit_codes(tmp_path):
     run = lambda *a: subprocess.run([sys.executable, str(HERE.parent / "compare.py"), *a],
                                     capture_output=True, text=True)
     assert run(str(base), str(new)).returncode == 0
-    text = (new / "results.csv").read_text().replace("1e-06,1e-06,5,0.1,0.2,0.1,1e-15,0",
-                                                     "9e-06,9e-06,5,0.1,0.2,0.1,1e-15,0")
+    text = (new / "results.csv").read_text().replace("1e-06,1e-06,5,0.1,0.1",
+                                                     "9e-06,9e-06,5,0.1,0.1")
     (new / "results.csv").write_text(text)
     r = run(str(base), str(new))
     assert r.returncode == 1, r.stdout + r.stderr
     assert "slower" in r.stdout
     assert run(str(base), str(tmp_path / "missing")).returncode == 2
+    # Unusable input is exit 2 with one line, never a traceback or "no regression".
+    for bad in ["", "not,a,results,file\n1,2,3,4\n",
+                (FIXTURE / "results.csv").read_text().replace("4e-05,4e-05", "fast,4e-05")]:
+        (new / "results.csv").write_text(bad)
+        r = run(str(base), str(new))
+        assert r.returncode == 2, r.stdout + r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+
+
+def test_ecdf_by_hand(frame):
+    # Targets 1e-1 ... 1e-8 on 2 cases: 16 pairs per configuration. kabsch reaches all at its
+    # 1 µs; paper (gap 5e-7 on case 0, failed on case 1) 6 targets at 2 µs; ceres 8 on case 1
+    # at 2 µs and 8 on case 0 at 40 µs.
+    e = kb.ecdf(frame, budgets=[5e-7, 1.5e-6, 3e-6, 1e-5, 1e-4])
+    assert list(e["kabsch"]) == [0.0, 1.0, 1.0, 1.0, 1.0]
+    assert list(e["paper"]) == [0.0, 0.0, 6 / 16, 6 / 16, 6 / 16]
+    assert list(e["ceres reduced"]) == [0.0, 0.0, 0.5, 0.5, 1.0]
+
+
+def test_best_known_value_replaces_an_improved_reference(frame):
+    # An uncertified reference (case 1, 0.2) that ceres beat by more than the target: the
+    # analysis measures every row of that case against ceres' 0.19.
+    f = frame.copy()
+    row = (f["solver"] == "ceres") & (f["trial"] == 1)
+    f.loc[row, "objective"] = 0.19
+    f.loc[row, "metric_objective_gap"] = -0.05
+    f = kb.add_derived(f.drop(columns=["gap_best"]))
+    assert kb.best_known(f)[f.loc[row, "case"].iloc[0]] == pytest.approx(0.19)
+    kabsch = (f["solver"] == "kabsch") & (f["trial"] == 1)
+    assert f.loc[kabsch, "gap_best"].iloc[0] == pytest.approx((0.2 - 0.19) / 0.19)
+    # Case 0 is untouched: the CSV's own gaps.
+    assert f.loc[(f["solver"] == "paper") & (f["trial"] == 0), "gap_best"].iloc[0] == 5e-7
+
+
+def test_recommendation_follows_the_numbers(frame):
+    # kabsch: ok on both, fastest.
+    assert kb.recommend(kb.summary_table(frame, 10.0))["config"] == "kabsch"
+    # kabsch wrong on one case: ceres (ok on both) is the one that reaches the reference.
+    f = frame.copy()
+    f.loc[(f["solver"] == "kabsch") & (f["trial"] == 1), "status"] = "wrong_solution"
+    f["ok"] = f["status"] == "ok"
+    assert kb.recommend(kb.summary_table(f, 10.0))["config"] == "ceres reduced"
+    # Both ok everywhere, kabsch slower: the faster one.
+    g = frame.copy()
+    g.loc[g["solver"] == "kabsch", "solve_time_s"] = 1e-3
+    assert kb.recommend(kb.summary_table(g, 10.0))["config"] == "ceres reduced"
 
 
 def test_report_writes_markdown_and_figures(tmp_path):
@@ -114,3 +168,25 @@ def test_report_writes_markdown_and_figures(tmp_path):
     assert "## rigid_correction" in text
     assert "use `kabsch`" in text
     assert (tmp_path / "figures" / "rigid_correction_profile.png").stat().st_size > 1000
+    assert (tmp_path / "figures" / "rigid_correction_ecdf.png").stat().st_size > 1000
+    # The same run with kabsch wrong on one instance: the report recommends ceres instead.
+    data = tmp_path / "data"
+    data.mkdir()
+    lines = (FIXTURE / "results.csv").read_text().splitlines()
+    lines = [line.replace(",kabsch,1,2,0.01,none,ok,", ",kabsch,1,2,0.01,none,wrong_solution,")
+             for line in lines]
+    (data / "results.csv").write_text("\n".join(lines) + "\n")
+    r = subprocess.run([sys.executable, str(HERE.parent / "report.py"), str(data), "--out",
+                        str(tmp_path / "out2")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "use `ceres reduced`" in (tmp_path / "out2" / "REPORT.md").read_text()
+
+
+def test_report_refuses_unusable_input_with_one_line(tmp_path):
+    for text in ["", "a,b\n1,2\n",
+                 (FIXTURE / "results.csv").read_text().splitlines()[0] + "\n"]:
+        (tmp_path / "results.csv").write_text(text)
+        r = subprocess.run([sys.executable, str(HERE.parent / "report.py"), str(tmp_path),
+                            "--out", str(tmp_path / "out")], capture_output=True, text=True)
+        assert r.returncode == 2, r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
