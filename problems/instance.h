@@ -129,12 +129,11 @@ class ProblemInstance : public Instance {
       }
     }
     if (!answer) return out;
-    const auto polish = polish_formulation();
     VerdictContext context;
     context.reference = out.reference.get();
     context.floor = objective_floor();
     context.target_gap = options.target_gap;
-    context.polish = polish.get();
+    context.make_polish = [this] { return polish_formulation(); };
     context.objective_scale = scale() * scale();
     assess(context, judge(*answer), &out);
     return out;

@@ -34,13 +34,14 @@ std::string reference_text(const Reference& r) {
 
 // The lowest objective that local polishes reach from the 2n points x ± δ e_i beside x
 // (δ = 1e-3 (1 + |x_i|) in the polish formulation's normalised parameters).
-double lowest_beside(const VerdictContext& c, const std::vector<double>& x) {
+double lowest_beside(const VerdictContext& c, const AnyProblem& polish,
+                     const std::vector<double>& x) {
   double lowest = std::numeric_limits<double>::infinity();
   for (size_t i = 0; i < x.size(); ++i) {
     for (double sign : {-1.0, 1.0}) {
       std::vector<double> start = x;
       start[i] += sign * 1e-3 * (1.0 + std::abs(x[i]));
-      const LocalMinimum m = local_minimum(*c.polish, start, kPolishIterations);
+      const LocalMinimum m = local_minimum(polish, start, kPolishIterations);
       lowest = std::min(lowest, c.objective_scale * m.squared_norm);
     }
   }
@@ -251,25 +252,39 @@ void assess(const VerdictContext& c, Judgement j, Outcome* out) {
     return;
   }
   // Above the target: in the reference's basin (stopped short, or approximate by design), or
-  // somewhere else? A Levenberg–Marquardt polish from the answer tells.
-  double polished = kNaN;
+  // somewhere else? A local polish from the answer tells.
+  double polished = kNaN, distance = kNaN;
   bool polish_converged = false;
-  if (c.polish != nullptr && !j.polish_x.empty()) {
-    const LocalMinimum m = local_minimum(*c.polish, j.polish_x, kPolishIterations);
+  const std::unique_ptr<AnyProblem> polish =
+      c.make_polish && !j.polish_x.empty() ? c.make_polish() : nullptr;
+  if (polish) {
+    const LocalMinimum m = local_minimum(*polish, j.polish_x, kPolishIterations);
     polished = c.objective_scale * m.squared_norm;
     polish_converged = m.converged;
+    distance = (Eigen::Map<const Eigen::VectorXd>(m.x.data(), m.x.size()) -
+                Eigen::Map<const Eigen::VectorXd>(j.polish_x.data(), j.polish_x.size()))
+                   .norm();
   }
   const double polished_gap = objective_gap(polished, ref.objective, c.floor);
   const std::string where = "objective " + short_number(j.objective) + ", " + reference_text(ref);
-  if (polished_gap < -c.target_gap && !ref.certified) {
+  // Descending to the reference (or below it) makes an answer inaccurate only when it is near:
+  // within kBasinDistance of the polished point in the polish formulation's normalised
+  // parameters, or within kBasinGap in objective. A solution of another assembly mode, from
+  // which a descent happens to lead to the optimum, is not an answer that stopped short.
+  const bool near = distance <= kBasinDistance || gap <= kBasinGap;
+  const bool below = polished_gap < -c.target_gap && !ref.certified;
+  const bool reaches = below || polished_gap <= std::max(c.target_gap, 1e-9);
+  if (reaches && near) {
     r.status = Status::kInaccurate;
     r.reason = "objective gap " + short_number(gap) + " > target " + short_number(c.target_gap) +
-               ": " + where + "; a local polish from the answer goes below the reference, to " +
-               short_number(polished);
-  } else if (polished_gap <= std::max(c.target_gap, 1e-9)) {
-    r.status = Status::kInaccurate;
-    r.reason = "objective gap " + short_number(gap) + " > target " + short_number(c.target_gap) +
-               ": " + where + "; a local polish from the answer reaches the reference";
+               ": " + where + "; a local polish from the answer " +
+               (below ? "goes below the reference, to " + short_number(polished)
+                      : std::string("reaches the reference"));
+  } else if (reaches) {
+    r.status = Status::kWrongSolution;
+    r.reason = "far from the reference: " + where + "; a local polish from it descends to " +
+               (below ? short_number(polished) : std::string("the reference")) + " from " +
+               short_number(distance) + " of the data's size away";
   } else if (std::isfinite(polished)) {
     r.status = Status::kWrongSolution;
     // At a local minimum the polish stays where it is (to the target); otherwise the answer
@@ -277,7 +292,7 @@ void assess(const VerdictContext& c, Judgement j, Outcome* out) {
     const bool stays = objective_gap(polished, j.objective, c.floor) >= -c.target_gap;
     // A zero gradient is not yet a minimum (a saddle, or a kink of the objective where a
     // residual is not differentiable): polishes from just beside the answer must not descend.
-    const double beside = stays && polish_converged ? lowest_beside(c, j.polish_x) : kNaN;
+    const double beside = stays && polish_converged ? lowest_beside(c, *polish, j.polish_x) : kNaN;
     if (polish_converged && stays &&
         !(objective_gap(beside, j.objective, c.floor) < -c.target_gap)) {
       r.reason = "local minimum: " + where;

@@ -6,9 +6,10 @@
 //
 // A solver that claims success is
 //   ok              feasible and gap ≤ target_gap (default 1e-6);
-//   inaccurate      feasible, gap above the target, and a local polish from its answer
-//                   reaches the reference: it is in the reference's basin but stopped short,
-//                   or is approximate by design (Choo's closed form, `direct`);
+//   inaccurate      feasible, gap above the target, near the reference (kBasinDistance,
+//                   kBasinGap) and a local polish from it reaches the reference: it is in the
+//                   reference's basin but stopped short, or is approximate by design (Choo's
+//                   closed form, `direct`);
 //   wrong_solution  infeasible, or the polish ends elsewhere: a local minimum (polishes from
 //                   beside the answer do not descend either), or not a minimum at all.
 // The polish (local_minimum) is Ceres' Levenberg–Marquardt, then Newton steps on the exact
@@ -21,7 +22,9 @@
 // whose residuals r satisfy objective = scale² ‖r‖². assess() decides; no problem does.
 #pragma once
 
+#include <functional>
 #include <limits>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
@@ -40,6 +43,15 @@ inline constexpr double kObjectiveFloor = 1e-12;
 inline constexpr double kZeroObjective = 1e-8;
 // The default verdict target (suite key target_gap, `kinbench solve --target-gap`).
 inline constexpr double kDefaultTargetGap = 1e-6;
+// An answer from which the polish reaches the reference is `inaccurate` (in its basin) only when
+// it is near: within this distance of the polished point in the polish formulation's
+// normalised parameters (lengths in units of the data's scale, angles in radians: 10 % of the
+// size, 5.7°), or within this objective gap (at most twice the reference's objective).
+// Farther, it is `wrong_solution` ("far from the reference"): measured, stewart_fk `newton`
+// converging to another assembly mode of its six legs (gap 1e10), from which a descent on all
+// seven happens to lead to the optimum.
+inline constexpr double kBasinDistance = 0.1;
+inline constexpr double kBasinGap = 1.0;
 // Iterations of each phase of the polish that decides whether an answer is in the reference's
 // basin (it stops earlier when it converges).
 inline constexpr int kPolishIterations = 50;
@@ -106,7 +118,9 @@ struct VerdictContext {
   const Reference* reference = nullptr;
   double floor = 0.0;                     // the objective floor in the user's units
   double target_gap = kDefaultTargetGap;  // ok when objective_gap <= this
-  const AnyProblem* polish = nullptr;     // residuals with objective = objective_scale ‖r‖²
+  // The polish formulation (residuals with objective = objective_scale ‖r‖²), built only for
+  // the answers that need a polish: most do not.
+  std::function<std::unique_ptr<AnyProblem>()> make_polish;
   double objective_scale = 1.0;
 };
 

@@ -54,9 +54,11 @@ TEST(CirclePaper, OutputIHasAnExactSphereButAGreatCircleFarFromThePointsBetween)
   const Outcome paper = inst->solve("paper", "", {});
   const Outcome direct = inst->solve("direct", "", {});
   const Outcome fit = inst->solve("ceres", "reduced", {});
-  // The great circle passes through start and end (the sphere does): feasible, in the
-  // optimum's basin, but Σ dist² 7.4 times the optimum's (objective gap 6.42): inaccurate.
-  ASSERT_EQ(paper.result.status, Status::kInaccurate) << paper.result.reason;
+  // The great circle passes through start and end (the sphere does): feasible, but Σ dist² is
+  // 7.4 times the optimum's (objective gap 6.42) and the circle far from the optimum's: a
+  // descent from it reaches the optimum, but it did not stop short of it: wrong_solution.
+  ASSERT_EQ(paper.result.status, Status::kWrongSolution) << paper.result.reason;
+  EXPECT_EQ(paper.result.reason.rfind("far from the reference", 0), 0u) << paper.result.reason;
   EXPECT_NEAR(metric(paper, "objective_gap"), 6.422, 5e-4);
   EXPECT_EQ(fit.result.status, Status::kOk) << fit.result.reason;
   EXPECT_LT(metric(paper, "endpoint_error"), 1e-12 * data_scale(d));
@@ -88,11 +90,12 @@ TEST(CirclePaper, OutputIIIsCoplanarAndTheSphereSystemIsSingular) {
   EXPECT_EQ(o.result.status, Status::kFailed);
   EXPECT_NE(o.result.reason.find("numerically singular"), std::string::npos);
   EXPECT_GT(metric(o, "condition"), kSingularCondition);
-  // The well-posed fits still work on it: `direct` gives a circle through start and end (its
-  // objective 5.8 times the optimum's, objective gap 4.84: inaccurate), the geometric fit the
-  // optimum.
+  // The well-posed fits still work on it: `direct` gives a circle through start and end (but
+  // its objective is 5.8 times the optimum's, objective gap 4.84, far from it:
+  // wrong_solution), the geometric fit the optimum.
   const Outcome direct = instance_of(d)->solve("direct", "", {});
-  EXPECT_EQ(direct.result.status, Status::kInaccurate) << direct.result.reason;
+  EXPECT_EQ(direct.result.status, Status::kWrongSolution) << direct.result.reason;
+  EXPECT_EQ(direct.result.reason.rfind("far from the reference", 0), 0u) << direct.result.reason;
   EXPECT_NEAR(metric(direct, "objective_gap"), 4.845, 5e-4);
   EXPECT_EQ(instance_of(d)->solve("ceres", "reduced", {}).result.status, Status::kOk);
 }

@@ -83,6 +83,8 @@ class WellInstance final : public ProblemInstance<double> {
     } else if (solver == "local") {
       d.answer = local_minimum_near_minus_one();
     } else if (solver == "midway") {
+      d.answer = 0.45;
+    } else if (solver == "far") {
       d.answer = 0.2;
     } else if (solver == "outside") {
       d.answer = 3.0;
@@ -249,12 +251,20 @@ TEST(Verdict, BeatingAnUncertifiedReferenceIsOkAndSaysSo) {
   EXPECT_LT(metric(exact, "objective_gap"), -0.5);
   EXPECT_EQ(exact.result.reason.rfind("improved the reference: objective 0.01 below", 0), 0u)
       << exact.result.reason;
-  // Above the reference, but a polish from it goes below the reference: in the basin of a
-  // better minimum, short of it.
+  // Above the reference (f(0.45) = 0.673, gap 0.86: near it in objective), and a polish from
+  // it goes below the reference: in the basin of a better minimum, short of it.
   const Outcome midway = inst->solve("midway", "", {});
   EXPECT_EQ(midway.result.status, Status::kInaccurate);
   EXPECT_NE(midway.result.reason.find("goes below the reference"), std::string::npos)
       << midway.result.reason;
+  // x = 0.2 (f = 0.989, gap 1.73) also descends to x = 1, but from 0.8 away: not near, so not
+  // an answer that stopped short of a minimum.
+  const Outcome far = inst->solve("far", "", {});
+  EXPECT_EQ(far.result.status, Status::kWrongSolution);
+  EXPECT_EQ(far.result.reason.rfind("far from the reference: objective 0.9892", 0), 0u)
+      << far.result.reason;
+  EXPECT_NE(far.result.reason.find("from 0.8 of the data's size away"), std::string::npos)
+      << far.result.reason;
   // The search from both sides finds the global minimum, and counts two distinct minima.
   const auto both = well({{"c", 0.1}, {"reference_by", "search"}, {"starts", {-2.0, 2.0}}});
   EXPECT_NEAR(both->reference().objective, 0.01, 1e-15);
