@@ -174,10 +174,11 @@ LocalMinimum local_minimum(const AnyProblem& problem, std::vector<double> x, int
   ceres::Solve(options, &p, &summary);
   out.iterations = static_cast<int>(summary.iterations.size());
   out.converged = summary.termination_type == ceres::CONVERGENCE;
-  // Then Newton on the exact Hessian: it finishes what LM approaches linearly, and confirms
-  // (or not) a minimum where LM stopped. Small formulations only (dense n × n Hessian).
-  if (problem.num_parameters() <= 64 && problem.num_equalities() == 0) {
-    out.converged = newton_polish(problem, &x, max_iterations) || out.converged;
+  // Where LM ran out of iterations, Newton on the exact Hessian finishes what LM approaches
+  // only linearly. Small formulations only (dense n × n Hessian, nested Jets over every
+  // residual: the costly part on large data, so not run where LM converged).
+  if (!out.converged && problem.num_parameters() <= 64 && problem.num_equalities() == 0) {
+    out.converged = newton_polish(problem, &x, max_iterations);
   }
   out.squared_norm = 2.0 * problem.cost(x.data());
   out.x = std::move(x);

@@ -35,6 +35,8 @@ constexpr int kGridPsi = 49;
 // Local refinements of the reference: from the best grid point, the direct fit, and up to this
 // many other local minima of the grid.
 constexpr int kGridMinima = 8;
+// The grid evaluates at most about this many points between (an evenly strided subset).
+constexpr int kGridPoints = 2048;
 
 // An answer: a circle, or (Algorithm I) the points between projected on the paper's sphere.
 struct CircleAnswer {
@@ -166,9 +168,14 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
     const double floor = objective_floor();
     const auto problem = reduced(0.0, 0.0);
     const double L = scale_, eta = frame().half_chord / L;
-    // The objective on the grid, then local refinements from its best points.
+    // The objective on the grid, then local refinements (on every point) from its best points.
+    // The grid only locates basins: beyond kGridPoints points between it evaluates an evenly
+    // strided subset, so that its cost stops growing with the data.
+    const int stride = (data_.num_points() - 2 + kGridPoints - 1) / kGridPoints;
+    const auto coarse = stride > 1 ? reduced(0.0, 0.0, stride) : nullptr;
+    const AnyProblem& grid_problem = coarse ? *coarse : *problem;
     std::vector<double> grid(kGridPhi * kGridPsi);
-    std::vector<double> r(problem->num_residuals());
+    std::vector<double> r(grid_problem.num_residuals());
     auto at = [&](int i, int k) -> double& { return grid[i * kGridPsi + k]; };
     auto point = [&](int i, int k) {
       const double phi = M_PI * i / kGridPhi;
@@ -178,7 +185,7 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
     for (int i = 0; i < kGridPhi; ++i) {
       for (int k = 0; k < kGridPsi; ++k) {
         const auto x = point(i, k);
-        at(i, k) = problem->evaluate(x.data(), r.data(), nullptr)
+        at(i, k) = grid_problem.evaluate(x.data(), r.data(), nullptr)
                        ? Eigen::Map<Eigen::VectorXd>(r.data(), r.size()).squaredNorm()
                        : std::numeric_limits<double>::infinity();
       }
@@ -250,18 +257,19 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
  private:
   const ChordFrame& frame() const { return direct_.ok ? direct_.frame : fallback_frame_; }
 
-  std::vector<std::array<double, 3>> between() const {
+  // The points between, normalised; every `stride`-th of them.
+  std::vector<std::array<double, 3>> between(int stride = 1) const {
     const ChordFrame& f = frame();
     std::vector<std::array<double, 3>> out;
-    for (int i = 1; i + 1 < data_.num_points(); ++i) {
+    for (int i = 1; i + 1 < data_.num_points(); i += stride) {
       out.push_back(arr((data_.points.col(i) - f.mid) / scale_));
     }
     return out;
   }
 
-  std::unique_ptr<AnyProblem> reduced(double phi0, double sigma0) const {
+  std::unique_ptr<AnyProblem> reduced(double phi0, double sigma0, int stride = 1) const {
     const ChordFrame& f = frame();
-    return make_problem("reduced", ReducedFormulation{between(), arr(f.e1), arr(f.e2),
+    return make_problem("reduced", ReducedFormulation{between(stride), arr(f.e1), arr(f.e2),
                                                       f.half_chord / scale_, phi0, sigma0});
   }
 
