@@ -24,6 +24,7 @@ MAIN_METRICS = {
 # Estimation accuracy against the generator's truth (a different question from whether the
 # solver reached the optimum): per problem, the metrics that compare with the truth.
 TRUTH_METRICS = {
+    "rigid_correction": ["point_error", "rotation_error_deg"],
     "circle_fit": ["center_error", "radius_error", "normal_error_deg"],
     "stewart_fk": ["position_error", "rotation_error_deg"],
 }

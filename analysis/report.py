@@ -117,10 +117,10 @@ def verdict_section(frame: pd.DataFrame, meta: dict) -> str:
     out = [
         "A row is `ok` when kinbench found its answer feasible and within the target of the "
         "instance's reference optimum (objective gap = (objective − reference) / max(reference, "
-        "1e-12 · scale²)), `inaccurate` when feasible and in the reference's basin (a local "
-        "polish from it reaches the reference) but above the target, `wrong_solution` when "
-        "infeasible or at another minimum; every other status is the solver's own stop "
-        "(docs/design.md, Verdicts).", "",
+        "1e-12 · scale²)), `inaccurate` when feasible, near the reference and in its basin (a "
+        "local polish from it reaches the reference) but above the target, `wrong_solution` "
+        "when infeasible, far from the reference or at another minimum; every other status is "
+        "the solver's own stop (docs/design.md, Verdicts).", "",
         md_table(["problem", "rows"] + statuses, rows), "",
         "References (computed once per instance, outside every timing; *certified*: a closed "
         "form or an objective zero to rounding; the others are the best of a multi-start or "

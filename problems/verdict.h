@@ -13,7 +13,8 @@
 //   wrong_solution  infeasible, or the polish ends elsewhere: a local minimum (polishes from
 //                   beside the answer do not descend either), or not a minimum at all.
 // The polish (local_minimum) is Ceres' Levenberg–Marquardt, then Newton steps on the exact
-// Hessian, which finish what LM approaches only linearly where residuals stay large.
+// Hessian where LM ran out of iterations (it approaches only linearly where residuals stay
+// large).
 // The backend's own claim stays in raw_status. A solver that ends below a reference kinbench
 // could not certify (a best-of-N-starts search) is `ok` and its reason says so.
 //
@@ -95,8 +96,9 @@ struct Judgement {
   std::string note;  // appended to the reason of a feasible answer (a fact kinbench checked)
 };
 
-// A local minimisation of ‖r‖² from x: Ceres' Levenberg–Marquardt (dense QR), then, for up
-// to 64 parameters, Newton's method on the exact Hessian (nested Jets) with Levenberg damping.
+// A local minimisation of ‖r‖² from x: Ceres' Levenberg–Marquardt (dense QR), then, where it
+// ran out of iterations and for up to 64 parameters, Newton's method on the exact Hessian
+// (nested Jets) with Levenberg damping.
 struct LocalMinimum {
   std::vector<double> x;
   double squared_norm = std::numeric_limits<double>::quiet_NaN();  // ‖r(x)‖²

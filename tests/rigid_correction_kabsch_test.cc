@@ -4,6 +4,8 @@
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
 #include <algorithm>
+#include <cmath>
+#include <iostream>
 
 #include "problems/rigid_correction/kabsch.h"
 #include "problems/rigid_correction/metrics.h"
@@ -34,6 +36,35 @@ TEST(Kabsch, NoiseFreeInstancesRecoverTheMotion) {
 
 // At the optimum F0 = ½ Σ |R X1 + t − X2|² (the midpoint identity of kabsch.h), and no
 // perturbation of the rotation lowers it.
+// The truth metrics: zero to rounding on noise-free data (the optimum is the truth). With noise
+// σ = 0.01 on every coordinate of both poses, a corrected point is the mean of two measurements
+// of its body point, so its error is about σ/√2 per coordinate, σ √(3/2) = 0.0122 in RMS over
+// the three, plus the fitted motion's own error (measured mean over 50 seeds: 0.0129); the
+// rotation's error is about σ / (RMS radius √n) rad per axis, 0.5° for 12 points in a unit
+// cube (measured mean angle: 1.0°).
+TEST(Kabsch, TruthMetricsAreEstimationAccuracy) {
+  const Data exact = generate({.num_points = 12, .noise = 0.0, .seed = 4});
+  const Metrics m0 = compute_metrics(exact, kabsch_correction(exact));
+  EXPECT_LT(m0.point_error, 1e-14);
+  EXPECT_LT(m0.rotation_error_deg, 1e-12);
+  double point = 0.0, rotation = 0.0;
+  for (std::uint64_t seed = 1; seed <= 50; ++seed) {
+    const Data noisy = generate({.num_points = 12, .noise = 0.01, .seed = seed});
+    const Metrics m = compute_metrics(noisy, kabsch_correction(noisy));
+    point += m.point_error / 50;
+    rotation += m.rotation_error_deg / 50;
+  }
+  std::cout << "12 markers, sigma 0.01: mean point_error " << point << ", mean rotation_error_deg "
+            << rotation << "\n";
+  EXPECT_GT(point, 0.7 * 0.01 * std::sqrt(1.5));
+  EXPECT_LT(point, 1.1 * 0.01 * std::sqrt(1.5));
+  EXPECT_GT(rotation, 0.1);
+  EXPECT_LT(rotation, 2.0);
+  Data no_truth = exact;
+  no_truth.truth.reset();
+  EXPECT_TRUE(std::isnan(compute_metrics(no_truth, kabsch_correction(no_truth)).point_error));
+}
+
 TEST(Kabsch, NoisyOptimumSatisfiesTheMidpointIdentityAndIsALocalMinimum) {
   for (std::uint64_t seed = 1; seed <= 10; ++seed) {
     const Data d = generate({.num_points = 8, .noise = 0.05, .seed = seed});

@@ -1,5 +1,6 @@
 #include "problems/rigid_correction/metrics.h"
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 
@@ -21,6 +22,11 @@ Metrics compute_metrics(const Data& data, const Correction& c) {
       m.max_distance_mismatch = std::max(m.max_distance_mismatch, std::abs(d1 - d2));
     }
   }
+  if (data.truth && data.truth->body.cols() == n) {
+    m.point_error = std::sqrt((c.pose1 - data.truth->body).colwise().squaredNorm().mean());
+    const Eigen::AngleAxisd d(c.motion.R.transpose() * data.truth->R);
+    m.rotation_error_deg = d.angle() * 180.0 / M_PI;
+  }
   return m;
 }
 
@@ -29,7 +35,8 @@ double correction_f0(const Data& data, const Correction& c) {
 }
 
 const std::vector<std::string>& metric_names() {
-  static const std::vector<std::string> names = {"sum_delta", "f0", "max_distance_mismatch"};
+  static const std::vector<std::string> names = {"sum_delta", "f0", "max_distance_mismatch",
+                                                 "point_error", "rotation_error_deg"};
   return names;
 }
 

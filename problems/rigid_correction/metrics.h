@@ -1,6 +1,7 @@
 // rigid_correction metrics (names as in docs/design.md and the CSV's metric_<name> columns).
 #pragma once
 
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -13,6 +14,9 @@ struct Metrics {
   double sum_delta = 0.0;              // Σ |X − Y| over both poses (Choo 1983, Eq. 11)
   double f0 = 0.0;                     // Σ |X − Y|² over both poses (Eq. 3)
   double max_distance_mismatch = 0.0;  // max over pairs i < j of | |Y1i − Y1j| − |Y2i − Y2j| |
+  // Against the generator's truth (NaN without one): estimation accuracy, not the verdict.
+  double point_error = std::numeric_limits<double>::quiet_NaN();         // RMS |Y1_i − body_i|
+  double rotation_error_deg = std::numeric_limits<double>::quiet_NaN();  // angle of Rᵀ R_true
 };
 // How far F0 is above the optimum is the verdict's objective_gap (problems/verdict.h).
 
