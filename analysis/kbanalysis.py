@@ -52,13 +52,17 @@ class UnusableInput(Exception):
 def read_results(results_dir: str | Path) -> tuple[pd.DataFrame, dict]:
     """The results CSV and meta.json of a run directory."""
     results_dir = Path(results_dir)
-    return read_csv(results_dir / "results.csv"), read_meta(results_dir)
+    meta = read_meta(results_dir)
+    target = meta.get("target_gap", 1e-6)
+    if not isinstance(target, (int, float)) or not target > 0:
+        raise UnusableInput(f"{results_dir / 'meta.json'}: target_gap is not a positive number")
+    return read_csv(results_dir / "results.csv", target=float(target)), meta
 
 
 REQUIRED_COLUMNS = STRING_COLUMNS + ["trial", "solve_time_s"]
 
 
-def read_csv(path: str | Path) -> pd.DataFrame:
+def read_csv(path: str | Path, target: float = 1e-6) -> pd.DataFrame:
     """A results CSV: text columns as text (an empty seed stays ""), the rest as numbers
     (an empty field is NaN). Raises UnusableInput for what is not a results CSV."""
     try:
@@ -80,7 +84,7 @@ def read_csv(path: str | Path) -> pd.DataFrame:
                 raise UnusableInput(f"{path}: line {row}: column {c!r} holds "
                                     f"{frame.at[bad.idxmax(), c]!r}, not a number")
             frame[c] = numbers
-    return add_derived(frame)
+    return add_derived(frame, target)
 
 
 def read_meta(results_dir: str | Path) -> dict:
@@ -97,15 +101,16 @@ def read_meta(results_dir: str | Path) -> dict:
     return meta
 
 
-def add_derived(frame: pd.DataFrame) -> pd.DataFrame:
-    """Columns the analysis groups by: the solver configuration, the instance key, and the
-    generator parameters encoded in generated instances' names."""
+def add_derived(frame: pd.DataFrame, target: float = 1e-6) -> pd.DataFrame:
+    """Columns the analysis groups by: the solver configuration, the instance key, the gap to
+    the best known objective (verdict target `target`), and the generator parameters encoded
+    in generated instances' names."""
     frame = frame.copy()
     frame["config"] = [config_name(r) for _, r in frame.iterrows()] if len(frame) else ""
     frame["case"] = (frame["problem"] + "|" + frame["instance"] + "|" + frame["trial"].astype(str)
                      + "|" + frame["seed"] + "|" + frame["noise"])
     frame["ok"] = frame["status"] == "ok"
-    frame["gap_best"] = gap_to_best_known(frame)
+    frame["gap_best"] = gap_to_best_known(frame, target)
     frame["noise_value"] = pd.to_numeric(frame["noise"], errors="coerce")
     params = frame["instance"].map(instance_params)
     for key in sorted({k for p in params for k in p}):
@@ -127,23 +132,35 @@ def best_known(frame: pd.DataFrame, target: float = 1e-6) -> pd.Series:
     """Per case, the best objective known (COCO's best-known value): the instance's reference,
     or a lower objective that an `ok` row of this run reached beyond the verdict target (a
     solver that improved a reference kinbench could not certify; its reason says so)."""
-    ref = frame.groupby("case")["reference_objective"].min() if "reference_objective" in frame \
-        else pd.Series(dtype=float)
+    if "reference_objective" not in frame:
+        return pd.Series(math.nan, index=pd.Index(frame["case"].unique()))
+    ref = frame.groupby("case")["reference_objective"].min()
     if "objective" not in frame or "metric_objective_gap" not in frame:
         return ref
     better = frame[(frame["status"] == "ok") & (frame["metric_objective_gap"] < -target)]
     return pd.concat([ref, better.groupby("case")["objective"].min()], axis=1).min(axis=1)
 
 
-def gap_to_best_known(frame: pd.DataFrame) -> pd.Series:
+def case_floors(frame: pd.DataFrame) -> pd.Series:
+    """Per case, the objective floor the C++ divided by where it exceeds the reference,
+    recovered from the rows as (objective − reference) / objective_gap; 0 where no row shows
+    it (the reference was above the floor)."""
+    denom = (frame["objective"] - frame["reference_objective"]) / frame["metric_objective_gap"]
+    active = denom.where(np.isfinite(denom) & (denom > frame["reference_objective"] * (1 + 1e-6)))
+    return active.groupby(frame["case"]).max().fillna(0.0)
+
+
+def gap_to_best_known(frame: pd.DataFrame, target: float = 1e-6) -> pd.Series:
     """Each row's objective gap to the best known value of its case: the CSV's objective_gap
-    where the reference is the best known, else (objective − best) / best (an improved
-    reference is never zero: zero references are certified and cannot be improved)."""
-    if "metric_objective_gap" not in frame or "objective" not in frame:
+    where the reference is the best known, else (objective − best) / max(best, floor), the
+    floor recovered from the rows (case_floors)."""
+    needed = ["metric_objective_gap", "objective", "reference_objective"]
+    if any(c not in frame for c in needed) or frame.empty:
         return pd.Series(math.nan, index=frame.index)
-    best = frame["case"].map(best_known(frame))
+    best = frame["case"].map(best_known(frame, target))
+    floor = frame["case"].map(case_floors(frame))
     improved = best < frame["reference_objective"]
-    own = (frame["objective"] - best) / best.where(best > 0, 1e-300)
+    own = (frame["objective"] - best) / np.maximum(best, floor).where(lambda d: d > 0, 1e-300)
     return frame["metric_objective_gap"].where(~improved, own)
 
 
@@ -222,6 +239,9 @@ def summary_table(frame: pd.DataFrame, time_limit_s: float,
     wrong_solution, any other status), median and shifted geometric mean of the charged time
     (both also normalised to the best configuration), and the median and 95th percentile of
     the problem's quality metrics over the rows with an answer (objective_gap first)."""
+    if frame.empty:
+        return pd.DataFrame(columns=["config", "rows", "success", "inaccurate", "wrong", "other",
+                                     "median_time_s", "sgm_time_s", "median_rel", "sgm_rel"])
     problem = frame["problem"].iloc[0]
     rows = []
     for config, g in frame.groupby("config", sort=False):

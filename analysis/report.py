@@ -105,8 +105,10 @@ def verdict_section(frame: pd.DataFrame, meta: dict) -> str:
     for p in problems:
         r = refs.get(p)
         cases = frame[frame["problem"] == p]
-        reference = cases.groupby("case")["reference_objective"].min()
-        improved = int((kb.best_known(cases) < reference).sum())
+        improved = 0
+        if "reference_objective" in cases:
+            reference = cases.groupby("case")["reference_objective"].min()
+            improved = int((kb.best_known(cases, meta.get("target_gap", 1e-6)) < reference).sum())
         if r:
             ref_rows.append([p, str(r.get("instances", "?")), str(r.get("certified", "?")),
                              fmt_time(r.get("mean_time_s", math.nan)),
@@ -242,6 +244,8 @@ def problem_table(g: pd.DataFrame, limit: float) -> tuple[str, pd.DataFrame]:
 
 def common_cases(g: pd.DataFrame) -> pd.DataFrame:
     """The configurations that ran on the most cases, restricted to their common cases."""
+    if g.empty:
+        return g
     per = g.groupby("config")["case"].nunique()
     keep = per[per == per.max()].index
     h = g[g["config"].isin(keep)]

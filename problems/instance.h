@@ -128,7 +128,13 @@ class ProblemInstance : public Instance {
         answer = decode(formulation, out.result.x);
       }
     }
-    if (!answer) return out;
+    if (!answer) {
+      if (out.result.status == Status::kOk) {
+        out.result.status = Status::kWrongSolution;
+        out.result.reason = "the solver claimed success but gave no answer to judge";
+      }
+      return out;
+    }
     VerdictContext context;
     context.reference = out.reference.get();
     context.floor = objective_floor();
@@ -141,9 +147,12 @@ class ProblemInstance : public Instance {
 
   const Reference& reference() const final { return *reference_ptr(); }
 
-  // An instance file's "reference": kept when its x is a feasible answer of its objective;
-  // the instance then uses the better of it and its own. Throws InputError.
+  // An instance file's "reference", checked: its x must be a feasible answer with its
+  // objective, and it must not be below a reference kinbench certified (by more than rounding).
+  // Without x it is no more than a claimed value: it is kept, but never as certified. The
+  // instance then uses the better of it and its own. Throws InputError.
   void adopt_file_reference(Reference file) {
+    if (file.x.empty()) file.certified = false;
     file_reference_ = file;  // before judge(), which may ask for the reference
     if (!file.x.empty()) {
       const auto answer = from_reference_x(file.x);
@@ -160,9 +169,18 @@ class ProblemInstance : public Instance {
                          " but its x gives " + short_number(j.objective));
       }
     }
+    // Computed now, so that a contradiction is an input error of this file, not of a solve.
+    (void)reference();
+    if (own_certified_ &&
+        own_objective_ - file.objective > 1e-9 * std::max(own_objective_, objective_floor())) {
+      throw InputError("\"reference\".\"objective\" " + short_number(file.objective) +
+                       " is below kinbench's certified optimum " + short_number(own_objective_) +
+                       " (" + own_method_ + ")");
+    }
   }
 
-  double objective_floor() const { return kObjectiveFloor * scale() * scale(); }
+  // The objective below which differences are rounding: kObjectiveFloor · scale()² by default.
+  virtual double objective_floor() const { return kObjectiveFloor * scale() * scale(); }
 
  protected:
   // What a direct solver returns: the shared result, the answer when it produced one, and the
@@ -195,6 +213,9 @@ class ProblemInstance : public Instance {
     std::call_once(reference_once_, [this] {
       Stopwatch timer;
       Reference computed = compute_reference();
+      own_objective_ = computed.objective;
+      own_method_ = computed.method;
+      own_certified_ = computed.certified;
       if (file_reference_ && !(computed.objective <= file_reference_->objective)) {
         Reference file = *file_reference_;
         file.method = "instance file: " + file.method;
@@ -207,6 +228,9 @@ class ProblemInstance : public Instance {
   }
 
   std::optional<Reference> file_reference_;
+  mutable double own_objective_ = std::numeric_limits<double>::quiet_NaN();
+  mutable std::string own_method_;  // kinbench's own reference, whichever is used
+  mutable bool own_certified_ = false;
   mutable std::once_flag reference_once_;
   mutable std::shared_ptr<const Reference> reference_;
 };

@@ -143,7 +143,7 @@ bool newton_polish(const AnyProblem& problem, std::vector<double>* x, int max_it
       const double trial_cost = problem.cost(trial.data());
       if (trial_cost <= cost) {
         const bool done = cost - trial_cost <= 1e-16 * cost;
-        *x = std::move(trial);
+        std::copy(trial.begin(), trial.end(), x->begin());  // in place: `v` maps x's buffer
         cost = trial_cost;
         stepped = true;
         if (done) return mu <= 1e-6 * size;
@@ -248,6 +248,11 @@ void assess(const VerdictContext& c, Judgement j, Outcome* out) {
     if (gap < -c.target_gap && !ref.certified) {
       append(&r.reason, "improved the reference: objective " + short_number(j.objective) +
                             " below the " + reference_text(ref));
+    } else if (gap < -c.target_gap) {
+      // Below a proven optimum: possible only by what the feasibility tolerance allows.
+      append(&r.reason, "objective " + short_number(j.objective) + " below the " +
+                            reference_text(ref) +
+                            ": the answer is feasible only to the feasibility tolerance");
     }
     append(&r.reason, j.note);
     return;

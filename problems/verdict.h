@@ -42,6 +42,13 @@ inline constexpr double kObjectiveFloor = 1e-12;
 // A reference objective below this fraction of the floor is zero to rounding: no answer can be
 // lower by more than the smallest target the report uses (1e-8), so it is certified.
 inline constexpr double kZeroObjective = 1e-8;
+// The floor's second bound, for data far from the origin: the objective of `terms` residuals
+// each a thousand times the rounding of a distance computed from coordinates of size `reach`
+// (16 ulps of it), so that rounding alone moves an objective gap by at most about 1e-6.
+inline double rounding_floor(int terms, double reach) {
+  const double u = 1e3 * 16.0 * std::numeric_limits<double>::epsilon() * reach;
+  return terms * u * u;
+}
 // The default verdict target (suite key target_gap, `kinbench solve --target-gap`).
 inline constexpr double kDefaultTargetGap = 1e-6;
 // An answer from which the polish reaches the reference is `inaccurate` (in its basin) only when

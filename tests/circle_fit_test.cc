@@ -442,6 +442,21 @@ TEST(CircleFit, DataFarFromTheOriginKeepTheirVerdicts) {
   }
 }
 
+// Noise-free data 1e7 sizes from the origin: the circle is represented only to about 2e-9 of
+// its size there, so an exact fit's Σ d² is rounding of order 1e-17; the objective floor
+// includes that rounding (verdict.h, rounding_floor), so exact fits stay `ok`.
+TEST(CircleFit, NoiseFreeDataFarFromTheOriginAreOk) {
+  Data d = generate({.num_points = 9, .radius = 1.0, .sweep_deg = 120.0, .seed = 4});
+  d.points.colwise() += Eigen::Vector3d(1e7, -3e6, 2e6);
+  d.truth.reset();
+  const auto inst = instance_of(d);
+  EXPECT_TRUE(inst->reference().certified);
+  for (const char* solver : {"direct", "ceres", "nlopt", "ipopt"}) {
+    const Outcome o = inst->solve(solver, "reduced", {});
+    EXPECT_EQ(o.result.status, Status::kOk) << solver << ": " << o.result.reason;
+  }
+}
+
 // A point between on the circle's axis (ρ = 0) and an isotropic spread around the chord: the
 // direct fit still gives a start and every backend a result. Both starts are symmetric points
 // where the gradient vanishes (the axis point sits on a kink of its distance, the isotropic

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <iostream>
 
+#include "problems/registry.h"
 #include "problems/rigid_correction/kabsch.h"
 #include "problems/rigid_correction/metrics.h"
 #include "problems/rigid_correction/model.h"
@@ -63,6 +64,27 @@ TEST(Kabsch, TruthMetricsAreEstimationAccuracy) {
   Data no_truth = exact;
   no_truth.truth.reset();
   EXPECT_TRUE(std::isnan(compute_metrics(no_truth, kabsch_correction(no_truth)).point_error));
+  // They reach the outcome (and so the CSV) like every metric.
+  const auto names = as_list(compute_metrics(exact, kabsch_correction(exact)));
+  EXPECT_EQ(names.size(), metric_names().size());
+  for (size_t i = 0; i < names.size(); ++i) EXPECT_EQ(names[i].first, metric_names()[i]);
+}
+
+// Noise-free bodies 1e9 sizes from the origin: the coordinates carry the body to only about
+// 2e-7 of its size, so exact answers miss rigidity by that much and F0 is rounding of order
+// 1e-11. The rigidity tolerance and the objective floor include the coordinates' rounding
+// (verdict.h, rounding_floor): kabsch and the backends stay `ok` (measured without it: all
+// three `wrong_solution`, not rigid).
+TEST(Kabsch, NoiseFreeBodiesFarFromTheOriginAreOk) {
+  Data d = generate({.num_points = 8, .noise = 0.0, .seed = 9});
+  d.pose1.colwise() += Eigen::Vector3d(1e9, 2e8, -4e8);
+  d.pose2.colwise() += Eigen::Vector3d(1e9, 2e8, -4e8);
+  d.truth.reset();
+  const auto inst = find_problem("rigid_correction")->from_json(to_json(d));
+  for (const char* solver : {"kabsch", "ceres", "ipopt"}) {
+    const Outcome o = inst->solve(solver, "reduced", {});
+    EXPECT_EQ(o.result.status, Status::kOk) << solver << ": " << o.result.reason;
+  }
 }
 
 TEST(Kabsch, NoisyOptimumSatisfiesTheMidpointIdentityAndIsALocalMinimum) {

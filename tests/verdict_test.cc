@@ -307,6 +307,42 @@ TEST(Verdict, AFilesReferenceIsCheckedAndTheBetterOneKept) {
   EXPECT_THROW(well({{"c", 0.1}, {"reference", {{"objective", 0.01}, {"oops", 1}}}}), InputError);
 }
 
+// A backend's claim without an answer is not a verdict kinbench can give.
+class ClaimsWithoutAnswer final : public Solver {
+ public:
+  std::string unsupported_reason(const FormulationTraits&) const override { return {}; }
+  SolveResult solve(const AnyProblem&, const SolveOptions&) const override {
+    SolveResult r;
+    r.status = Status::kOk;
+    r.raw_status = "trust me";
+    return r;
+  }
+};
+
+TEST(Verdict, ASuccessClaimWithoutAnAnswerIsAWrongSolution) {
+  if (find_solver("test:claims") == nullptr) {
+    register_solver({"test:claims", "claims ok, returns nothing",
+                     [] { return std::make_unique<ClaimsWithoutAnswer>(); }});
+  }
+  const Outcome o = well({{"c", 0.1}})->solve("test:claims", "well", {});
+  EXPECT_EQ(o.result.status, Status::kWrongSolution);
+  EXPECT_EQ(o.result.reason, "the solver claimed success but gave no answer to judge");
+  EXPECT_EQ(o.result.raw_status, "trust me");
+}
+
+// A file's reference below kinbench's certified optimum contradicts it: unusable input. One
+// without x is only a claimed value: kept (when better than a search's) but never certified.
+TEST(Verdict, AFilesReferenceCannotBeatACertifiedOne) {
+  EXPECT_THROW(well({{"c", 0.1}, {"reference", {{"objective", 0.005}, {"method", "claim"}}}}),
+               InputError);
+  const auto claimed = well({{"c", 0.1},
+                             {"reference_by", "search"},
+                             {"starts", {-2.0}},
+                             {"reference", {{"objective", 0.01}, {"certified", true}}}});
+  EXPECT_EQ(claimed->reference().method, "instance file: unnamed");
+  EXPECT_FALSE(claimed->reference().certified);
+}
+
 TEST(Verdict, WellDerivativesMatchCentralDifferences) {
   const auto p = well({{"c", 0.1}})->formulation("well");
   for (double x : {-1.5, 0.3, 2.0}) EXPECT_TRUE(testing::derivatives_match(*p, {x}, {}));

@@ -146,6 +146,20 @@ def test_best_known_value_replaces_an_improved_reference(frame):
     assert f.loc[(f["solver"] == "paper") & (f["trial"] == 0), "gap_best"].iloc[0] == 5e-7
 
 
+def test_case_floors_are_recovered_from_the_gaps(frame):
+    # Case 1 as a zero-residual instance: reference 1e-30, floor 1e-12 (the C++ divided by it):
+    # ceres' objective 3e-18 has gap 3e-6. The floor comes back from (objective − ref) / gap.
+    f = frame.copy()
+    case1 = f["trial"] == 1
+    f.loc[case1, "reference_objective"] = 1e-30
+    ceres = case1 & (f["solver"] == "ceres")
+    f.loc[ceres, "objective"] = 3e-18
+    f.loc[ceres, "metric_objective_gap"] = (3e-18 - 1e-30) / 1e-12
+    floors = kb.case_floors(kb.add_derived(f.drop(columns=["gap_best"])))
+    assert floors[f.loc[ceres, "case"].iloc[0]] == pytest.approx(1e-12)
+    assert floors[f.loc[f["trial"] == 0, "case"].iloc[0]] == 0.0  # reference above any floor
+
+
 def test_recommendation_follows_the_numbers(frame):
     # kabsch: ok on both, fastest.
     assert kb.recommend(kb.summary_table(frame, 10.0))["config"] == "kabsch"

@@ -227,11 +227,11 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
       const Eigen::Vector3d d = data_.points.col(i) - frame().mid;
       line += (d - d.dot(u) * u).squaredNorm();
     }
-    if (line < ref.objective) {
+    if (line < ref.objective || (ref.x.empty() && std::isfinite(line))) {
       ref.objective = line;
       ref.x.clear();
       ref.method = "the straight-line limit (infinite radius), below the " + ref.method;
-    } else {
+    } else if (!ref.x.empty()) {
       const Circle c = circle_of(ref.x[0], ref.x[1]);
       ref.x = {c.center(0), c.center(1), c.center(2), c.normal(0),
                c.normal(1), c.normal(2), c.radius};
@@ -253,6 +253,13 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
   }
 
   double scale() const override { return scale_; }
+  double objective_floor() const override {
+    const double reach =
+        std::max(data_.points.cwiseAbs().maxCoeff(),
+                 direct_.ok ? direct_.circle.center.norm() + direct_.circle.radius : 0.0);
+    return std::max(kObjectiveFloor * scale_ * scale_,
+                    rounding_floor(2 * (data_.num_points() - 2), reach));
+  }
 
  private:
   const ChordFrame& frame() const { return direct_.ok ? direct_.frame : fallback_frame_; }

@@ -41,8 +41,11 @@ const std::vector<std::string>& metric_names() {
 }
 
 std::vector<std::pair<std::string, double>> as_list(const Metrics& m) {
-  return {
-      {"sum_delta", m.sum_delta}, {"f0", m.f0}, {"max_distance_mismatch", m.max_distance_mismatch}};
+  return {{"sum_delta", m.sum_delta},
+          {"f0", m.f0},
+          {"max_distance_mismatch", m.max_distance_mismatch},
+          {"point_error", m.point_error},
+          {"rotation_error_deg", m.rotation_error_deg}};
 }
 
 }  // namespace kinbench::rigid

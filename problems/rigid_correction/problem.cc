@@ -167,7 +167,13 @@ class RigidInstance final : public ProblemInstance<Correction> {
     // pairwise distance mismatch is a metric).
     const RigidTransform fit = fit_rigid_transform(c.pose1, c.pose2);
     const double miss = ((fit.R * c.pose1).colwise() + fit.t - c.pose2).colwise().norm().maxCoeff();
-    if (!(miss <= kRigidityTolerance * norm_.scale)) {
+    // The tolerance, plus the rounding of coordinates of this size (a body far from the
+    // origin keeps its verdict, as circle_fit's endpoints do).
+    const double reach =
+        std::max(data_.pose1.cwiseAbs().maxCoeff(), data_.pose2.cwiseAbs().maxCoeff());
+    const double tolerance =
+        kRigidityTolerance * norm_.scale + 16.0 * std::numeric_limits<double>::epsilon() * reach;
+    if (!(miss <= tolerance)) {
       j.infeasible = "the corrected body is not rigid: the best rigid motion of pose 1 misses " +
                      std::string("pose 2 by ") + short_number(miss / norm_.scale) +
                      " of the body's size";
@@ -200,6 +206,12 @@ class RigidInstance final : public ProblemInstance<Correction> {
   }
 
   double scale() const override { return norm_.scale; }
+  double objective_floor() const override {
+    const double reach =
+        std::max(data_.pose1.cwiseAbs().maxCoeff(), data_.pose2.cwiseAbs().maxCoeff());
+    return std::max(kObjectiveFloor * norm_.scale * norm_.scale,
+                    rounding_floor(6 * data_.num_points(), reach));
+  }
 
  private:
   // Reference parameters (docs/instances.md): rotation vector w and translation t, user units,

@@ -186,7 +186,8 @@ class StewartInstance final : public ProblemInstance<Pose> {
       if (s->ok) poses.push_back({s->p, s->R});
       for (const auto& c : s->candidates) poses.push_back({c.p, cayley_rotation(c.c)});
     }
-    const int from_paper = static_cast<int>(poses.size());
+    int from_paper = 0;  // the starts from the paper's poses (the first, when finite)
+    for (const Pose& pose : poses) from_paper += pose.p.allFinite() && pose.R.allFinite();
     if (data_.truth) poses.push_back({data_.truth->p, cayley_rotation(data_.truth->c)});
     poses.push_back(home());
     std::mt19937_64 rng(0x5eed5eedULL);
@@ -206,6 +207,10 @@ class StewartInstance final : public ProblemInstance<Pose> {
     }
     const auto problem = formulation_with("rotvec", 7);
     Reference ref = best_of_starts(*problem, starts, scale_ * scale_, objective_floor());
+    if (ref.x.empty()) {
+      ref.method = "none: no start gave a finite objective";
+      return ref;
+    }
     const Pose best = decode("rotvec", ref.x).value();
     const Eigen::Vector3d w = rotation_vector(best.R);
     ref.x = {best.p(0), best.p(1), best.p(2), w(0), w(1), w(2)};
@@ -230,6 +235,12 @@ class StewartInstance final : public ProblemInstance<Pose> {
   }
 
   double scale() const override { return scale_; }
+  double objective_floor() const override {
+    const double reach =
+        std::max(data_.base.cwiseAbs().maxCoeff(), data_.platform.cwiseAbs().maxCoeff()) +
+        data_.lengths.maxCoeff();
+    return std::max(kObjectiveFloor * scale_ * scale_, rounding_floor(7, reach));
+  }
 
  private:
   // Home: the platform parallel above the base (no rotation), its joints' centroid over the
