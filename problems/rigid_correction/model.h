@@ -68,39 +68,58 @@ Anchors choose_anchors(const Eigen::Matrix3Xd& pose1);
 // its partner because its coordinates agree. Conversely a proper motion moves the frames with
 // the points and keeps every coordinate. Distances alone (|pa|, |pb|, |pc| for every other
 // point p) would also admit p's mirror image in the anchor plane.
+// The anchor frame of one pose: the anchor triangle's squared sides, its origin a and the
+// orthonormal e1, e2, e3.
+template <class T>
+struct AnchorFrame {
+  T sides[3];  // |ab|², |ac|², |bc|²
+  const T* a;
+  T e1[3], e2[3], e3[3];
+
+  AnchorFrame(const T* y, const std::array<int, 3>& anchors) : a(y + 3 * anchors[0]) {
+    using std::sqrt;
+    const T* b = y + 3 * anchors[1];
+    const T* c = y + 3 * anchors[2];
+    T ab[3], ac[3], bc[3];
+    for (int k = 0; k < 3; ++k) {
+      ab[k] = b[k] - a[k];
+      ac[k] = c[k] - a[k];
+      bc[k] = c[k] - b[k];
+    }
+    sides[0] = dot3(ab, ab);
+    sides[1] = dot3(ac, ac);
+    sides[2] = dot3(bc, bc);
+    T m[3];
+    cross3(ab, ac, m);
+    const T inv_ab = lift<T>(1.0) / sqrt(sides[0]);
+    const T inv_m = lift<T>(1.0) / sqrt(dot3(m, m));
+    for (int k = 0; k < 3; ++k) {
+      e1[k] = ab[k] * inv_ab;
+      e3[k] = m[k] * inv_m;
+    }
+    cross3(e3, e1, e2);
+  }
+
+  // The coordinates of point p in this frame.
+  void coordinates(const T* p, T* out) const {
+    T d[3];
+    for (int k = 0; k < 3; ++k) d[k] = p[k] - a[k];
+    out[0] = dot3(d, e1);
+    out[1] = dot3(d, e2);
+    out[2] = dot3(d, e3);
+  }
+};
+
+// The shape of a body (3n − 6 values of its 3n coordinates y), as described above.
 template <class T>
 void body_shape(const T* y, int n, const std::array<int, 3>& anchors, T* g) {
-  using std::sqrt;
-  const T* a = y + 3 * anchors[0];
-  const T* b = y + 3 * anchors[1];
-  const T* c = y + 3 * anchors[2];
-  T ab[3], ac[3], bc[3];
-  for (int k = 0; k < 3; ++k) {
-    ab[k] = b[k] - a[k];
-    ac[k] = c[k] - a[k];
-    bc[k] = c[k] - b[k];
-  }
-  g[0] = dot3(ab, ab);
-  g[1] = dot3(ac, ac);
-  g[2] = dot3(bc, bc);
-  T m[3];
-  cross3(ab, ac, m);
-  const T inv_ab = lift<T>(1.0) / sqrt(g[0]);
-  const T inv_m = lift<T>(1.0) / sqrt(dot3(m, m));
-  T e1[3], e2[3], e3[3];
-  for (int k = 0; k < 3; ++k) {
-    e1[k] = ab[k] * inv_ab;
-    e3[k] = m[k] * inv_m;
-  }
-  cross3(e3, e1, e2);
+  const AnchorFrame<T> f(y, anchors);
+  for (int k = 0; k < 3; ++k) g[k] = f.sides[k];
   int out = 3;
   for (int i = 0; i < n; ++i) {
     if (i == anchors[0] || i == anchors[1] || i == anchors[2]) continue;
-    T d[3];
-    for (int k = 0; k < 3; ++k) d[k] = y[3 * i + k] - a[k];
-    g[out++] = dot3(d, e1);
-    g[out++] = dot3(d, e2);
-    g[out++] = dot3(d, e3);
+    f.coordinates(y + 3 * i, g + out);
+    out += 3;
   }
 }
 
@@ -126,10 +145,16 @@ struct ConstrainedFormulation {
   // h = shape(Y1) − shape(Y2) = 0: the two corrected poses are one body.
   template <class T>
   bool equalities(const T* y, T* h) const {
-    std::vector<T> g1(3 * n - 6), g2(3 * n - 6);
-    body_shape(y, n, anchors, g1.data());
-    body_shape(y + 3 * n, n, anchors, g2.data());
-    for (int k = 0; k < 3 * n - 6; ++k) h[k] = g1[k] - g2[k];
+    const AnchorFrame<T> f1(y, anchors), f2(y + 3 * n, anchors);
+    for (int k = 0; k < 3; ++k) h[k] = f1.sides[k] - f2.sides[k];
+    int out = 3;
+    for (int i = 0; i < n; ++i) {
+      if (i == anchors[0] || i == anchors[1] || i == anchors[2]) continue;
+      T c1[3], c2[3];
+      f1.coordinates(y + 3 * i, c1);
+      f2.coordinates(y + 3 * n + 3 * i, c2);
+      for (int k = 0; k < 3; ++k) h[out++] = c1[k] - c2[k];
+    }
     return true;
   }
 
