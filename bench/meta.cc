@@ -75,9 +75,12 @@ nlohmann::json build_and_machine_info() {
   nlohmann::json git = {
       {"commit", commit.empty() ? nlohmann::json(nullptr) : nlohmann::json(commit)}};
   if (!commit.empty()) {
-    // Dirty: tracked files changed (untracked files do not change what was built).
-    git["dirty"] =
-        !first_line_of("git -C '" + src + "' status --porcelain --untracked-files=no").empty();
+    // Dirty: tracked files changed (untracked files do not change what was built), outside
+    // results/: the program's own output, which ./scripts/bench deletes before it runs.
+    git["dirty"] = !first_line_of("git -C '" + src +
+                                  "' status --porcelain --untracked-files=no -- . "
+                                  "':(exclude)results'")
+                        .empty();
   }
   int major = 0, minor = 0, bugfix = 0;
   nlopt_version(&major, &minor, &bugfix);
