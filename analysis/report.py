@@ -253,26 +253,29 @@ def common_cases(g: pd.DataFrame) -> pd.DataFrame:
     return h[h["case"].isin(common)]
 
 
-def legend_order(curves: dict, x) -> list[str]:
-    return sorted(curves, key=lambda c: -np.trapz(np.nan_to_num(curves[c]), x))
-
-
-def plot_profile(g: pd.DataFrame, path: Path, title: str) -> int:
-    h = common_cases(g)
-    taus, prof = kb.performance_profile(h)
+def step_plot(x, curves: dict, path: Path, xlabel: str, ylabel: str, title: str) -> None:
+    """Fractions against a log axis, one step line per configuration, the best covered first
+    in the legend (outside, right)."""
     fig, ax = plt.subplots(figsize=(10, 4.8))
-    for c in legend_order(prof, np.log(taus)):
-        ax.step(taus, prof[c], where="post", label=c, linewidth=1.4)
+    for c in sorted(curves, key=lambda c: -np.trapz(np.nan_to_num(curves[c]), np.log(x))):
+        ax.step(x, curves[c], where="post", label=c, linewidth=1.4)
     ax.set_xscale("log")
     ax.set_ylim(0, 1.02)
-    ax.set_xlabel("τ: within this factor of the fastest on the instance")
-    ax.set_ylabel("fraction of instances solved (status ok)")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_profile(g: pd.DataFrame, path: Path, title: str) -> int:
+    h = common_cases(g)
+    taus, prof = kb.performance_profile(h)
+    step_plot(taus, prof, path, "τ: within this factor of the fastest on the instance",
+              "fraction of instances solved (status ok)", title)
     return h["case"].nunique()
 
 
@@ -283,20 +286,8 @@ def plot_ecdf(g: pd.DataFrame, path: Path, title: str) -> int:
     lo = times.min() / 2 if len(times) else 1e-7
     hi = times.max() * 2 if len(times) else 1.0
     budgets = np.logspace(math.log10(lo), math.log10(hi), 200)
-    curves = kb.ecdf(h, budgets)
-    fig, ax = plt.subplots(figsize=(10, 4.8))
-    for c in legend_order(curves, np.log(budgets)):
-        ax.step(budgets, curves[c], where="post", label=c, linewidth=1.4)
-    ax.set_xscale("log")
-    ax.set_ylim(0, 1.02)
-    ax.set_xlabel("time budget, s (each row's solve time)")
-    ax.set_ylabel("fraction of (instance, target) pairs reached")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    step_plot(budgets, kb.ecdf(h, budgets), path, "time budget, s (each row's solve time)",
+              "fraction of (instance, target) pairs reached", title)
     return h["case"].nunique()
 
 
