@@ -68,6 +68,7 @@ add_library(kinbench
   bench/suite.cc
   bench/runner.cc
   bench/meta.cc
+  bench/io.cc
 )
 target_include_directories(kinbench PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>

@@ -17,6 +17,7 @@
 #include <tuple>
 
 #include "bench/csv.h"
+#include "bench/io.h"
 #include "bench/runner.h"
 #include "bench/suite.h"
 #include "problems/registry.h"
@@ -60,13 +61,16 @@ const kb::ProblemEntry& problem_or_die(const std::string& name) {
 // `overrides` replaces top-level keys of the file's JSON (e.g. circle_fit's "step").
 std::unique_ptr<kb::Instance> load_instance(const kb::ProblemEntry& entry, const std::string& path,
                                             const nlohmann::json& overrides = {}) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw UsageError{path, "cannot open the file"};
-  std::stringstream text;
-  text << in.rdbuf();
+  std::string text;
+  try {
+    text = kb::read_regular_file(path, kb::max_input_bytes());
+  } catch (const kb::IoError& e) {
+    const std::string what = e.what();
+    throw UsageError{path, what.substr(std::min(what.size(), path.size() + 2))};
+  }
   nlohmann::json doc;
   try {
-    doc = nlohmann::json::parse(text.str());
+    doc = nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
     // parse_error, and out_of_range for numbers beyond double (1e400).
     throw UsageError{path, std::string("malformed JSON: ") + e.what()};
@@ -142,12 +146,13 @@ nlohmann::json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& i
 
 int cmd_list(const std::string& problem_filter) {
   if (!problem_filter.empty()) problem_or_die(problem_filter);
+  std::ostringstream out;
   for (const auto& p : kb::problem_registry()) {
     if (!problem_filter.empty() && p.name != problem_filter) continue;
-    std::cout << p.name << ": " << p.description << "\n";
+    out << p.name << ": " << p.description << "\n";
     for (const auto& d : p.direct_solvers) {
-      std::cout << "  " << p.name << "  " << kb::kClosedForm << "  " << d.name << "  "
-                << d.description << "\n";
+      out << "  " << p.name << "  " << kb::kClosedForm << "  " << d.name << "  " << d.description
+          << "\n";
     }
     for (const auto& s : kb::solver_registry()) {
       const auto backend = s.make();
@@ -157,11 +162,12 @@ int cmd_list(const std::string& problem_filter) {
         kb::FormulationTraits traits;
         traits.has_equalities = f.has_equalities;
         const auto why = backend->unsupported_reason(traits);
-        std::cout << "  " << p.name << "  " << f.name << "  " << s.name << "  "
-                  << (why.empty() ? s.description : "skipped: " + why) << "\n";
+        out << "  " << p.name << "  " << f.name << "  " << s.name << "  "
+            << (why.empty() ? s.description : "skipped: " + why) << "\n";
       }
     }
   }
+  kb::write_stdout(out.str());
   return 0;
 }
 
@@ -217,7 +223,7 @@ int cmd_solve(const SolveArgs& a) {
     }
   }
   const kb::Outcome o = instance->solve(solver, formulation, options);
-  std::cout << outcome_json(entry, *instance, o).dump(2) << "\n";
+  kb::write_stdout(outcome_json(entry, *instance, o).dump(2) + "\n");
   return 0;
 }
 
@@ -284,6 +290,11 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
   } catch (const kb::SuiteError& e) {
     std::cerr << "kinbench: " << e.what() << "\n";
     return 2;
+  } catch (const kb::IoError& e) {
+    std::cerr << "kinbench: " << e.what()
+              << "; the run stopped: the CSV holds every whole row written before, and "
+                 "--resume continues it once it can be written\n";
+    return 1;
   }
   char wall[32];
   std::snprintf(wall, sizeof wall, "%.1f", s.wall_s);
@@ -307,15 +318,9 @@ int cmd_merge(const std::vector<std::string>& inputs, const std::string& out) {
     return 2;
   }
   if (out.empty()) {
-    std::cout << text;
+    kb::write_stdout(text);
   } else {
-    const std::string tmp = out + ".partial";
-    {
-      std::ofstream f(tmp, std::ios::binary);
-      if (!f) throw UsageError{out, "cannot write the file"};
-      f << text;
-    }
-    std::filesystem::rename(tmp, out);
+    kb::write_file_atomic(out, text);
   }
   std::cerr << "kinbench: merged " << inputs.size() << " files; " << duplicates
             << " duplicate rows dropped\n";
@@ -340,16 +345,10 @@ int cmd_reproduce(const std::string& out) {
     text += "\n";
   }
   if (out.empty()) {
-    std::cout << text;
-    return 0;
+    kb::write_stdout(text);
+  } else {
+    kb::write_file_atomic(out, text);
   }
-  const std::string tmp = out + ".partial";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw UsageError{out, "cannot write the file"};
-    f << text;
-  }
-  std::filesystem::rename(tmp, out);
   return 0;
 }
 
@@ -386,7 +385,7 @@ int cmd_generate(const GenerateArgs& a) {
     nlohmann::json reference = instance->reference().to_json();
     reference.erase("time_s");
     doc["reference"] = reference;
-    std::cout << doc.dump(2) << "\n";
+    kb::write_stdout(doc.dump(2) + "\n");
   } catch (const kb::InputError& e) {
     throw UsageError{"--set", e.what()};
   }
@@ -508,6 +507,10 @@ int main(int argc, char** argv) {
   } catch (const kb::InputError& e) {
     std::cerr << "kinbench: " << e.what() << "\n";
     return 2;
+  } catch (const kb::IoError& e) {
+    // A write that failed (a full disk, /dev/full, a closed pipe): not a success.
+    std::cerr << "kinbench: " << e.what() << "\n";
+    return 1;
   } catch (const std::exception& e) {
     std::cerr << "kinbench: internal error: " << e.what() << "\n";
     return 1;

@@ -12,12 +12,13 @@
 #include <csignal>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
 
 #include "bench/csv.h"
+#include "bench/io.h"
 #include "bench/meta.h"
 
 namespace kinbench {
@@ -29,32 +30,9 @@ using Clock = std::chrono::steady_clock;
 volatile std::sig_atomic_t g_interrupted = 0;
 void on_interrupt(int) { g_interrupted = 1; }
 
+// The harness's own files (results CSVs, meta.json): regular files, of any size.
 std::string read_all(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-void write_all(int fd, const std::string& bytes) {
-  size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return;
-    done += static_cast<size_t>(n);
-  }
-}
-
-// Atomic replace: write beside, then rename.
-void write_file(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    out << text;
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
+  return read_regular_file(path, std::numeric_limits<std::size_t>::max());
 }
 
 std::string duration_text(double s) {
@@ -133,12 +111,17 @@ struct Worker {
 };
 
 // Frames from a worker: 'R' or 'E', then the 8-byte length, then the bytes.
+// A worker that cannot reach its parent (the pipe is gone) has no one to work for: it exits.
 void send_frame(int fd, char type, const std::string& payload) {
   std::string frame(1, type);
   const std::uint64_t n = payload.size();
   frame.append(reinterpret_cast<const char*>(&n), sizeof n);
   frame += payload;
-  write_all(fd, frame);
+  try {
+    write_all(fd, frame, "the pipe to the parent");
+  } catch (const IoError&) {
+    _exit(4);
+  }
 }
 
 bool next_frame(std::string& buffer, char* type, std::string* payload) {
@@ -317,7 +300,14 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
 
   const int fd = ::open(csv_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   if (fd < 0) throw SuiteError(csv_path + ": cannot write the file: " + std::strerror(errno));
-  if (fs::file_size(csv_path, ec) == 0) write_all(fd, header + "\n");
+  if (fs::file_size(csv_path, ec) == 0) {
+    try {
+      write_all(fd, header + "\n", csv_path);
+    } catch (const IoError&) {
+      ::close(fd);
+      throw;
+    }
+  }
 
   nlohmann::json meta = build_and_machine_info();
   // A resumed run keeps what the earlier runs into this CSV recorded (they may have been on
@@ -366,7 +356,12 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
       "one warm-up solve, then `repeats` timed solves (steady clock); solve_time_s is their "
       "median, solve_time_min_s the minimum; docs/benchmarking.md";
   meta["status"] = "running";
-  write_file(meta_path, meta.dump(2) + "\n");
+  try {
+    write_file_atomic(meta_path, meta.dump(2) + "\n");
+  } catch (const IoError&) {
+    ::close(fd);
+    throw;
+  }
 
   struct sigaction action {};
   action.sa_handler = on_interrupt;
@@ -400,9 +395,18 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     }
   };
 
+  // A row that cannot be written stops the run (write_failed): the CSV keeps every whole row
+  // before it, and --resume cuts a torn last one.
+  std::string write_failed;
   auto write_row = [&](const RowId& id, const std::string& row) {
+    if (!write_failed.empty()) return;
     if (present.insert(id.key()).second) {
-      write_all(fd, row + "\n");
+      try {
+        write_all(fd, row + "\n", csv_path);
+      } catch (const IoError& e) {
+        write_failed = e.what();
+        return;
+      }
       ++summary.rows_written;
     }
     ++rows_done;
@@ -486,7 +490,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     }
   };
 
-  while ((next < queue.size() || !running.empty()) && !g_interrupted) {
+  while ((next < queue.size() || !running.empty()) && !g_interrupted && write_failed.empty()) {
     while (running.size() < static_cast<size_t>(options.jobs) && next < queue.size()) {
       launch(queue[next++]);
     }
@@ -538,7 +542,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
         running.end());
     report(false);
   }
-  if (g_interrupted) {
+  if (g_interrupted || !write_failed.empty()) {
     for (auto& w : running) {
       kill(w.pid, SIGKILL);
       int status = 0;
@@ -546,22 +550,34 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
       ::close(w.fd);
     }
     running.clear();
-    summary.interrupted = true;
+    summary.interrupted = g_interrupted;
   }
   report(true);
-  ::close(fd);
+  if (::close(fd) != 0 && write_failed.empty())
+    write_failed = csv_path + ": " + std::strerror(errno);
   sigaction(SIGINT, &old_int, nullptr);
   sigaction(SIGTERM, &old_term, nullptr);
 
   summary.wall_s = std::chrono::duration<double>(Clock::now() - started).count();
   meta["finished"] = utc_now();
   meta["wall_time_s"] = summary.wall_s;
-  meta["status"] = summary.interrupted ? "interrupted" : "complete";
+  meta["status"] = !write_failed.empty() ? "write_failed"
+                   : summary.interrupted ? "interrupted"
+                                         : "complete";
   meta["rows_written"] = summary.rows_written;
   meta["jobs"] = {{"workers", options.jobs},
                   {"total", summary.jobs_total},
                   {"already_present", summary.jobs_resumed}};
-  write_file(meta_path, meta.dump(2) + "\n");
+  if (!write_failed.empty()) {
+    meta["write_error"] = write_failed;
+    try {
+      write_file_atomic(meta_path, meta.dump(2) + "\n");
+    } catch (const IoError&) {
+      // The disk that refused a row may refuse this too; the row's error is the one to report.
+    }
+    throw IoError(write_failed);
+  }
+  write_file_atomic(meta_path, meta.dump(2) + "\n");
   return summary;
 }
 

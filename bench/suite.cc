@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "bench/io.h"
 #include "solvers/registry.h"
 
 namespace kinbench {
@@ -20,11 +21,11 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw SuiteError(path + ": cannot open the file");
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
+  try {
+    return read_regular_file(path, max_input_bytes());
+  } catch (const IoError& e) {
+    throw SuiteError(e.what());
+  }
 }
 
 // Shortest text of a number that reads back the same (the grid values in instance names).

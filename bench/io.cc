@@ -1,0 +1,120 @@
+#include "bench/io.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+namespace kinbench {
+namespace {
+
+std::size_t g_max_input_bytes = 0;  // 0: not set (the environment, else the default)
+
+std::string reason() { return std::strerror(errno); }
+
+}  // namespace
+
+std::size_t max_input_bytes() {
+  if (g_max_input_bytes > 0) return g_max_input_bytes;
+  if (const char* mb = std::getenv("KINBENCH_MAX_INPUT_MB")) {
+    char* end = nullptr;
+    const double v = std::strtod(mb, &end);
+    if (end != mb && *end == '\0' && v > 0 && v < 1e9) {
+      return static_cast<std::size_t>(v * 1024 * 1024);
+    }
+  }
+  return kDefaultMaxInputBytes;
+}
+
+void set_max_input_bytes(std::size_t bytes) { g_max_input_bytes = bytes; }
+
+void write_all(int fd, std::string_view bytes, const std::string& what) {
+  size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw IoError(what + ": " + (n < 0 ? reason() : std::string("nothing written")));
+    done += static_cast<size_t>(n);
+  }
+}
+
+void write_file_atomic(const std::string& path, std::string_view text) {
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw IoError(path + ": cannot write the file: " + reason());
+  try {
+    write_all(fd, text, path);
+    if (::fsync(fd) != 0) throw IoError(path + ": " + reason());
+  } catch (...) {
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    throw;
+  }
+  if (::close(fd) != 0) {
+    const std::string why = reason();
+    ::unlink(tmp.c_str());
+    throw IoError(path + ": " + why);
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = reason();
+    ::unlink(tmp.c_str());
+    throw IoError(path + ": cannot replace the file: " + why);
+  }
+}
+
+std::string read_regular_file(const std::string& path, std::size_t max_bytes) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) throw IoError(path + ": cannot open the file: " + reason());
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    const std::string why = reason();
+    ::close(fd);
+    throw IoError(path + ": " + why);
+  }
+  if (!S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw IoError(path + ": not a regular file (" +
+                  (S_ISDIR(st.st_mode)                          ? "a directory"
+                   : S_ISFIFO(st.st_mode)                       ? "a FIFO"
+                   : S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode) ? "a device"
+                                                                : "not a file") +
+                  ")");
+  }
+  if (static_cast<std::size_t>(st.st_size) > max_bytes) {
+    ::close(fd);
+    throw IoError(path + ": " + std::to_string(st.st_size) + " bytes, above the limit of " +
+                  std::to_string(max_bytes) + " (KINBENCH_MAX_INPUT_MB)");
+  }
+  std::string text;
+  char buf[65536];
+  while (true) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const std::string why = reason();
+      ::close(fd);
+      throw IoError(path + ": cannot read the file: " + why);
+    }
+    if (n == 0) break;
+    text.append(buf, static_cast<size_t>(n));
+    if (text.size() > max_bytes) {  // it grew while we read
+      ::close(fd);
+      throw IoError(path + ": above the limit of " + std::to_string(max_bytes) + " bytes");
+    }
+  }
+  ::close(fd);
+  return text;
+}
+
+void write_stdout(std::string_view text) {
+  if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size() || std::fflush(stdout) != 0) {
+    throw IoError(std::string("standard output: ") + reason());
+  }
+}
+
+}  // namespace kinbench

@@ -1,0 +1,39 @@
+// Checked file I/O for the harness and the CLI: every write, flush, sync and rename is checked,
+// and a failure is an IoError naming the file and the system's reason, never a quiet success.
+// Files the CLI reads must be regular files of bounded size.
+#pragma once
+
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+namespace kinbench {
+
+class IoError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// The default cap on an instance or suite file (64 MiB: a million 3-D points in JSON is about
+// 60 MB); `kinbench --max-input-mb` and KINBENCH_MAX_INPUT_MB override it.
+inline constexpr std::size_t kDefaultMaxInputBytes = std::size_t{64} << 20;
+std::size_t max_input_bytes();
+void set_max_input_bytes(std::size_t bytes);
+
+// Writes every byte to `fd` (retrying EINTR and short writes); throws IoError "`what`: <reason>".
+void write_all(int fd, std::string_view bytes, const std::string& what);
+
+// Replaces `path` atomically: writes a temporary file beside it, syncs it, renames it over
+// `path`. On any failure the temporary file is removed, `path` is untouched, IoError is thrown.
+void write_file_atomic(const std::string& path, std::string_view text);
+
+// The bytes of `path`, which must be a regular file (not a directory, FIFO or device) of at
+// most `max_bytes`; throws IoError "`path`: <what is wrong>".
+std::string read_regular_file(const std::string& path, std::size_t max_bytes);
+
+// Writes to standard output and flushes it; throws IoError when stdout fails (a full disk,
+// /dev/full, a closed pipe).
+void write_stdout(std::string_view text);
+
+}  // namespace kinbench
