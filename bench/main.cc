@@ -248,6 +248,7 @@ std::pair<int, int> parse_shard(const std::string& text) {
 }
 
 int cmd_run(const RunArgs& a, const std::string& command_line) {
+  kb::hold_interrupts();
   kb::Suite suite;
   try {
     if (!a.suite.empty()) {

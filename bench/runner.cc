@@ -3,10 +3,12 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -29,6 +31,33 @@ using Clock = std::chrono::steady_clock;
 
 volatile std::sig_atomic_t g_interrupted = 0;
 void on_interrupt(int) { g_interrupted = 1; }
+
+// SIGINT, SIGTERM and SIGHUP set g_interrupted from construction until destruction: from before
+// the suite is expanded until meta.json is written, so that a second signal while the run
+// finishes (a batch system's, after the terminal's) cannot kill it half-way (exit 143, meta
+// "running"); the run then ends with exit 130 and meta "interrupted".
+class InterruptHandlers {
+ public:
+  InterruptHandlers() {
+    struct sigaction action {};
+    action.sa_handler = on_interrupt;
+    sigemptyset(&action.sa_mask);
+    for (size_t i = 0; i < kSignals.size(); ++i) sigaction(kSignals[i], &action, &old_[i]);
+  }
+  // The run it guarded has recorded its interrupt; the next run (in the same process: tests,
+  // a program that runs several suites) starts afresh.
+  ~InterruptHandlers() {
+    for (size_t i = 0; i < kSignals.size(); ++i) sigaction(kSignals[i], &old_[i], nullptr);
+    g_interrupted = 0;
+  }
+  InterruptHandlers(const InterruptHandlers&) = delete;
+  InterruptHandlers& operator=(const InterruptHandlers&) = delete;
+
+  static constexpr std::array<int, 3> kSignals = {SIGINT, SIGTERM, SIGHUP};
+
+ private:
+  std::array<struct sigaction, 3> old_{};
+};
 
 // The harness's own files (results CSVs, meta.json): regular files, of any size.
 std::string read_all(const std::string& path) {
@@ -143,6 +172,17 @@ double job_budget_s(const Job& job) {
 
 }  // namespace
 
+void hold_interrupts() {
+  // Never restored, not even by a static destructor at exit: a signal while the process ends
+  // must not kill it either.
+  struct sigaction action {};
+  action.sa_handler = on_interrupt;
+  sigemptyset(&action.sa_mask);
+  for (int sig : InterruptHandlers::kSignals) sigaction(sig, &action, nullptr);
+}
+
+bool interrupt_received() { return g_interrupted != 0; }
+
 std::string results_name(const RunOptions& o) {
   if (o.shards <= 1) return "results.csv";
   return "results.shard-" + std::to_string(o.shard) + "-of-" + std::to_string(o.shards) + ".csv";
@@ -223,6 +263,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   summary.csv_path = csv_path;
   summary.meta_path = meta_path;
 
+  const InterruptHandlers interrupts;
   const std::vector<std::string> metrics = suite_metrics(suite);
   const std::string header = csv_header(metrics);
   const std::vector<Job> all = expand(suite);
@@ -286,6 +327,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   {
     std::set<const Instance*> done;
     for (size_t j : queue) {
+      if (g_interrupted) break;  // the run will not start: no need for references
       for (const auto& instance : all[j].instances) {
         if (!done.insert(instance.get()).second) continue;
         const Reference& r = instance->reference();
@@ -363,15 +405,6 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     throw;
   }
 
-  struct sigaction action {};
-  action.sa_handler = on_interrupt;
-  sigemptyset(&action.sa_mask);
-  struct sigaction old_int {
-  }, old_term{};
-  sigaction(SIGINT, &action, &old_int);
-  sigaction(SIGTERM, &action, &old_term);
-  g_interrupted = 0;
-
   const bool tty = options.progress && isatty(STDERR_FILENO);
   int rows_done = 0;
   auto last_report = Clock::now();
@@ -422,6 +455,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     if (pipe2(pipe_fds, O_CLOEXEC) != 0)
       throw SuiteError(std::string("pipe: ") + std::strerror(errno));
     std::fflush(nullptr);
+    const pid_t parent = ::getpid();
     const pid_t pid = fork();
     if (pid < 0) throw SuiteError(std::string("fork: ") + std::strerror(errno));
     if (pid == 0) {
@@ -429,8 +463,12 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
       // Ignoring them here matters when they reach the whole process group (Ctrl-C in a
       // terminal, a batch system's SIGTERM at its time limit): a worker that died of them
       // would otherwise look like a crash of its solver.
-      signal(SIGINT, SIG_IGN);
-      signal(SIGTERM, SIG_IGN);
+      for (int sig : InterruptHandlers::kSignals) signal(sig, SIG_IGN);
+      // A worker dies with its parent: a killed harness (kill -9, an out-of-memory kill)
+      // leaves no solver running on. The check after the call covers a parent that died
+      // before it.
+      prctl(PR_SET_PDEATHSIG, SIGKILL);
+      if (::getppid() != parent) _exit(5);
       ::close(pipe_fds[0]);
       const int out = pipe_fds[1];
       try {
@@ -555,8 +593,6 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   report(true);
   if (::close(fd) != 0 && write_failed.empty())
     write_failed = csv_path + ": " + std::strerror(errno);
-  sigaction(SIGINT, &old_int, nullptr);
-  sigaction(SIGTERM, &old_term, nullptr);
 
   summary.wall_s = std::chrono::duration<double>(Clock::now() - started).count();
   meta["finished"] = utc_now();

@@ -33,6 +33,14 @@ struct RunSummary {
   double wall_s = 0.0;
 };
 
+// For a program whose work is run_suite (the CLI): SIGINT, SIGTERM and SIGHUP only mark the run
+// interrupted, for the rest of the process, so that a signal after run_suite has written
+// meta.json cannot kill the program before it exits (run_suite itself handles them while it
+// runs, and restores what was there before). A signal before run_suite starts interrupts it.
+void hold_interrupts();
+// Whether one of them has arrived since the program started.
+bool interrupt_received();
+
 // Throws SuiteError for what the user must fix (the output exists without --resume, its
 // header differs, the directory cannot be written).
 RunSummary run_suite(const Suite& suite, const RunOptions& options);

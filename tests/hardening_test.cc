@@ -1,20 +1,27 @@
 // Hardening (issue #12), through the CLI as a user drives it: a write that fails is a failure,
 // runs and reads are bounded, and nothing is lost or duplicated. The full-disk tests mount a
 // small tmpfs and need root; elsewhere they skip, saying why (CI runs as root and runs them).
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sys/mount.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
+#include <thread>
 
 #include "bench/csv.h"
 #include "tests/testing/scratch.h"
+
+extern char** environ;
 
 namespace kinbench {
 namespace {
@@ -56,6 +63,39 @@ class Hardening : public testing::ScratchDirTest {
   bool grow(const std::string& disk, int kib) {
     const std::string size = "size=" + std::to_string(kib) + "k";
     return ::mount("tmpfs", disk.c_str(), "tmpfs", MS_REMOUNT, size.c_str()) == 0;
+  }
+
+  // The CLI in its own process group (as a shell job), stdout and stderr to files.
+  pid_t spawn(const std::vector<std::string>& args) {
+    std::vector<std::string> a = {KINBENCH_CLI};
+    a.insert(a.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& x : a) argv.push_back(x.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t files;
+    posix_spawn_file_actions_init(&files);
+    posix_spawn_file_actions_addopen(&files, 1, (dir_ / "spawn.out").c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&files, 2, (dir_ / "spawn.err").c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawnattr_t attr;
+    posix_spawnattr_init(&attr);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP);
+    posix_spawnattr_setpgroup(&attr, 0);
+    pid_t pid = 0;
+    EXPECT_EQ(posix_spawn(&pid, argv[0], &files, &attr, argv.data(), environ), 0);
+    posix_spawnattr_destroy(&attr);
+    posix_spawn_file_actions_destroy(&files);
+    return pid;
+  }
+
+  // Waits until `csv` holds at least `rows` rows (at most `seconds`).
+  void wait_for_rows(const fs::path& csv, int rows, double seconds) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (std::chrono::steady_clock::now() < until) {
+      if (fs::exists(csv) && lines(slurp(csv)) >= rows + 1) return;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
   }
 
   static int lines(const std::string& text) {
@@ -156,6 +196,90 @@ TEST_F(Hardening, OutFilesOnAFullDiskFailWholeOrNotAtAll) {
     EXPECT_NE(r.err.find("No space left on device"), std::string::npos) << args << ": " << r.err;
     EXPECT_TRUE(fs::is_empty(disk)) << args;
   }
+}
+
+// Slow rows: ipopt (exact Hessian, dense) on 30-marker bodies, a few tenths of a second each.
+const char* kSlow = R"(
+repeats = 3
+[[group]]
+problem = "rigid_correction"
+solvers = ["ipopt", "nlopt"]
+formulations = ["constrained"]
+[group.generate]
+trials = 40
+points = 30
+)";
+
+// Signals while the run finishes: a first SIGTERM to the group (the workers ignore it, the
+// parent stops them and writes meta.json), then more, 0 to 9 ms later, as a batch system sends
+// them. Every time: exit 130, meta.json "interrupted", every row whole. Before (issue #12): 2 of
+// 21 tries exited 143 with meta "running", because the handlers were restored before meta.json
+// was written. SIGHUP (a closed terminal) is an interrupt like the other two.
+TEST_F(Hardening, RepeatedSignalsAlwaysEndInAnInterruptedRun) {
+  const std::string suite = write("slow.toml", kSlow).string();
+  for (int i = 0; i < 10; ++i) {
+    std::string name = "o";
+    name += std::to_string(i);  // (not "o" + ...: GCC 12's -Wrestrict false positive)
+    const std::string out = (dir_ / name).string();
+    const pid_t pid = spawn({"run", "--suite", suite, "--no-progress", "--out", out});
+    wait_for_rows(out + "/results.csv", 1, 60.0);
+    const int sig = i % 3 == 2 ? SIGHUP : SIGTERM;
+    ASSERT_EQ(::kill(-pid, sig), 0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(i));
+    for (int k = 0; k < 3; ++k) ::kill(-pid, sig);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFEXITED(status)) << "try " << i << ": killed by signal " << WTERMSIG(status);
+    EXPECT_EQ(WEXITSTATUS(status), 130) << "try " << i;
+    EXPECT_EQ(nlohmann::json::parse(slurp(out + "/meta.json"))["status"], "interrupted") << i;
+    const std::string text = slurp(out + "/results.csv");
+    size_t complete = 0;
+    csv_parse(text, &complete);
+    EXPECT_EQ(complete, text.size()) << "try " << i;
+  }
+}
+
+// A signal while the suite is still being expanded (here 30000 generated instances): the run
+// ends at once with exit 130 and meta.json "interrupted", no row run. Before (issue #12): exit
+// 143 and no meta.json.
+TEST_F(Hardening, ASignalDuringExpansionIsAnInterruptedRun) {
+  const std::string out = (dir_ / "o").string();
+  const pid_t pid = spawn({"run", "--suite",
+                           write("big.toml",
+                                 "[[group]]\nproblem = \"stewart_fk\"\n"
+                                 "solvers = [\"paper\"]\n[group.generate]\n"
+                                 "trials = 30000\n")
+                               .string(),
+                           "--no-progress", "--out", out});
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_EQ(::kill(-pid, SIGTERM), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  const auto meta = nlohmann::json::parse(slurp(out + "/meta.json"));
+  EXPECT_EQ(meta["status"], "interrupted");
+  EXPECT_EQ(meta["rows_written"], 0);
+}
+
+// A harness killed outright (kill -9, an out-of-memory kill) takes its workers with it. Before
+// (issue #12): a worker ran on for 21 s at 3.5 GB, ignoring SIGTERM.
+TEST_F(Hardening, WorkersDieWithTheirParent) {
+  const std::string out = (dir_ / "o").string();
+  const pid_t pid = spawn({"run", "--suite", write("slow.toml", kSlow).string(), "--no-progress",
+                           "--jobs", "2", "--out", out});
+  wait_for_rows(out + "/results.csv", 1, 60.0);
+  ASSERT_EQ(::kill(pid, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  // Nothing of the group is left within 2 s (each worker was in the middle of a solve).
+  bool gone = false;
+  for (int i = 0; i < 200 && !gone; ++i) {
+    gone = ::kill(-pid, 0) != 0 && errno == ESRCH;
+    if (!gone) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_TRUE(gone) << "a worker outlived its parent";
+  ::kill(-pid, SIGKILL);
 }
 
 }  // namespace
