@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -170,6 +171,69 @@ double job_budget_s(const Job& job) {
   return (job.repeats + 1) * job.time_limit_s;
 }
 
+// An exclusive lock on `path` (flock, not blocking) holding the owner's pid; SuiteError naming
+// the holder when another process has it.
+class OutputLock {
+ public:
+  explicit OutputLock(const std::string& path)
+      : fd_(::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644)) {
+    if (fd_ < 0) throw SuiteError(path + ": cannot create the lock file: " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      char buf[32] = {};
+      const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+      ::close(fd_);
+      const std::string holder = n > 0 ? std::string(buf, static_cast<size_t>(n)) : "?";
+      throw SuiteError(path.substr(0, path.size() - 5) + ": another kinbench run (pid " +
+                       holder.substr(0, holder.find('\n')) +
+                       ") is writing it; wait for it to end or choose another --out");
+    }
+    const std::string pid = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) < 0) {
+      // The pid is for the message of a second run only; the lock itself holds.
+    }
+  }
+  ~OutputLock() { ::close(fd_); }
+  OutputLock(const OutputLock&) = delete;
+  OutputLock& operator=(const OutputLock&) = delete;
+
+ private:
+  int fd_;
+};
+
+// --resume continues rows made from the same inputs only: the suite file and every instance
+// file and generated group as meta.json recorded them. `has_rows`: the CSV holds rows (a CSV
+// with a header only has nothing to mix).
+void check_inputs(const std::string& meta_path, const Suite& suite, const nlohmann::json& inputs,
+                  bool has_rows) {
+  if (!has_rows) return;
+  nlohmann::json old;
+  try {
+    old = nlohmann::json::parse(read_all(meta_path));
+  } catch (const std::exception&) {
+    throw SuiteError(meta_path +
+                     ": missing or unreadable, so the rows beside it cannot be "
+                     "checked against this suite's inputs; choose another --out");
+  }
+  if (old.contains("suite") && old["suite"].value("hash", "") != suite.hash) {
+    throw SuiteError(meta_path + ": the suite changed since its rows were written (hash " +
+                     old["suite"].value("hash", "?") + ", now " + suite.hash +
+                     "); choose another --out");
+  }
+  const nlohmann::json before = old.value("inputs", nlohmann::json::object());
+  for (const auto& [input, hash] : inputs.items()) {
+    if (!before.contains(input)) {
+      throw SuiteError(meta_path + ": " + input +
+                       " was not among the inputs of its rows; "
+                       "choose another --out");
+    }
+    if (before[input] != hash) {
+      throw SuiteError(meta_path + ": " + input +
+                       " changed since its rows were written; "
+                       "choose another --out");
+    }
+  }
+}
+
 }  // namespace
 
 void hold_interrupts() {
@@ -264,9 +328,26 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   summary.meta_path = meta_path;
 
   const InterruptHandlers interrupts;
+  // One run at a time per CSV: a second one (a resume started twice) would write every row
+  // twice. The lock is released when the run ends, however it ends.
+  const OutputLock lock(csv_path + ".lock");
   const std::vector<std::string> metrics = suite_metrics(suite);
   const std::string header = csv_header(metrics);
   const std::vector<Job> all = expand(suite);
+
+  // What the rows are made from: the suite file and every instance file or generated group,
+  // with a hash of their content (meta.json "inputs").
+  nlohmann::json inputs = nlohmann::json::object();
+  {
+    std::map<std::string, std::string> hashes;  // input -> its sources' hashes, in order
+    std::set<std::pair<std::string, std::string>> seen;
+    for (const Job& job : all) {
+      if (seen.insert({job.input, job.input_hash}).second) hashes[job.input] += job.input_hash;
+    }
+    for (const auto& [input, concatenated] : hashes) {
+      inputs[input] = "fnv1a64:" + fnv1a64(concatenated);
+    }
+  }
 
   // Resume: the keys of the rows already written, and the file cut after its last whole row.
   std::set<std::string> present;
@@ -289,16 +370,29 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
                        ": its header differs from this suite's (another suite, or "
                        "another kinbench version); choose another --out");
     }
+    check_inputs(meta_path, suite, inputs, records.size() > 1);
     const IdColumns cols = id_columns(records.front(), csv_path);
+    std::string kept = text.substr(0, text.find('\n') + 1);  // the header
+    bool torn = complete < text.size();
     for (size_t i = 1; i < records.size(); ++i) {
-      if (records[i].size() != records.front().size()) continue;
+      // A row without the header's fields was cut by a killed run: it is dropped (its job
+      // runs again), so that the file stays one that merge accepts.
+      if (records[i].size() != records.front().size()) {
+        torn = true;
+        continue;
+      }
       if (records[i][0] != suite.name) {
         throw SuiteError(csv_path + ": holds rows of suite '" + records[i][0] + "', not of '" +
                          suite.name + "'; choose another --out");
       }
       present.insert(key_of(records[i], cols));
+      std::string line;
+      for (size_t c = 0; c < records[i].size(); ++c) {
+        (line += c ? "," : "") += csv_escape(records[i][c]);
+      }
+      kept += line + "\n";
     }
-    if (complete < text.size()) fs::resize_file(csv_path, complete, ec);  // a torn last row
+    if (torn) write_file_atomic(csv_path, kept);
   }
 
   // This shard's jobs, minus those whose rows are all present.
@@ -366,6 +460,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     }
   }
   meta["suite"] = {{"name", suite.name}, {"file", suite.path}, {"hash", suite.hash}};
+  meta["inputs"] = inputs;
   meta["command_line"] = options.command_line;
   meta["started"] = utc_now();
   meta["shard"] = {{"k", options.shard}, {"n", options.shards}};

@@ -322,6 +322,7 @@ struct Source {
   int trial = 0;
   std::string seed, noise;
   bool trajectory = false;
+  std::string input, hash;  // what it was read or generated from, and its content's hash
 };
 
 std::shared_ptr<const Instance> build(const ProblemEntry& entry, const nlohmann::json& doc,
@@ -340,12 +341,15 @@ std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
   std::vector<Source> out;
   for (const auto& file : g.files) {
     nlohmann::json doc;
+    const std::string text = read_file(file);
     try {
-      doc = nlohmann::json::parse(read_file(file));
+      doc = nlohmann::json::parse(text);
     } catch (const nlohmann::json::exception& e) {
       throw SuiteError(file + ": malformed JSON: " + e.what());
     }
     Source s;
+    s.input = "instance file " + file;
+    s.hash = fnv1a64(text);
     s.instances.push_back(build(entry, doc, file));
     s.names.push_back(s.instances.back()->name());
     out.push_back(std::move(s));
@@ -374,18 +378,24 @@ std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
       s.noise = noise;
       params["seed"] = static_cast<double>(seed);
       const std::string where = at + ": generate " + params.dump();
+      s.input = at + ": the generated instances";
       try {
+        std::string docs;
         if (g.steps > 0) {
           s.trajectory = true;
           const auto steps = entry.generate_trajectory(params, g.steps);
           for (size_t k = 0; k < steps.size(); ++k) {
             s.instances.push_back(build(entry, steps[k], where));
             s.names.push_back(label + ":step=" + std::to_string(k));
+            docs += steps[k].dump();
           }
         } else {
-          s.instances.push_back(build(entry, entry.generate(params), where));
+          const nlohmann::json doc = entry.generate(params);
+          s.instances.push_back(build(entry, doc, where));
           s.names.push_back(label);
+          docs = doc.dump();
         }
+        s.hash = fnv1a64(docs);
       } catch (const InputError& e) {
         throw SuiteError(where + ": " + e.what());
       }
@@ -466,6 +476,8 @@ std::vector<Job> expand(const Suite& suite) {
           job.max_iterations = suite.max_iterations;
           job.target_gap = g.target_gap > 0 ? g.target_gap : suite.target_gap;
           job.instances = source.instances;
+          job.input = source.input;
+          job.input_hash = source.hash;
           job.trajectory = source.trajectory;
           for (const auto& name : source.names) {
             RowId id{entry.name,   name,        formulation,  solver,

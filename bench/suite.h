@@ -81,6 +81,10 @@ struct Job {
   std::vector<std::shared_ptr<const Instance>> instances;
   std::vector<RowId> rows;
   bool trajectory = false;
+  // What its instances were read or generated from ("instance file <path>", or a group's
+  // generated instances) and a hash of their content: meta.json records them, and --resume
+  // refuses to continue rows made from other inputs.
+  std::string input, input_hash;
 };
 
 // The suite's jobs in a fixed order: groups in order; within a group, instances (files, then

@@ -262,6 +262,33 @@ TEST_F(Hardening, ASignalDuringExpansionIsAnInterruptedRun) {
   EXPECT_EQ(meta["rows_written"], 0);
 }
 
+// Two runs on one output at once (a resume started twice, a job array that reuses a directory)
+// would write every row twice: the second exits 2 naming the first's pid, and after the first
+// ends a --resume runs normally. Before (issue #12): two resumes at once wrote 323 rows, 156 of
+// them duplicates.
+TEST_F(Hardening, ASecondRunOnTheSameOutputIsRefused) {
+  const std::string out = (dir_ / "o").string();
+  const std::string suite = write("slow.toml", kSlow).string();
+  const pid_t first = spawn({"run", "--suite", suite, "--no-progress", "--out", out});
+  wait_for_rows(out + "/results.csv", 1, 60.0);
+  const CliRun second = run("run --suite " + suite + " --no-progress --resume --out " + out);
+  EXPECT_EQ(second.code, 2) << second.err;
+  EXPECT_NE(second.err.find("another kinbench run (pid " + std::to_string(first) + ")"),
+            std::string::npos)
+      << second.err;
+  EXPECT_EQ(lines(second.err), 1) << second.err;
+  ASSERT_EQ(::kill(-first, SIGINT), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(first, &status, 0), first);
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  // The lock went with the first run: a resume (cut short here) takes it.
+  const pid_t third = spawn({"run", "--suite", suite, "--no-progress", "--resume", "--out", out});
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  ::kill(-third, SIGINT);
+  ASSERT_EQ(::waitpid(third, &status, 0), third);
+  EXPECT_EQ(WEXITSTATUS(status), 130) << slurp(dir_ / "spawn.err");
+}
+
 // A harness killed outright (kill -9, an out-of-memory kill) takes its workers with it. Before
 // (issue #12): a worker ran on for 21 s at 3.5 GB, ignoring SIGTERM.
 TEST_F(Hardening, WorkersDieWithTheirParent) {

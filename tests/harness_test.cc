@@ -259,6 +259,7 @@ TEST_F(Harness, ResumeRunsOnlyTheMissingRowsAndMendsATornLastRow) {
   const size_t torn = text.find('\n', cut) - 10;
   fs::create_directories(dir_ / "partial");
   std::ofstream(dir_ / "partial" / "results.csv", std::ios::binary) << text.substr(0, torn);
+  fs::copy_file(full.meta_path, dir_ / "partial" / "meta.json");  // what the crashed run left
 
   RunOptions again = options("partial");
   EXPECT_THROW(run_suite(s, again), SuiteError);  // exists, no --resume: never clobbered
@@ -272,6 +273,68 @@ TEST_F(Harness, ResumeRunsOnlyTheMissingRowsAndMendsATornLastRow) {
   // Resuming a complete run does nothing.
   const RunSummary nothing = run_suite(s, again);
   EXPECT_EQ(nothing.rows_written, 0);
+}
+
+// A torn row in the middle of the CSV (a killed run, then rows appended after it): resume drops
+// it and reruns its job, and the file is again one that merge accepts. Before (issue #12): the
+// torn row stayed, and merge rejected the file.
+TEST_F(Harness, ResumeDropsATornMiddleRowAndMergeAcceptsTheFile) {
+  const Suite s = suite(kSmall);
+  const RunSummary full = run_suite(s, options("full"));
+  const auto reference = rows(full.csv_path);
+  std::string text = slurp(full.csv_path);
+  size_t third = 0;
+  for (int line = 0; line < 3; ++line) third = text.find('\n', third) + 1;
+  const size_t end = text.find('\n', third);
+  text.erase(third + (end - third) / 2, end - third - (end - third) / 2);  // half of row 3
+  fs::create_directories(dir_ / "torn");
+  std::ofstream(dir_ / "torn" / "results.csv", std::ios::binary) << text;
+  fs::copy_file(full.meta_path, dir_ / "torn" / "meta.json");
+  int duplicates = 0;
+  EXPECT_THROW(merge_csv({(dir_ / "torn" / "results.csv").string()}, &duplicates), SuiteError);
+  RunOptions again = options("torn");
+  again.resume = true;
+  const RunSummary resumed = run_suite(s, again);
+  EXPECT_EQ(resumed.rows_written, 1);
+  EXPECT_EQ(rows(resumed.csv_path), reference);
+  EXPECT_NO_THROW(merge_csv({resumed.csv_path}, &duplicates));
+}
+
+// --resume continues rows made from the same inputs only: an instance file or the suite changed
+// since, and it refuses, naming what changed. Before (issue #12): exit 0, old and new rows
+// mixed.
+TEST_F(Harness, ResumeRefusesRowsMadeFromOtherInputs) {
+  const fs::path instance = write("case1.json", slurp(kCase1));
+  const std::string text = std::string(R"(
+repeats = 1
+[[group]]
+problem = "rigid_correction"
+solvers = ["kabsch", "paper"]
+files = [")") + instance.string() +
+                           "\"]\n";
+  const Suite s = suite(text);
+  RunOptions o = options("out");
+  ASSERT_EQ(run_suite(s, o).rows_written, 2);
+  o.resume = true;
+  EXPECT_EQ(run_suite(s, o).rows_written, 0);  // the same inputs: nothing to do
+  auto doc = nlohmann::json::parse(slurp(instance));
+  doc["pose1"][0][0] = 1.5;
+  std::ofstream(instance) << doc.dump();
+  try {
+    run_suite(suite(text), o);
+    ADD_FAILURE() << "resumed rows of another instance";
+  } catch (const SuiteError& e) {
+    EXPECT_NE(std::string(e.what()).find("instance file " + instance.string() + " changed"),
+              std::string::npos)
+        << e.what();
+  }
+  std::ofstream(instance) << slurp(kCase1);
+  try {
+    run_suite(suite("repeats = 3" + text.substr(text.find('\n', 1))), o);
+    ADD_FAILURE() << "resumed rows of another suite";
+  } catch (const SuiteError& e) {
+    EXPECT_NE(std::string(e.what()).find("the suite changed"), std::string::npos) << e.what();
+  }
 }
 
 TEST_F(Harness, ShardsMergeToTheFullRun) {
