@@ -111,6 +111,42 @@ std::string read_regular_file(const std::string& path, std::size_t max_bytes) {
   return text;
 }
 
+std::string utf8_escaped(std::string_view text) {
+  std::string out;
+  size_t i = 0;
+  while (i < text.size()) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    // The length of the sequence c starts, and the smallest code point it may encode.
+    const int len = c < 0x80           ? 1
+                    : (c >> 5) == 0x6  ? 2
+                    : (c >> 4) == 0xE  ? 3
+                    : (c >> 3) == 0x1E ? 4
+                                       : 0;
+    bool valid = len > 0 && i + len <= text.size();
+    unsigned code = len == 1 ? c : len == 2 ? (c & 0x1Fu) : len == 3 ? (c & 0x0Fu) : (c & 0x07u);
+    for (int k = 1; valid && k < len; ++k) {
+      const auto cc = static_cast<unsigned char>(text[i + k]);
+      valid = (cc >> 6) == 0x2;
+      code = (code << 6) | (cc & 0x3Fu);
+    }
+    // Overlong forms, surrogates and values above U+10FFFF are not UTF-8 either.
+    if (valid && len > 1) {
+      const unsigned smallest = len == 2 ? 0x80 : len == 3 ? 0x800 : 0x10000;
+      valid = code >= smallest && code <= 0x10FFFF && !(code >= 0xD800 && code <= 0xDFFF);
+    }
+    if (valid) {
+      out.append(text.substr(i, len));
+      i += len;
+    } else {
+      char buf[5];
+      std::snprintf(buf, sizeof buf, "\\x%02X", c);
+      out += buf;
+      ++i;
+    }
+  }
+  return out;
+}
+
 void write_stdout(std::string_view text) {
   if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size() || std::fflush(stdout) != 0) {
     throw IoError(std::string("standard output: ") + reason());

@@ -32,6 +32,10 @@ void write_file_atomic(const std::string& path, std::string_view text);
 // most `max_bytes`; throws IoError "`path`: <what is wrong>".
 std::string read_regular_file(const std::string& path, std::size_t max_bytes);
 
+// `text` as valid UTF-8 for JSON: every byte that is not part of a valid UTF-8 sequence is
+// written as the four characters \xNN. Paths are bytes, and JSON strings are UTF-8.
+std::string utf8_escaped(std::string_view text);
+
 // Writes to standard output and flushes it; throws IoError when stdout fails (a full disk,
 // /dev/full, a closed pipe).
 void write_stdout(std::string_view text);

@@ -236,6 +236,7 @@ struct RunArgs {
   std::vector<std::string> inputs, solvers;
   int repeats = 5;
   double time_limit = 10.0;
+  std::int64_t max_jobs = kb::kDefaultMaxJobs;
 };
 
 std::pair<int, int> parse_shard(const std::string& text) {
@@ -272,12 +273,15 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
                                   {"time_limit_s", a.time_limit},
                                   {"group", nlohmann::json::array({group})}};
       suite = kb::suite_from_json(doc, "the command line", ".");
-      suite.hash = "fnv1a64:" + kb::fnv1a64(doc.dump());
+      // (replace: a path need not be UTF-8, and the hash only has to tell runs apart)
+      suite.hash = "fnv1a64:" +
+                   kb::fnv1a64(doc.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
     }
   } catch (const kb::SuiteError& e) {
     std::cerr << "kinbench: " << e.what() << "\n";
     return 2;
   }
+  suite.max_jobs = a.max_jobs;
   kb::RunOptions options;
   options.out_dir = a.out;
   options.resume = a.resume;
@@ -449,6 +453,10 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--jobs", run.jobs, "concurrent worker processes (default 1)")
       ->check(CLI::PositiveNumber);
   run_cmd->add_flag("--no-progress", run.no_progress, "no progress on stderr");
+  run_cmd
+      ->add_option("--max-jobs", run.max_jobs,
+                   "refuse a suite of more jobs or instances than this (default 200000)")
+      ->check(CLI::Range(std::int64_t{1}, std::int64_t{1} << 40));
   run_cmd->add_option("--problem", run.problem, "ad hoc: problem id");
   run_cmd->add_option("--input", run.inputs, "ad hoc: instance JSON files");
   run_cmd->add_option("--solver", run.solvers, "ad hoc: solvers or globs (default: all)");

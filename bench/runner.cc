@@ -314,6 +314,10 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     throw SuiteError("--shard: expected K/N with 1 <= K <= N");
   }
   if (options.jobs < 1) throw SuiteError("--jobs: must be at least 1");
+  const InterruptHandlers interrupts;
+  // The suite is expanded (its instances built and checked) before anything is written: a suite
+  // that cannot run leaves no output directory behind.
+  const std::vector<Job> all = expand(suite);
   std::error_code ec;
   fs::create_directories(options.out_dir, ec);
   if (ec || !fs::is_directory(options.out_dir)) {
@@ -327,13 +331,11 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   summary.csv_path = csv_path;
   summary.meta_path = meta_path;
 
-  const InterruptHandlers interrupts;
   // One run at a time per CSV: a second one (a resume started twice) would write every row
   // twice. The lock is released when the run ends, however it ends.
   const OutputLock lock(csv_path + ".lock");
   const std::vector<std::string> metrics = suite_metrics(suite);
   const std::string header = csv_header(metrics);
-  const std::vector<Job> all = expand(suite);
 
   // What the rows are made from: the suite file and every instance file or generated group,
   // with a hash of their content (meta.json "inputs").
@@ -345,7 +347,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
       if (seen.insert({job.input, job.input_hash}).second) hashes[job.input] += job.input_hash;
     }
     for (const auto& [input, concatenated] : hashes) {
-      inputs[input] = "fnv1a64:" + fnv1a64(concatenated);
+      inputs[utf8_escaped(input)] = "fnv1a64:" + fnv1a64(concatenated);
     }
   }
 
@@ -459,9 +461,10 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
       meta["earlier_runs"] = "unreadable";
     }
   }
-  meta["suite"] = {{"name", suite.name}, {"file", suite.path}, {"hash", suite.hash}};
+  meta["suite"] = {
+      {"name", utf8_escaped(suite.name)}, {"file", utf8_escaped(suite.path)}, {"hash", suite.hash}};
   meta["inputs"] = inputs;
-  meta["command_line"] = options.command_line;
+  meta["command_line"] = utf8_escaped(options.command_line);
   meta["started"] = utc_now();
   meta["shard"] = {{"k", options.shard}, {"n", options.shards}};
   meta["jobs"] = {{"workers", options.jobs},
@@ -700,7 +703,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
                   {"total", summary.jobs_total},
                   {"already_present", summary.jobs_resumed}};
   if (!write_failed.empty()) {
-    meta["write_error"] = write_failed;
+    meta["write_error"] = utf8_escaped(write_failed);
     try {
       write_file_atomic(meta_path, meta.dump(2) + "\n");
     } catch (const IoError&) {

@@ -410,7 +410,55 @@ std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
 
 }  // namespace
 
+SuiteSize suite_size(const Suite& suite) {
+  SuiteSize size;
+  for (const SuiteGroup& g : suite.groups) {
+    const ProblemEntry& entry = *find_problem(g.problem);
+    double grid = g.generated ? g.trials : 0.0;
+    for (const auto& param : g.grid) grid *= static_cast<double>(param.second.size());
+    const double sources = static_cast<double>(g.files.size()) + grid;
+    size.instances += static_cast<double>(g.files.size()) + grid * std::max(1, g.steps);
+    double runs = 0.0;  // jobs per source
+    for (const auto& name : all_solvers(entry)) {
+      if (std::none_of(g.solvers.begin(), g.solvers.end(),
+                       [&](const std::string& p) { return glob_match(p, name); })) {
+        continue;
+      }
+      if (const NamedItem* direct = direct_solver(entry, name)) {
+        runs += direct->uses_initial_guess ? static_cast<double>(g.inits.size()) : 1.0;
+        continue;
+      }
+      const auto backend = find_solver(name)->make();
+      for (const auto& info : entry.formulations) {
+        if (!g.formulations.empty() && std::find(g.formulations.begin(), g.formulations.end(),
+                                                 info.name) == g.formulations.end()) {
+          continue;
+        }
+        FormulationTraits traits;
+        traits.has_equalities = info.has_equalities;
+        if (backend->unsupported_reason(traits).empty()) {
+          runs += static_cast<double>(g.inits.size());
+        }
+      }
+    }
+    size.jobs += sources * runs;
+  }
+  return size;
+}
+
 std::vector<Job> expand(const Suite& suite) {
+  // Counted before anything is built: a grid of 1e11 jobs is refused at once, not after it has
+  // filled the memory.
+  const SuiteSize size = suite_size(suite);
+  if (size.jobs > static_cast<double>(suite.max_jobs) ||
+      size.instances > static_cast<double>(suite.max_jobs)) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "expands to %.4g jobs on %.4g instances", size.jobs,
+                  size.instances);
+    throw SuiteError((suite.path.empty() ? std::string("the suite") : suite.path) + ": " + buf +
+                     ", above the limit of " + std::to_string(suite.max_jobs) +
+                     " (kinbench run --max-jobs N raises it)");
+  }
   std::vector<Job> jobs;
   std::set<std::string> seen;
   for (size_t gi = 0; gi < suite.groups.size(); ++gi) {

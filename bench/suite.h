@@ -41,6 +41,8 @@ struct SuiteGroup {
   double target_gap = 0.0;                                        // 0: the suite's
 };
 
+inline constexpr std::int64_t kDefaultMaxJobs = 200000;
+
 struct Suite {
   std::string name;
   std::string path;  // the file it was read from ("" for an ad hoc suite)
@@ -49,6 +51,9 @@ struct Suite {
   double time_limit_s = 10.0;
   int max_iterations = 1000;
   double target_gap = 1e-6;  // the verdict target (problems/verdict.h)
+  // expand() refuses a suite of more jobs, or instances, than this (`kinbench run --max-jobs`):
+  // the default suite has 5752 jobs; a million take about a minute and 2.4 GB to expand here.
+  std::int64_t max_jobs = kDefaultMaxJobs;
   std::vector<SuiteGroup> groups;
 };
 
@@ -87,9 +92,18 @@ struct Job {
   std::string input, input_hash;
 };
 
+// An upper bound of the jobs and instances a suite expands to (init kinds an instance cannot
+// provide are counted), computed without building anything; doubles, so that no grid
+// overflows.
+struct SuiteSize {
+  double jobs = 0.0, instances = 0.0;
+};
+SuiteSize suite_size(const Suite& suite);
+
 // The suite's jobs in a fixed order: groups in order; within a group, instances (files, then
 // grid points × trials), then solvers in the problem's order, formulations, inits. Builds
-// (generates) every instance. Throws SuiteError for an instance that cannot be built.
+// (generates) every instance. Throws SuiteError for an instance that cannot be built, and for a
+// suite above Suite::max_jobs.
 std::vector<Job> expand(const Suite& suite);
 
 // The union of the metric names of the suite's problems, in registry order: the CSV's

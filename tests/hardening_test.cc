@@ -6,6 +6,7 @@
 #include <signal.h>
 #include <spawn.h>
 #include <sys/mount.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -13,6 +14,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
@@ -287,6 +289,101 @@ TEST_F(Hardening, ASecondRunOnTheSameOutputIsRefused) {
   ::kill(-third, SIGINT);
   ASSERT_EQ(::waitpid(third, &status, 0), third);
   EXPECT_EQ(WEXITSTATUS(status), 130) << slurp(dir_ / "spawn.err");
+}
+
+// A suite is counted before it is expanded: a grid of 1e11 jobs is refused at once (exit 2,
+// naming the count and the limit, nothing written), and --max-jobs raises the limit. Before
+// (issue #12): 3.8 GB in 60 s and nothing written.
+TEST_F(Hardening, AnEnormousGridIsRefusedBeforeItIsExpanded) {
+  const std::string suite = write("huge.toml", R"([[group]]
+problem = "rigid_correction"
+solvers = ["kabsch"]
+[group.generate]
+trials = 100000
+points = [3, 4, 5, 6, 7, 8, 9, 10, 11, 12]
+noise = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
+rotation_deg = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+size = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+translation = [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+)")
+                                .string();
+  const auto t0 = std::chrono::steady_clock::now();
+  const CliRun r = run("run --suite " + suite + " --no-progress --out " + (dir_ / "o").string());
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 30.0);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("expands to 1e+10 jobs"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--max-jobs"), std::string::npos) << r.err;
+  EXPECT_EQ(lines(r.err), 1) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "o"));
+  const std::string small = write("small.toml", R"([[group]]
+problem = "rigid_correction"
+solvers = ["kabsch"]
+[group.generate]
+trials = 30
+)")
+                                .string();
+  EXPECT_EQ(run("run --suite " + small + " --max-jobs 20 --out " + (dir_ / "s").string()).code, 2);
+  EXPECT_EQ(
+      run("run --suite " + small + " --max-jobs 30 --no-progress --out " + (dir_ / "s").string())
+          .code,
+      0);
+}
+
+// Instance and suite files must be regular files of bounded size: a device (/dev/zero, which
+// never ends), a directory or a FIFO is exit 2 naming it, and so is a file above the cap
+// (KINBENCH_MAX_INPUT_MB, default 64). Before (issue #12): /dev/zero grew past 2 GB, then
+// `internal error: std::bad_alloc`; a directory said "malformed JSON".
+TEST_F(Hardening, InputsAreRegularFilesOfBoundedSize) {
+  const fs::path fifo = dir_ / "fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0644), 0);
+  fs::create_directories(dir_ / "a_dir");
+  struct Case {
+    std::string path, words;
+  };
+  for (const Case& c : {Case{"/dev/zero", "not a regular file (a device)"},
+                        Case{(dir_ / "a_dir").string(), "not a regular file (a directory)"},
+                        Case{fifo.string(), "not a regular file (a FIFO)"}}) {
+    for (const std::string& args :
+         {"solve --problem rigid_correction --input " + c.path, "run --suite " + c.path}) {
+      const CliRun r = run(args);
+      EXPECT_EQ(r.code, 2) << args << ": " << r.err;
+      EXPECT_EQ(lines(r.err), 1) << args << ": " << r.err;
+      EXPECT_NE(r.err.find(c.path), std::string::npos) << args << ": " << r.err;
+      EXPECT_NE(r.err.find(c.words), std::string::npos) << args << ": " << r.err;
+    }
+  }
+  EXPECT_EQ(run("solve --problem rigid_correction --input " + kCase1).code, 0);  // the default
+  const std::string env = "KINBENCH_MAX_INPUT_MB=0.0001 ";  // 104 bytes: the file has ~250
+  const int code = std::system((env + KINBENCH_CLI + " solve --problem rigid_correction --input " +
+                                kCase1 + " >/dev/null 2>" + (dir_ / "err").string())
+                                   .c_str());
+  EXPECT_EQ(WEXITSTATUS(code), 2);
+  EXPECT_NE(slurp(dir_ / "err").find("366 bytes, above the limit of 104"), std::string::npos)
+      << slurp(dir_ / "err");
+}
+
+// Paths are bytes: a byte that is not UTF-8 in --out, the suite's path or an --input path is
+// stored escaped (\xNN) in meta.json, and the run works. Before (issue #12): `internal error:
+// type_error.316`, exit 1, and a header-only CSV that blocked the rerun.
+TEST_F(Hardening, PathsThatAreNotUtf8AreEscapedInMetaJson) {
+  const std::string odd = (dir_ / "d\xff").string();
+  fs::create_directories(odd);
+  fs::copy_file(kCase1, odd + "/case\xfe.json");
+  fs::copy_file(kCase1, odd + "/case.json");
+  // (A TOML file is UTF-8: it names its instances in UTF-8; its own path may be anything.)
+  const std::string suite = odd + "/s\xfd.toml";
+  std::ofstream(suite) << "[[group]]\nproblem = \"rigid_correction\"\nsolvers = [\"kabsch\"]\n"
+                          "files = [\"case.json\"]\n";
+  CliRun r = run("run --suite '" + suite + "' --no-progress --out '" + odd + "/o'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto meta = nlohmann::json::parse(slurp(odd + "/o/meta.json"));
+  EXPECT_NE(meta["suite"]["file"].get<std::string>().find("s\\xFD.toml"), std::string::npos)
+      << meta["suite"]["file"];
+  r = run("run --problem rigid_correction --solver kabsch --no-progress --input '" + odd +
+          "/case\xfe.json' --out '" + odd + "/adhoc'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  meta = nlohmann::json::parse(slurp(odd + "/adhoc/meta.json"));
+  EXPECT_NE(meta["command_line"].get<std::string>().find("case\\xFE.json"), std::string::npos);
 }
 
 // A harness killed outright (kill -9, an out-of-memory kill) takes its workers with it. Before
