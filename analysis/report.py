@@ -488,13 +488,19 @@ def main(argv=None) -> int:
     except kb.UnusableInput as e:
         print(f"report.py: {e}", file=sys.stderr)
         return 2
-    if frame.empty:
-        print(f"report.py: {results / 'results.csv'}: no rows", file=sys.stderr)
-        return 2
     limit = float(meta.get("time_limit_s", 10.0))
     out = Path(args.out)
     figs = out / "figures"
     figs.mkdir(parents=True, exist_ok=True)
+    if frame.empty:
+        # A CSV kinbench writes can hold no rows (a run interrupted before its first): a report
+        # that says so, not a refusal.
+        (out / "REPORT.md").write_text("\n".join([
+            "# kinbench report", "", machine_section(meta), "",
+            "_The results CSV holds no rows (a run interrupted or stopped before its first row;"
+            " `kinbench run --resume` continues it)._", ""]))
+        print(f"report.py: wrote {out / 'REPORT.md'} (no rows)", file=sys.stderr)
+        return 0
 
     problems = list(dict.fromkeys(frame["problem"]))
     advice = [recommendation(p, frame[frame["problem"] == p], limit) for p in problems]

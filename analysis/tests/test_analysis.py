@@ -196,11 +196,58 @@ def test_report_writes_markdown_and_figures(tmp_path):
     assert "use `ceres reduced`" in (tmp_path / "out2" / "REPORT.md").read_text()
 
 
+def run_report(results_dir, out):
+    return subprocess.run([sys.executable, str(HERE.parent / "report.py"), str(results_dir),
+                           "--out", str(out)], capture_output=True, text=True)
+
+
+def test_report_works_on_every_csv_kinbench_writes(tmp_path):
+    """Header only (interrupted before the first row), failures only, harness rows only (every
+    worker crashed: no objective, no times), and instance files only (the `paper` suite: no
+    generator parameters): the report is written, and sections it cannot fill say why."""
+    lines = (FIXTURE / "results.csv").read_text().splitlines()
+    header, rows = lines[0], lines[1:]
+    cols = header.split(",")
+
+    def with_fields(row, **fields):
+        values = row.split(",")
+        for k, v in fields.items():
+            values[cols.index(k)] = v
+        return ",".join(values)
+
+    blank = {c: "" for c in cols[cols.index("setup_time_s"):]
+             if c not in ("reference_objective", "repeats")}
+    cases = {
+        "header_only": [header],
+        "failures_only": [header] + [with_fields(r, status="failed", reason="no luck") for r in rows],
+        "crash_only": [header] + [with_fields(r, status="crash", reason="signal 11", iterations="0",
+                                              evaluations="0", repeats="0", **blank)
+                                  for r in rows],
+        "files_only": [header] + [with_fields(r, instance="choo1983_case" + r.split(",")[5],
+                                              seed="", noise="") for r in rows],
+    }
+    for name, text in cases.items():
+        d = tmp_path / name
+        d.mkdir()
+        (d / "results.csv").write_text("\n".join(text) + "\n")
+        r = run_report(d, d / "out")
+        assert r.returncode == 0, f"{name}: {r.stderr}"
+        assert "Traceback" not in r.stderr, name
+        assert (d / "out" / "REPORT.md").read_text().startswith("# kinbench report"), name
+
+
 def test_report_refuses_unusable_input_with_one_line(tmp_path):
-    for text in ["", "a,b\n1,2\n",
-                 (FIXTURE / "results.csv").read_text().splitlines()[0] + "\n"]:
+    base = (FIXTURE / "results.csv").read_text()
+    for text in ["", "a,b\n1,2\n", base.replace("4e-05,4e-05", "fast,4e-05"),
+                 "\n".join(line.split(",", 1)[1] for line in base.splitlines()) + "\n"]:
         (tmp_path / "results.csv").write_text(text)
         r = subprocess.run([sys.executable, str(HERE.parent / "report.py"), str(tmp_path),
                             "--out", str(tmp_path / "out")], capture_output=True, text=True)
         assert r.returncode == 2, r.stderr
         assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    # A 0-byte meta.json (what a full disk used to leave) beside a good CSV.
+    (tmp_path / "results.csv").write_text(base)
+    (tmp_path / "meta.json").write_text("")
+    r = run_report(tmp_path, tmp_path / "out")
+    assert r.returncode == 2 and "meta.json" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
