@@ -70,6 +70,24 @@ TEST(Kabsch, TruthMetricsAreEstimationAccuracy) {
   for (size_t i = 0; i < names.size(); ++i) EXPECT_EQ(names[i].first, metric_names()[i]);
 }
 
+// Beyond 2000 points the distance mismatch pairs every point with 256 spread partners (O(n)):
+// a lower bound of the all-pairs maximum that still sees one point moved off the rigid body.
+// Before (issue #12): all pairs, 54 s for 1e5 markers.
+TEST(Kabsch, DistanceMismatchOfLargeBodiesIsSampledAndStillSeesADefect) {
+  const Data d = generate({.num_points = 3000, .noise = 0.0, .seed = 2});
+  Correction c = kabsch_correction(d);
+  EXPECT_LT(compute_metrics(d, c).max_distance_mismatch, 1e-12);
+  c.pose2.col(1234) += Eigen::Vector3d(1e-3, 0.0, 0.0);
+  const double sampled = compute_metrics(d, c).max_distance_mismatch;
+  double all = 0.0;
+  for (int j = 0; j < 3000; ++j) {
+    all = std::max(all, std::abs((c.pose1.col(1234) - c.pose1.col(j)).norm() -
+                                 (c.pose2.col(1234) - c.pose2.col(j)).norm()));
+  }
+  EXPECT_LE(sampled, all);
+  EXPECT_GT(sampled, 0.9 * all);  // 256 partners spread over a cube: one near the worst
+}
+
 // Noise-free bodies 1e9 sizes from the origin: the coordinates carry the body to only about
 // 2e-7 of its size, so exact answers miss rigidity by that much and F0 is rounding of order
 // 1e-11. The rigidity tolerance and the objective floor include the coordinates' rounding

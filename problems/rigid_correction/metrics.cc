@@ -15,11 +15,24 @@ Metrics compute_metrics(const Data& data, const Correction& c) {
     m.sum_delta += e1 + e2;
     m.f0 += e1 * e1 + e2 * e2;
   }
-  for (int i = 0; i < n; ++i) {
-    for (int j = i + 1; j < n; ++j) {
-      const double d1 = (c.pose1.col(i) - c.pose1.col(j)).norm();
-      const double d2 = (c.pose2.col(i) - c.pose2.col(j)).norm();
-      m.max_distance_mismatch = std::max(m.max_distance_mismatch, std::abs(d1 - d2));
+  // Every pair up to kAllPairs points; beyond, every point against kPartners evenly spaced
+  // ones (O(n), a lower bound of the all-pairs maximum: the verdict's rigidity test is O(n)
+  // and exact, this is the metric).
+  auto mismatch = [&](int i, int j) {
+    const double d1 = (c.pose1.col(i) - c.pose1.col(j)).norm();
+    const double d2 = (c.pose2.col(i) - c.pose2.col(j)).norm();
+    m.max_distance_mismatch = std::max(m.max_distance_mismatch, std::abs(d1 - d2));
+  };
+  if (n <= kAllPairs) {
+    for (int i = 0; i < n; ++i) {
+      for (int j = i + 1; j < n; ++j) mismatch(i, j);
+    }
+  } else {
+    for (int k = 0; k < kPartners; ++k) {
+      const int j = static_cast<int>(static_cast<long long>(k) * n / kPartners);
+      for (int i = 0; i < n; ++i) {
+        if (i != j) mismatch(i, j);
+      }
     }
   }
   if (data.truth && data.truth->body.cols() == n) {
