@@ -3,16 +3,13 @@
 #include <charconv>
 #include <cmath>
 
+#include "problems/instance.h"
+
 namespace kinbench {
 namespace {
 
 // Shortest text that reads back as the same double; empty for NaN and ±inf (no value).
-std::string number(double v) {
-  if (!std::isfinite(v)) return {};
-  char buf[32];
-  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, end);
-}
+std::string number(double v) { return std::isfinite(v) ? shortest_text(v) : std::string(); }
 
 }  // namespace
 

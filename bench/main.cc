@@ -13,6 +13,7 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <tuple>
 
@@ -43,6 +44,26 @@ std::string data_dir() {
   return KINBENCH_DATA_DIR;
 }
 
+// An error message as one line: a line break in it (a path can hold one) is written as \n.
+std::string one_line(std::string text) {
+  for (size_t i = 0; (i = text.find_first_of("\r\n", i)) != std::string::npos;) {
+    text.replace(i, 1, text[i] == '\n' ? "\\n" : "\\r");
+  }
+  return text;
+}
+
+// CLI11's PositiveNumber prints its upper bound in full (309 digits): this says what is wrong.
+const CLI::Validator kPositive(
+    [](std::string& text) -> std::string {
+      double v = 0.0;
+      const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+      if (ec != std::errc() || end != text.data() + text.size() || !(v > 0.0)) {
+        return "must be a positive number, not '" + text + "'";
+      }
+      return {};
+    },
+    "POSITIVE", "positive");
+
 // A fault of the user's input: reported as "kinbench: <where>: <what>", exit code 2.
 struct UsageError {
   std::string where, what;
@@ -70,10 +91,12 @@ std::unique_ptr<kb::Instance> load_instance(const kb::ProblemEntry& entry, const
   }
   nlohmann::json doc;
   try {
-    doc = nlohmann::json::parse(text);
+    doc = kb::parse_json_strict(text);
   } catch (const nlohmann::json::exception& e) {
     // parse_error, and out_of_range for numbers beyond double (1e400).
     throw UsageError{path, std::string("malformed JSON: ") + e.what()};
+  } catch (const kb::InputError& e) {
+    throw UsageError{path, e.what()};
   }
   if (overrides.is_object() && doc.is_object()) doc.update(overrides);
   try {
@@ -173,8 +196,8 @@ int cmd_list(const std::string& problem_filter) {
 
 struct SolveArgs {
   std::string problem, input, solver, formulation;
-  double step = 0.0;  // circle_fit path spacing; 0: the instance's or the default
-  std::string init;   // initial-guess kind for iterative solvers (Instance::initial_guess)
+  std::optional<double> step;  // circle_fit path spacing; none: the instance's or the default
+  std::string init;            // initial-guess kind for iterative solvers (Instance::initial_guess)
   int max_iterations = 1000;
   double time_limit = 60.0;
   double target_gap = kb::kDefaultTargetGap;
@@ -200,10 +223,10 @@ int cmd_solve(const SolveArgs& a) {
     check_formulation(entry, a.formulation);
   }
   nlohmann::json overrides = nlohmann::json::object();
-  if (a.step != 0.0) {
+  if (a.step) {  // given: 0 is a value like any other (and rejected), not "not given"
     if (entry.name != "circle_fit") throw UsageError{"--step", "applies to circle_fit only"};
-    if (!(a.step > 0.0)) throw UsageError{"--step", "must be positive"};
-    overrides["step"] = a.step;
+    if (!(*a.step > 0.0)) throw UsageError{"--step", "must be positive"};
+    overrides["step"] = *a.step;
   }
   const auto instance = load_instance(entry, a.input, overrides);
   std::string formulation = a.formulation;
@@ -240,10 +263,17 @@ struct RunArgs {
 };
 
 std::pair<int, int> parse_shard(const std::string& text) {
+  // from_chars, not sscanf: a number beyond int is an error, not a wrapped value.
   int k = 0, n = 0;
-  char extra = 0;
-  if (std::sscanf(text.c_str(), "%d/%d%c", &k, &n, &extra) != 2 || n < 1 || k < 1 || k > n) {
-    throw UsageError{"--shard", "'" + text + "' is not K/N with 1 <= K <= N"};
+  const char* end = text.data() + text.size();
+  const auto a = std::from_chars(text.data(), end, k);
+  bool ok = a.ec == std::errc() && a.ptr < end && *a.ptr == '/';
+  if (ok) {
+    const auto b = std::from_chars(a.ptr + 1, end, n);
+    ok = b.ec == std::errc() && b.ptr == end;
+  }
+  if (!ok || n < 1 || k < 1 || k > n || n > 1000000) {
+    throw UsageError{"--shard", "'" + text + "' is not K/N with 1 <= K <= N <= 1000000"};
   }
   return {k, n};
 }
@@ -278,7 +308,7 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
                    kb::fnv1a64(doc.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace));
     }
   } catch (const kb::SuiteError& e) {
-    std::cerr << "kinbench: " << e.what() << "\n";
+    std::cerr << "kinbench: " << one_line(e.what()) << "\n";
     return 2;
   }
   suite.max_jobs = a.max_jobs;
@@ -293,10 +323,10 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
   try {
     s = kb::run_suite(suite, options);
   } catch (const kb::SuiteError& e) {
-    std::cerr << "kinbench: " << e.what() << "\n";
+    std::cerr << "kinbench: " << one_line(e.what()) << "\n";
     return 2;
   } catch (const kb::IoError& e) {
-    std::cerr << "kinbench: " << e.what()
+    std::cerr << "kinbench: " << one_line(e.what())
               << "; the run stopped: the CSV holds every whole row written before, and "
                  "--resume continues it once it can be written\n";
     return 1;
@@ -319,7 +349,7 @@ int cmd_merge(const std::vector<std::string>& inputs, const std::string& out) {
   try {
     text = kb::merge_csv(inputs, &duplicates);
   } catch (const kb::SuiteError& e) {
-    std::cerr << "kinbench: " << e.what() << "\n";
+    std::cerr << "kinbench: " << one_line(e.what()) << "\n";
     return 2;
   }
   if (out.empty()) {
@@ -369,10 +399,10 @@ int cmd_generate(const GenerateArgs& a) {
     const auto eq = kv.find('=');
     const std::string key = kv.substr(0, eq);
     if (eq == std::string::npos ||
-        std::find(entry.generator_params.begin(), entry.generator_params.end(), key) ==
-            entry.generator_params.end()) {
+        std::none_of(entry.generator_params.begin(), entry.generator_params.end(),
+                     [&](const kb::GeneratorParam& p) { return p.name == key; })) {
       std::string known;
-      for (const auto& k : entry.generator_params) known += (known.empty() ? "" : ", ") + k;
+      for (const auto& p : entry.generator_params) known += (known.empty() ? "" : ", ") + p.name;
       throw UsageError{"--set", "'" + kv + "' is not key=value with a key of " + known};
     }
     const std::string value = kv.substr(eq + 1);
@@ -384,8 +414,13 @@ int cmd_generate(const GenerateArgs& a) {
     params[key] = number;
   }
   try {
+    params = kb::checked_generator_params(entry, params);
+  } catch (const kb::InputError& e) {
+    throw UsageError{"--set", e.what()};
+  }
+  try {
     // With its reference, which the reader checks when the file is read back.
-    nlohmann::json doc = entry.generate(params);
+    nlohmann::json doc = kb::generate_instance(entry, params);
     const auto instance = entry.from_json(doc);
     nlohmann::json reference = instance->reference().to_json();
     reference.erase("time_s");
@@ -424,9 +459,9 @@ int main(int argc, char** argv) {
   solve_cmd->add_option("--formulation", solve.formulation,
                         "formulation for iterative backends (default: the first they take)");
   solve_cmd->add_option("--max-iterations", solve.max_iterations, "iteration cap")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositive);
   solve_cmd->add_option("--time-limit", solve.time_limit, "time limit per solve, seconds")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositive);
   solve_cmd->add_option("--init", solve.init,
                         "initial guess of iterative solvers: default, or the problem's kinds "
                         "(stewart_fk: home, truth-perturbed)");
@@ -434,7 +469,7 @@ int main(int argc, char** argv) {
       ->add_option("--target-gap", solve.target_gap,
                    "verdict target: ok when (objective - reference) / max(reference, "
                    "floor) is at most this (default 1e-6; docs/design.md, Verdicts)")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositive);
   solve_cmd->add_option("--step", solve.step,
                         "circle_fit: arc length between path points (default: the instance's "
                         "\"step\", else about 1 degree of arc)");
@@ -451,7 +486,7 @@ int main(int argc, char** argv) {
   run_cmd->add_flag("--resume", run.resume, "continue an existing results CSV: run missing rows");
   run_cmd->add_option("--shard", run.shard, "K/N: run the K-th of N deterministic parts");
   run_cmd->add_option("--jobs", run.jobs, "concurrent worker processes (default 1)")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositive);
   run_cmd->add_flag("--no-progress", run.no_progress, "no progress on stderr");
   run_cmd
       ->add_option("--max-jobs", run.max_jobs,
@@ -461,9 +496,9 @@ int main(int argc, char** argv) {
   run_cmd->add_option("--input", run.inputs, "ad hoc: instance JSON files");
   run_cmd->add_option("--solver", run.solvers, "ad hoc: solvers or globs (default: all)");
   run_cmd->add_option("--repeats", run.repeats, "ad hoc: timed solves after one warm-up")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositive);
   run_cmd->add_option("--time-limit", run.time_limit, "ad hoc: time limit per solve, seconds")
-      ->check(CLI::PositiveNumber);
+      ->check(kPositive);
 
   std::vector<std::string> merge_inputs;
   std::string merge_out;
@@ -480,11 +515,28 @@ int main(int argc, char** argv) {
   GenerateArgs gen;
   auto* gen_cmd = app.add_subcommand("generate", "print a synthetic instance with ground truth");
   gen_cmd->add_option("--problem", gen.problem, "problem id")->required();
-  gen_cmd->add_option("--set", gen.settings,
-                      "generator parameter key=value (rigid_correction: points, size, "
-                      "rotation_deg, translation, noise, seed; circle_fit: points, radius, "
-                      "sweep_deg, noise, seed)");
+  std::string set_help = "generator parameter key=value; each problem's keys, defaults and ranges:";
+  for (const auto& p : kb::problem_registry()) {
+    set_help += "\n  " + p.name + ":";
+    for (const auto& g : p.generator_params) {
+      set_help += "\n    " + g.name + " = " + kb::shortest_text(g.fallback) + ", " +
+                  kb::describe_range(g) + ": " + g.meaning;
+    }
+  }
+  gen_cmd->add_option("--set", gen.settings, set_help);
 
+  if (argc > 1 && argv[1][0] != '-') {
+    std::string known;
+    bool found = false;
+    for (const auto* sub : app.get_subcommands({})) {
+      known += (known.empty() ? "" : ", ") + sub->get_name();
+      found = found || sub->get_name() == argv[1];
+    }
+    if (!found) {
+      std::cerr << "kinbench: unknown command '" << one_line(argv[1]) << "' (" << known << ")\n";
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -492,13 +544,13 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::cerr << "kinbench: " << e.what() << " (kinbench --help)\n";
+    std::cerr << "kinbench: " << one_line(e.what()) << " (kinbench --help)\n";
     return 2;
   }
   try {
     // CLI11's number checks let NaN through (every comparison with NaN is false).
     require_finite("--time-limit", *solve_cmd ? solve.time_limit : run.time_limit);
-    require_finite("--step", solve.step);
+    if (solve.step) require_finite("--step", *solve.step);
     require_finite("--target-gap", solve.target_gap);
     if (*list) return cmd_list(list_problem);
     if (*solve_cmd) return cmd_solve(solve);
@@ -511,17 +563,17 @@ int main(int argc, char** argv) {
     if (*reproduce_cmd) return cmd_reproduce(reproduce_out);
     if (*gen_cmd) return cmd_generate(gen);
   } catch (const UsageError& e) {
-    std::cerr << "kinbench: " << e.where << ": " << e.what << "\n";
+    std::cerr << "kinbench: " << one_line(e.where + ": " + e.what) << "\n";
     return 2;
   } catch (const kb::InputError& e) {
-    std::cerr << "kinbench: " << e.what() << "\n";
+    std::cerr << "kinbench: " << one_line(e.what()) << "\n";
     return 2;
   } catch (const kb::IoError& e) {
     // A write that failed (a full disk, /dev/full, a closed pipe): not a success.
-    std::cerr << "kinbench: " << e.what() << "\n";
+    std::cerr << "kinbench: " << one_line(e.what()) << "\n";
     return 1;
   } catch (const std::exception& e) {
-    std::cerr << "kinbench: internal error: " << e.what() << "\n";
+    std::cerr << "kinbench: internal error: " << one_line(e.what()) << "\n";
     return 1;
   }
   return 0;

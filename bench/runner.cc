@@ -721,8 +721,12 @@ std::string merge_csv(const std::vector<std::string>& paths, int* duplicates) {
   std::set<std::string> seen;
   int dropped = 0;
   for (const auto& path : paths) {
-    if (!fs::is_regular_file(path)) throw SuiteError(path + ": no such file");
-    const std::string text = read_all(path);
+    std::string text;
+    try {
+      text = read_all(path);
+    } catch (const IoError& e) {
+      throw SuiteError(e.what());  // no such file, a directory, ...
+    }
     size_t complete = 0;
     const auto records = csv_parse(text, &complete);
     if (records.empty()) throw SuiteError(path + ": empty (no header)");

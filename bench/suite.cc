@@ -28,13 +28,6 @@ std::string read_file(const std::string& path) {
   }
 }
 
-// Shortest text of a number that reads back the same (the grid values in instance names).
-std::string number_text(double v) {
-  char buf[32];
-  const auto [end, ec] = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, end);
-}
-
 void check_keys(const nlohmann::json& table, const std::set<std::string>& known,
                 const std::string& where) {
   for (const auto& [key, value] : table.items()) {
@@ -67,8 +60,8 @@ double number(const nlohmann::json& table, const std::string& key, double fallba
   if (!v.is_number()) throw SuiteError(where + ": '" + key + "' is not a number");
   const double x = v.get<double>();
   if (!std::isfinite(x) || x < lo || x > hi) {
-    throw SuiteError(where + ": '" + key + "' = " + number_text(x) + " is outside [" +
-                     number_text(lo) + ", " + number_text(hi) + "]");
+    throw SuiteError(where + ": '" + key + "' = " + shortest_text(x) + " is outside [" +
+                     shortest_text(lo) + ", " + shortest_text(hi) + "]");
   }
   return x;
 }
@@ -171,9 +164,11 @@ Suite read_suite(const std::string& name_or_path, const std::string& suites_dir)
     }
   } else if (ext == ".json") {
     try {
-      doc = nlohmann::json::parse(text);
+      doc = parse_json_strict(text);
     } catch (const nlohmann::json::exception& e) {
       throw SuiteError(path + ": malformed JSON: " + e.what());
+    } catch (const InputError& e) {
+      throw SuiteError(path + ": " + e.what());
     }
   } else {
     throw SuiteError(path + ": a suite is a .toml or .json file");
@@ -262,12 +257,14 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
         const std::string key = item.key();
         const nlohmann::json& value = item.value();
         if (key == "trials" || key == "seed" || key == "steps") continue;
-        if (std::find(entry->generator_params.begin(), entry->generator_params.end(), key) ==
-            entry->generator_params.end()) {
+        const auto param =
+            std::find_if(entry->generator_params.begin(), entry->generator_params.end(),
+                         [&](const GeneratorParam& p) { return p.name == key; });
+        if (param == entry->generator_params.end()) {
           std::string list = "trials, seed";
           if (entry->generate_trajectory) list += ", steps";
-          for (const auto& k : entry->generator_params) {
-            if (k != "seed") list += ", " + k;
+          for (const auto& p : entry->generator_params) {
+            if (p.name != "seed") list += ", " + p.name;
           }
           throw SuiteError(gat + ": unknown parameter '" + key + "' (known: " + list + ")");
         }
@@ -277,6 +274,14 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
             throw SuiteError(gat + ": '" + key + "' holds a value that is not a finite number");
           }
           values.push_back(v.get<double>());
+          // Each value on its own range now, the relative bounds when generating.
+          if (param->relative_to.empty()) {
+            try {
+              checked_generator_params(*entry, nlohmann::json{{key, v}});
+            } catch (const InputError& e) {
+              throw SuiteError(gat + ": " + e.what());
+            }
+          }
         };
         if (value.is_array()) {
           for (const auto& v : value) add(v);
@@ -343,9 +348,11 @@ std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
     nlohmann::json doc;
     const std::string text = read_file(file);
     try {
-      doc = nlohmann::json::parse(text);
+      doc = parse_json_strict(text);
     } catch (const nlohmann::json::exception& e) {
       throw SuiteError(file + ": malformed JSON: " + e.what());
+    } catch (const InputError& e) {
+      throw SuiteError(file + ": " + e.what());
     }
     Source s;
     s.input = "instance file " + file;
@@ -365,9 +372,9 @@ std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
       const double v = g.grid[k].second[at_index[k]];
       params[g.grid[k].first] = v;
       if (g.grid[k].first == "noise") {
-        noise = number_text(v);
+        noise = shortest_text(v);
       } else {
-        label += ":" + g.grid[k].first + "=" + number_text(v);
+        label += ":" + g.grid[k].first + "=" + shortest_text(v);
       }
     }
     for (int t = 0; t < g.trials; ++t) {
@@ -383,14 +390,14 @@ std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
         std::string docs;
         if (g.steps > 0) {
           s.trajectory = true;
-          const auto steps = entry.generate_trajectory(params, g.steps);
+          const auto steps = generate_trajectory_instances(entry, params, g.steps);
           for (size_t k = 0; k < steps.size(); ++k) {
             s.instances.push_back(build(entry, steps[k], where));
             s.names.push_back(label + ":step=" + std::to_string(k));
             docs += steps[k].dump();
           }
         } else {
-          const nlohmann::json doc = entry.generate(params);
+          const nlohmann::json doc = generate_instance(entry, params);
           s.instances.push_back(build(entry, doc, where));
           s.names.push_back(label);
           docs = doc.dump();
@@ -464,7 +471,8 @@ std::vector<Job> expand(const Suite& suite) {
   for (size_t gi = 0; gi < suite.groups.size(); ++gi) {
     const SuiteGroup& g = suite.groups[gi];
     const ProblemEntry& entry = *find_problem(g.problem);
-    const std::string at = suite.path + ": group " + std::to_string(gi + 1);
+    const std::string at = (suite.path.empty() ? std::string("the command line") : suite.path) +
+                           ": group " + std::to_string(gi + 1);
     std::vector<std::string> solvers;
     for (const auto& name : all_solvers(entry)) {
       if (std::any_of(g.solvers.begin(), g.solvers.end(),
@@ -533,7 +541,9 @@ std::vector<Job> expand(const Suite& suite) {
             if (!seen.insert(id.key()).second) {
               throw SuiteError(at + ": the row (" + entry.name + ", " + name + ", " + formulation +
                                ", " + solver + ", trial " + std::to_string(source.trial) +
-                               ", init " + init + ") is already in the suite");
+                               ", init " + init +
+                               ") is already in the suite (instance files of one group need "
+                               "distinct \"name\"s)");
             }
             job.rows.push_back(std::move(id));
           }

@@ -247,6 +247,20 @@ struct FormulationInfo {
   bool has_equalities = false;  // what `kinbench list` needs to know before any instance
 };
 
+// One parameter of a problem's seeded generator: the range it must lie in, checked once for
+// every problem by checked_generator_params before the generator sees it.
+struct GeneratorParam {
+  std::string name;
+  double fallback = 0.0;  // the value when the parameter is not given
+  double min = 0.0, max = 0.0;
+  bool min_open = false, max_open = false;  // (min, ...] or [..., max) instead of closed
+  bool integer = false;                     // a whole number (seeds, counts)
+  // When set, the bounds are multiples of this other parameter's value: a noise is bounded
+  // relative to the data's size, never in absolute units.
+  std::string relative_to;
+  std::string meaning;  // one line for docs and messages
+};
+
 struct ProblemEntry {
   std::string name;
   std::string description;
@@ -256,13 +270,35 @@ struct ProblemEntry {
   // Reads an instance (throws InputError).
   std::function<std::unique_ptr<Instance>(const nlohmann::json&)> from_json;
   // The parameters of the seeded generator, and the generator: params (a JSON object of
-  // those keys, every one optional) -> instance JSON with truth. Throws InputError.
-  std::vector<std::string> generator_params;
+  // those keys, every one present and checked by checked_generator_params) -> instance JSON
+  // with truth. Call it through generate_instance / generate_trajectory_instances, which
+  // check. Throws InputError.
+  std::vector<GeneratorParam> generator_params;
   std::function<nlohmann::json(const nlohmann::json&)> generate;
   // Optional: a smooth trajectory of `steps` instances from the same params (suites with
   // "steps"; the init `previous` starts each step from the one before).
   std::function<std::vector<nlohmann::json>(const nlohmann::json&, int steps)> generate_trajectory;
 };
+
+// The shortest text that reads back as the same double ("1e-08", "0.1"; "inf", "nan").
+// Messages use it: std::to_string prints 1e-8 as 0.000000.
+std::string shortest_text(double v);
+
+// The generator's parameters, checked: every key known, every value a finite number of its
+// kind inside its range, the absent ones at their fallback. Throws InputError naming the key,
+// the range and the value.
+nlohmann::json checked_generator_params(const ProblemEntry& entry, const nlohmann::json& params);
+// The checked range of one parameter, e.g. "an integer in [3, 1e+06]" (for messages and help).
+std::string describe_range(const GeneratorParam& param);
+// entry.generate / entry.generate_trajectory on checked parameters.
+nlohmann::json generate_instance(const ProblemEntry& entry, const nlohmann::json& params);
+std::vector<nlohmann::json> generate_trajectory_instances(const ProblemEntry& entry,
+                                                          const nlohmann::json& params, int steps);
+
+// Parses a JSON document, refusing a key that appears twice in one object (JSON itself leaves
+// it undefined; nlohmann would keep the last): throws InputError naming the key, and
+// nlohmann::json::exception for malformed text.
+nlohmann::json parse_json_strict(const std::string& text);
 
 // JSON readers shared by the problems' instance parsers; each throws InputError naming `what`.
 double read_finite(const nlohmann::json& value, const std::string& what);

@@ -108,7 +108,7 @@ TEST_P(EveryBackendEveryProblem, OkMeansRightAndEverythingElseSaysWhy) {
   int ok = 0;
   for (const auto& probe : probes) {
     const ProblemEntry& entry = *find_problem(probe.problem);
-    const auto instance = entry.from_json(entry.generate(probe.params));
+    const auto instance = entry.from_json(generate_instance(entry, probe.params));
     for (const auto& f : entry.formulations) {
       SCOPED_TRACE(probe.problem + " / " + f.name + " / " + GetParam());
       SolveOptions options;

@@ -43,6 +43,21 @@ Eigen::Vector3d vec(const nlohmann::json& j) {
 // prints only a figure). Algorithm II then takes the *great* circle through start and end,
 // which misses the two points between: measured RMS distance 1.309 against 0.481 for the
 // direct fit and 0.4806 for the geometric fit.
+// The data's size L is the RMS distance of the points from their centroid, summed here point
+// by point. Before: Eigen's stableNorm of the 3×n expression gave 1.054 for these three points
+// of RMS distance 0.943, and up to a third off on random clouds.
+TEST(CircleData, ScaleIsTheRmsDistanceFromTheCentroid) {
+  for (const int n : {3, 5, 17, 1000}) {
+    Data d;
+    d.points = Eigen::Matrix3Xd::Random(3, n);
+    if (n == 3) d.points << 1e8 + 1, 1e8, 1e8 - 1, 1e8, 1e8 + 1, 1e8, 0, 0, 0;
+    const Eigen::Vector3d c = d.points.rowwise().mean();
+    double sum = 0.0;
+    for (int i = 0; i < n; ++i) sum += (d.points.col(i) - c).squaredNorm();
+    EXPECT_NEAR(data_scale(d), std::sqrt(sum / n), 1e-14 * std::sqrt(sum / n)) << n;
+  }
+}
+
 TEST(CirclePaper, OutputIHasAnExactSphereButAGreatCircleFarFromThePointsBetween) {
   const Data d = load("kim_output1");
   const SphereFit sphere = paper_sphere(d);

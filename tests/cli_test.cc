@@ -266,6 +266,14 @@ TEST_F(Cli, CircleFitRejectsDegenerateInput) {
        "expected \"circle_fit\""},
   };
   for (const auto& c : cases) expect_rejected(c.doc, c.words, "circle_fit");
+  // "Coincide" is relative to the coordinates' magnitude (docs/instances.md): a radius of 1e-4
+  // at 1e8 is below 1e-12 of it, so its points coincide; a radius of 1e-2 there is a circle.
+  expect_rejected(R"({"points": [[100000000.0001,1e8,0],[1e8,100000000.0001,0],
+                  [99999999.9999,1e8,0]]})",
+                  "all points coincide", "circle_fit");
+  const fs::path f = write("ok.json", R"({"points": [[100000000.01,1e8,0],[1e8,100000000.01,0],
+                           [99999999.99,1e8,0]]})");
+  EXPECT_EQ(run("solve --problem circle_fit --solver direct --input " + f.string()).code, 0);
 }
 
 // The degeneracy verdicts are relative: the same nearly-collinear points at 1e-6 and 1e6 get

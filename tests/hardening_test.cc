@@ -21,6 +21,8 @@
 #include <thread>
 
 #include "bench/csv.h"
+#include "problems/instance.h"
+#include "problems/registry.h"
 #include "tests/testing/scratch.h"
 
 extern char** environ;
@@ -404,6 +406,128 @@ TEST_F(Hardening, WorkersDieWithTheirParent) {
   }
   EXPECT_TRUE(gone) << "a worker outlived its parent";
   ::kill(-pid, SIGKILL);
+}
+
+// Low items of issue #12: each a one-line error naming what is wrong, exit 2, nothing on stdout.
+// Before (bc59b80) each of these was accepted, wrapped, or gave a misleading message.
+TEST_F(Hardening, CommandLineAndInputFaultsSayWhatIsWrongInOneLine) {
+  fs::create_directories(dir_ / "a_dir");
+  const fs::path dup = write("dup.json", R"({"pose1": [[0,0,0],[1,0,0],[0,1,0]],
+      "pose1": [[0,0,0],[1,0,0],[0,1,0]], "pose2": [[0,0,0],[1,0,0],[0,1,0]]})");
+  const fs::path arc = KINBENCH_SOURCE_DIR "/problems/circle_fit/instances/kim_output1.json";
+  const fs::path nl = write("new\nline.json", "{");
+  struct Case {
+    std::string args, words;
+  };
+  const std::vector<Case> cases = {
+      // Duplicate keys: JSON leaves them undefined; nlohmann kept the last.
+      {"solve --problem rigid_correction --input " + dup.string(),
+       "the key \"pose1\" appears twice in one object"},
+      {"run --problem rigid_correction --solver kabsch --input " + dup.string() + " --out " +
+           (dir_ / "o1").string(),
+       "the key \"pose1\" appears twice"},
+      // --step 0 was silently ignored (0 meant "not given").
+      {"solve --problem circle_fit --input " + arc.string() + " --step 0",
+       "--step: must be positive"},
+      // --shard wrapped through sscanf's int.
+      {"run --suite paper --shard 1/99999999999 --out " + (dir_ / "o2").string(),
+       "'1/99999999999' is not K/N with 1 <= K <= N <= 1000000"},
+      {"run --suite paper --shard 2/1x --out " + (dir_ / "o2").string(), "is not K/N"},
+      // Two unnamed ad hoc inputs: the location was empty.
+      {"run --problem rigid_correction --solver kabsch --input " + kCase1 + " --input " + kCase1 +
+           " --out " + (dir_ / "o3").string(),
+       "the command line: group 1: the row"},
+      // A directory: "malformed JSON" and "no such file" before.
+      {"solve --problem rigid_correction --input " + (dir_ / "a_dir").string(),
+       "not a regular file (a directory)"},
+      {"merge " + (dir_ / "a_dir").string(), "not a regular file (a directory)"},
+      // "A subcommand is required" before.
+      {"bogus", "unknown command 'bogus' (list, solve, run, merge, reproduce, generate)"},
+      // CLI11 printed the 309-digit upper bound of a double.
+      {"solve --problem rigid_correction --input " + kCase1 + " --time-limit -1",
+       "--time-limit: must be a positive number, not '-1'"},
+      // A newline in a path split the error line.
+      {"solve --problem rigid_correction --input '" + nl.string() + "'", "new\\nline.json"},
+  };
+  for (const Case& c : cases) {
+    const CliRun r = run(c.args);
+    EXPECT_EQ(r.code, 2) << c.args << ": " << r.err;
+    EXPECT_TRUE(r.out.empty()) << c.args << ": " << r.out;
+    EXPECT_EQ(lines(r.err), 1) << c.args << ": " << r.err;
+    EXPECT_LT(r.err.size(), 400u) << c.args << ": " << r.err;
+    EXPECT_NE(r.err.find(c.words), std::string::npos) << c.args << ": " << r.err;
+  }
+  // The duplicate-row message says how to make the rows distinct.
+  EXPECT_NE(run(cases[5].args).err.find("distinct \"name\"s"), std::string::npos);
+}
+
+// Generator parameters are checked once, from each problem's table, for every problem: the
+// issue's cases through `kinbench generate` (before: seed=-1 wrapped to 2^64-1, seed=1e300 became
+// 0, points=3.5 became 3, noise=1e308 printed null coordinates, stewart noise=1e3 a negative
+// sensor length), and every bound of every problem through checked_generator_params.
+TEST_F(Hardening, GeneratorParametersAreCheckedForEveryProblem) {
+  struct Case {
+    std::string problem, set, words;
+  };
+  for (const Case& c : {
+           Case{"rigid_correction", "seed=-1",
+                "seed must be an integer in [0, 9007199254740992], not -1"},
+           Case{"rigid_correction", "seed=1e300", "seed must be an integer"},
+           Case{"rigid_correction", "points=3.5",
+                "points must be an integer in [3, 1e+06], not 3.5"},
+           Case{"rigid_correction", "noise=1e308",
+                "noise must be a number in [0, 10·size] (size = 1)"},
+           Case{"circle_fit", "noise=1e308", "noise must be a number in [0, 10·radius]"},
+           Case{"stewart_fk", "noise=1e3", "noise must be a number in [0, 0.25·radius]"},
+           Case{"stewart_fk", "noise_all=0.5", "noise_all must be an integer in [0, 1]"},
+       }) {
+    const CliRun r = run("generate --problem " + c.problem + " --set " + c.set);
+    EXPECT_EQ(r.code, 2) << c.set << ": " << r.err;
+    EXPECT_TRUE(r.out.empty()) << c.set;
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find(c.words), std::string::npos) << c.set << ": " << r.err;
+  }
+  // Relative bounds follow the unit: the same noise is fine on a body 1000 times larger.
+  EXPECT_EQ(run("generate --problem rigid_correction --set noise=50 --set size=1000").code, 0);
+  EXPECT_EQ(run("generate --problem rigid_correction --set noise=50").code, 2);
+
+  for (const ProblemEntry& entry : problem_registry()) {
+    SCOPED_TRACE(entry.name);
+    const nlohmann::json defaults = checked_generator_params(entry, nlohmann::json::object());
+    ASSERT_EQ(defaults.size(), entry.generator_params.size());
+    EXPECT_NO_THROW(generate_instance(entry, nlohmann::json::object()));
+    for (const GeneratorParam& p : entry.generator_params) {
+      SCOPED_TRACE(p.name);
+      const double unit = p.relative_to.empty() ? 1.0 : defaults[p.relative_to].get<double>();
+      const double lo = p.min * unit, hi = p.max * unit;
+      // {p = v}, with what is bounded relative to p at its lower bound of 0.
+      const auto with = [&](double v) {
+        nlohmann::json params = {{p.name, v}};
+        for (const GeneratorParam& q : entry.generator_params) {
+          if (q.relative_to == p.name) params[q.name] = 0.0;
+        }
+        return params;
+      };
+      EXPECT_NO_THROW(
+          checked_generator_params(entry, with(p.min_open ? std::nextafter(lo, hi) : lo)));
+      EXPECT_NO_THROW(
+          checked_generator_params(entry, with(p.max_open ? std::nextafter(hi, lo) : hi)));
+      const double below = p.min_open ? lo : std::nextafter(lo, -1e308);
+      const double above = p.max_open ? hi : std::nextafter(hi, 1e308);
+      for (const double bad : {below, above, std::nan("")}) {
+        try {
+          checked_generator_params(entry, with(bad));
+          ADD_FAILURE() << p.name << " = " << bad << " was accepted";
+        } catch (const InputError& e) {
+          EXPECT_EQ(std::string(e.what()).find(p.name), 0u) << e.what();
+        }
+      }
+      if (p.integer) {
+        EXPECT_THROW(checked_generator_params(entry, with(lo + 0.5)), InputError);
+      }
+    }
+    EXPECT_THROW(checked_generator_params(entry, {{"no_such_key", 1.0}}), InputError);
+  }
 }
 
 }  // namespace

@@ -55,9 +55,12 @@ void validate(const Data& d) {
 
 double data_scale(const Data& data) {
   const Eigen::Vector3d c = data.points.rowwise().mean();
-  // stableNorm: no overflow or underflow of the squares at extreme units.
-  return (data.points.colwise() - c).stableNorm() /
-         std::sqrt(static_cast<double>(data.points.cols()));
+  // stableNorm: no overflow or underflow of the squares at extreme units. On a matrix, not an
+  // expression: Eigen 3.4.0's stableNorm walks a 3×n expression (colwise() - c) as if it were
+  // a vector, giving a wrong value in release builds (1.054 for 0.943 on three points) and an
+  // assertion in debug ones.
+  const Eigen::Matrix3Xd centred = data.points.colwise() - c;
+  return centred.stableNorm() / std::sqrt(static_cast<double>(data.points.cols()));
 }
 
 Data from_json(const nlohmann::json& doc) {

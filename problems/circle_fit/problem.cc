@@ -343,18 +343,6 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
   ChordFrame fallback_frame_ = chord_frame(data_);
 };
 
-double get_integer(const nlohmann::json& params, const char* key, double fallback) {
-  if (!params.contains(key)) return fallback;
-  const double v = read_finite(params[key], key);
-  if (v != std::floor(v) || v < 0 || v > 9007199254740992.0) {
-    throw InputError(std::string(key) + " must be a non-negative integer (at most 2^53)");
-  }
-  return v;
-}
-double get_double(const nlohmann::json& params, const char* key, double fallback) {
-  return params.contains(key) ? read_finite(params[key], key) : fallback;
-}
-
 }  // namespace
 }  // namespace kinbench::circle
 
@@ -390,25 +378,21 @@ ProblemEntry circle_fit_entry() {
         }
         return instance;
       },
-      {"points", "radius", "sweep_deg", "noise", "seed"},
-      [](const nlohmann::json& params) {
+      {
+          {"points", 9, 3, 1e6, false, false, true, "", "taught points, start and end included"},
+          {"radius", 1, 0, 1e50, true, false, false, "", "circle radius"},
+          {"sweep_deg", 120, 5, 355, false, false, false, "", "arc from start to end"},
+          {"noise", 0, 0, 10, false, false, false, "radius",
+           "Gaussian sigma on every coordinate of the points between"},
+          {"seed", 1, 0, 9007199254740992.0, false, false, true, "", "generator seed"},
+      },
+      [](const nlohmann::json& params) {  // checked by checked_generator_params
         circle::GeneratorParams p;
-        p.num_points =
-            static_cast<int>(std::min(1e7, circle::get_integer(params, "points", p.num_points)));
-        p.radius = circle::get_double(params, "radius", p.radius);
-        p.sweep_deg = circle::get_double(params, "sweep_deg", p.sweep_deg);
-        p.noise = circle::get_double(params, "noise", p.noise);
-        p.seed = static_cast<std::uint64_t>(circle::get_integer(params, "seed", 1));
-        if (p.num_points < 3 || p.num_points > 1'000'000) {
-          throw InputError("points must be between 3 and 1000000");
-        }
-        if (!(p.radius > 0.0 && p.radius <= 1e50)) {
-          throw InputError("radius must be positive and at most 1e50");
-        }
-        if (!(p.sweep_deg >= 5.0 && p.sweep_deg <= 355.0)) {
-          throw InputError("sweep_deg must be between 5 and 355");
-        }
-        if (!(p.noise >= 0.0)) throw InputError("noise must not be negative");
+        p.num_points = static_cast<int>(params.at("points").get<double>());
+        p.radius = params.at("radius").get<double>();
+        p.sweep_deg = params.at("sweep_deg").get<double>();
+        p.noise = params.at("noise").get<double>();
+        p.seed = static_cast<std::uint64_t>(params.at("seed").get<double>());
         return circle::to_json(circle::generate(p));
       },
       {},  // no trajectories

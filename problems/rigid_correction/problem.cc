@@ -258,23 +258,24 @@ ProblemEntry rigid_correction_entry() {
         }
         return instance;
       },
-      {"points", "size", "rotation_deg", "translation", "noise", "seed"},
-      [](const nlohmann::json& params) {
+      {
+          {"points", 6, 3, 1e6, false, false, true, "", "number of markers"},
+          {"size", 1, 0, 1e50, true, false, false, "", "edge of the cube the markers lie in"},
+          {"rotation_deg", 30, 0, 180, false, false, false, "",
+           "rotation angle between the poses, about a random axis"},
+          {"translation", 1, 0, 1e50, false, false, false, "", "length of the translation"},
+          {"noise", 0.01, 0, 10, false, false, false, "size",
+           "Gaussian sigma on every coordinate of both poses"},
+          {"seed", 1, 0, 9007199254740992.0, false, false, true, "", "generator seed"},
+      },
+      [](const nlohmann::json& params) {  // checked by checked_generator_params
         rigid::GeneratorParams p;
-        auto get = [&](const char* key, double fallback) {
-          return params.contains(key) ? read_finite(params[key], key) : fallback;
-        };
-        p.num_points = static_cast<int>(get("points", p.num_points));
-        p.size = get("size", p.size);
-        p.rotation_deg = get("rotation_deg", p.rotation_deg);
-        p.translation = get("translation", p.translation);
-        p.noise = get("noise", p.noise);
-        p.seed = static_cast<std::uint64_t>(get("seed", 1));
-        if (p.num_points < 3 || p.num_points > 1'000'000) {
-          throw InputError("points must be between 3 and 1000000");
-        }
-        if (!(p.size > 0.0)) throw InputError("size must be positive");
-        if (!(p.noise >= 0.0)) throw InputError("noise must not be negative");
+        p.num_points = static_cast<int>(params.at("points").get<double>());
+        p.size = params.at("size").get<double>();
+        p.rotation_deg = params.at("rotation_deg").get<double>();
+        p.translation = params.at("translation").get<double>();
+        p.noise = params.at("noise").get<double>();
+        p.seed = static_cast<std::uint64_t>(params.at("seed").get<double>());
         return rigid::to_json(rigid::generate(p));
       },
       {},  // no trajectories

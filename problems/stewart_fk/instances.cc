@@ -30,7 +30,7 @@ void check_joints(const Eigen::Matrix<double, 3, 7>& m, const char* key) {
   for (int i = 0; i < 7; ++i) {
     if (std::abs(m(2, i)) > kPlanarity * size) {
       throw InputError(std::string("joint ") + std::to_string(i + 1) + " of \"" + key +
-                       "\" is off the plane z = 0 (z = " + std::to_string(m(2, i)) + ")");
+                       "\" is off the plane z = 0 (z = " + shortest_text(m(2, i)) + ")");
     }
     for (int j = 0; j < i; ++j) {
       if ((m.col(i) - m.col(j)).norm() <= kPlanarity * size) {

@@ -350,14 +350,7 @@ Data generate(const nlohmann::json& params) {
   const double noise_all = get(params, "noise_all", 0.0);
   const double max_angle = get(params, "rotation_deg", 30.0);
   const double radius = get(params, "radius", 1.0);
-  if (seed != std::floor(seed) || seed < 0 || seed > 9007199254740992.0) {
-    throw InputError("seed must be a non-negative integer");
-  }
-  if (!(noise >= 0.0)) throw InputError("noise must not be negative");
-  if (!(radius > 0.0 && radius <= 1e50)) throw InputError("radius must be positive, at most 1e50");
-  if (!(max_angle >= 0.0 && max_angle < 180.0)) {
-    throw InputError("rotation_deg must be in [0, 180)");
-  }
+  // The ranges are the registry's GeneratorParam table, checked by checked_generator_params.
   std::mt19937_64 rng(static_cast<std::uint64_t>(seed));
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   std::normal_distribution<double> normal(0.0, 1.0);
@@ -384,6 +377,12 @@ Data generate(const nlohmann::json& params) {
   d.lengths = leg_lengths(d, t.p, cayley_rotation(t.c));
   for (int i = 0; i < 7; ++i) {
     if (i == 6 || noise_all != 0.0) d.lengths(i) += noise * normal(rng);
+    if (!(d.lengths(i) > 0.0)) {
+      // Lengths are about 1.2 radius; a noise near its bound can still draw below zero.
+      throw InputError("noise = " + shortest_text(noise) + " made length " + std::to_string(i + 1) +
+                       " non-positive for seed " +
+                       std::to_string(static_cast<std::uint64_t>(seed)) + "; use a smaller noise");
+    }
   }
   d.name = "stewart_seed" + std::to_string(static_cast<std::uint64_t>(seed));
   d.source = "kinbench stewart_fk generator";
@@ -449,7 +448,15 @@ ProblemEntry stewart_fk_entry() {
         }
         return instance;
       },
-      {"seed", "noise", "noise_all", "rotation_deg", "radius"},
+      {
+          {"seed", 1, 0, 9007199254740992.0, false, false, true, "", "generator seed"},
+          {"noise", 0, 0, 0.25, false, false, false, "radius",
+           "Gaussian sigma on the sensor length (and the legs with noise_all = 1)"},
+          {"noise_all", 0, 0, 1, false, false, true, "", "1: noise on the six legs too"},
+          {"rotation_deg", 30, 0, 180, false, true, false, "",
+           "largest rotation from home, about a random axis"},
+          {"radius", 1, 0, 1e50, true, false, false, "", "base joint circle radius"},
+      },
       [](const nlohmann::json& params) { return stewart::to_json(stewart::generate(params)); },
       [](const nlohmann::json& params, int steps) {
         std::vector<nlohmann::json> out;
