@@ -59,6 +59,7 @@ TEST_P(EveryBackend, ReachesTheExactOptimumOrSkipsWithAReason) {
       const auto d = rigid::from_json(c.doc);
       return rigid::body_scale(d);
     }();
+    int solved = 0;  // formulations not skipped: each must reach the optimum
     for (const auto& f : entry.formulations) {
       SCOPED_TRACE(c.label + " / " + f.name + " / " + GetParam());
       const Outcome o = instance->solve(GetParam(), f.name, SolveOptions{});
@@ -66,11 +67,14 @@ TEST_P(EveryBackend, ReachesTheExactOptimumOrSkipsWithAReason) {
         EXPECT_FALSE(o.result.reason.empty());
         continue;
       }
+      ++solved;
       ASSERT_EQ(o.result.status, Status::kOk) << o.result.reason << " / " << o.result.raw_status;
       EXPECT_NEAR(metric(o, "f0"), f0_exact, kF0RelativeTolerance * f0_exact);
       EXPECT_LE(metric(o, "max_distance_mismatch"), kRigidityTolerance * scale);
       EXPECT_FALSE(o.result.raw_status.empty());
     }
+    // A backend that skips every formulation reaches nothing: the name promises an optimum.
+    EXPECT_GT(solved, 0) << c.label << ": " << GetParam() << " skipped every formulation";
   }
 }
 
@@ -93,8 +97,10 @@ TEST_P(EveryBackendEveryProblem, OkMeansRightAndEverythingElseSaysWhy) {
     double tolerance;   // ... below this (the instance's units; scale 1)
   };
   const Probe probes[] = {
+      // Noisy, so the optimum is not zero: on a zero-residual body NLopt's L-BFGS stops at its
+      // own absolute gradient tolerance (NloptLbfgsStopsAtItsFixedGradientTolerance below).
       {"rigid_correction",
-       {{"points", 5}, {"noise", 0.0}, {"seed", 3}},
+       {{"points", 5}, {"noise", 0.001}, {"seed", 3}},
        "default",
        "max_distance_mismatch",
        1e-9},
@@ -105,8 +111,8 @@ TEST_P(EveryBackendEveryProblem, OkMeansRightAndEverythingElseSaysWhy) {
        1e-6},
       {"stewart_fk", {{"seed", 3}, {"noise", 0.0}}, "truth-perturbed", "position_error", 1e-6},
   };
-  int ok = 0;
   for (const auto& probe : probes) {
+    int ok = 0;  // per problem: a backend must solve each of the three
     const ProblemEntry& entry = *find_problem(probe.problem);
     const auto instance = entry.from_json(generate_instance(entry, probe.params));
     for (const auto& f : entry.formulations) {
@@ -122,12 +128,30 @@ TEST_P(EveryBackendEveryProblem, OkMeansRightAndEverythingElseSaysWhy) {
         EXPECT_FALSE(o.result.reason.empty()) << to_string(o.result.status);
       }
     }
+    EXPECT_GT(ok, 0) << GetParam() << " solves no formulation of " << probe.problem;
   }
-  EXPECT_GT(ok, 0) << "a backend that solves nothing";
 }
 
 INSTANTIATE_TEST_SUITE_P(Registry, EveryBackendEveryProblem,
                          ::testing::ValuesIn(testing::backend_names()), testing::backend_test_name);
+
+// A fact of the library, recorded so it is not mistaken for ours: NLopt's L-BFGS (Luksan's
+// PLIS, nlopt src/algs/luksan/plis.c) ends with SUCCESS once the largest partial derivative is
+// at most 1e-8, an absolute tolerance its API does not expose. On a zero-residual body that
+// leaves ½‖r‖² near (1e-8/‖J‖)², above the verdict's floor of 1e-12·scale² times the target:
+// kinbench says inaccurate, gives the gap, and keeps NLopt's own SUCCESS beside it.
+TEST(Backends, NloptLbfgsStopsAtItsFixedGradientTolerance) {
+  const ProblemEntry& entry = *find_problem("rigid_correction");
+  const auto instance =
+      entry.from_json(generate_instance(entry, {{"points", 5}, {"noise", 0.0}, {"seed", 3}}));
+  const Outcome o = instance->solve("nlopt:lbfgs", "reduced", SolveOptions{});
+  EXPECT_EQ(o.result.raw_status, "SUCCESS");
+  EXPECT_EQ(o.result.status, Status::kInaccurate) << o.result.reason;
+  EXPECT_NE(o.result.reason.find("objective gap"), std::string::npos) << o.result.reason;
+  EXPECT_LT(o.objective, 1e-16);  // close: the gradient test, not a wrong basin
+  // Ceres, whose tolerances are relative, reaches the zero on the same body.
+  EXPECT_EQ(instance->solve("ceres", "reduced", SolveOptions{}).result.status, Status::kOk);
+}
 
 // COBYLA skips constrained formulations beyond 100 parameters (solvers/nlopt.cc) and says so.
 TEST(Backends, CobylaSkipsLargeConstrainedFormulationsWithAReason) {
