@@ -84,12 +84,11 @@ std::string failure_row(const Job& job, size_t k, const std::string& suite, Stat
   const RowId& id = job.rows[k];
   Outcome o;
   // The instance's reference stays in the row: analysis counts it as a target not reached.
-  if (k < job.instances.size()) {
-    try {
-      o.reference =
-          std::shared_ptr<const Reference>(job.instances[k], &job.instances[k]->reference());
-    } catch (const std::exception&) {
-    }
+  // Only a known one: the parent never computes a reference (a worker that timed out while
+  // computing it must not hang the harness now).
+  if (k < job.instances.size() && job.instances[k]->known_reference() != nullptr) {
+    o.reference =
+        std::shared_ptr<const Reference>(job.instances[k], job.instances[k]->known_reference());
   }
   o.solver = job.solver;
   o.formulation = job.formulation;
@@ -133,9 +132,10 @@ struct Worker {
   pid_t pid = -1;
   int fd = -1;
   size_t job = 0;
-  std::string buffer;  // bytes received, not yet a whole frame
-  size_t rows = 0;     // rows received
-  std::string error;   // an 'E' frame: the worker failed outside a solve
+  int references_pending = 0;  // references it computes before its solves (sent as 'F')
+  std::string buffer;          // bytes received, not yet a whole frame
+  size_t rows = 0;             // rows received
+  std::string error;           // an 'E' frame: the worker failed outside a solve
   Clock::time_point deadline;
   bool killed_for_time = false;
 };
@@ -413,28 +413,35 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     }
   }
 
-  // Every instance's reference, once, here: outside every timing, before the workers fork (so
-  // each inherits it); meta.json records what they cost.
+  // References are computed in the workers, under the watchdog (an instance whose reference
+  // takes too long is a timeout row, not a harness that hangs), before their timed solves; each
+  // worker sends what it computed back ('F' frames), so the instance's later jobs fork with it.
+  // meta.json records what they cost.
   struct ReferenceCost {
     int instances = 0, certified = 0;
     double total_s = 0.0, max_s = 0.0;
   };
   std::map<std::string, ReferenceCost> reference_costs;
-  {
-    std::set<const Instance*> done;
-    for (size_t j : queue) {
-      if (g_interrupted) break;  // the run will not start: no need for references
-      for (const auto& instance : all[j].instances) {
-        if (!done.insert(instance.get()).second) continue;
-        const Reference& r = instance->reference();
-        ReferenceCost& c = reference_costs[all[j].problem->name];
-        ++c.instances;
-        c.certified += r.certified ? 1 : 0;
-        c.total_s += r.time_s;
-        c.max_s = std::max(c.max_s, r.time_s);
-      }
+  std::set<const Instance*> costed;
+  const auto count_reference = [&](const Job& job, const Instance* instance, const Reference& r) {
+    if (!costed.insert(instance).second) return;
+    ReferenceCost& c = reference_costs[job.problem->name];
+    ++c.instances;
+    c.certified += r.certified ? 1 : 0;
+    c.total_s += r.time_s;
+    c.max_s = std::max(c.max_s, r.time_s);
+  };
+  const auto references_json = [&] {
+    nlohmann::json references = nlohmann::json::object();
+    for (const auto& [problem, c] : reference_costs) {
+      references[problem] = {{"instances", c.instances},
+                             {"certified", c.certified},
+                             {"total_time_s", c.total_s},
+                             {"max_time_s", c.max_s},
+                             {"mean_time_s", c.total_s / std::max(1, c.instances)}};
     }
-  }
+    return references;
+  };
 
   const int fd = ::open(csv_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
   if (fd < 0) throw SuiteError(csv_path + ": cannot write the file: " + std::strerror(errno));
@@ -473,15 +480,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   meta["repeats"] = suite.repeats;
   meta["time_limit_s"] = suite.time_limit_s;
   meta["target_gap"] = suite.target_gap;
-  nlohmann::json references = nlohmann::json::object();
-  for (const auto& [problem, c] : reference_costs) {
-    references[problem] = {{"instances", c.instances},
-                           {"certified", c.certified},
-                           {"total_time_s", c.total_s},
-                           {"max_time_s", c.max_s},
-                           {"mean_time_s", c.total_s / std::max(1, c.instances)}};
-  }
-  meta["references"] = references;
+  meta["references"] = references_json();  // filled in as the workers compute them
   nlohmann::json seeds = nlohmann::json::array();
   for (size_t g = 0; g < suite.groups.size(); ++g) {
     if (suite.groups[g].generated) {
@@ -570,6 +569,12 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
       ::close(pipe_fds[0]);
       const int out = pipe_fds[1];
       try {
+        // The references first (outside the timed solves, inside the watchdog's budget).
+        for (size_t k = 0; k < all[j].instances.size(); ++k) {
+          const Instance& instance = *all[j].instances[k];
+          if (instance.known_reference() != nullptr) continue;  // inherited from the parent
+          send_frame(out, 'F', std::to_string(k) + " " + instance.reference().to_json().dump());
+        }
         execute_job(all[j], suite.name, metrics,
                     [&](const std::string& row) { send_frame(out, 'R', row); });
       } catch (const std::exception& e) {
@@ -586,6 +591,9 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     w.pid = pid;
     w.fd = pipe_fds[0];
     w.job = j;
+    for (const auto& instance : all[j].instances) {
+      w.references_pending += instance->known_reference() == nullptr ? 1 : 0;
+    }
     w.deadline =
         Clock::now() + std::chrono::duration_cast<Clock::duration>(
                            std::chrono::duration<double>(job_budget_s(all[j]) + options.grace_s));
@@ -597,10 +605,15 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     const Job& job = all[w.job];
     std::string why;
     Status status = Status::kError;
-    if (w.killed_for_time) {
+    if (w.killed_for_time && w.references_pending > 0) {
+      status = Status::kTimeout;
+      why = "the instance's reference optimum was not found within the watchdog's " +
+            shortest_text(job_budget_s(job) + options.grace_s) +
+            " s (warm-up and repeats at the time limit, plus grace); the worker was killed";
+    } else if (w.killed_for_time) {
       status = Status::kTimeout;
       why = "the worker outran the watchdog (" +
-            std::to_string(job_budget_s(job) + options.grace_s) +
+            shortest_text(job_budget_s(job) + options.grace_s) +
             " s for warm-up and repeats at the time limit, plus grace) and was killed";
     } else if (WIFSIGNALED(wait_status)) {
       status = Status::kCrash;
@@ -655,6 +668,21 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
             w.deadline = Clock::now() +
                          std::chrono::duration_cast<Clock::duration>(
                              std::chrono::duration<double>(job_budget_s(job) + options.grace_s));
+          } else if (type == 'F') {
+            // A reference the worker computed: the parent keeps it for the instance's later
+            // jobs, its failure rows and meta.json.
+            const size_t space = payload.find(' ');
+            const size_t k = std::strtoul(payload.substr(0, space).c_str(), nullptr, 10);
+            if (space != std::string::npos && k < job.instances.size()) {
+              const Instance* instance = job.instances[k].get();
+              instance->adopt_reference(
+                  Reference::from_json(nlohmann::json::parse(payload.substr(space + 1))));
+              count_reference(job, instance, *instance->known_reference());
+              --w.references_pending;
+            }
+            w.deadline = Clock::now() +
+                         std::chrono::duration_cast<Clock::duration>(
+                             std::chrono::duration<double>(job_budget_s(job) + options.grace_s));
           } else if (type == 'E') {
             w.error = payload;
           }
@@ -699,6 +727,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
                    : summary.interrupted ? "interrupted"
                                          : "complete";
   meta["rows_written"] = summary.rows_written;
+  meta["references"] = references_json();
   meta["jobs"] = {{"workers", options.jobs},
                   {"total", summary.jobs_total},
                   {"already_present", summary.jobs_resumed}};

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -72,6 +73,12 @@ class Instance {
   // The reference optimum, computed once on first use (outside every solve's timing; its cost
   // is in Reference::time_s).
   virtual const Reference& reference() const = 0;
+  // The reference if it is known already (computed or adopted), else null: never computes.
+  virtual const Reference* known_reference() const = 0;
+  // Takes a reference computed for this same instance elsewhere (the harness's workers compute
+  // references under its watchdog and send them back) as if computed here. No effect when the
+  // reference is known already.
+  virtual void adopt_reference(Reference computed) const = 0;
   // The initial guess of kind `init` for a formulation (the CSV's `init` column). "default"
   // is the formulation's own; problems add their kinds (stewart_fk: home, truth-perturbed).
   // Throws InputError for a kind the problem or instance does not have.
@@ -146,6 +153,18 @@ class ProblemInstance : public Instance {
   }
 
   const Reference& reference() const final { return *reference_ptr(); }
+  const Reference* known_reference() const final {
+    return reference_ready_.load(std::memory_order_acquire) ? reference_.get() : nullptr;
+  }
+  void adopt_reference(Reference computed) const final {
+    std::call_once(reference_once_, [&] {
+      own_objective_ = computed.objective;
+      own_method_ = computed.method;
+      own_certified_ = computed.certified;
+      reference_ = std::make_shared<const Reference>(std::move(computed));
+      reference_ready_.store(true, std::memory_order_release);
+    });
+  }
 
   // An instance file's "reference", checked: its x must be a feasible answer with its
   // objective, and it must not be below a reference kinbench certified (by more than rounding).
@@ -223,6 +242,7 @@ class ProblemInstance : public Instance {
       }
       computed.time_s = timer.seconds();
       reference_ = std::make_shared<const Reference>(std::move(computed));
+      reference_ready_.store(true, std::memory_order_release);
     });
     return reference_;
   }
@@ -233,6 +253,7 @@ class ProblemInstance : public Instance {
   mutable bool own_certified_ = false;
   mutable std::once_flag reference_once_;
   mutable std::shared_ptr<const Reference> reference_;
+  mutable std::atomic<bool> reference_ready_{false};
 };
 
 struct NamedItem {

@@ -70,6 +70,25 @@ nlohmann::json Reference::to_json() const {
   return j;
 }
 
+Reference Reference::from_json(const nlohmann::json& j) {
+  const auto number = [&](const char* key) {
+    const auto& v = j.at(key);
+    return v.is_null() ? std::numeric_limits<double>::quiet_NaN() : v.get<double>();
+  };
+  Reference r;
+  r.objective = number("objective");
+  r.x = j.at("x").get<std::vector<double>>();
+  r.method = j.at("method").get<std::string>();
+  r.certified = j.at("certified").get<bool>();
+  r.time_s = j.at("time_s").get<double>();
+  if (j.contains("starts")) {
+    r.starts = j.at("starts").get<int>();
+    r.distinct_minima = j.at("distinct_minima").get<int>();
+    r.minima_spread = number("minima_spread");
+  }
+  return r;
+}
+
 Reference read_reference(const nlohmann::json& value, int x_size) {
   if (!value.is_object()) throw InputError("\"reference\" is not an object");
   for (const auto& [key, v] : value.items()) {

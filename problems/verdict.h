@@ -78,6 +78,8 @@ struct Reference {
   double time_s = 0.0;  // to compute it, outside every timing
 
   nlohmann::json to_json() const;
+  // The inverse of to_json, exactly (null is NaN): for references sent between processes.
+  static Reference from_json(const nlohmann::json& j);
 };
 
 // Reads an instance file's "reference" object (docs/instances.md): finite objective, x of

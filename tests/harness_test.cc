@@ -17,6 +17,7 @@
 #include "bench/csv.h"
 #include "bench/runner.h"
 #include "bench/suite.h"
+#include "problems/registry.h"
 #include "testing/faulty_solvers.h"
 #include "testing/scratch.h"
 
@@ -487,6 +488,106 @@ noise = 0.01
   EXPECT_EQ(complete.size(), expected);
   for (const auto& [key, st] : partial) EXPECT_EQ(complete.count(key), 1u);
   EXPECT_EQ(nlohmann::json::parse(slurp(dir_ / "out" / "meta.json"))["status"], "complete");
+}
+
+// A problem whose reference optimum never finishes (it spins for a minute): the harness
+// computes references in its workers, under the watchdog, so the run neither hangs nor computes
+// it in the parent. Before (issue #12, item 3): references and instances were built in the
+// parent, outside the watchdog's reach.
+class SlowReferenceInstance final : public ProblemInstance<double> {
+ public:
+  const std::string& name() const override { return name_; }
+  std::unique_ptr<AnyProblem> formulation(std::string_view) const override {
+    throw InputError("no formulations");
+  }
+
+ protected:
+  std::optional<Direct> run_direct(std::string_view solver, const SolveOptions&) const override {
+    if (solver != "exact") return std::nullopt;
+    Direct d;
+    d.result.status = Status::kOk;
+    d.result.raw_status = "closed form";
+    d.answer = 0.0;
+    return d;
+  }
+  std::optional<double> decode(std::string_view, const std::vector<double>& x) const override {
+    return x[0];
+  }
+  Judgement judge(const double& x) const override {
+    Judgement j;
+    j.objective = x * x;
+    j.polish_x = {x};
+    return j;
+  }
+  Reference compute_reference() const override {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (std::chrono::steady_clock::now() < until) {
+    }
+    Reference r;
+    r.objective = 0.0;
+    r.x = {0.0};
+    r.method = "slow";
+    r.certified = true;
+    return r;
+  }
+  std::optional<double> from_reference_x(const std::vector<double>& x) const override {
+    return x[0];
+  }
+  std::unique_ptr<AnyProblem> polish_formulation() const override {
+    throw InputError("no formulations");
+  }
+  double scale() const override { return 1.0; }
+
+ private:
+  std::string name_ = "slow";
+};
+
+TEST_F(Harness, ReferencesAreComputedUnderTheWatchdog) {
+  static const bool registered = [] {
+    ProblemEntry e;
+    e.name = "test_slow_reference";
+    e.description = "a reference that takes a minute (tests/harness_test.cc)";
+    e.direct_solvers = {{"exact", ""}};
+    e.from_json = [](const nlohmann::json&) -> std::unique_ptr<Instance> {
+      return std::make_unique<SlowReferenceInstance>();
+    };
+    register_problem(e);
+    return true;
+  }();
+  ASSERT_TRUE(registered);
+  const fs::path slow = write("slow.json", "{}");
+  const Suite s = suite(std::string(R"(
+repeats = 1
+time_limit_s = 0.2
+[[group]]
+problem = "test_slow_reference"
+files = [")") + slow.string() +
+                        R"("]
+[[group]]
+problem = "rigid_correction"
+solvers = ["kabsch"]
+files = [")" + kCase1 + "\"]\n");
+  RunOptions o = options("out");
+  o.grace_s = 0.5;
+  const auto t0 = std::chrono::steady_clock::now();
+  const RunSummary summary = run_suite(s, o);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_LT(wall, 10.0);  // cut at (1 + 1) × 0.2 s + 0.5 s, not a minute
+  EXPECT_EQ(summary.rows_written, 2);
+  const std::string text = slurp(summary.csv_path);
+  const auto records = csv_parse(text, nullptr);
+  ASSERT_EQ(records.size(), 3u);
+  std::map<std::string, std::vector<std::string>> by_problem;
+  for (size_t i = 1; i < records.size(); ++i) by_problem[records[i][1]] = records[i];
+  EXPECT_EQ(by_problem["test_slow_reference"][9], "timeout");
+  EXPECT_NE(by_problem["test_slow_reference"][10].find("reference optimum was not found"),
+            std::string::npos)
+      << by_problem["test_slow_reference"][10];
+  EXPECT_EQ(by_problem["rigid_correction"][9], "ok");
+  const auto meta = nlohmann::json::parse(slurp(summary.meta_path));
+  EXPECT_EQ(meta["status"], "complete");
+  EXPECT_EQ(meta["references"]["rigid_correction"]["instances"], 1);
+  EXPECT_FALSE(meta["references"].contains("test_slow_reference"));
 }
 
 }  // namespace
