@@ -59,6 +59,7 @@ add_library(kinbench
   problems/stewart_fk/paper.cc
   problems/stewart_fk/problem.cc
   solvers/solver.cc
+  solvers/size_model.cc
   solvers/registry.cc
   solvers/ceres.cc
   solvers/nlopt.cc
@@ -99,6 +100,10 @@ if(KINBENCH_BUILD_BENCHMARKS)
   target_compile_options(kinbench_micro PRIVATE ${KINBENCH_WARNINGS})
   target_link_libraries(kinbench_micro PRIVATE kinbench benchmark::benchmark)
   target_compile_definitions(kinbench_micro PRIVATE KINBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  # The calibration of the backends' size models (run by hand; docs/benchmarking.md).
+  add_executable(kinbench_size_model bench/micro/size_model_bench.cc)
+  target_compile_options(kinbench_size_model PRIVATE ${KINBENCH_WARNINGS})
+  target_link_libraries(kinbench_size_model PRIVATE kinbench benchmark::benchmark)
 endif()
 
 if(KINBENCH_BUILD_TESTS)

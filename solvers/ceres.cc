@@ -11,6 +11,10 @@
 namespace kinbench {
 namespace {
 
+// Seconds per m·n² of the first iteration (residual and Jacobian at the start, one dense QR
+// step), measured with kinbench_size_model (docs/benchmarking.md, "Size models").
+constexpr double kSecondsPerUnit = 1.7e-10;
+
 class CeresSolver final : public Solver {
  public:
   explicit CeresSolver(bool dogleg) : dogleg_(dogleg) {}
@@ -22,8 +26,17 @@ class CeresSolver final : public Solver {
     return {};
   }
 
+  std::optional<SizeModel> size_model(const FormulationTraits&) const override {
+    return SizeModel{SizeModel::Work::kJacobianQr, kSecondsPerUnit};
+  }
+
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
     if (auto why = unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
+    if (auto why = decline_by_size(dogleg_ ? "ceres:dogleg" : "ceres",
+                                   *size_model(problem.traits()), problem, options.time_limit_s);
+        !why.empty()) {
+      return skipped(why);
+    }
     SolveResult result;
     try {
       Stopwatch setup;

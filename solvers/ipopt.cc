@@ -26,6 +26,13 @@ constexpr double kIpoptInfinity = 1e19;
 // long before memory runs out.
 constexpr std::int64_t kMaxDenseEntries = 200'000'000;
 
+// Seconds per unit of the first iteration (solvers/size_model.h), measured with
+// kinbench_size_model (docs/benchmarking.md, "Size models"): the exact Hessian from nested Jets
+// and the KKT factorisation; for the limited-memory variant the KKT factorisation alone.
+constexpr double kExactSecondsPerUnit = 1.25e-8;
+constexpr double kExactConstrainedSecondsPerUnit = 3.6e-9;
+constexpr double kLimitedMemoryConstrainedSecondsPerUnit = 2.1e-10;
+
 class Nlp final : public Ipopt::TNLP {
  public:
   Nlp(const AnyProblem& problem, std::vector<double> x0)
@@ -189,7 +196,23 @@ class IpoptSolver final : public Solver {
 
   std::string unsupported_reason(const FormulationTraits&) const override { return {}; }
 
+  std::optional<SizeModel> size_model(const FormulationTraits& traits) const override {
+    if (limited_memory_) {
+      // Without equalities the quasi-Newton step is O(n): the evaluations are the cost.
+      if (!traits.has_equalities) return SizeModel{SizeModel::Work::kEvaluationOnly, 0.0};
+      return SizeModel{SizeModel::Work::kKkt, kLimitedMemoryConstrainedSecondsPerUnit};
+    }
+    return SizeModel{SizeModel::Work::kHessianAndKkt, traits.has_equalities
+                                                          ? kExactConstrainedSecondsPerUnit
+                                                          : kExactSecondsPerUnit};
+  }
+
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
+    if (auto why = decline_by_size(limited_memory_ ? "ipopt:lbfgs" : "ipopt",
+                                   *size_model(problem.traits()), problem, options.time_limit_s);
+        !why.empty()) {
+      return skipped(why);
+    }
     // Jacobian and Hessian are passed dense; their entry counts must fit Ipopt's int Index.
     const std::int64_t n = problem.num_parameters(), m = problem.num_equalities();
     if (n * (n + 1) / 2 > kMaxDenseEntries || n * m > kMaxDenseEntries) {

@@ -57,6 +57,13 @@ void equality_constraints(unsigned /*m*/, double* h, unsigned /*n*/, const doubl
 // are skipped with this reason rather than left to run into the time limit.
 constexpr int kCobylaMaxConstrainedParameters = 100;
 
+// Seconds per unit of each algorithm's first iteration (solvers/size_model.h), measured with
+// kinbench_size_model (docs/benchmarking.md, "Size models"). SLSQP's dense least-squares
+// subproblem is far slower per flop with equalities than without.
+constexpr double kSlsqpSecondsPerUnit = 2.2e-10;
+constexpr double kSlsqpConstrainedSecondsPerUnit = 1e-9;
+constexpr double kCobylaSecondsPerUnit = 5e-10;
+
 class NloptSolver final : public Solver {
  public:
   explicit NloptSolver(std::string_view variant) {
@@ -87,8 +94,29 @@ class NloptSolver final : public Solver {
     return {};
   }
 
+  std::optional<SizeModel> size_model(const FormulationTraits& traits) const override {
+    // NLopt checks maxtime at every evaluation: the models are per evaluation.
+    if (algorithm_ == nlopt::LD_LBFGS) {
+      return SizeModel{SizeModel::Work::kEvaluationOnly, 0.0, true};
+    }
+    if (derivative_free_) {
+      return SizeModel{SizeModel::Work::kDerivativeFree, kCobylaSecondsPerUnit, true};
+    }
+    return SizeModel{SizeModel::Work::kKkt,
+                     traits.has_equalities ? kSlsqpConstrainedSecondsPerUnit : kSlsqpSecondsPerUnit,
+                     true};
+  }
+
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
     if (auto why = unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
+    const char* name = algorithm_ == nlopt::LD_LBFGS ? "nlopt:lbfgs"
+                       : derivative_free_            ? "nlopt:cobyla"
+                                                     : "nlopt";
+    if (auto why =
+            decline_by_size(name, *size_model(problem.traits()), problem, options.time_limit_s);
+        !why.empty()) {
+      return skipped(why);
+    }
     SolveResult result;
     const int n = problem.num_parameters(), m = problem.num_equalities();
     Callback cb{&problem, std::vector<double>(problem.num_residuals()),

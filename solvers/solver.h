@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "problems/problem.h"
+#include "solvers/size_model.h"
 
 namespace kinbench {
 
@@ -76,6 +77,11 @@ class Solver {
   virtual std::string unsupported_reason(const FormulationTraits& traits) const = 0;
   // Never throws for a numerical failure: every outcome is a SolveResult.
   virtual SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const = 0;
+  // What its first iteration costs by size (solvers/size_model.h); none for a backend whose
+  // iterations are cheap at every size it accepts. solve() declines by it.
+  virtual std::optional<SizeModel> size_model(const FormulationTraits&) const {
+    return std::nullopt;
+  }
 };
 
 // The initial guess a solve starts from: options.initial_guess, or the formulation's.

@@ -63,6 +63,10 @@ const char* status_name(Tiny::Status s) {
 // Its Jacobian is one dense matrix: beyond this many entries (32 MB) the backend declines.
 constexpr double kMaxJacobianEntries = 4e6;
 
+// Seconds per m·n² of the first iteration (JᵀJ of the dense Jacobian and its solve), measured
+// with kinbench_size_model (docs/benchmarking.md, "Size models").
+constexpr double kSecondsPerUnit = 1e-10;
+
 class TinyBackend final : public Solver {
  public:
   std::string unsupported_reason(const FormulationTraits& traits) const override {
@@ -72,12 +76,21 @@ class TinyBackend final : public Solver {
     return {};
   }
 
+  std::optional<SizeModel> size_model(const FormulationTraits&) const override {
+    return SizeModel{SizeModel::Work::kJacobianQr, kSecondsPerUnit};
+  }
+
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
     if (auto why = unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
+    if (auto why =
+            decline_by_size("tiny", *size_model(problem.traits()), problem, options.time_limit_s);
+        !why.empty()) {
+      return skipped(why);
+    }
     const double entries = static_cast<double>(problem.num_residuals()) * problem.num_parameters();
     if (entries > kMaxJacobianEntries) {
-      return skipped("the dense Jacobian would have " + std::to_string(entries) +
-                     " entries (limit 4e6)");
+      return skipped("the dense Jacobian would have " +
+                     std::to_string(static_cast<long long>(entries)) + " entries (limit 4e6)");
     }
     SolveResult result;
     Stopwatch setup;

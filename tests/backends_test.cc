@@ -4,6 +4,7 @@
 // statuses.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 
@@ -151,6 +152,49 @@ TEST(Backends, NloptLbfgsStopsAtItsFixedGradientTolerance) {
   EXPECT_LT(o.objective, 1e-16);  // close: the gradient test, not a wrong basin
   // Ceres, whose tolerances are relative, reaches the zero on the same body.
   EXPECT_EQ(instance->solve("ceres", "reduced", SolveOptions{}).result.status, Status::kOk);
+}
+
+// Issue #12, item 3: a dense backend that could not stop within its time limit declines by its
+// size model (solvers/size_model.h), saying what it estimated. Before: on 1000 markers with a
+// 2 s limit ipopt ran past 100 s, nlopt 55 s, ceres 18.5 s (3000 markers), inside one
+// iteration each.
+TEST(Backends, DenseBackendsDeclineWhatTheyCouldNotStopWithinTheirLimit) {
+  const ProblemEntry& entry = *find_problem("rigid_correction");
+  const auto instance =
+      entry.from_json(generate_instance(entry, {{"points", 1000}, {"noise", 0.01}}));
+  SolveOptions options;
+  options.time_limit_s = 2.0;
+  int declined = 0;
+  for (const auto& s : solver_registry()) {
+    for (const auto& f : entry.formulations) {
+      SCOPED_TRACE(s.name + " / " + f.name);
+      const auto problem = instance->formulation(f.name);
+      const auto backend = s.make();
+      if (!backend->unsupported_reason(problem->traits()).empty()) continue;
+      const auto model = backend->size_model(problem->traits());
+      if (!model || estimate_first_step_s(*model, *problem, 0.0) <= options.time_limit_s) continue;
+      const auto t0 = std::chrono::steady_clock::now();
+      const SolveResult r = backend->solve(*problem, options);
+      const double wall =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      EXPECT_EQ(r.status, Status::kSkipped) << r.reason;
+      EXPECT_NE(r.reason.find(s.name + " declines: its first"), std::string::npos) << r.reason;
+      EXPECT_NE(r.reason.find("n = " + std::to_string(problem->num_parameters()) + " parameters"),
+                std::string::npos)
+          << r.reason;
+      EXPECT_NE(r.reason.find("above the time limit of 2 s"), std::string::npos) << r.reason;
+      EXPECT_LT(wall, 2.0) << "declining took longer than the limit itself";
+      ++declined;
+    }
+  }
+  // ceres, ceres:dogleg, tiny, nlopt (both), nlopt:cobyla (both), ipopt (both), ipopt:lbfgs
+  // constrained: every dense method at 3006 parameters.
+  EXPECT_GE(declined, 9);
+  // The same backends take the instance when the limit allows their first iteration.
+  const auto small = entry.from_json(generate_instance(entry, {{"points", 30}, {"noise", 0.01}}));
+  for (const char* name : {"ceres", "nlopt", "ipopt", "tiny"}) {
+    EXPECT_EQ(small->solve(name, "reduced", SolveOptions{}).result.status, Status::kOk) << name;
+  }
 }
 
 // COBYLA skips constrained formulations beyond 100 parameters (solvers/nlopt.cc) and says so.
