@@ -149,6 +149,10 @@ TEST(Backends, NloptLbfgsStopsAtItsFixedGradientTolerance) {
   EXPECT_EQ(o.result.raw_status, "SUCCESS");
   EXPECT_EQ(o.result.status, Status::kInaccurate) << o.result.reason;
   EXPECT_NE(o.result.reason.find("objective gap"), std::string::npos) << o.result.reason;
+  // Small numbers in reasons keep their digits (issue #12: std::to_string printed 1e-8 as
+  // 0.000000 in rigid_correction's reasons).
+  EXPECT_NE(o.result.reason.find("> target 1e-06"), std::string::npos) << o.result.reason;
+  EXPECT_EQ(o.result.reason.find("0.000000"), std::string::npos) << o.result.reason;
   EXPECT_LT(o.objective, 1e-16);  // close: the gradient test, not a wrong basin
   // Ceres, whose tolerances are relative, reaches the zero on the same body.
   EXPECT_EQ(instance->solve("ceres", "reduced", SolveOptions{}).result.status, Status::kOk);
