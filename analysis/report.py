@@ -124,7 +124,9 @@ def verdict_section(frame: pd.DataFrame, meta: dict) -> str:
         "when infeasible, far from the reference or at another minimum; every other status is "
         "the solver's own stop (docs/design.md, Verdicts).", "",
         md_table(["problem", "rows"] + statuses, rows), "",
-        "References (computed once per instance, outside every timing; *certified*: a closed "
+        "References (computed once per instance, outside every timing, in the first worker "
+        "that needs it under the watchdog, so their times include that fresh process's first "
+        "calls and page faults: upper bounds; *certified*: a closed "
         "form or an objective zero to rounding; the others are the best of a multi-start or "
         "grid search; *improved*: instances where an `ok` row went below a reference, whose "
         "objective the analysis then uses, as COCO's best-known value):", "",
