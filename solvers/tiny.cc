@@ -102,15 +102,22 @@ class TinyBackend final : public Solver {
     solver.options.function_tolerance = options.function_tolerance;
     Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(start.data(), start.size());
     result.setup_time_s = setup.seconds();
-    // TinySolver has no clock: it runs in chunks of kChunk iterations, the time limit checked
+    // TinySolver has no clock: it runs in chunks of `chunk` iterations, the time limit checked
     // between them (each chunk restarts its trust region, and costs one more evaluation).
-    constexpr int kChunk = 10;
+    // Where the size model says ten iterations would take a good part of the limit, chunks are
+    // shorter (down to one iteration, the step the decline above is about).
+    const double per_iteration_s =
+        estimate_first_step_s(*size_model(problem.traits()), problem, 0.0);
+    const int chunk =
+        per_iteration_s > 0.0
+            ? static_cast<int>(std::clamp(0.25 * options.time_limit_s / per_iteration_s, 1.0, 10.0))
+            : 10;
     Stopwatch timer;
     Tiny::Status last = Tiny::HIT_MAX_ITERATIONS;
     bool out_of_time = false;
     while (result.iterations < options.max_iterations) {
       solver.options.max_num_iterations =
-          std::min(kChunk, options.max_iterations - result.iterations);
+          std::min(chunk, options.max_iterations - result.iterations);
       const Tiny::Summary& summary = solver.Solve(function, &x);
       result.iterations += summary.iterations;
       last = summary.status;
