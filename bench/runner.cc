@@ -431,6 +431,13 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     c.total_s += r.time_s;
     c.max_s = std::max(c.max_s, r.time_s);
   };
+  // References known before any worker (an instance file's, checked when it was read).
+  for (size_t j : queue) {
+    for (const auto& instance : all[j].instances) {
+      if (const Reference* r = instance->known_reference())
+        count_reference(all[j], instance.get(), *r);
+    }
+  }
   const auto references_json = [&] {
     nlohmann::json references = nlohmann::json::object();
     for (const auto& [problem, c] : reference_costs) {
@@ -675,9 +682,13 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
             const size_t k = std::strtoul(payload.substr(0, space).c_str(), nullptr, 10);
             if (space != std::string::npos && k < job.instances.size()) {
               const Instance* instance = job.instances[k].get();
-              instance->adopt_reference(
-                  Reference::from_json(nlohmann::json::parse(payload.substr(space + 1))));
-              count_reference(job, instance, *instance->known_reference());
+              try {
+                instance->adopt_reference(
+                    Reference::from_json(nlohmann::json::parse(payload.substr(space + 1))));
+                count_reference(job, instance, *instance->known_reference());
+              } catch (const nlohmann::json::exception&) {
+                // Not expected (the worker wrote it with to_json); the next job recomputes it.
+              }
               --w.references_pending;
             }
             w.deadline = Clock::now() +

@@ -590,5 +590,23 @@ files = [")" + kCase1 + "\"]\n");
   EXPECT_FALSE(meta["references"].contains("test_slow_reference"));
 }
 
+// A reference known before any worker (an instance file's "reference", checked when read) is
+// counted in meta.json like those the workers compute.
+TEST_F(Harness, MetaCountsReferencesReadFromInstanceFiles) {
+  const ProblemEntry& entry = *find_problem("rigid_correction");
+  nlohmann::json doc = generate_instance(entry, {{"points", 5}});
+  doc["reference"] = entry.from_json(doc)->reference().to_json();
+  doc["reference"].erase("time_s");
+  const fs::path file = write("with_reference.json", doc.dump());
+  const Suite s = suite(std::string("[[group]]\nproblem = \"rigid_correction\"\nsolvers = "
+                                    "[\"kabsch\"]\nfiles = [\"") +
+                        file.string() + "\", \"" + kCase1 + "\"]\n");
+  const RunSummary summary = run_suite(s, options("out"));
+  EXPECT_EQ(summary.rows_written, 2);
+  const auto meta = nlohmann::json::parse(slurp(summary.meta_path));
+  EXPECT_EQ(meta["references"]["rigid_correction"]["instances"], 2);
+  EXPECT_EQ(meta["references"]["rigid_correction"]["certified"], 2);
+}
+
 }  // namespace
 }  // namespace kinbench
