@@ -397,14 +397,9 @@ int cmd_generate(const GenerateArgs& a) {
   nlohmann::json params = nlohmann::json::object();
   for (const auto& kv : a.settings) {
     const auto eq = kv.find('=');
+    // The keys and their ranges are checked by generate_instance (the problem's table).
+    if (eq == std::string::npos) throw UsageError{"--set", "'" + kv + "' is not key=value"};
     const std::string key = kv.substr(0, eq);
-    if (eq == std::string::npos ||
-        std::none_of(entry.generator_params.begin(), entry.generator_params.end(),
-                     [&](const kb::GeneratorParam& p) { return p.name == key; })) {
-      std::string known;
-      for (const auto& p : entry.generator_params) known += (known.empty() ? "" : ", ") + p.name;
-      throw UsageError{"--set", "'" + kv + "' is not key=value with a key of " + known};
-    }
     const std::string value = kv.substr(eq + 1);
     double number = 0.0;
     const auto [end, ec] = std::from_chars(value.data(), value.data() + value.size(), number);
@@ -412,11 +407,6 @@ int cmd_generate(const GenerateArgs& a) {
       throw UsageError{"--set", "'" + kv + "': the value is not a finite number"};
     }
     params[key] = number;
-  }
-  try {
-    params = kb::checked_generator_params(entry, params);
-  } catch (const kb::InputError& e) {
-    throw UsageError{"--set", e.what()};
   }
   try {
     // With its reference, which the reader checks when the file is read back.

@@ -554,6 +554,12 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   // Solvers run single-threaded unless the user says otherwise.
   setenv("OMP_NUM_THREADS", "1", 0);
 
+  // A worker's budget for its next row (or for the references before its first), from now.
+  const auto renew_deadline = [&](Worker& w) {
+    w.deadline = Clock::now() +
+                 std::chrono::duration_cast<Clock::duration>(
+                     std::chrono::duration<double>(job_budget_s(all[w.job]) + options.grace_s));
+  };
   auto launch = [&](size_t j) {
     int pipe_fds[2];
     if (pipe2(pipe_fds, O_CLOEXEC) != 0)
@@ -601,9 +607,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     for (const auto& instance : all[j].instances) {
       w.references_pending += instance->known_reference() == nullptr ? 1 : 0;
     }
-    w.deadline =
-        Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                           std::chrono::duration<double>(job_budget_s(all[j]) + options.grace_s));
+    renew_deadline(w);
     running.push_back(std::move(w));
   };
 
@@ -672,9 +676,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
           if (type == 'R' && w.rows < job.rows.size()) {
             write_row(job.rows[w.rows], payload);
             ++w.rows;
-            w.deadline = Clock::now() +
-                         std::chrono::duration_cast<Clock::duration>(
-                             std::chrono::duration<double>(job_budget_s(job) + options.grace_s));
+            renew_deadline(w);
           } else if (type == 'F') {
             // A reference the worker computed: the parent keeps it for the instance's later
             // jobs, its failure rows and meta.json.
@@ -691,9 +693,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
               }
               --w.references_pending;
             }
-            w.deadline = Clock::now() +
-                         std::chrono::duration_cast<Clock::duration>(
-                             std::chrono::duration<double>(job_budget_s(job) + options.grace_s));
+            renew_deadline(w);
           } else if (type == 'E') {
             w.error = payload;
           }

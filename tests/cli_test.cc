@@ -15,23 +15,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int code;
-  std::string out, err;
-};
-
+using kinbench::testing::CliRun;
 using kinbench::testing::slurp;
 
 class Cli : public kinbench::testing::ScratchDirTest {
  protected:
-  CliRun run(const std::string& args) {
-    const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
-    const std::string cmd =
-        std::string(KINBENCH_CLI) + " " + args + " >" + out.string() + " 2>" + err.string();
-    const int status = std::system(cmd.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
-  }
-
   // Exit code 2, exactly one line on stderr containing the file name and `words`, no stdout.
   void expect_rejected(const std::string& text, const std::string& words,
                        const std::string& problem = "rigid_correction") {

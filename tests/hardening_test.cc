@@ -32,27 +32,13 @@ namespace {
 namespace fs = std::filesystem;
 using testing::slurp;
 
-struct CliRun {
-  int code;
-  std::string out, err;
-};
+using testing::CliRun;
 
 class Hardening : public testing::ScratchDirTest {
  protected:
   void TearDown() override {
     for (const auto& m : mounts_) ::umount2(m.c_str(), MNT_DETACH);
     ScratchDirTest::TearDown();
-  }
-
-  // `args` after the binary, with shell redirections if any; stdout and stderr are captured
-  // unless `args` redirects stdout itself.
-  CliRun run(const std::string& args, bool capture_stdout = true) {
-    const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
-    const std::string cmd = std::string(KINBENCH_CLI) + " " + args +
-                            (capture_stdout ? " >" + out.string() : "") + " 2>" + err.string();
-    const int status = std::system(cmd.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1,
-            capture_stdout ? slurp(out) : std::string(), slurp(err)};
   }
 
   // A tmpfs of `kib` KiB at dir_/name, or "" when this process cannot mount one.

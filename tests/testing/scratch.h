@@ -4,8 +4,10 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -19,6 +21,12 @@ inline std::string slurp(const std::filesystem::path& p) {
   s << in.rdbuf();
   return s.str();
 }
+
+// What `kinbench ARGS` did: its exit code (-1 when a signal ended it), stdout and stderr.
+struct CliRun {
+  int code;
+  std::string out, err;
+};
 
 class ScratchDirTest : public ::testing::Test {
  protected:
@@ -37,6 +45,19 @@ class ScratchDirTest : public ::testing::Test {
     std::ofstream(p) << text;
     return p;
   }
+
+#ifdef KINBENCH_CLI
+  // The CLI through the shell with `args` after the binary (shell redirections allowed);
+  // stdout and stderr are captured unless `capture_stdout` is false (args redirect it).
+  CliRun run(const std::string& args, bool capture_stdout = true) {
+    const std::filesystem::path out = dir_ / "stdout", err = dir_ / "stderr";
+    const std::string cmd = std::string(KINBENCH_CLI) + " " + args +
+                            (capture_stdout ? " >" + out.string() : "") + " 2>" + err.string();
+    const int status = std::system(cmd.c_str());
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1,
+            capture_stdout ? slurp(out) : std::string(), slurp(err)};
+  }
+#endif
 
   std::filesystem::path dir_;
 };
