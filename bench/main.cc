@@ -251,7 +251,7 @@ int cmd_solve(const SolveArgs& a) {
 }
 
 struct RunArgs {
-  std::string suite, out = "results", shard = "1/1";
+  std::string suite, out = "results", shard;  // no --shard: one whole run, results.csv
   bool resume = false, no_progress = false;
   int jobs = 1;
   // Ad hoc: a one-group suite from the command line.
@@ -315,7 +315,10 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
   kb::RunOptions options;
   options.out_dir = a.out;
   options.resume = a.resume;
-  std::tie(options.shard, options.shards) = parse_shard(a.shard);
+  if (!a.shard.empty()) {
+    std::tie(options.shard, options.shards) = parse_shard(a.shard);
+    options.sharded = true;
+  }
   options.jobs = a.jobs;
   options.command_line = command_line;
   options.progress = !a.no_progress;
@@ -343,10 +346,12 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
   return 0;
 }
 
-int cmd_merge(const std::vector<std::string>& inputs, const std::string& out) {
+int cmd_merge(const std::vector<std::string>& inputs, const std::string& out,
+              bool require_complete) {
   int duplicates = 0;
   std::string text;
   try {
+    if (require_complete) kb::require_complete_shards(inputs);
     text = kb::merge_csv(inputs, &duplicates);
   } catch (const kb::SuiteError& e) {
     std::cerr << "kinbench: " << one_line(e.what()) << "\n";
@@ -496,6 +501,10 @@ int main(int argc, char** argv) {
       "merge", "merge results CSVs (e.g. shards): same header, duplicate rows dropped");
   merge_cmd->add_option("csv", merge_inputs, "CSV files")->required();
   merge_cmd->add_option("--out", merge_out, "write here instead of stdout");
+  bool merge_require_complete = false;
+  merge_cmd->add_flag("--require-complete", merge_require_complete,
+                      "refuse unless every CSV's meta file says complete and the shards 1..N "
+                      "of one suite and build are all there, once each");
 
   std::string reproduce_out;
   auto* reproduce_cmd = app.add_subcommand(
@@ -549,7 +558,7 @@ int main(int argc, char** argv) {
       for (int i = 0; i < argc; ++i) (command_line += i ? " " : "") += argv[i];
       return cmd_run(run, command_line);
     }
-    if (*merge_cmd) return cmd_merge(merge_inputs, merge_out);
+    if (*merge_cmd) return cmd_merge(merge_inputs, merge_out, merge_require_complete);
     if (*reproduce_cmd) return cmd_reproduce(reproduce_out);
     if (*gen_cmd) return cmd_generate(gen);
   } catch (const UsageError& e) {

@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -248,7 +249,7 @@ void hold_interrupts() {
 bool interrupt_received() { return g_interrupted != 0; }
 
 std::string results_name(const RunOptions& o) {
-  if (o.shards <= 1) return "results.csv";
+  if (!o.sharded && o.shards <= 1) return "results.csv";
   return "results.shard-" + std::to_string(o.shard) + "-of-" + std::to_string(o.shards) + ".csv";
 }
 
@@ -799,6 +800,80 @@ std::string merge_csv(const std::vector<std::string>& paths, int* duplicates) {
   }
   if (duplicates) *duplicates = dropped;
   return out;
+}
+
+void require_complete_shards(const std::vector<std::string>& paths) {
+  struct Seen {
+    std::string path, suite_hash, commit;
+    int n = 0;
+  };
+  std::optional<Seen> first;
+  std::map<int, std::string> shards;  // k -> the CSV that holds it
+  for (const auto& path : paths) {
+    const fs::path csv(path);
+    std::string name = csv.filename().string();
+    if (name.rfind("results", 0) != 0 || csv.extension() != ".csv") {
+      throw SuiteError(path +
+                       ": not a results[.shard-K-of-N].csv file, so it has no meta file "
+                       "to check (--require-complete)");
+    }
+    name.replace(0, 7, "meta");
+    name.replace(name.size() - 4, 4, ".json");
+    const std::string meta_path = (csv.parent_path() / name).string();
+    nlohmann::json meta;
+    try {
+      meta = nlohmann::json::parse(read_all(meta_path));
+    } catch (const IoError& e) {
+      throw SuiteError(std::string(e.what()) + " (the meta file of " + path + ")");
+    } catch (const nlohmann::json::exception&) {
+      throw SuiteError(meta_path + ": not valid JSON");
+    }
+    if (!meta.is_object()) throw SuiteError(meta_path + ": not a kinbench meta file");
+    auto text_at = [&](const char* pointer) {
+      const nlohmann::json::json_pointer at(pointer);
+      const auto v = meta.contains(at) ? meta.at(at) : nlohmann::json();
+      return v.is_string() ? v.get<std::string>() : std::string();
+    };
+    const std::string status = text_at("/status");
+    if (status != "complete") {
+      throw SuiteError(meta_path + ": the run is \"" + (status.empty() ? "?" : status) +
+                       "\", not complete (resume it with the same command plus --resume)");
+    }
+    Seen s{path, text_at("/suite/hash"), text_at("/git/commit"), 1};
+    int k = 1;
+    if (const auto sh = meta.find("shard"); sh != meta.end() && sh->is_object()) {
+      const auto number = [&](const char* key) {
+        const auto v = sh->find(key);
+        return v != sh->end() && v->is_number_integer() ? v->get<int>() : 0;
+      };
+      k = number("k");
+      s.n = number("n");
+    }
+    if (!first) {
+      first = s;
+    } else if (s.suite_hash != first->suite_hash) {
+      throw SuiteError(meta_path + ": suite " + s.suite_hash + ", but " + first->path + "'s is " +
+                       first->suite_hash + ": shards of different suites");
+    } else if (s.n != first->n) {
+      throw SuiteError(meta_path + ": shard " + std::to_string(k) + " of " + std::to_string(s.n) +
+                       ", but " + first->path + " is one of " + std::to_string(first->n));
+    } else if (s.commit != first->commit) {
+      throw SuiteError(meta_path + ": built from commit " + s.commit + ", " + first->path +
+                       " from " + first->commit + ": shards of different builds");
+    }
+    if (k < 1 || k > s.n) throw SuiteError(meta_path + ": no valid shard k/n");
+    if (const auto [it, fresh] = shards.emplace(k, path); !fresh) {
+      throw SuiteError(path + ": shard " + std::to_string(k) + " again (also " + it->second + ")");
+    }
+  }
+  if (first && static_cast<int>(shards.size()) != first->n) {
+    std::string missing;
+    for (int k = 1; k <= first->n && missing.size() < 60; ++k) {
+      if (!shards.count(k)) missing += (missing.empty() ? "" : ", ") + std::to_string(k);
+    }
+    throw SuiteError("shards missing from the merge: " + missing + " (of " +
+                     std::to_string(first->n) + ")");
+  }
 }
 
 }  // namespace kinbench

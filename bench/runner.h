@@ -17,9 +17,12 @@ struct RunOptions {
   std::string out_dir;
   bool resume = false;
   int shard = 1, shards = 1;  // run jobs j (0-based, suite order) with j % shards == shard - 1
-  int jobs = 1;               // concurrent workers
-  std::string command_line;   // recorded in meta.json
-  bool progress = true;       // on stderr
+  // --shard was given (even 1/1): the files are named results.shard-K-of-N.csv, so that a merge
+  // over results.shard-*-of-N.csv finds every shard whatever N is.
+  bool sharded = false;
+  int jobs = 1;              // concurrent workers
+  std::string command_line;  // recorded in meta.json
+  bool progress = true;      // on stderr
   // Seconds a worker may run past the sum of its solves' time limits before it is killed.
   double grace_s = 5.0;
 };
@@ -45,7 +48,7 @@ bool interrupt_received();
 // header differs, the directory cannot be written).
 RunSummary run_suite(const Suite& suite, const RunOptions& options);
 
-// The CSV file names of a run: results.csv, or results.shard-K-of-N.csv.
+// The CSV file name of a run: results.csv, or results.shard-K-of-N.csv when sharded.
 std::string results_name(const RunOptions& options);
 
 // Runs one job in this process and returns its CSV rows (what a worker does); `emit` sees each
@@ -58,5 +61,12 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
 // first is kept). Returns the merged text; `duplicates` counts the dropped rows. Throws
 // SuiteError naming the file at fault.
 std::string merge_csv(const std::vector<std::string>& paths, int* duplicates);
+
+// For a merge that must be a whole run (merge --require-complete): each CSV's meta file beside
+// it (results[.shard-K-of-N].csv -> meta[...].json) says "status": "complete" at its top level
+// (entries under earlier_runs carry their own status and are not what counts); all of them come
+// from the same suite (suite.hash), commit and shard count N, and the shards 1..N each appear
+// exactly once. Throws SuiteError naming the first file at fault.
+void require_complete_shards(const std::vector<std::string>& paths);
 
 }  // namespace kinbench

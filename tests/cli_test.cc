@@ -174,6 +174,24 @@ TEST_F(Cli, RunRejectsAnOutputThatIsAFile) {
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
 }
 
+// Issue 13: `--shard 1/1` wrote results.csv, which the merge glob results.shard-*-of-N.csv of
+// docs/cluster.md missed. A sharded run is named as a shard for every N; only a run without
+// --shard writes results.csv.
+TEST_F(Cli, AShardOfOneIsNamedAsAShard) {
+  const std::string run_args =
+      "run --problem rigid_correction --solver kabsch --repeats 1 --no-progress "
+      "--input " KINBENCH_SOURCE_DIR
+      "/problems/rigid_correction/instances/choo1983_case1.json --out ";
+  const fs::path sharded = dir_ / "sharded", whole = dir_ / "whole";
+  ASSERT_EQ(run(run_args + sharded.string() + " --shard 1/1").code, 0);
+  EXPECT_TRUE(fs::exists(sharded / "results.shard-1-of-1.csv"));
+  EXPECT_TRUE(fs::exists(sharded / "meta.shard-1-of-1.json"));
+  EXPECT_FALSE(fs::exists(sharded / "results.csv"));
+  ASSERT_EQ(run(run_args + whole.string()).code, 0);
+  EXPECT_TRUE(fs::exists(whole / "results.csv"));
+  EXPECT_TRUE(fs::exists(whole / "meta.json"));
+}
+
 TEST_F(Cli, GenerateWritesAnInstanceTheSolverReads) {
   const CliRun g =
       run("generate --problem rigid_correction --set points=7 --set noise=0 --set seed=5");

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -340,7 +341,8 @@ files = [")") + instance.string() +
 
 TEST_F(Harness, ShardsMergeToTheFullRun) {
   const Suite s = suite(kSmall);
-  const auto reference = rows(run_suite(s, options("full")).csv_path);
+  const std::string reference_csv = run_suite(s, options("full")).csv_path;
+  const auto reference = rows(reference_csv);
   std::vector<std::string> parts;
   size_t total = 0;
   for (int k = 1; k <= 3; ++k) {
@@ -355,7 +357,34 @@ TEST_F(Harness, ShardsMergeToTheFullRun) {
     parts.push_back(part.csv_path);
   }
   EXPECT_EQ(total, reference.size());  // a partition: no row twice, none missing
-  parts.push_back(parts.front());      // a duplicate file: its rows are dropped
+  // merge --require-complete: every shard once, each meta complete at its top level.
+  EXPECT_NO_THROW(require_complete_shards(parts));
+  auto refused = [&](const std::vector<std::string>& paths, const std::string& why) {
+    try {
+      require_complete_shards(paths);
+      ADD_FAILURE() << "accepted; expected: " << why;
+    } catch (const SuiteError& e) {
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+  };
+  refused({parts[0], parts[2]}, "shards missing from the merge: 2 (of 3)");
+  refused({parts[0], parts[1], parts[2], parts[1]}, "shard 2 again");
+  refused({parts[0], reference_csv}, "shard 1 of 1, but");  // a whole run is 1 of 1
+  refused({parts[0], write("x.csv", "a\n").string()}, "not a results");
+  {
+    // An interrupted shard whose earlier_runs entry says complete is still interrupted.
+    const fs::path meta = fs::path(parts[1]).parent_path() / "meta.shard-2-of-3.json";
+    auto doc = nlohmann::json::parse(slurp(meta));
+    doc["earlier_runs"] = nlohmann::json::array({{{"status", "complete"}}});
+    doc["status"] = "interrupted";
+    write(fs::relative(meta, dir_).string(), doc.dump(2));
+    refused(parts, "meta.shard-2-of-3.json: the run is \"interrupted\", not complete");
+    doc["status"] = "complete";
+    doc["suite"]["hash"] = "fnv1a64:0";
+    write(fs::relative(meta, dir_).string(), doc.dump(2));
+    refused(parts, "shards of different suites");
+  }
+  parts.push_back(parts.front());  // a duplicate file: its rows are dropped
   int duplicates = 0;
   const fs::path merged = write("merged.csv", merge_csv(parts, &duplicates));
   EXPECT_EQ(duplicates, static_cast<int>(rows(parts.front()).size()));
