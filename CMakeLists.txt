@@ -70,6 +70,7 @@ add_library(kinbench
   bench/runner.cc
   bench/meta.cc
   bench/io.cc
+  bench/submit.cc
 )
 target_include_directories(kinbench PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>

@@ -9,6 +9,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -20,6 +21,7 @@
 #include "bench/csv.h"
 #include "bench/io.h"
 #include "bench/runner.h"
+#include "bench/submit.h"
 #include "bench/suite.h"
 #include "problems/registry.h"
 #include "problems/reproduction.h"
@@ -392,6 +394,83 @@ int cmd_reproduce(const std::string& out) {
   return 0;
 }
 
+struct SubmitArgs {
+  std::string suite, out, time = "01:00:00", partition;
+  int shards = 0, jobs = 1;
+  std::vector<std::string> sbatch_args;
+  bool dry_run = false;
+};
+
+// A suite as a SLURM array (bench/submit.h): checks the suite here, so that a typo fails now
+// and not in every task.
+int cmd_submit(const SubmitArgs& a) {
+  kb::Suite suite;
+  try {
+    suite = kb::read_suite(a.suite, data_dir() + "/bench/suites");
+  } catch (const kb::SuiteError& e) {
+    std::cerr << "kinbench: " << one_line(e.what()) << "\n";
+    return 2;
+  }
+  namespace fs = std::filesystem;
+  kb::SubmitSpec spec;
+  std::error_code ec;
+  spec.kinbench = fs::read_symlink("/proc/self/exe", ec).string();
+  if (ec) throw std::runtime_error("cannot read /proc/self/exe: " + ec.message());
+  // A shipped suite's name stays a name (this binary resolves it the same way in every task);
+  // a file becomes an absolute path, since tasks start wherever sbatch puts them.
+  spec.suite = a.suite.find('/') == std::string::npos && fs::path(a.suite).extension().empty()
+                   ? a.suite
+                   : fs::absolute(a.suite).lexically_normal().string();
+  spec.out_dir = fs::absolute(a.out).lexically_normal().string();
+  while (spec.out_dir.size() > 1 && spec.out_dir.back() == '/') spec.out_dir.pop_back();
+  spec.shards = a.shards;
+  spec.jobs = a.jobs;
+  spec.time = a.time;
+  spec.partition = a.partition;
+  spec.sbatch_args = a.sbatch_args;
+  try {
+    kb::check_submit_spec(spec);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "kinbench: submit: " << one_line(e.what()) << "\n";
+    return 2;
+  }
+  const std::string then = "sbatch --parsable " + spec.out_dir +
+                           "/submit.sbatch, then sbatch --parsable --dependency=afterok:<array "
+                           "job> --kill-on-invalid-dep=yes " +
+                           spec.out_dir + "/merge.sbatch";
+  if (a.dry_run) {
+    kb::write_stdout("==> " + spec.out_dir + "/submit.sbatch <==\n" + kb::shards_script(spec) +
+                     "\n==> " + spec.out_dir + "/merge.sbatch <==\n" + kb::merge_script(spec) +
+                     "\n==> submitted with <==\n" + then + "\n");
+    return 0;
+  }
+  // How long sbatch may take to answer (default 120 s; a test sets less).
+  double timeout_s = 120.0;
+  if (const char* t = std::getenv("KINBENCH_SBATCH_TIMEOUT_S")) {
+    char* end = nullptr;
+    timeout_s = std::strtod(t, &end);
+    if (end == t || *end != '\0' || !std::isfinite(timeout_s) || timeout_s <= 0) {
+      std::cerr << "kinbench: submit: KINBENCH_SBATCH_TIMEOUT_S='" << one_line(t)
+                << "' is not a positive number of seconds\n";
+      return 2;
+    }
+  }
+  kb::SubmittedJobs jobs;
+  try {
+    jobs = kb::submit_to_slurm(spec, timeout_s);
+  } catch (const kb::SubmitError& e) {
+    std::cerr << "kinbench: submit: " << one_line(e.what()) << "\n";
+    return 2;
+  }
+  kb::write_stdout("array " + jobs.array_job + "\nmerge " + jobs.merge_job + "\n");
+  std::cerr << "kinbench: submitted suite '" << suite.name << "' as array job " << jobs.array_job
+            << " (" << spec.shards << " tasks, one shard each) and merge job " << jobs.merge_job
+            << " (after every task succeeded: " << spec.out_dir
+            << "/merged.csv); logs and scripts in " << spec.out_dir
+            << "; an interrupted task: docs/cluster.md, \"Resubmitting\"\n";
+  return 0;
+}
+
 struct GenerateArgs {
   std::string problem;
   std::vector<std::string> settings;  // key=value
@@ -506,6 +585,32 @@ int main(int argc, char** argv) {
                       "refuse unless every CSV's meta file says complete and the shards 1..N "
                       "of one suite and build are all there, once each");
 
+  SubmitArgs submit_args;
+  auto* submit_cmd = app.add_subcommand(
+      "submit",
+      "submit a suite to SLURM: an array job of --shards tasks (one shard each, resumed after "
+      "a requeue) and a merge after all of them (docs/cluster.md)");
+  submit_cmd->add_option("--suite", submit_args.suite, "suite file or shipped suite name")
+      ->required();
+  submit_cmd->add_option("--shards", submit_args.shards, "array tasks, one shard each")
+      ->required()
+      ->check(CLI::Range(1, 1000000));
+  submit_cmd->add_option("--out", submit_args.out, "directory for results, logs and the scripts")
+      ->required();
+  submit_cmd
+      ->add_option("--jobs", submit_args.jobs, "workers (and cores, --cpus-per-task) per task")
+      ->check(kPositive);
+  submit_cmd->add_option("--time", submit_args.time,
+                         "time limit per task, sbatch format (01:00:00)");
+  submit_cmd->add_option("--partition", submit_args.partition,
+                         "SLURM partition (default: the cluster's)");
+  submit_cmd
+      ->add_option("--sbatch-arg", submit_args.sbatch_args,
+                   "one more #SBATCH option for both jobs, e.g. --sbatch-arg=--account=A")
+      ->allow_extra_args(false);
+  submit_cmd->add_flag("--dry-run", submit_args.dry_run,
+                       "print the scripts; write and submit nothing");
+
   std::string reproduce_out;
   auto* reproduce_cmd = app.add_subcommand(
       "reproduce", "every figure the papers print beside kinbench's value, as CSV");
@@ -560,6 +665,7 @@ int main(int argc, char** argv) {
     }
     if (*merge_cmd) return cmd_merge(merge_inputs, merge_out, merge_require_complete);
     if (*reproduce_cmd) return cmd_reproduce(reproduce_out);
+    if (*submit_cmd) return cmd_submit(submit_args);
     if (*gen_cmd) return cmd_generate(gen);
   } catch (const UsageError& e) {
     std::cerr << "kinbench: " << one_line(e.where + ": " + e.what) << "\n";

@@ -25,7 +25,17 @@ kinbench_test(harness_test)
 kinbench_test(reproduction_test)
 kinbench_test(bad_input_test)
 kinbench_test(hardening_test)
+kinbench_test(submit_test)
 add_dependencies(hardening_test kinbench_cli)
 add_dependencies(bad_input_test kinbench_cli)
 add_dependencies(harness_test kinbench_cli)
 add_dependencies(cli_test kinbench_cli)
+add_dependencies(submit_test kinbench_cli)
+
+# docs/cluster.md's SLURM recipe on a real one-node cluster (scripts/slurm-test, about 2 min):
+# skipped (exit 77, the reason printed) only when the SLURM daemons cannot start on this machine;
+# KINBENCH_SLURM_REQUIRED=1 (CI) makes that a failure too. Alone, since it uses both cores.
+add_test(NAME slurm COMMAND ${PROJECT_SOURCE_DIR}/scripts/slurm-test
+                            $<TARGET_FILE:kinbench_cli> ${CMAKE_BINARY_DIR}/slurm-test)
+set_tests_properties(slurm PROPERTIES LABELS slurm RUN_SERIAL TRUE SKIP_RETURN_CODE 77
+                                      TIMEOUT 400)
