@@ -71,6 +71,9 @@ add_library(kinbench
   bench/meta.cc
   bench/io.cc
   bench/submit.cc
+  bench/worker_pool.cc
+  bench/resume.cc
+  bench/progress.cc
 )
 target_include_directories(kinbench PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>

@@ -1,8 +1,14 @@
 #include "bench/csv.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
+#include <limits>
+#include <set>
 
+#include "bench/io.h"
+#include "bench/suite.h"
 #include "problems/instance.h"
 
 namespace kinbench {
@@ -139,6 +145,75 @@ std::vector<std::vector<std::string>> csv_parse(const std::string& text, size_t*
   }
   if (complete) *complete = done;
   return records;
+}
+
+std::string csv_line(const std::vector<std::string>& fields) {
+  std::string line;
+  for (size_t i = 0; i < fields.size(); ++i) (line += i ? "," : "") += csv_escape(fields[i]);
+  return line;
+}
+
+IdColumns id_columns(const std::vector<std::string>& header, const std::string& where) {
+  auto at = [&](const char* name) {
+    const auto it = std::find(header.begin(), header.end(), name);
+    if (it == header.end()) throw SuiteError(where + ": the header has no column '" + name + "'");
+    return static_cast<int>(it - header.begin());
+  };
+  return {at("problem"), at("instance"), at("formulation"), at("solver"),
+          at("trial"),   at("seed"),     at("noise"),       at("init")};
+}
+
+std::string row_key(const std::vector<std::string>& record, const IdColumns& c) {
+  RowId id{record[c.problem],
+           record[c.instance],
+           record[c.formulation],
+           record[c.solver],
+           std::atoi(record[c.trial].c_str()),
+           record[c.seed],
+           record[c.noise],
+           record[c.init]};
+  return id.key();
+}
+
+std::string merge_csv(const std::vector<std::string>& paths, int* duplicates) {
+  std::string out;
+  std::vector<std::string> header;
+  std::set<std::string> seen;
+  int dropped = 0;
+  for (const auto& path : paths) {
+    std::string text;
+    try {
+      text = read_regular_file(path, std::numeric_limits<std::size_t>::max());
+    } catch (const IoError& e) {
+      throw SuiteError(e.what());  // no such file, a directory, ...
+    }
+    size_t complete = 0;
+    const auto records = csv_parse(text, &complete);
+    if (records.empty()) throw SuiteError(path + ": empty (no header)");
+    if (complete < text.size()) throw SuiteError(path + ": its last row is cut off");
+    if (header.empty()) {
+      header = records.front();
+      out = csv_line(header) + "\n";
+    } else if (records.front() != header) {
+      throw SuiteError(path + ": its header differs from " + paths.front() + "'s");
+    }
+    const IdColumns cols = id_columns(header, path);
+    for (size_t i = 1; i < records.size(); ++i) {
+      if (records[i].size() != header.size()) {
+        throw SuiteError(path + ": row " + std::to_string(i + 1) + " has " +
+                         std::to_string(records[i].size()) + " fields, the header " +
+                         std::to_string(header.size()));
+      }
+      // Within one suite a row id is unique; rows of different suites are kept apart.
+      if (!seen.insert(records[i][0] + '\x1f' + row_key(records[i], cols)).second) {
+        ++dropped;
+        continue;
+      }
+      out += csv_line(records[i]) + "\n";
+    }
+  }
+  if (duplicates) *duplicates = dropped;
+  return out;
 }
 
 }  // namespace kinbench

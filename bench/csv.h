@@ -32,6 +32,23 @@ std::string csv_row(const RowKey& key, const Outcome& outcome,
 // RFC 4180 quoting: fields with a comma, quote or line break are quoted, quotes doubled.
 std::string csv_escape(const std::string& field);
 
+// The fields as one CSV line (each escaped, comma-separated, no line break).
+std::string csv_line(const std::vector<std::string>& fields);
+
+// Where the row id's fields (problem, instance, formulation, solver, trial, seed, noise, init)
+// are in a results CSV's header; SuiteError naming `where` when one is missing.
+struct IdColumns {
+  int problem, instance, formulation, solver, trial, seed, noise, init;
+};
+IdColumns id_columns(const std::vector<std::string>& header, const std::string& where);
+// The row id key (RowId::key) of one parsed record.
+std::string row_key(const std::vector<std::string>& record, const IdColumns& columns);
+
+// Merges result CSVs: identical headers required, duplicate rows (same suite and RowId) dropped
+// (the first is kept), a file whose last row is cut off refused. Returns the merged text;
+// `duplicates` counts the dropped rows. Throws SuiteError naming the file at fault.
+std::string merge_csv(const std::vector<std::string>& paths, int* duplicates);
+
 }  // namespace kinbench
 
 namespace kinbench {

@@ -510,23 +510,38 @@ void require_finite(const char* option, double value) {
   if (!std::isfinite(value)) throw UsageError{option, "must be a finite number"};
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  // Ceres logs a solver's failure through glog as well as in its summary; the summary is
-  // already in the result, and stderr is kept for input errors.
-  google::InitGoogleLogging(argv[0]);
-  FLAGS_minloglevel = google::GLOG_FATAL;
+// The subcommands, their arguments, and what CLI11 parsed into them.
+struct Commands {
   CLI::App app{"kinbench: optimization benchmarks for kinematics estimation"};
-  app.require_subcommand(1);
+  std::string list_problem{};
+  CLI::App* list = nullptr;
+  SolveArgs solve{};
+  CLI::App* solve_cmd = nullptr;
+  RunArgs run{};
+  CLI::App* run_cmd = nullptr;
+  std::vector<std::string> merge_inputs{};
+  std::string merge_out{};
+  bool merge_require_complete = false;
+  CLI::App* merge_cmd = nullptr;
+  SubmitArgs submit_args{};
+  CLI::App* submit_cmd = nullptr;
+  std::string reproduce_out{};
+  CLI::App* reproduce_cmd = nullptr;
+  GenerateArgs gen{};
+  CLI::App* gen_cmd = nullptr;
+};
 
-  std::string list_problem;
-  auto* list =
-      app.add_subcommand("list", "every (problem, formulation, solver) with a description");
+void define_list(Commands& c) {
+  auto& list_problem = c.list_problem;
+  auto* list = c.list =
+      c.app.add_subcommand("list", "every (problem, formulation, solver) with a description");
   list->add_option("--problem", list_problem, "only this problem");
+}
 
-  SolveArgs solve;
-  auto* solve_cmd = app.add_subcommand("solve", "solve one instance; prints one JSON object");
+void define_solve(Commands& c) {
+  auto& solve = c.solve;
+  auto* solve_cmd = c.solve_cmd =
+      c.app.add_subcommand("solve", "solve one instance; prints one JSON object");
   solve_cmd->add_option("--problem", solve.problem, "problem id (kinbench list)")->required();
   solve_cmd->add_option("--input", solve.input, "instance JSON file")->required();
   solve_cmd->add_option("--solver", solve.solver, "solver name (default: the paper's method)");
@@ -547,9 +562,11 @@ int main(int argc, char** argv) {
   solve_cmd->add_option("--step", solve.step,
                         "circle_fit: arc length between path points (default: the instance's "
                         "\"step\", else about 1 degree of arc)");
+}
 
-  RunArgs run;
-  auto* run_cmd = app.add_subcommand(
+void define_run(Commands& c) {
+  auto& run = c.run;
+  auto* run_cmd = c.run_cmd = c.app.add_subcommand(
       "run",
       "run a suite (or ad hoc instance files) in isolated workers; writes results.csv "
       "and meta.json into --out");
@@ -573,20 +590,24 @@ int main(int argc, char** argv) {
       ->check(kPositive);
   run_cmd->add_option("--time-limit", run.time_limit, "ad hoc: time limit per solve, seconds")
       ->check(kPositive);
+}
 
-  std::vector<std::string> merge_inputs;
-  std::string merge_out;
-  auto* merge_cmd = app.add_subcommand(
+void define_merge(Commands& c) {
+  auto& merge_inputs = c.merge_inputs;
+  auto& merge_out = c.merge_out;
+  auto& merge_require_complete = c.merge_require_complete;
+  auto* merge_cmd = c.merge_cmd = c.app.add_subcommand(
       "merge", "merge results CSVs (e.g. shards): same header, duplicate rows dropped");
   merge_cmd->add_option("csv", merge_inputs, "CSV files")->required();
   merge_cmd->add_option("--out", merge_out, "write here instead of stdout");
-  bool merge_require_complete = false;
   merge_cmd->add_flag("--require-complete", merge_require_complete,
                       "refuse unless every CSV's meta file says complete and the shards 1..N "
                       "of one suite and build are all there, once each");
+}
 
-  SubmitArgs submit_args;
-  auto* submit_cmd = app.add_subcommand(
+void define_submit(Commands& c) {
+  auto& submit_args = c.submit_args;
+  auto* submit_cmd = c.submit_cmd = c.app.add_subcommand(
       "submit",
       "submit a suite to SLURM: an array job of --shards tasks (one shard each, resumed after "
       "a requeue) and a merge after all of them (docs/cluster.md)");
@@ -610,14 +631,19 @@ int main(int argc, char** argv) {
       ->allow_extra_args(false);
   submit_cmd->add_flag("--dry-run", submit_args.dry_run,
                        "print the scripts; write and submit nothing");
+}
 
-  std::string reproduce_out;
-  auto* reproduce_cmd = app.add_subcommand(
+void define_reproduce(Commands& c) {
+  auto& reproduce_out = c.reproduce_out;
+  auto* reproduce_cmd = c.reproduce_cmd = c.app.add_subcommand(
       "reproduce", "every figure the papers print beside kinbench's value, as CSV");
   reproduce_cmd->add_option("--out", reproduce_out, "write here instead of stdout");
+}
 
-  GenerateArgs gen;
-  auto* gen_cmd = app.add_subcommand("generate", "print a synthetic instance with ground truth");
+void define_generate(Commands& c) {
+  auto& gen = c.gen;
+  auto* gen_cmd = c.gen_cmd =
+      c.app.add_subcommand("generate", "print a synthetic instance with ground truth");
   gen_cmd->add_option("--problem", gen.problem, "problem id")->required();
   std::string set_help = "generator parameter key=value; each problem's keys, defaults and ranges:";
   for (const auto& p : kb::problem_registry()) {
@@ -628,45 +654,43 @@ int main(int argc, char** argv) {
     }
   }
   gen_cmd->add_option("--set", gen.settings, set_help);
+}
 
+// CLI11 would take an unknown first word for an argument; kinbench names its commands instead.
+bool known_command(const Commands& c, int argc, char** argv) {
   if (argc > 1 && argv[1][0] != '-') {
     std::string known;
     bool found = false;
-    for (const auto* sub : app.get_subcommands({})) {
+    for (const auto* sub : c.app.get_subcommands({})) {
       known += (known.empty() ? "" : ", ") + sub->get_name();
       found = found || sub->get_name() == argv[1];
     }
     if (!found) {
       std::cerr << "kinbench: unknown command '" << one_line(argv[1]) << "' (" << known << ")\n";
-      return 2;
+      return false;
     }
   }
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "kinbench: " << one_line(e.what()) << " (kinbench --help)\n";
-    return 2;
-  }
+  return true;
+}
+
+// Runs the parsed command; every error is one line on stderr and an exit code.
+int dispatch(Commands& c, int argc, char** argv) {
   try {
     // CLI11's number checks let NaN through (every comparison with NaN is false).
-    require_finite("--time-limit", *solve_cmd ? solve.time_limit : run.time_limit);
-    if (solve.step) require_finite("--step", *solve.step);
-    require_finite("--target-gap", solve.target_gap);
-    if (*list) return cmd_list(list_problem);
-    if (*solve_cmd) return cmd_solve(solve);
-    if (*run_cmd) {
+    require_finite("--time-limit", *c.solve_cmd ? c.solve.time_limit : c.run.time_limit);
+    if (c.solve.step) require_finite("--step", *c.solve.step);
+    require_finite("--target-gap", c.solve.target_gap);
+    if (*c.list) return cmd_list(c.list_problem);
+    if (*c.solve_cmd) return cmd_solve(c.solve);
+    if (*c.run_cmd) {
       std::string command_line;
       for (int i = 0; i < argc; ++i) (command_line += i ? " " : "") += argv[i];
-      return cmd_run(run, command_line);
+      return cmd_run(c.run, command_line);
     }
-    if (*merge_cmd) return cmd_merge(merge_inputs, merge_out, merge_require_complete);
-    if (*reproduce_cmd) return cmd_reproduce(reproduce_out);
-    if (*submit_cmd) return cmd_submit(submit_args);
-    if (*gen_cmd) return cmd_generate(gen);
+    if (*c.merge_cmd) return cmd_merge(c.merge_inputs, c.merge_out, c.merge_require_complete);
+    if (*c.reproduce_cmd) return cmd_reproduce(c.reproduce_out);
+    if (*c.submit_cmd) return cmd_submit(c.submit_args);
+    if (*c.gen_cmd) return cmd_generate(c.gen);
   } catch (const UsageError& e) {
     std::cerr << "kinbench: " << one_line(e.where + ": " + e.what) << "\n";
     return 2;
@@ -682,4 +706,31 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Ceres logs a solver's failure through glog as well as in its summary; the summary is
+  // already in the result, and stderr is kept for input errors.
+  google::InitGoogleLogging(argv[0]);
+  FLAGS_minloglevel = google::GLOG_FATAL;
+  Commands c;
+  c.app.require_subcommand(1);
+  for (auto* define : {define_list, define_solve, define_run, define_merge, define_submit,
+                       define_reproduce, define_generate}) {
+    define(c);
+  }
+  if (!known_command(c, argc, argv)) return 2;
+  try {
+    c.app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return c.app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return c.app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "kinbench: " << one_line(e.what()) << " (kinbench --help)\n";
+    return 2;
+  }
+  return dispatch(c, argc, argv);
 }

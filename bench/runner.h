@@ -9,7 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "bench/csv.h"  // merge_csv
 #include "bench/suite.h"
+#include "bench/worker_pool.h"  // execute_job
 
 namespace kinbench {
 
@@ -50,17 +52,6 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options);
 
 // The CSV file name of a run: results.csv, or results.shard-K-of-N.csv when sharded.
 std::string results_name(const RunOptions& options);
-
-// Runs one job in this process and returns its CSV rows (what a worker does); `emit` sees each
-// row as soon as it is made.
-std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
-                                     const std::vector<std::string>& metrics,
-                                     const std::function<void(const std::string&)>& emit = nullptr);
-
-// Merges result CSVs: identical headers required, duplicate rows (same RowId) dropped (the
-// first is kept). Returns the merged text; `duplicates` counts the dropped rows. Throws
-// SuiteError naming the file at fault.
-std::string merge_csv(const std::vector<std::string>& paths, int* duplicates);
 
 // For a merge that must be a whole run (merge --require-complete): each CSV's meta file beside
 // it (results[.shard-K-of-N].csv -> meta[...].json) says "status": "complete" at its top level

@@ -1,0 +1,105 @@
+#include "bench/resume.h"
+
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <utility>
+
+#include "bench/csv.h"
+#include "bench/io.h"
+
+namespace kinbench {
+namespace {
+
+std::string read_all(const std::string& path) {
+  return read_regular_file(path, std::numeric_limits<std::size_t>::max());
+}
+
+// --resume continues rows made from the same inputs only: the suite file and every instance
+// file and generated group as meta.json recorded them.
+void check_inputs(const std::string& meta_path, const Suite& suite, const nlohmann::json& inputs) {
+  nlohmann::json old;
+  try {
+    old = nlohmann::json::parse(read_all(meta_path));
+  } catch (const std::exception&) {
+    throw SuiteError(meta_path +
+                     ": missing or unreadable, so the rows beside it cannot be "
+                     "checked against this suite's inputs; choose another --out");
+  }
+  if (old.contains("suite") && old["suite"].value("hash", "") != suite.hash) {
+    throw SuiteError(meta_path + ": the suite changed since its rows were written (hash " +
+                     old["suite"].value("hash", "?") + ", now " + suite.hash +
+                     "); choose another --out");
+  }
+  const nlohmann::json before = old.value("inputs", nlohmann::json::object());
+  for (const auto& [input, hash] : inputs.items()) {
+    if (!before.contains(input)) {
+      throw SuiteError(meta_path + ": " + input +
+                       " was not among the inputs of its rows; "
+                       "choose another --out");
+    }
+    if (before[input] != hash) {
+      throw SuiteError(meta_path + ": " + input +
+                       " changed since its rows were written; "
+                       "choose another --out");
+    }
+  }
+}
+
+}  // namespace
+
+nlohmann::json input_hashes(const std::vector<Job>& jobs) {
+  nlohmann::json inputs = nlohmann::json::object();
+  std::map<std::string, std::string> hashes;  // input -> its sources' hashes, in order
+  std::set<std::pair<std::string, std::string>> seen;
+  for (const Job& job : jobs) {
+    if (seen.insert({job.input, job.input_hash}).second) hashes[job.input] += job.input_hash;
+  }
+  for (const auto& [input, concatenated] : hashes) {
+    inputs[utf8_escaped(input)] = "fnv1a64:" + fnv1a64(concatenated);
+  }
+  return inputs;
+}
+
+std::set<std::string> rows_to_resume(const std::string& csv_path, const std::string& meta_path,
+                                     const Suite& suite, const std::string& header,
+                                     const nlohmann::json& inputs, bool resume) {
+  std::set<std::string> present;
+  if (!std::filesystem::exists(csv_path)) return present;
+  if (!resume) {
+    throw SuiteError(csv_path + ": exists; add --resume to continue it, or choose another --out");
+  }
+  const std::string text = read_all(csv_path);
+  size_t complete = 0;
+  const auto records = csv_parse(text, &complete);
+  if (records.empty() || records.front().empty()) {
+    throw SuiteError(csv_path + ": not a results CSV (no header)");
+  }
+  std::string found;
+  for (size_t i = 0; i < records.front().size(); ++i) (found += i ? "," : "") += records.front()[i];
+  if (found != header) {
+    throw SuiteError(csv_path +
+                     ": its header differs from this suite's (another suite, or "
+                     "another kinbench version); choose another --out");
+  }
+  if (records.size() > 1) check_inputs(meta_path, suite, inputs);  // a header only mixes nothing
+  const IdColumns cols = id_columns(records.front(), csv_path);
+  std::string kept = text.substr(0, text.find('\n') + 1);  // the header
+  bool torn = complete < text.size();
+  for (size_t i = 1; i < records.size(); ++i) {
+    if (records[i].size() != records.front().size()) {  // cut by a killed run
+      torn = true;
+      continue;
+    }
+    if (records[i][0] != suite.name) {
+      throw SuiteError(csv_path + ": holds rows of suite '" + records[i][0] + "', not of '" +
+                       suite.name + "'; choose another --out");
+    }
+    present.insert(row_key(records[i], cols));
+    kept += csv_line(records[i]) + "\n";
+  }
+  if (torn) write_file_atomic(csv_path, kept);
+  return present;
+}
+
+}  // namespace kinbench

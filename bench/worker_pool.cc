@@ -1,0 +1,364 @@
+#include "bench/worker_pool.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+
+#include "bench/csv.h"
+#include "bench/io.h"
+
+namespace kinbench {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// The row of a solve that produced no outcome of its own (crash, timeout, worker error, not
+// run after an earlier step's failure).
+std::string failure_row(const Job& job, size_t k, const std::string& suite, Status status,
+                        const std::string& reason, const std::vector<std::string>& metrics) {
+  const RowId& id = job.rows[k];
+  Outcome o;
+  // The instance's reference stays in the row: analysis counts it as a target not reached.
+  // Only a known one: the parent never computes a reference (a worker that timed out while
+  // computing it must not hang the harness now).
+  if (k < job.instances.size() && job.instances[k]->known_reference() != nullptr) {
+    o.reference =
+        std::shared_ptr<const Reference>(job.instances[k], job.instances[k]->known_reference());
+  }
+  o.solver = job.solver;
+  o.formulation = job.formulation;
+  o.result.status = status;
+  o.result.reason = reason;
+  o.result.solve_time_s = NAN;
+  o.result.setup_time_s = NAN;
+  RowKey key{suite, id.problem, id.instance, id.trial, id.seed, id.noise, id.init, 0, NAN};
+  return csv_row(key, o, metrics);
+}
+
+// Frames from a worker: 'R', 'F' or 'E', then the 8-byte length, then the bytes.
+// A worker that cannot reach its parent (the pipe is gone) has no one to work for: it exits.
+void send_frame(int fd, char type, const std::string& payload) {
+  std::string frame(1, type);
+  const std::uint64_t n = payload.size();
+  frame.append(reinterpret_cast<const char*>(&n), sizeof n);
+  frame += payload;
+  try {
+    write_all(fd, frame, "the pipe to the parent");
+  } catch (const IoError&) {
+    _exit(4);
+  }
+}
+
+bool next_frame(std::string& buffer, char* type, std::string* payload) {
+  constexpr size_t head = 1 + sizeof(std::uint64_t);
+  if (buffer.size() < head) return false;
+  std::uint64_t n = 0;
+  std::memcpy(&n, buffer.data() + 1, sizeof n);
+  if (buffer.size() < head + n) return false;
+  *type = buffer[0];
+  *payload = buffer.substr(head, n);
+  buffer.erase(0, head + n);
+  return true;
+}
+
+double job_budget_s(const Job& job) {
+  // Warm-up plus repeats, each under the solve time limit (backends stop themselves there).
+  return (job.repeats + 1) * job.time_limit_s;
+}
+
+// The median of the timed solves (the row's solve_time_s); `times` is sorted.
+double median(const std::vector<double>& times) {
+  const size_t mid = times.size() / 2;
+  return times.size() % 2 ? times[mid] : 0.5 * (times[mid - 1] + times[mid]);
+}
+
+// What a worker does after the references: runs its job, sends each row, exits. Never returns.
+[[noreturn]] void worker_main(const Job& job, const WorkerSettings& settings, int out) {
+  try {
+    // The references first (outside the timed solves, inside the watchdog's budget).
+    for (size_t k = 0; k < job.instances.size(); ++k) {
+      const Instance& instance = *job.instances[k];
+      if (instance.known_reference() != nullptr) continue;  // inherited from the parent
+      send_frame(out, 'F', std::to_string(k) + " " + instance.reference().to_json().dump());
+    }
+    execute_job(job, settings.suite_name, settings.metrics,
+                [&](const std::string& row) { send_frame(out, 'R', row); });
+  } catch (const std::exception& e) {
+    send_frame(out, 'E', e.what());
+    _exit(3);
+  } catch (...) {
+    send_frame(out, 'E', "an exception that is not a std::exception");
+    _exit(3);
+  }
+  _exit(0);
+}
+
+// A running worker and what it has sent so far.
+struct Worker {
+  pid_t pid = -1;
+  int fd = -1;
+  size_t job = 0;
+  int references_pending = 0;  // references it computes before its solves (sent as 'F')
+  std::string buffer;          // bytes received, not yet a whole frame
+  size_t rows = 0;             // rows received
+  std::string error;           // an 'E' frame: the worker failed outside a solve
+  Clock::time_point deadline;
+  bool killed_for_time = false;
+};
+
+class Pool {
+ public:
+  Pool(const std::vector<Job>& jobs, const WorkerSettings& settings, const WorkerEvents& events)
+      : jobs_(jobs), settings_(settings), events_(events) {}
+
+  void run(const std::vector<size_t>& queue);
+
+ private:
+  void launch(size_t j);
+  void renew_deadline(Worker& w) const;
+  void receive(Worker& w, bool* eof);
+  void take_frame(Worker& w, char type, const std::string& payload);
+  void finish(const Worker& w, int wait_status);
+  std::string watchdog_text(const Job& job) const {
+    return shortest_text(job_budget_s(job) + settings_.grace_s);
+  }
+
+  const std::vector<Job>& jobs_;
+  const WorkerSettings& settings_;
+  const WorkerEvents& events_;
+  std::vector<Worker> running_;
+};
+
+// A worker's budget for its next row (or for the references before its first), from now.
+void Pool::renew_deadline(Worker& w) const {
+  w.deadline = Clock::now() +
+               std::chrono::duration_cast<Clock::duration>(
+                   std::chrono::duration<double>(job_budget_s(jobs_[w.job]) + settings_.grace_s));
+}
+
+void Pool::launch(size_t j) {
+  int pipe_fds[2];
+  if (pipe2(pipe_fds, O_CLOEXEC) != 0) {
+    throw SuiteError(std::string("pipe: ") + std::strerror(errno));
+  }
+  std::fflush(nullptr);
+  const pid_t parent = ::getpid();
+  const pid_t pid = fork();
+  if (pid < 0) throw SuiteError(std::string("fork: ") + std::strerror(errno));
+  if (pid == 0) {
+    // Interrupts are the parent's to handle (it kills the workers with SIGKILL).
+    for (int sig : kInterruptSignals) signal(sig, SIG_IGN);
+    // A worker dies with its parent: a killed harness (kill -9, an out-of-memory kill) leaves
+    // no solver running on. The check after the call covers a parent that died before it.
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (::getppid() != parent) _exit(5);
+    ::close(pipe_fds[0]);
+    worker_main(jobs_[j], settings_, pipe_fds[1]);
+  }
+  ::close(pipe_fds[1]);
+  Worker w;
+  w.pid = pid;
+  w.fd = pipe_fds[0];
+  w.job = j;
+  for (const auto& instance : jobs_[j].instances) {
+    w.references_pending += instance->known_reference() == nullptr ? 1 : 0;
+  }
+  renew_deadline(w);
+  running_.push_back(std::move(w));
+}
+
+void Pool::take_frame(Worker& w, char type, const std::string& payload) {
+  const Job& job = jobs_[w.job];
+  if (type == 'R' && w.rows < job.rows.size()) {
+    events_.row(job, w.rows, payload);
+    ++w.rows;
+    renew_deadline(w);
+  } else if (type == 'F') {
+    // A reference the worker computed: the parent keeps it for the instance's later jobs, its
+    // failure rows and meta.json.
+    const size_t space = payload.find(' ');
+    const size_t k = std::strtoul(payload.substr(0, space).c_str(), nullptr, 10);
+    if (space != std::string::npos && k < job.instances.size()) {
+      const Instance& instance = *job.instances[k];
+      try {
+        instance.adopt_reference(
+            Reference::from_json(nlohmann::json::parse(payload.substr(space + 1))));
+        events_.reference(job, instance);
+      } catch (const nlohmann::json::exception&) {
+        // Not expected (the worker wrote it with to_json); the next job recomputes it.
+      }
+      --w.references_pending;
+    }
+    renew_deadline(w);
+  } else if (type == 'E') {
+    w.error = payload;
+  }
+}
+
+// Reads what is there, hands over every whole frame; `eof` when the worker closed its end.
+void Pool::receive(Worker& w, bool* eof) {
+  char buf[65536];
+  const ssize_t n = ::read(w.fd, buf, sizeof buf);
+  if (n > 0) {
+    w.buffer.append(buf, static_cast<size_t>(n));
+  } else if (n == 0 || errno != EINTR) {
+    *eof = true;
+  }
+  char type;
+  std::string payload;
+  while (next_frame(w.buffer, &type, &payload)) take_frame(w, type, payload);
+}
+
+// A finished worker: its rows are in; the first missing one says why, the rest were not run.
+void Pool::finish(const Worker& w, int wait_status) {
+  const Job& job = jobs_[w.job];
+  std::string why;
+  Status status = Status::kError;
+  if (w.killed_for_time && w.references_pending > 0) {
+    status = Status::kTimeout;
+    why = "the instance's reference optimum was not found within the watchdog's " +
+          watchdog_text(job) +
+          " s (warm-up and repeats at the time limit, plus grace); the worker was killed";
+  } else if (w.killed_for_time) {
+    status = Status::kTimeout;
+    why = "the worker outran the watchdog (" + watchdog_text(job) +
+          " s for warm-up and repeats at the time limit, plus grace) and was killed";
+  } else if (WIFSIGNALED(wait_status)) {
+    status = Status::kCrash;
+    const int sig = WTERMSIG(wait_status);
+    why = "the worker died of signal " + std::to_string(sig) + " (" + strsignal(sig) + ")";
+  } else if (!w.error.empty()) {
+    why = "the worker failed outside a solve: " + w.error;
+  } else if (WIFEXITED(wait_status) && WEXITSTATUS(wait_status) != 0) {
+    why = "the worker exited with code " + std::to_string(WEXITSTATUS(wait_status));
+  } else if (w.rows < job.rows.size()) {
+    why = "the worker ended without all its rows";
+  }
+  const std::vector<std::string>& metrics = settings_.metrics;
+  for (size_t k = w.rows; k < job.rows.size(); ++k) {
+    events_.row(job, k,
+                k == w.rows ? failure_row(job, k, settings_.suite_name, status, why, metrics)
+                            : failure_row(job, k, settings_.suite_name, Status::kSkipped,
+                                          "not run: an earlier step of this trajectory ended "
+                                          "with " +
+                                              std::string(to_string(status)),
+                                          metrics));
+  }
+}
+
+void Pool::run(const std::vector<size_t>& queue) {
+  size_t next = 0;
+  while ((next < queue.size() || !running_.empty()) && !events_.stop()) {
+    while (running_.size() < static_cast<size_t>(settings_.workers) && next < queue.size()) {
+      launch(queue[next++]);
+    }
+    std::vector<pollfd> fds;
+    for (const auto& w : running_) fds.push_back({w.fd, POLLIN, 0});
+    const int ready = poll(fds.data(), fds.size(), 100);
+    if (ready < 0 && errno != EINTR) throw SuiteError(std::string("poll: ") + std::strerror(errno));
+    for (size_t i = 0; i < running_.size(); ++i) {
+      Worker& w = running_[i];
+      bool eof = false;
+      if (ready > 0 && (fds[i].revents & (POLLIN | POLLHUP | POLLERR))) receive(w, &eof);
+      if (!eof && Clock::now() > w.deadline && !w.killed_for_time) {
+        kill(w.pid, SIGKILL);
+        w.killed_for_time = true;
+      }
+      if (eof) {
+        int status = 0;
+        waitpid(w.pid, &status, 0);
+        ::close(w.fd);
+        // Stopped meanwhile: what the worker did not finish is for --resume, not a row.
+        if (!events_.stop()) finish(w, status);
+        w.pid = -1;
+      }
+    }
+    running_.erase(
+        std::remove_if(running_.begin(), running_.end(), [](const Worker& w) { return w.pid < 0; }),
+        running_.end());
+    events_.tick();
+  }
+  for (auto& w : running_) {  // stopped: nothing of theirs is kept
+    kill(w.pid, SIGKILL);
+    int status = 0;
+    waitpid(w.pid, &status, 0);
+    ::close(w.fd);
+  }
+  running_.clear();
+}
+
+}  // namespace
+
+std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
+                                     const std::vector<std::string>& metrics,
+                                     const std::function<void(const std::string&)>& emit) {
+  std::vector<std::string> rows;
+  const bool direct = job.formulation == kClosedForm;
+  Outcome previous;
+  for (size_t k = 0; k < job.instances.size(); ++k) {
+    const Instance& instance = *job.instances[k];
+    const RowId& id = job.rows[k];
+    SolveOptions options;
+    options.max_iterations = job.max_iterations;
+    options.time_limit_s = job.time_limit_s;
+    options.target_gap = job.target_gap;
+    Outcome o;
+    bool have_outcome = false;
+    try {
+      if (job.init == "previous") {
+        // The first step starts near its (known) pose; each later one from the step before.
+        options.initial_guess = k == 0 || previous.solution.is_null()
+                                    ? instance.initial_guess(job.formulation, "truth-perturbed")
+                                    : instance.initial_guess_from(job.formulation, previous);
+      } else if (job.init != "none" && job.init != "default") {
+        options.initial_guess = instance.initial_guess(job.formulation, job.init);
+      }
+      const std::string formulation = direct ? "" : job.formulation;
+      o = instance.solve(job.solver, formulation, options);  // warm-up
+      std::vector<double> times;
+      for (int r = 0; r < job.repeats && o.result.status != Status::kSkipped; ++r) {
+        o = instance.solve(job.solver, formulation, options);
+        times.push_back(o.result.solve_time_s);
+      }
+      RowKey key{suite_name, id.problem, id.instance, id.trial,
+                 id.seed,    id.noise,   id.init,     static_cast<int>(times.size()),
+                 NAN};
+      if (!times.empty()) {
+        std::sort(times.begin(), times.end());
+        o.result.solve_time_s = median(times);
+        key.solve_time_min_s = times.front();
+      }
+      o.formulation = job.formulation;
+      rows.push_back(csv_row(key, o, metrics));
+      have_outcome = true;
+    } catch (const InputError& e) {
+      rows.push_back(failure_row(job, k, suite_name, Status::kInvalidInput, e.what(), metrics));
+    } catch (const std::exception& e) {
+      rows.push_back(failure_row(job, k, suite_name, Status::kError,
+                                 std::string("exception: ") + e.what(), metrics));
+    }
+    if (emit) emit(rows.back());
+    previous = have_outcome ? o : Outcome{};
+  }
+  return rows;
+}
+
+void run_workers(const std::vector<Job>& jobs, const std::vector<size_t>& queue,
+                 const WorkerSettings& settings, const WorkerEvents& events) {
+  // Solvers run single-threaded unless the user says otherwise.
+  setenv("OMP_NUM_THREADS", "1", 0);
+  Pool(jobs, settings, events).run(queue);
+}
+
+}  // namespace kinbench

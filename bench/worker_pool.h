@@ -1,0 +1,56 @@
+// The workers of `kinbench run`: each job runs in a forked process under a watchdog, so that a
+// solver that crashes, hangs or throws becomes a row (crash, timeout, error), never a harness
+// that stops. A worker first computes its instances' missing references (inside the watchdog's
+// budget, outside the timed solves), then runs its job, and sends each reference ('F') and each
+// row ('R') back over a pipe as soon as it has it; an 'E' frame is a failure outside a solve.
+#pragma once
+
+#include <array>
+#include <csignal>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "bench/suite.h"
+
+namespace kinbench {
+
+// The signals that interrupt a run. The harness handles them (runner.cc); the workers ignore
+// them, so that one sent to the whole process group (Ctrl-C, a batch system's SIGTERM) never
+// looks like a crash of a solver.
+inline constexpr std::array<int, 3> kInterruptSignals = {SIGINT, SIGTERM, SIGHUP};
+
+// Runs one job in this process and returns its CSV rows (what a worker does); `emit` sees each
+// row as soon as it is made.
+std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
+                                     const std::vector<std::string>& metrics,
+                                     const std::function<void(const std::string&)>& emit = nullptr);
+
+struct WorkerSettings {
+  std::string suite_name;
+  std::vector<std::string> metrics;  // the CSV's metric columns
+  int workers = 1;                   // at once
+  // Seconds a worker may run past the sum of its solves' time limits before it is killed.
+  double grace_s = 5.0;
+};
+
+struct WorkerEvents {
+  // The row of job.rows[k]: the worker's own, or the failure row made for a worker that ended
+  // without it (the first missing row says why; the rest of a trajectory are `skipped`).
+  std::function<void(const Job& job, size_t k, const std::string& row)> row;
+  // The reference of `instance` arrived from a worker and was adopted (later jobs on the
+  // instance fork with it).
+  std::function<void(const Job& job, const Instance& instance)> reference;
+  // Asked after every poll: true stops the run. Running workers are killed, and what they did
+  // not finish gets no row (it is for --resume).
+  std::function<bool()> stop;
+  // After every poll (progress).
+  std::function<void()> tick;
+};
+
+// Runs jobs[queue[0]], jobs[queue[1]], ... in workers, at most `settings.workers` at once, until
+// all have ended or `events.stop()` says so. Throws SuiteError when a pipe or fork fails.
+void run_workers(const std::vector<Job>& jobs, const std::vector<size_t>& queue,
+                 const WorkerSettings& settings, const WorkerEvents& events);
+
+}  // namespace kinbench
