@@ -4,7 +4,6 @@
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
-#include <limits>
 #include <set>
 
 #include "bench/io.h"
@@ -183,7 +182,7 @@ std::string merge_csv(const std::vector<std::string>& paths, int* duplicates) {
   for (const auto& path : paths) {
     std::string text;
     try {
-      text = read_regular_file(path, std::numeric_limits<std::size_t>::max());
+      text = read_own_file(path);
     } catch (const IoError& e) {
       throw SuiteError(e.what());  // no such file, a directory, ...
     }

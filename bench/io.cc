@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <string>
 
 namespace kinbench {
@@ -65,6 +66,10 @@ void write_file_atomic(const std::string& path, std::string_view text) {
     ::unlink(tmp.c_str());
     throw IoError(path + ": cannot replace the file: " + why);
   }
+}
+
+std::string read_own_file(const std::string& path) {
+  return read_regular_file(path, std::numeric_limits<std::size_t>::max());
 }
 
 std::string read_regular_file(const std::string& path, std::size_t max_bytes) {

@@ -31,6 +31,8 @@ void write_file_atomic(const std::string& path, std::string_view text);
 // The bytes of `path`, which must be a regular file (not a directory, FIFO or device) of at
 // most `max_bytes`; throws IoError "`path`: <what is wrong>".
 std::string read_regular_file(const std::string& path, std::size_t max_bytes);
+// The harness's own files (results CSVs, meta.json): regular files, of any size.
+std::string read_own_file(const std::string& path);
 
 // `text` as valid UTF-8 for JSON: every byte that is not part of a valid UTF-8 sequence is
 // written as the four characters \xNN. Paths are bytes, and JSON strings are UTF-8.

@@ -373,18 +373,13 @@ int cmd_merge(const std::vector<std::string>& inputs, const std::string& out,
 int cmd_reproduce(const std::string& out) {
   const auto figures = kb::all_figures(data_dir() + "/problems");
   std::string text = "problem,source,figure,printed,kinbench,difference,tolerance,verdict,note\n";
-  auto num = [](double v) {
-    if (!std::isfinite(v)) return std::string();
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.17g", v);
-    return std::string(buf);
-  };
+  // Shortest text that reads back as the same double; empty for NaN and ±inf.
+  auto num = [](double v) { return std::isfinite(v) ? kb::shortest_text(v) : std::string(); };
   for (const auto& f : figures) {
     const std::vector<std::string> fields = {f.problem,        f.source,        f.figure,
                                              f.printed,        num(f.computed), num(f.difference),
                                              num(f.tolerance), f.verdict(),     f.note};
-    for (size_t i = 0; i < fields.size(); ++i) (text += i ? "," : "") += kb::csv_escape(fields[i]);
-    text += "\n";
+    text += kb::csv_line(fields) + "\n";
   }
   if (out.empty()) {
     kb::write_stdout(text);

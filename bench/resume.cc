@@ -1,7 +1,6 @@
 #include "bench/resume.h"
 
 #include <filesystem>
-#include <limits>
 #include <map>
 #include <utility>
 
@@ -11,16 +10,12 @@
 namespace kinbench {
 namespace {
 
-std::string read_all(const std::string& path) {
-  return read_regular_file(path, std::numeric_limits<std::size_t>::max());
-}
-
 // --resume continues rows made from the same inputs only: the suite file and every instance
 // file and generated group as meta.json recorded them.
 void check_inputs(const std::string& meta_path, const Suite& suite, const nlohmann::json& inputs) {
   nlohmann::json old;
   try {
-    old = nlohmann::json::parse(read_all(meta_path));
+    old = nlohmann::json::parse(read_own_file(meta_path));
   } catch (const std::exception&) {
     throw SuiteError(meta_path +
                      ": missing or unreadable, so the rows beside it cannot be "
@@ -69,7 +64,7 @@ std::set<std::string> rows_to_resume(const std::string& csv_path, const std::str
   if (!resume) {
     throw SuiteError(csv_path + ": exists; add --resume to continue it, or choose another --out");
   }
-  const std::string text = read_all(csv_path);
+  const std::string text = read_own_file(csv_path);
   size_t complete = 0;
   const auto records = csv_parse(text, &complete);
   if (records.empty() || records.front().empty()) {

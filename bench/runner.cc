@@ -11,7 +11,6 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -59,11 +58,6 @@ class InterruptHandlers {
  private:
   std::array<struct sigaction, kInterruptSignals.size()> old_{};
 };
-
-// The harness's own files (results CSVs, meta.json): regular files, of any size.
-std::string read_all(const std::string& path) {
-  return read_regular_file(path, std::numeric_limits<std::size_t>::max());
-}
 
 // An exclusive lock on `path` (flock, not blocking) holding the owner's pid; SuiteError naming
 // the holder when another process has it.
@@ -180,7 +174,7 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
   nlohmann::json meta = build_and_machine_info();
   if (options.resume && fs::exists(meta_path)) {
     try {
-      nlohmann::json old = nlohmann::json::parse(read_all(meta_path));
+      nlohmann::json old = nlohmann::json::parse(read_own_file(meta_path));
       nlohmann::json history = old.value("earlier_runs", nlohmann::json::array());
       old.erase("earlier_runs");
       history.push_back(old);
@@ -369,7 +363,7 @@ void require_complete_shards(const std::vector<std::string>& paths) {
     const std::string meta_path = (csv.parent_path() / name).string();
     nlohmann::json meta;
     try {
-      meta = nlohmann::json::parse(read_all(meta_path));
+      meta = nlohmann::json::parse(read_own_file(meta_path));
     } catch (const IoError& e) {
       throw SuiteError(std::string(e.what()) + " (the meta file of " + path + ")");
     } catch (const nlohmann::json::exception&) {

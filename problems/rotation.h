@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
 
 namespace kinbench {
 
@@ -17,6 +18,12 @@ inline Eigen::Matrix3d rotation_matrix(const Eigen::Vector3d& w) {
 inline Eigen::Vector3d rotation_vector(const Eigen::Matrix3d& R) {
   const Eigen::AngleAxisd aa(R);
   return aa.angle() * aa.axis();
+}
+
+// The Cayley (Gibbs) vector tan(θ/2)·axis of a proper rotation: infinite at a half turn.
+inline Eigen::Vector3d cayley_vector(const Eigen::Matrix3d& R) {
+  const Eigen::AngleAxisd aa(R);
+  return std::tan(aa.angle() / 2.0) * aa.axis();
 }
 
 }  // namespace kinbench

@@ -74,18 +74,14 @@ class Nlp final : public Ipopt::TNLP {
 
   bool eval_f(Index, const Number* x, bool, Number& f) override {
     if (!update(x, false)) return false;
-    double sum = 0.0;
-    for (double v : r_) sum += v * v;
-    f = 0.5 * sum;
+    f = half_squared_norm(r_.data(), static_cast<int>(r_.size()));
     return true;
   }
 
   bool eval_grad_f(Index n, const Number* x, bool, Number* grad) override {
     if (!update(x, true)) return false;
-    for (Index j = 0; j < n; ++j) grad[j] = 0.0;
-    for (size_t i = 0; i < r_.size(); ++i) {
-      for (Index j = 0; j < n; ++j) grad[j] += jacobian_[i * n + j] * r_[i];
-    }
+    gradient_of_half_squared_norm(jacobian_.data(), r_.data(), static_cast<int>(r_.size()), n,
+                                  grad);
     return true;
   }
 

@@ -30,15 +30,10 @@ double objective(unsigned n, const double* x, double* grad, void* data) {
     cb->evaluation_failed = true;
     throw nlopt::forced_stop();
   }
-  double f = 0.0;
-  for (double v : cb->r) f += v * v;
   if (grad) {
-    for (unsigned j = 0; j < n; ++j) grad[j] = 0.0;
-    for (int i = 0; i < m; ++i) {
-      for (unsigned j = 0; j < n; ++j) grad[j] += cb->jacobian[i * n + j] * cb->r[i];
-    }
+    gradient_of_half_squared_norm(cb->jacobian.data(), cb->r.data(), m, static_cast<int>(n), grad);
   }
-  return 0.5 * f;
+  return half_squared_norm(cb->r.data(), m);
 }
 
 void equality_constraints(unsigned /*m*/, double* h, unsigned /*n*/, const double* x, double* grad,

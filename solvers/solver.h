@@ -20,6 +20,22 @@
 
 namespace kinbench {
 
+// f = ½‖r‖² of the m residuals `r`, for backends that minimise the objective themselves.
+inline double half_squared_norm(const double* r, int m) {
+  double sum = 0.0;
+  for (int i = 0; i < m; ++i) sum += r[i] * r[i];
+  return 0.5 * sum;
+}
+
+// ∇f = Jᵀr, from the row-major m×n Jacobian of the residuals `r`.
+inline void gradient_of_half_squared_norm(const double* jacobian, const double* r, int m, int n,
+                                          double* grad) {
+  for (int j = 0; j < n; ++j) grad[j] = 0.0;
+  for (int i = 0; i < m; ++i) {
+    for (int j = 0; j < n; ++j) grad[j] += jacobian[i * n + j] * r[i];
+  }
+}
+
 // The one status vocabulary of every result (docs/design.md).
 enum class Status {
   kOk,             // the answer reaches the instance's reference at the target (kinbench checks)

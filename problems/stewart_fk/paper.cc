@@ -5,6 +5,8 @@
 #include <complex>
 #include <unsupported/Eigen/Polynomials>
 
+#include "problems/rotation.h"
+
 namespace kinbench::stewart {
 namespace {
 
@@ -56,7 +58,7 @@ int polish(const Eigen::Matrix<double, 3, 7>& a, const Eigen::Matrix<double, 3, 
     if (!step.allFinite()) return steps;
     p += step.head<3>();
     const Eigen::Vector3d w = step.tail<3>();
-    if (w.norm() > 0.0) R = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * R;
+    R = rotation_matrix(w) * R;
   }
 }
 
@@ -286,11 +288,6 @@ PaperSolution solve_once(const Data& in) {
   }
   out.ok = true;
   return out;
-}
-
-Eigen::Vector3d cayley_vector(const Eigen::Matrix3d& R) {
-  const Eigen::AngleAxisd aa(R);
-  return std::tan(aa.angle() / 2.0) * aa.axis();
 }
 
 std::vector<std::complex<double>> companion_roots(const std::array<double, 9>& s) {

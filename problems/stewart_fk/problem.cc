@@ -23,11 +23,6 @@ namespace {
 // truth and home.
 constexpr int kRandomStarts = 16;
 
-Eigen::Vector3d cayley_of(const Eigen::Matrix3d& R) {
-  const Eigen::AngleAxisd aa(R);
-  return std::tan(aa.angle() / 2.0) * aa.axis();  // infinite at a half turn
-}
-
 struct Pose {
   Eigen::Vector3d p;
   Eigen::Matrix3d R;
@@ -143,7 +138,7 @@ class StewartInstance final : public ProblemInstance<Pose> {
     const Eigen::Matrix<double, 7, 1> legs = leg_lengths(data_, pose.p, pose.R) - data_.lengths;
     const double leg_max = legs.cwiseAbs().maxCoeff();
     j.objective = legs.squaredNorm();
-    const Eigen::Vector3d c = cayley_of(pose.R);
+    const Eigen::Vector3d c = cayley_vector(pose.R);
     const Eigen::Matrix3d& R = pose.R;
     j.solution["p"] = vector_json(pose.p);
     j.solution["c"] = c.allFinite() ? vector_json(c) : nlohmann::json(nullptr);
@@ -253,7 +248,8 @@ class StewartInstance final : public ProblemInstance<Pose> {
 
   // A pose as parameters of a formulation: p / L̄, then the Cayley or rotation vector.
   std::vector<double> parameters(std::string_view formulation, const Pose& pose) const {
-    const Eigen::Vector3d r = formulation == "cayley" ? cayley_of(pose.R) : rotation_vector(pose.R);
+    const Eigen::Vector3d r =
+        formulation == "cayley" ? cayley_vector(pose.R) : rotation_vector(pose.R);
     return {pose.p(0) / scale_, pose.p(1) / scale_, pose.p(2) / scale_, r(0), r(1), r(2)};
   }
 
@@ -409,7 +405,7 @@ std::vector<Data> generate_trajectory(const nlohmann::json& params, int steps) {
                              Eigen::Vector3d(std::sin(2 * M_PI * t), std::cos(2 * M_PI * t) - 1.0,
                                              0.5 * std::sin(4 * M_PI * t));
     const Eigen::Matrix3d R = Eigen::AngleAxisd(20.0 * M_PI / 180.0 * t, axis) * R0;
-    truth.c = cayley_of(R);
+    truth.c = cayley_vector(R);
     d.truth = truth;
     d.lengths = leg_lengths(d, truth.p, R);
     for (int i = 0; i < 7; ++i) {
