@@ -180,6 +180,119 @@ Suite read_suite(const std::string& name_or_path, const std::string& suites_dir)
   return suite;
 }
 
+namespace {
+
+// A group's [group.generate] table: trials, seed, steps and a grid of generator parameters,
+// each value checked against its range now (relative bounds are checked when generating).
+void read_generate(const nlohmann::json& gen, const ProblemEntry& problem, const std::string& pat,
+                   SuiteGroup& group) {
+  const ProblemEntry* entry = &problem;
+  const std::string gat = pat + ": generate";
+  if (!gen.is_object()) throw SuiteError(gat + ": not a table");
+  group.generated = true;
+  group.trials = integer(gen, "trials", 1, 1, 100000, gat);
+  group.seed = static_cast<std::uint64_t>(number(gen, "seed", 1, 0, 9e15, gat));
+  group.steps = integer(gen, "steps", 0, 0, 100000, gat);
+  if (group.steps > 0 && !entry->generate_trajectory) {
+    throw SuiteError(gat + ": " + group.problem + " has no trajectories ('steps')");
+  }
+  for (const auto& item : gen.items()) {
+    // (Not a structured binding: clang 14, which builds the fuzzer, cannot capture one.)
+    const std::string key = item.key();
+    const nlohmann::json& value = item.value();
+    if (key == "trials" || key == "seed" || key == "steps") continue;
+    const auto param = std::find_if(entry->generator_params.begin(), entry->generator_params.end(),
+                                    [&](const GeneratorParam& p) { return p.name == key; });
+    if (param == entry->generator_params.end()) {
+      std::string list = "trials, seed";
+      if (entry->generate_trajectory) list += ", steps";
+      for (const auto& p : entry->generator_params) {
+        if (p.name != "seed") list += ", " + p.name;
+      }
+      throw SuiteError(gat + ": unknown parameter '" + key + "' (known: " + list + ")");
+    }
+    std::vector<double> values;
+    const auto add = [&](const nlohmann::json& v) {
+      if (!v.is_number() || !std::isfinite(v.get<double>())) {
+        throw SuiteError(gat + ": '" + key + "' holds a value that is not a finite number");
+      }
+      values.push_back(v.get<double>());
+      // Each value on its own range now, the relative bounds when generating.
+      if (param->relative_to.empty()) {
+        try {
+          checked_generator_params(*entry, nlohmann::json{{key, v}});
+        } catch (const InputError& e) {
+          throw SuiteError(gat + ": " + e.what());
+        }
+      }
+    };
+    if (value.is_array()) {
+      for (const auto& v : value) add(v);
+      if (values.empty()) throw SuiteError(gat + ": '" + key + "' is an empty list");
+    } else {
+      add(value);
+    }
+    group.grid.emplace_back(key, values);
+  }
+}
+
+// One [[group]] (the `index`-th, from 1): its problem, solvers, formulations, inits, sources.
+SuiteGroup read_group(const nlohmann::json& g, int index, const std::string& where,
+                      const std::string& base_dir) {
+  const std::string at = where + ": group " + std::to_string(index);
+  if (!g.is_object()) throw SuiteError(at + ": not a table");
+  check_keys(g,
+             {"problem", "solvers", "formulations", "init", "files", "generate", "repeats",
+              "time_limit_s", "target_gap"},
+             at);
+  SuiteGroup group;
+  if (!g.contains("problem") || !g["problem"].is_string()) {
+    throw SuiteError(at + ": 'problem' (a string) is missing");
+  }
+  group.problem = g["problem"].get<std::string>();
+  const ProblemEntry* entry = find_problem(group.problem);
+  if (entry == nullptr) throw SuiteError(at + ": unknown problem '" + group.problem + "'");
+  const std::string pat = at + " (" + group.problem + ")";
+  group.solvers = string_list(g, "solvers", pat);
+  if (group.solvers.empty()) group.solvers = {"*"};
+  const auto known = all_solvers(*entry);
+  for (const auto& s : group.solvers) {
+    if (std::none_of(known.begin(), known.end(),
+                     [&](const std::string& n) { return glob_match(s, n); })) {
+      std::string list;
+      for (const auto& n : known) (list += list.empty() ? "" : ", ") += n;
+      throw SuiteError(pat + ": solver '" + s + "' matches none of " + list);
+    }
+  }
+  group.formulations = string_list(g, "formulations", pat);
+  for (const auto& f : group.formulations) {
+    if (std::none_of(entry->formulations.begin(), entry->formulations.end(),
+                     [&](const FormulationInfo& i) { return i.name == f; })) {
+      throw SuiteError(pat + ": unknown formulation '" + f + "'");
+    }
+  }
+  group.inits = string_list(g, "init", pat);
+  if (group.inits.empty()) group.inits = {"default"};
+  for (const auto& f : string_list(g, "files", pat)) {
+    for (auto& file : resolve_files(f, base_dir, pat)) group.files.push_back(std::move(file));
+  }
+  group.repeats = integer(g, "repeats", 0, 1, 1000, pat);
+  group.time_limit_s = number(g, "time_limit_s", 0.0, 1e-3, 86400, pat);
+  group.target_gap = number(g, "target_gap", 0.0, 1e-15, 1e3, pat);
+  if (g.contains("generate")) read_generate(g["generate"], *entry, pat, group);
+  if (group.files.empty() && !group.generated) {
+    throw SuiteError(pat + ": neither 'files' nor 'generate'");
+  }
+  const bool previous =
+      std::find(group.inits.begin(), group.inits.end(), "previous") != group.inits.end();
+  if (previous && group.steps == 0) {
+    throw SuiteError(pat + ": init 'previous' needs trajectories (generate.steps > 0)");
+  }
+  return group;
+}
+
+}  // namespace
+
 Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
                       const std::string& base_dir) {
   if (!doc.is_object()) throw SuiteError(where + ": a suite is a table (object)");
@@ -201,106 +314,7 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
   }
   int index = 0;
   for (const auto& g : doc["group"]) {
-    const std::string at = where + ": group " + std::to_string(++index);
-    if (!g.is_object()) throw SuiteError(at + ": not a table");
-    check_keys(g,
-               {"problem", "solvers", "formulations", "init", "files", "generate", "repeats",
-                "time_limit_s", "target_gap"},
-               at);
-    SuiteGroup group;
-    if (!g.contains("problem") || !g["problem"].is_string()) {
-      throw SuiteError(at + ": 'problem' (a string) is missing");
-    }
-    group.problem = g["problem"].get<std::string>();
-    const ProblemEntry* entry = find_problem(group.problem);
-    if (entry == nullptr) throw SuiteError(at + ": unknown problem '" + group.problem + "'");
-    const std::string pat = at + " (" + group.problem + ")";
-    group.solvers = string_list(g, "solvers", pat);
-    if (group.solvers.empty()) group.solvers = {"*"};
-    const auto known = all_solvers(*entry);
-    for (const auto& s : group.solvers) {
-      if (std::none_of(known.begin(), known.end(),
-                       [&](const std::string& n) { return glob_match(s, n); })) {
-        std::string list;
-        for (const auto& n : known) (list += list.empty() ? "" : ", ") += n;
-        throw SuiteError(pat + ": solver '" + s + "' matches none of " + list);
-      }
-    }
-    group.formulations = string_list(g, "formulations", pat);
-    for (const auto& f : group.formulations) {
-      if (std::none_of(entry->formulations.begin(), entry->formulations.end(),
-                       [&](const FormulationInfo& i) { return i.name == f; })) {
-        throw SuiteError(pat + ": unknown formulation '" + f + "'");
-      }
-    }
-    group.inits = string_list(g, "init", pat);
-    if (group.inits.empty()) group.inits = {"default"};
-    for (const auto& f : string_list(g, "files", pat)) {
-      for (auto& file : resolve_files(f, base_dir, pat)) group.files.push_back(std::move(file));
-    }
-    group.repeats = integer(g, "repeats", 0, 1, 1000, pat);
-    group.time_limit_s = number(g, "time_limit_s", 0.0, 1e-3, 86400, pat);
-    group.target_gap = number(g, "target_gap", 0.0, 1e-15, 1e3, pat);
-    if (g.contains("generate")) {
-      const auto& gen = g["generate"];
-      const std::string gat = pat + ": generate";
-      if (!gen.is_object()) throw SuiteError(gat + ": not a table");
-      group.generated = true;
-      group.trials = integer(gen, "trials", 1, 1, 100000, gat);
-      group.seed = static_cast<std::uint64_t>(number(gen, "seed", 1, 0, 9e15, gat));
-      group.steps = integer(gen, "steps", 0, 0, 100000, gat);
-      if (group.steps > 0 && !entry->generate_trajectory) {
-        throw SuiteError(gat + ": " + group.problem + " has no trajectories ('steps')");
-      }
-      for (const auto& item : gen.items()) {
-        // (Not a structured binding: clang 14, which builds the fuzzer, cannot capture one.)
-        const std::string key = item.key();
-        const nlohmann::json& value = item.value();
-        if (key == "trials" || key == "seed" || key == "steps") continue;
-        const auto param =
-            std::find_if(entry->generator_params.begin(), entry->generator_params.end(),
-                         [&](const GeneratorParam& p) { return p.name == key; });
-        if (param == entry->generator_params.end()) {
-          std::string list = "trials, seed";
-          if (entry->generate_trajectory) list += ", steps";
-          for (const auto& p : entry->generator_params) {
-            if (p.name != "seed") list += ", " + p.name;
-          }
-          throw SuiteError(gat + ": unknown parameter '" + key + "' (known: " + list + ")");
-        }
-        std::vector<double> values;
-        const auto add = [&](const nlohmann::json& v) {
-          if (!v.is_number() || !std::isfinite(v.get<double>())) {
-            throw SuiteError(gat + ": '" + key + "' holds a value that is not a finite number");
-          }
-          values.push_back(v.get<double>());
-          // Each value on its own range now, the relative bounds when generating.
-          if (param->relative_to.empty()) {
-            try {
-              checked_generator_params(*entry, nlohmann::json{{key, v}});
-            } catch (const InputError& e) {
-              throw SuiteError(gat + ": " + e.what());
-            }
-          }
-        };
-        if (value.is_array()) {
-          for (const auto& v : value) add(v);
-          if (values.empty()) throw SuiteError(gat + ": '" + key + "' is an empty list");
-        } else {
-          add(value);
-        }
-        group.grid.emplace_back(key, values);
-      }
-    }
-    if (group.files.empty() && !group.generated) {
-      throw SuiteError(pat + ": neither 'files' nor 'generate'");
-    }
-    const bool previous =
-        std::find(group.inits.begin(), group.inits.end(), "previous") != group.inits.end();
-    if (previous && group.steps == 0) {
-      throw SuiteError(pat + ": init 'previous' needs trajectories (generate.steps > 0)");
-    }
-    suite.groups.push_back(std::move(group));
+    suite.groups.push_back(read_group(g, ++index, where, base_dir));
   }
   return suite;
 }
