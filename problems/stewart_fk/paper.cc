@@ -62,50 +62,61 @@ int polish(const Eigen::Matrix<double, 3, 7>& a, const Eigen::Matrix<double, 3, 
   }
 }
 
-PaperSolution solve_once(const Data& in) {
-  PaperSolution out;
-  // The method needs a_1 = b_1 = 0: shift both frames (and shift the pose back at the end).
-  Data d = in;
-  const Eigen::Vector3d a1 = in.base.col(0), b1 = in.platform.col(0);
-  d.base.colwise() -= a1;
-  d.platform.colwise() -= b1;
-  // ... and works in units of the mean length: the coefficients of Eq. 28 are products of
-  // dozens of lengths, which overflow (or underflow) double at scales like 1e9 (1e-9).
-  const double unit = in.lengths.mean();
-  d.base /= unit;
-  d.platform /= unit;
-  d.lengths /= unit;
+// The data in the method's frame: a_1 = b_1 = 0 (both frames shifted), lengths in units of
+// their mean (the coefficients of Eq. 28 are products of dozens of lengths, which overflow, or
+// underflow, double at scales like 1e9, or 1e-9).
+struct Normalized {
+  Data d;
+  Eigen::Vector3d a1, b1;  // the shifts, undone at the end
+  double unit;             // the mean length
+};
+
+Normalized normalized(const Data& in) {
+  Normalized n{in, in.base.col(0), in.platform.col(0), in.lengths.mean()};
+  n.d.base.colwise() -= n.a1;
+  n.d.platform.colwise() -= n.b1;
+  n.d.base /= n.unit;
+  n.d.platform /= n.unit;
+  n.d.lengths /= n.unit;
+  return n;
+}
+
+// Eq. 13, rows for legs 2..7 (index 1..6): the constant part [−a_x −a_y b_x b_y] and ΔF.
+struct LegRows {
+  Eigen::Matrix<double, 6, 4> A;
+  Eigen::Matrix<double, 6, 6> f;  // row i − 1: ΔF_i's monomial coefficients
+};
+
+LegRows leg_rows(const Data& d) {
   const auto& a = d.base;
   const auto& b = d.platform;
   const auto& L = d.lengths;
-
-  // Rows (legs 2..7, index 1..6): the constant part [−a_x −a_y b_x b_y] and ΔF.
-  Eigen::Matrix<double, 6, 4> A;
-  Eigen::Matrix<double, 6, 6> f;  // row i − 1: ΔF_i's monomial coefficients
+  LegRows rows;
   for (int i = 1; i < 7; ++i) {
-    A.row(i - 1) << -a(0, i), -a(1, i), b(0, i), b(1, i);
+    rows.A.row(i - 1) << -a(0, i), -a(1, i), b(0, i), b(1, i);
     const double k =
         0.5 * (a.col(i).squaredNorm() + b.col(i).squaredNorm() - L(i) * L(i) + L(0) * L(0));
-    f.row(i - 1) = delta_f(a.col(i), b.col(i), k).transpose();
+    rows.f.row(i - 1) = delta_f(a.col(i), b.col(i), k).transpose();
   }
-  // Eq. 31 solves legs 2..5 for (p_x, p_y, q_x, q_y): their 4×4 block B must be regular. It is
-  // singular for special geometries (e.g. two of those legs with parallel joint vectors).
-  const Eigen::Matrix4d B = A.topRows<4>();
-  const double det_b = B.determinant();
-  if (!(std::abs(det_b) > 1e-10 * std::pow(B.cwiseAbs().maxCoeff(), 4))) {
-    out.reason = "the 4x4 block of legs 2-5 (Eq. 13, 31) is singular for this geometry";
-    return out;
-  }
-  // Every cofactor the elimination needs is one of B's: Cof_B(r, j) = det B · (B⁻¹)(j, r).
-  const Eigen::Matrix4d B_inv = B.partialPivLu().inverse();
+  return rows;
+}
 
-  // Φ1, Φ2 (Eq. 15–16): det M_6 = Σ_r ΔF_r Cof(r, 5), expanded along the ΔF column. With B's
-  // rows first and leg 6 (or 7) last, those cofactors are det B · [−a_6ᵀ B⁻¹, 1], so
-  //   Φ = det B · (ΔF_6 − Σ_r (a_6ᵀ B⁻¹)_r ΔF_r).
-  const Eigen::Matrix<double, 2, 4> X = A.bottomRows<2>() * B_inv;
-  const Eigen::Matrix<double, 2, 6> phi12 =
-      det_b * (f.bottomRows<2>() - X * f.topRows<4>());  // rows: Φ1, Φ2
+// What the elimination (Eq. 15–28) leaves for the back substitution (Eq. 29–33).
+struct Elimination {
+  double det_b = 0.0;
+  Eigen::Matrix4d B_inv;        // legs 2..5's block of Eq. 31
+  std::array<UPoly, 4> g1, g2;  // Eq. 16: {G_i, g_i4, g_i5, g_i6}
+  UPoly U1, U2;                 // Eq. 24: Φ3' = U1 c1 + U2 c2
+  UPoly s;                      // Eq. 28: degree 8 in c3
+};
 
+// Φ3's coefficients as polynomials in c3 (Eq. 18–21): T1 c1 + T2 c2 + Σ_j T3j c1^(3−j) c2^j.
+struct Phi3 {
+  UPoly T1, T2;
+  std::array<UPoly, 4> T3;
+};
+
+Phi3 phi3_terms(const Eigen::Matrix4d& B_inv, double det_b, const Eigen::Matrix<double, 6, 6>& f) {
   // Φ3 (Eq. 18–20): the 5×5 of B's rows and ΔF, with last row m = [m_0..m_3, 0],
   //   m = [c1 − c2c3, c2 + c1c3, −c1 − c2c3, −c2 + c1c3].
   // Expanding along the ΔF column and then along m gives
@@ -119,35 +130,28 @@ PaperSolution solve_once(const Data& in) {
   const Quadric P1 = -det_b * (H.row(1) + H.row(3)).transpose();
   const Quadric Q0 = -det_b * (H.row(1) - H.row(3)).transpose();
   const Quadric Q1 = det_b * (H.row(0) + H.row(2)).transpose();
-  // Φ3's coefficients as polynomials in c3 (Eq. 20–21): T1 c1 + T2 c2 + Σ_j T3j c1^(3−j) c2^j.
   auto quadratic_part = [](const Quadric& q0, const Quadric& q1) {  // (q0 + c3 q1)'s 1, c3, c3²
     return UPoly{q0(k1), q0(kC3) + q1(k1), q0(kC3C3) + q1(kC3), q1(kC3C3)};
   };
   auto linear = [](const Quadric& q0, const Quadric& q1, Monomial m) {
     return UPoly{q0(m), q1(m)};
   };
-  const UPoly T1 = quadratic_part(P0, P1), T2 = quadratic_part(Q0, Q1);
-  const std::array<UPoly, 4> T3 = {
-      linear(P0, P1, kC1C1),
-      linear(P0, P1, kC1C2) + linear(Q0, Q1, kC1C1),
-      linear(P0, P1, kC2C2) + linear(Q0, Q1, kC1C2),
-      linear(Q0, Q1, kC2C2),
-  };
+  return {quadratic_part(P0, P1),
+          quadratic_part(Q0, Q1),
+          {
+              linear(P0, P1, kC1C1),
+              linear(P0, P1, kC1C2) + linear(Q0, Q1, kC1C1),
+              linear(P0, P1, kC2C2) + linear(Q0, Q1, kC1C2),
+              linear(Q0, Q1, kC2C2),
+          }};
+}
 
-  // The coefficients named in Eq. 16: Φ_i = G_i(c3) + g_i4 c1² + g_i5 c1c2 + g_i6 c2².
-  auto g = [&](int i) {
-    return std::array<UPoly, 4>{UPoly{phi12(i, k1), phi12(i, kC3), phi12(i, kC3C3)},
-                                UPoly{phi12(i, kC1C1)}, UPoly{phi12(i, kC1C2)},
-                                UPoly{phi12(i, kC2C2)}};
-  };
-  const auto g1 = g(0), g2 = g(1);  // {G, g4, g5, g6}
-
-  // N (Eq. 22): only its first column holds c1 and c2 (G1 c1, G2 c1, G1 c2, G2 c2,
-  // T1 c1 + T2 c2), so expanding det N along it gives Φ3' = U1 c1 + U2 c2 (Eq. 24) with
-  //   U1 = G1 K1 + G2 K2 + T1 K5,   U2 = G1 K3 + G2 K4 + T2 K5,
-  // K_r the cofactors of that column (polynomials in c3 from the other four columns).
-  // Rows 1–4 of those columns are constants (g_i4..g_i6), row 5 the linear T3j: a cofactor
-  // K_r (r < 5) expands along the T3 row into 3×3 constant determinants; K_5 is constant.
+// The cofactors K_1..K_5 of the first column of N (Eq. 22): its rows 1–4 in the other
+// columns are constants (g_i4..g_i6), row 5 the linear T3j, so a cofactor K_r (r < 5) expands
+// along the T3 row into 3×3 constant determinants; K_5 is constant.
+std::array<UPoly, 5> first_column_cofactors(const std::array<UPoly, 4>& g1,
+                                            const std::array<UPoly, 4>& g2,
+                                            const std::array<UPoly, 4>& T3) {
   Eigen::Matrix4d G;
   G << g1[1].a[0], g1[2].a[0], g1[3].a[0], 0.0,  //
       g2[1].a[0], g2[2].a[0], g2[3].a[0], 0.0,   //
@@ -171,22 +175,146 @@ PaperSolution solve_once(const Data& in) {
     K[r] = (r % 2 == 0) ? cofactor : -cofactor;
   }
   K[4] = UPoly{G.determinant()};  // (−1)^(4+0) = +1
-  const UPoly U1 = g1[0] * K[0] + g2[0] * K[1] + T1 * K[4];
-  const UPoly U2 = g1[0] * K[2] + g2[0] * K[3] + T2 * K[4];
+  return K;
+}
+
+// Eq. 15–28 on the rows of Eq. 13. False, with `reason`, when legs 2..5's block is singular.
+bool eliminate(const LegRows& rows, Elimination* e, std::string* reason) {
+  const auto& A = rows.A;
+  const auto& f = rows.f;
+  // Eq. 31 solves legs 2..5 for (p_x, p_y, q_x, q_y): their 4×4 block B must be regular. It is
+  // singular for special geometries (e.g. two of those legs with parallel joint vectors).
+  const Eigen::Matrix4d B = A.topRows<4>();
+  const double det_b = B.determinant();
+  if (!(std::abs(det_b) > 1e-10 * std::pow(B.cwiseAbs().maxCoeff(), 4))) {
+    *reason = "the 4x4 block of legs 2-5 (Eq. 13, 31) is singular for this geometry";
+    return false;
+  }
+  e->det_b = det_b;
+  // Every cofactor the elimination needs is one of B's: Cof_B(r, j) = det B · (B⁻¹)(j, r).
+  e->B_inv = B.partialPivLu().inverse();
+
+  // Φ1, Φ2 (Eq. 15–16): det M_6 = Σ_r ΔF_r Cof(r, 5), expanded along the ΔF column. With B's
+  // rows first and leg 6 (or 7) last, those cofactors are det B · [−a_6ᵀ B⁻¹, 1], so
+  //   Φ = det B · (ΔF_6 − Σ_r (a_6ᵀ B⁻¹)_r ΔF_r).
+  const Eigen::Matrix<double, 2, 4> X = A.bottomRows<2>() * e->B_inv;
+  const Eigen::Matrix<double, 2, 6> phi12 =
+      det_b * (f.bottomRows<2>() - X * f.topRows<4>());  // rows: Φ1, Φ2
+  const Phi3 phi3 = phi3_terms(e->B_inv, det_b, f);
+
+  // The coefficients named in Eq. 16: Φ_i = G_i(c3) + g_i4 c1² + g_i5 c1c2 + g_i6 c2².
+  auto g = [&](int i) {
+    return std::array<UPoly, 4>{UPoly{phi12(i, k1), phi12(i, kC3), phi12(i, kC3C3)},
+                                UPoly{phi12(i, kC1C1)}, UPoly{phi12(i, kC1C2)},
+                                UPoly{phi12(i, kC2C2)}};
+  };
+  e->g1 = g(0);
+  e->g2 = g(1);
+  const auto& g1 = e->g1;
+  const auto& g2 = e->g2;
+
+  // N (Eq. 22): only its first column holds c1 and c2 (G1 c1, G2 c1, G1 c2, G2 c2,
+  // T1 c1 + T2 c2), so expanding det N along it gives Φ3' = U1 c1 + U2 c2 (Eq. 24) with
+  //   U1 = G1 K1 + G2 K2 + T1 K5,   U2 = G1 K3 + G2 K4 + T2 K5,
+  // K_r the cofactors of that column (polynomials in c3 from the other four columns).
+  const std::array<UPoly, 5> K = first_column_cofactors(g1, g2, phi3.T3);
+  e->U1 = g1[0] * K[0] + g2[0] * K[1] + phi3.T1 * K[4];
+  e->U2 = g1[0] * K[2] + g2[0] * K[3] + phi3.T2 * K[4];
 
   // Q (Eq. 26–28), rows [G1 g14 g15 g16], [G2 g24 g25 g26], [0 U1 U2 0], [0 0 U1 U2]:
   // expanded along its first column,
   //   det Q = G1 (g24 U2² − g25 U1U2 + g26 U1²) − G2 (g14 U2² − g15 U1U2 + g16 U1²).
-  const UPoly U11 = U1 * U1, U12 = U1 * U2, U22 = U2 * U2;
+  const UPoly U11 = e->U1 * e->U1, U12 = e->U1 * e->U2, U22 = e->U2 * e->U2;
   auto minor = [&](const std::array<UPoly, 4>& gi) {
     return U22 * gi[1] - U12 * gi[2] + U11 * gi[3];
   };
-  UPoly s = g1[0] * minor(g2) - g2[0] * minor(g1);
-  s.size = 9;
-  out.polynomial.assign(s.a.begin(), s.a.end());
+  e->s = g1[0] * minor(g2) - g2[0] * minor(g1);
+  e->s.size = 9;
+  return true;
+}
+
+// Eq. 29–33 at one real root c3 of Eq. 28: (c1², c1c2, c2²), then c and the position; the
+// candidates (mirror member above the base) are appended to `out`.
+void candidates_at_root(const Elimination& e, const LegRows& rows, double l1sq,
+                        std::complex<double> root, const std::vector<std::complex<double>>& roots,
+                        std::vector<Candidate>* out) {
+  const auto& g1 = e.g1;
+  const auto& g2 = e.g2;
+  double c3 = root.real();
+  for (int it = 0; it < 3; ++it) {  // Newton polish on Eq. 28
+    const double dv = e.s.derivative(c3);
+    if (dv == 0.0) break;
+    c3 -= e.s(c3) / dv;
+  }
+  // Eq. 29 with the first unknown set to 1: (c1², c1c2, c2²).
+  Eigen::Matrix3d m29;
+  m29 << g1[1].a[0], g1[2].a[0], g1[3].a[0], g2[1].a[0], g2[2].a[0], g2[3].a[0], e.U1(c3), e.U2(c3),
+      0.0;
+  const Eigen::Vector3d rhs(-g1[0](c3), -g2[0](c3), 0.0);
+  // Cramer's rule by cross products of the rows; singular relative to Hadamard's bound.
+  const Eigen::Vector3d r0 = m29.row(0), r1 = m29.row(1), r2 = m29.row(2);
+  const Eigen::Vector3d x12 = r1.cross(r2), x20 = r2.cross(r0);
+  const double det29 = r0.dot(x12);
+  if (!(std::abs(det29) > 1e-12 * r0.norm() * r1.norm() * r2.norm())) return;
+  const Eigen::Vector3d sq = (rhs(0) * x12 + rhs(1) * x20) / det29;  // rhs(2) = 0
+  const double scale = 1.0 + std::abs(sq(0)) + std::abs(sq(2));
+  if (sq(0) < -1e-9 * scale || sq(2) < -1e-9 * scale) return;  // complex c1 or c2 (Sec. 3.5)
+  std::vector<Eigen::Vector3d> cs;
+  const bool c12_zero = std::abs(sq(0)) <= 1e-12 * scale && std::abs(sq(2)) <= 1e-12 * scale;
+  if (c12_zero) {
+    // Sec. 3.5: a real solution with c1 = c2 = 0 makes c3 a triple root.
+    int multiplicity = 0;
+    for (const auto& other : roots) {
+      if (std::abs(other - root) <= 1e-5 * (1.0 + std::abs(root))) ++multiplicity;
+    }
+    if (multiplicity < 3) return;
+    cs.push_back({0.0, 0.0, c3});
+  } else if (sq(0) > 1e-12 * scale) {  // Eq. 30
+    const double c1 = std::sqrt(sq(0));
+    cs.push_back({c1, sq(1) / c1, c3});
+  } else {
+    cs.push_back({0.0, std::sqrt(std::max(0.0, sq(2))), c3});
+  }
+  for (const Eigen::Vector3d& c : cs) {
+    // Eq. 31: (p_x, p_y, q_x, q_y) from legs 2..5 with F at c.
+    const double delta = 1.0 + c.squaredNorm();
+    const Quadric monomials(1.0, c(2), c(2) * c(2), c(0) * c(0), c(0) * c(1), c(1) * c(1));
+    const Eigen::Vector4d F = rows.f.topRows<4>() * monomials / delta;
+    const Eigen::Vector4d u = -e.B_inv * F;
+    const double px = u(0), py = u(1), qx = u(2), qy = u(3);
+    double pz;
+    if (c12_zero) {
+      pz = std::sqrt(std::max(0.0, l1sq - px * px - py * py));  // Sec. 3.5 via Eq. 33
+    } else if (c(0) != 0.0) {                                   // Eq. 32 with Eq. 11 and 12
+      const double sum = (c(2) * px - py + c(2) * qx + qy) / c(0);
+      const double diff = -c(1) * px + c(0) * py - c(1) * qx + c(0) * qy;
+      pz = 0.5 * (sum + diff);
+    } else {  // Eq. 10 and 12
+      const double sum = (px + c(2) * py - qx + c(2) * qy) / c(1);
+      const double diff = -c(1) * px + c(0) * py - c(1) * qx + c(0) * qy;
+      pz = 0.5 * (sum + diff);
+    }
+    // The mirror pair: keep the member above the base.
+    Eigen::Vector3d p(px, py, pz), cc = c;
+    if (pz < 0.0) {
+      p(2) = -pz;
+      cc(0) = -c(0), cc(1) = -c(1);
+    }
+    out->push_back({p, cc, std::abs(p.squaredNorm() - l1sq)});
+  }
+}
+
+PaperSolution solve_once(const Data& in) {
+  PaperSolution out;
+  const Normalized n = normalized(in);
+  const auto& L = n.d.lengths;
+  const LegRows rows = leg_rows(n.d);
+  Elimination e;
+  if (!eliminate(rows, &e, &out.reason)) return out;
+  out.polynomial.assign(e.s.a.begin(), e.s.a.end());
   double biggest = 0.0;
   for (double v : out.polynomial) biggest = std::max(biggest, std::abs(v));
-  if (!(std::abs(s.a[8]) > 1e-12 * biggest)) {
+  if (!(std::abs(e.s.a[8]) > 1e-12 * biggest)) {
     out.reason =
         "the leading coefficient of the degree-8 polynomial vanishes (a rotation near "
         "180 degrees, where the Cayley vector is infinite, or a special geometry)";
@@ -194,78 +322,16 @@ PaperSolution solve_once(const Data& in) {
   }
 
   std::array<double, 9> coefficients;
-  std::copy(s.a.begin(), s.a.end(), coefficients.begin());
+  std::copy(e.s.a.begin(), e.s.a.end(), coefficients.begin());
   out.roots = polynomial_roots(coefficients);
   if (out.roots.empty()) {
     out.reason = "the QR iteration for the roots of Eq. 28 did not converge";
     return out;
   }
-
   const double l1sq = L(0) * L(0);
   for (const auto& root : out.roots) {
     if (std::abs(root.imag()) > 1e-8 * (1.0 + std::abs(root))) continue;
-    double c3 = root.real();
-    for (int it = 0; it < 3; ++it) {  // Newton polish on Eq. 28
-      const double dv = s.derivative(c3);
-      if (dv == 0.0) break;
-      c3 -= s(c3) / dv;
-    }
-    // Eq. 29 with the first unknown set to 1: (c1², c1c2, c2²).
-    Eigen::Matrix3d m29;
-    m29 << g1[1].a[0], g1[2].a[0], g1[3].a[0], g2[1].a[0], g2[2].a[0], g2[3].a[0], U1(c3), U2(c3),
-        0.0;
-    const Eigen::Vector3d rhs(-g1[0](c3), -g2[0](c3), 0.0);
-    // Cramer's rule by cross products of the rows; singular relative to Hadamard's bound.
-    const Eigen::Vector3d r0 = m29.row(0), r1 = m29.row(1), r2 = m29.row(2);
-    const Eigen::Vector3d x12 = r1.cross(r2), x20 = r2.cross(r0);
-    const double det29 = r0.dot(x12);
-    if (!(std::abs(det29) > 1e-12 * r0.norm() * r1.norm() * r2.norm())) continue;
-    const Eigen::Vector3d sq = (rhs(0) * x12 + rhs(1) * x20) / det29;  // rhs(2) = 0
-    const double scale = 1.0 + std::abs(sq(0)) + std::abs(sq(2));
-    if (sq(0) < -1e-9 * scale || sq(2) < -1e-9 * scale) continue;  // complex c1 or c2 (Sec. 3.5)
-    std::vector<Eigen::Vector3d> cs;
-    const bool c12_zero = std::abs(sq(0)) <= 1e-12 * scale && std::abs(sq(2)) <= 1e-12 * scale;
-    if (c12_zero) {
-      // Sec. 3.5: a real solution with c1 = c2 = 0 makes c3 a triple root.
-      int multiplicity = 0;
-      for (const auto& other : out.roots) {
-        if (std::abs(other - root) <= 1e-5 * (1.0 + std::abs(root))) ++multiplicity;
-      }
-      if (multiplicity < 3) continue;
-      cs.push_back({0.0, 0.0, c3});
-    } else if (sq(0) > 1e-12 * scale) {  // Eq. 30
-      const double c1 = std::sqrt(sq(0));
-      cs.push_back({c1, sq(1) / c1, c3});
-    } else {
-      cs.push_back({0.0, std::sqrt(std::max(0.0, sq(2))), c3});
-    }
-    for (const Eigen::Vector3d& c : cs) {
-      // Eq. 31: (p_x, p_y, q_x, q_y) from legs 2..5 with F at c.
-      const double delta = 1.0 + c.squaredNorm();
-      const Quadric monomials(1.0, c(2), c(2) * c(2), c(0) * c(0), c(0) * c(1), c(1) * c(1));
-      const Eigen::Vector4d F = f.topRows<4>() * monomials / delta;
-      const Eigen::Vector4d u = -B_inv * F;
-      const double px = u(0), py = u(1), qx = u(2), qy = u(3);
-      double pz;
-      if (c12_zero) {
-        pz = std::sqrt(std::max(0.0, l1sq - px * px - py * py));  // Sec. 3.5 via Eq. 33
-      } else if (c(0) != 0.0) {                                   // Eq. 32 with Eq. 11 and 12
-        const double sum = (c(2) * px - py + c(2) * qx + qy) / c(0);
-        const double diff = -c(1) * px + c(0) * py - c(1) * qx + c(0) * qy;
-        pz = 0.5 * (sum + diff);
-      } else {  // Eq. 10 and 12
-        const double sum = (px + c(2) * py - qx + c(2) * qy) / c(1);
-        const double diff = -c(1) * px + c(0) * py - c(1) * qx + c(0) * qy;
-        pz = 0.5 * (sum + diff);
-      }
-      // The mirror pair: keep the member above the base.
-      Eigen::Vector3d p(px, py, pz), cc = c;
-      if (pz < 0.0) {
-        p(2) = -pz;
-        cc(0) = -c(0), cc(1) = -c(1);
-      }
-      out.candidates.push_back({p, cc, std::abs(p.squaredNorm() - l1sq)});
-    }
+    candidates_at_root(e, rows, l1sq, root, out.roots, &out.candidates);
   }
   if (out.candidates.empty()) {
     out.reason = "no real candidate pose: every real root gave complex c1 or c2";
@@ -276,15 +342,15 @@ PaperSolution solve_once(const Data& in) {
       [](const Candidate& x, const Candidate& y) { return x.eq33_residual < y.eq33_residual; });
   Eigen::Vector3d p = best->p;
   Eigen::Matrix3d R = cayley_rotation(best->c);
-  out.polish_steps = polish(a, b, L, p, R);
+  out.polish_steps = polish(n.d.base, n.d.platform, L, p, R);
   // Back to the caller's frames: p' = p + R b_1 − a_1  =>  p = p' − R b_1 + a_1.
   const Eigen::Quaterniond q(R);
   out.c = q.vec() / q.w();
   out.R = R;
-  out.p = unit * p - out.R * b1 + a1;
+  out.p = n.unit * p - out.R * n.b1 + n.a1;
   for (auto& cand : out.candidates) {
-    cand.p = unit * cand.p - cayley_rotation(cand.c) * b1 + a1;
-    cand.eq33_residual *= unit * unit;
+    cand.p = n.unit * cand.p - cayley_rotation(cand.c) * n.b1 + n.a1;
+    cand.eq33_residual *= n.unit * n.unit;
   }
   out.ok = true;
   return out;
