@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <stdexcept>
 
 #include "bench/csv.h"
 #include "bench/io.h"
@@ -339,7 +340,12 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
         o.result.solve_time_s = median(times);
         key.solve_time_min_s = times.front();
       }
-      o.formulation = job.formulation;
+      // The formulation column comes from the Outcome (Instance::solve: closed_form for a
+      // direct solver); it must be the job's, which is the row's id.
+      if (o.formulation != job.formulation) {
+        throw std::logic_error("the outcome's formulation '" + o.formulation +
+                               "' is not the job's '" + job.formulation + "'");
+      }
       rows.push_back(csv_row(key, o, metrics));
       have_outcome = true;
     } catch (const InputError& e) {
