@@ -7,9 +7,11 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include "problems/registry.h"
 #include "problems/rigid_correction/instances.h"
+#include "problems/verdict.h"
 #include "solvers/registry.h"
 #include "tests/testing/outcomes.h"
 
@@ -292,6 +294,49 @@ TEST(Status, NamesRoundTrip) {
   }
   EXPECT_EQ(to_string(Status::kWrongSolution), "wrong_solution");
   EXPECT_FALSE(status_from_string("fine").has_value());
+}
+
+}  // namespace
+}  // namespace kinbench
+
+namespace kinbench {
+namespace {
+
+// Issue 14: a metric's name is written where a problem reports it and again in the entry's
+// `metrics` (the CSV's metric_<name> columns); a misspelt one would be a blank column. On
+// every registered problem, every metric an Outcome reports is declared (by the problem, or by
+// the verdict for every problem), and every declared metric is reported by some solver.
+TEST(Metrics, EveryReportedMetricIsDeclaredAndEveryDeclaredOneReported) {
+  for (const ProblemEntry& entry : problem_registry()) {
+    SCOPED_TRACE(entry.name);
+    std::set<std::string> declared(entry.metrics.begin(), entry.metrics.end());
+    EXPECT_EQ(declared.size(), entry.metrics.size()) << "a metric declared twice";
+    for (const auto& name : verdict_metric_names()) {
+      EXPECT_TRUE(declared.insert(name).second) << "'" << name << "' is the verdict's metric";
+    }
+    std::set<std::string> reported;
+    auto check = [&](const Outcome& o, const std::string& what) {
+      for (const auto& [name, value] : o.metrics) {
+        EXPECT_TRUE(declared.count(name)) << what << " reports undeclared metric '" << name << "'";
+        reported.insert(name);
+      }
+    };
+    // A noisy generated instance (so that every metric against a truth is defined).
+    const auto instance = entry.from_json(generate_instance(entry, {{"seed", 5}}));
+    SolveOptions options;
+    options.time_limit_s = 5.0;
+    for (const auto& d : entry.direct_solvers) {
+      check(instance->solve(d.name, "", options), d.name);
+    }
+    for (const auto& f : entry.formulations) {
+      for (const char* backend : {"ceres", "ipopt"}) {
+        check(instance->solve(backend, f.name, options), std::string(backend) + " on " + f.name);
+      }
+    }
+    for (const auto& name : declared) {
+      EXPECT_TRUE(reported.count(name)) << "declared metric '" << name << "' is never reported";
+    }
+  }
 }
 
 }  // namespace
