@@ -64,26 +64,26 @@ std::string csv_header(const std::vector<std::string>& metric_names) {
   return line;
 }
 
-std::string csv_row(const RowKey& key, const Outcome& o,
-                    const std::vector<std::string>& metric_names) {
+std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& timing,
+                    const Outcome& o, const std::vector<std::string>& metric_names) {
   const SolveResult& r = o.result;
-  const std::vector<std::string> fields = {key.suite,
-                                           key.problem,
-                                           key.instance,
-                                           o.formulation,
-                                           o.solver,
-                                           std::to_string(key.trial),
-                                           key.seed,
-                                           key.noise,
-                                           key.init,
+  const std::vector<std::string> fields = {suite,
+                                           id.problem,
+                                           id.instance,
+                                           id.formulation,
+                                           id.solver,
+                                           std::to_string(id.trial),
+                                           id.seed,
+                                           id.noise,
+                                           id.init,
                                            std::string(to_string(r.status)),
                                            r.reason,
                                            std::to_string(r.iterations),
                                            std::to_string(r.evaluations),
                                            number(r.setup_time_s),
                                            number(r.solve_time_s),
-                                           number(key.solve_time_min_s),
-                                           std::to_string(key.repeats),
+                                           number(timing.solve_time_min_s),
+                                           std::to_string(timing.repeats),
                                            number(o.objective),
                                            number(o.reference ? o.reference->objective : NAN)};
   std::string line;

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/suite.h"  // RowId
 #include "problems/instance.h"
 
 namespace kinbench {
@@ -15,19 +16,16 @@ const std::vector<std::string>& csv_fixed_columns();
 
 std::string csv_header(const std::vector<std::string>& metric_names);
 
-// What identifies a row beyond the Outcome itself.
-struct RowKey {
-  std::string suite, problem, instance;
-  int trial = 0;
-  std::string seed;   // empty when the instance is not generated
-  std::string noise;  // empty when not applicable
-  std::string init;   // initial-guess kind; "default" is the formulation's own
+// The timed solves behind a row's solve_time_s (their median): how many, and the fastest.
+struct RowTiming {
   int repeats = 1;
   double solve_time_min_s = 0.0;
 };
 
-std::string csv_row(const RowKey& key, const Outcome& outcome,
-                    const std::vector<std::string>& metric_names);
+// One row: the suite, the row's identity (its eight key columns, docs/csv-schema.md), its
+// timing, and the Outcome's status, times, objective, reference and metrics.
+std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& timing,
+                    const Outcome& outcome, const std::vector<std::string>& metric_names);
 
 // RFC 4180 quoting: fields with a comma, quote or line break are quoted, quotes doubled.
 std::string csv_escape(const std::string& field);

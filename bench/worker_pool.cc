@@ -43,8 +43,7 @@ std::string failure_row(const Job& job, size_t k, const std::string& suite, Stat
   o.result.reason = reason;
   o.result.solve_time_s = NAN;
   o.result.setup_time_s = NAN;
-  RowKey key{suite, id.problem, id.instance, id.trial, id.seed, id.noise, id.init, 0, NAN};
-  return csv_row(key, o, metrics);
+  return csv_row(suite, id, RowTiming{0, NAN}, o, metrics);
 }
 
 // Frames from a worker: 'R', 'F' or 'E', then the 8-byte length, then the bytes.
@@ -332,21 +331,19 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
         o = instance.solve(job.solver, formulation, options);
         times.push_back(o.result.solve_time_s);
       }
-      RowKey key{suite_name, id.problem, id.instance, id.trial,
-                 id.seed,    id.noise,   id.init,     static_cast<int>(times.size()),
-                 NAN};
+      RowTiming timing{static_cast<int>(times.size()), NAN};
       if (!times.empty()) {
         std::sort(times.begin(), times.end());
         o.result.solve_time_s = median(times);
-        key.solve_time_min_s = times.front();
+        timing.solve_time_min_s = times.front();
       }
-      // The formulation column comes from the Outcome (Instance::solve: closed_form for a
-      // direct solver); it must be the job's, which is the row's id.
-      if (o.formulation != job.formulation) {
-        throw std::logic_error("the outcome's formulation '" + o.formulation +
-                               "' is not the job's '" + job.formulation + "'");
+      // The key columns are the row's id; the Outcome (Instance::solve: closed_form for a
+      // direct solver) must agree with it, never be overwritten.
+      if (o.formulation != id.formulation || o.solver != id.solver) {
+        throw std::logic_error("the outcome's " + o.solver + " on " + o.formulation +
+                               " is not the row's " + id.solver + " on " + id.formulation);
       }
-      rows.push_back(csv_row(key, o, metrics));
+      rows.push_back(csv_row(suite_name, id, timing, o, metrics));
       have_outcome = true;
     } catch (const InputError& e) {
       rows.push_back(failure_row(job, k, suite_name, Status::kInvalidInput, e.what(), metrics));
