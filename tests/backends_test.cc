@@ -341,3 +341,33 @@ TEST(Metrics, EveryReportedMetricIsDeclaredAndEveryDeclaredOneReported) {
 
 }  // namespace
 }  // namespace kinbench
+
+namespace kinbench {
+namespace {
+
+// Issue 14: a problem declares its direct solvers in its ProblemEntry and recognises them
+// again by name in its run_direct. Until that is one table, this holds the two together: every
+// declared name is run as a direct method (formulation closed_form), and a name it does not
+// declare goes to the backends (none is called that: an error naming it).
+TEST(DirectSolvers, EveryDeclaredNameIsRunDirectAndNoOtherIs) {
+  for (const ProblemEntry& entry : problem_registry()) {
+    SCOPED_TRACE(entry.name);
+    const auto instance = entry.from_json(generate_instance(entry, {{"seed", 3}}));
+    SolveOptions options;
+    options.time_limit_s = 5.0;
+    for (const auto& d : entry.direct_solvers) {
+      const Outcome o = instance->solve(d.name, "", options);
+      EXPECT_EQ(o.formulation, kClosedForm) << d.name << " was not run as a direct method";
+      EXPECT_EQ(o.solver, d.name);
+    }
+    const std::string formulation = entry.formulations.front().name;
+    const Outcome other = instance->solve("paper:undeclared", formulation, options);
+    EXPECT_EQ(other.result.status, Status::kError) << other.result.reason;
+    EXPECT_NE(other.result.reason.find("paper:undeclared"), std::string::npos)
+        << other.result.reason;
+    EXPECT_EQ(other.formulation, formulation);
+  }
+}
+
+}  // namespace
+}  // namespace kinbench
