@@ -58,6 +58,13 @@ struct Outcome {
 // The formulation column of direct solvers, which solve no AnyProblem.
 inline constexpr const char* kClosedForm = "closed_form";
 
+// A direct solver's entry (ProblemEntry::direct_solvers).
+struct NamedItem {
+  std::string name;
+  std::string description;
+  bool uses_initial_guess = false;  // a direct solver that starts from SolveOptions::initial_guess
+};
+
 class Instance {
  public:
   virtual ~Instance() = default;
@@ -210,7 +217,26 @@ class ProblemInstance : public Instance {
     nlohmann::json solution = nlohmann::json::object();
     std::vector<std::pair<std::string, double>> metrics;
   };
-  // nullopt when `solver` is not one of the problem's direct solvers.
+  // A problem's direct methods are one table in its instance class (a static
+  // `direct_methods()`): each row is the method's entry (name, description, whether it starts
+  // from an initial guess), from which the ProblemEntry's direct_solvers are read
+  // (direct_solver_entries), and the member function that runs it.
+  template <class Self>
+  struct DirectMethod {
+    NamedItem info;
+    Direct (Self::*run)(const SolveOptions&) const;
+  };
+  // The method of `methods` named `solver`, run on `self`; nullopt when none is so named.
+  template <class Self>
+  static std::optional<Direct> run_method(const std::vector<DirectMethod<Self>>& methods,
+                                          const Self& self, std::string_view solver,
+                                          const SolveOptions& options) {
+    for (const auto& m : methods) {
+      if (m.info.name == solver) return (self.*m.run)(options);
+    }
+    return std::nullopt;
+  }
+  // nullopt when `solver` is not one of the problem's direct solvers (run_method does this).
   virtual std::optional<Direct> run_direct(std::string_view solver,
                                            const SolveOptions& options) const = 0;
   // A backend's parameters of `formulation` as an answer (nullopt when they are not one).
@@ -256,11 +282,6 @@ class ProblemInstance : public Instance {
   mutable std::atomic<bool> reference_ready_{false};
 };
 
-struct NamedItem {
-  std::string name;
-  std::string description;
-  bool uses_initial_guess = false;  // a direct solver that starts from SolveOptions::initial_guess
-};
 
 struct FormulationInfo {
   std::string name;
@@ -300,6 +321,14 @@ struct ProblemEntry {
   // "steps"; the init `previous` starts each step from the one before).
   std::function<std::vector<nlohmann::json>(const nlohmann::json&, int steps)> generate_trajectory;
 };
+
+// The ProblemEntry's direct_solvers, read off an instance class's direct_methods() table.
+template <class Methods>
+std::vector<NamedItem> direct_solver_entries(const Methods& methods) {
+  std::vector<NamedItem> entries;
+  for (const auto& m : methods) entries.push_back(m.info);
+  return entries;
+}
 
 // The shortest text that reads back as the same double ("1e-08", "0.1"; "inf", "nan").
 // Messages use it: std::to_string prints 1e-8 as 0.000000.

@@ -81,54 +81,94 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
   }
 
  protected:
-  std::optional<Direct> run_direct(std::string_view solver, const SolveOptions&) const override {
-    if (solver != "paper" && solver != "paper:raw" && solver != "paper:projection" &&
-        solver != "direct") {
-      return std::nullopt;
-    }
+  std::optional<Direct> run_direct(std::string_view solver,
+                                   const SolveOptions& options) const override {
+    return run_method(direct_methods(), *this, solver, options);
+  }
+
+  static Direct closed_form() {
     Direct d;
     d.result.raw_status = "closed form";
     d.result.status = Status::kOk;
+    return d;
+  }
+  static void fail(Direct* d, const std::string& reason) {
+    d->result.status = Status::kFailed;
+    d->result.reason = reason;
+  }
+
+  Direct paper_in(Frame frame) const {
+    Direct d = closed_form();
     Stopwatch timer;
-    auto fail = [&](const std::string& reason) {
-      d.result.status = Status::kFailed;
-      d.result.reason = reason;
-    };
-    if (solver == "paper" || solver == "paper:raw") {
-      const PaperCircle p =
-          paper_circle(data_, solver == "paper" ? Frame::kNormalized : Frame::kRaw);
-      d.result.solve_time_s = timer.seconds();
-      // The condition number is the evidence of a failure: kept even when infinite.
-      d.metrics = {{"condition", p.sphere.condition}};
-      if (!p.ok) {
-        fail(p.reason);
-        return d;
-      }
-      d.answer = CircleAnswer{p.circle, std::nullopt};
-      d.solution = {{"sphere_center", vector_json(p.sphere.center)},
-                    {"sphere_radius", p.sphere.radius}};
-    } else if (solver == "paper:projection") {
-      PaperProjection p = paper_projection(data_);
-      d.result.solve_time_s = timer.seconds();
-      d.metrics = {{"condition", p.sphere.condition}};
-      if (!p.ok) {
-        fail(p.reason);
-        return d;
-      }
-      d.answer = CircleAnswer{std::nullopt, std::move(p)};
-    } else {
-      // Timed here; the instance's cached copy (the backends' start) is the same fit.
-      const DirectFit fit = direct_fit(data_);
-      d.result.solve_time_s = timer.seconds();
-      if (!fit.ok) {
-        fail(fit.reason);
-        return d;
-      }
-      d.answer = CircleAnswer{fit.circle, std::nullopt};
+    const PaperCircle p = paper_circle(data_, frame);
+    d.result.solve_time_s = timer.seconds();
+    // The condition number is the evidence of a failure: kept even when infinite.
+    d.metrics = {{"condition", p.sphere.condition}};
+    if (!p.ok) {
+      fail(&d, p.reason);
+      return d;
     }
+    d.answer = CircleAnswer{p.circle, std::nullopt};
+    d.solution = {{"sphere_center", vector_json(p.sphere.center)},
+                  {"sphere_radius", p.sphere.radius}};
+    return d;
+  }
+  Direct paper(const SolveOptions&) const { return paper_in(Frame::kNormalized); }
+  Direct paper_raw(const SolveOptions&) const { return paper_in(Frame::kRaw); }
+
+  Direct projection(const SolveOptions&) const {
+    Direct d = closed_form();
+    Stopwatch timer;
+    PaperProjection p = paper_projection(data_);
+    d.result.solve_time_s = timer.seconds();
+    d.metrics = {{"condition", p.sphere.condition}};
+    if (!p.ok) {
+      fail(&d, p.reason);
+      return d;
+    }
+    d.answer = CircleAnswer{std::nullopt, std::move(p)};
     return d;
   }
 
+  Direct direct(const SolveOptions&) const {
+    Direct d = closed_form();
+    Stopwatch timer;
+    // Timed here; the instance's cached copy (the backends' start) is the same fit.
+    const DirectFit fit = direct_fit(data_);
+    d.result.solve_time_s = timer.seconds();
+    if (!fit.ok) {
+      fail(&d, fit.reason);
+      return d;
+    }
+    d.answer = CircleAnswer{fit.circle, std::nullopt};
+    return d;
+  }
+
+ public:
+  // The direct methods, declared once (the first is the problem's default solver).
+  static const std::vector<DirectMethod<CircleInstance>>& direct_methods() {
+    static const std::vector<DirectMethod<CircleInstance>> methods = {
+        {{"paper",
+          "Kim et al. sphere fit (Eq. 9-27) and Algorithm II: plane through start, end, "
+          "centre (Eq. 56-69)"},
+         &CircleInstance::paper},
+        {{"paper:raw",
+          "the same, with the sphere system in the data's own units as printed "
+          "(its result depends on the units)"},
+         &CircleInstance::paper_raw},
+        {{"paper:projection",
+          "Kim et al. Algorithm I: points between projected on the sphere "
+          "(Eq. 28-55); not a circle"},
+         &CircleInstance::projection},
+        {{"direct",
+          "closed form through start and end: best plane through the chord, centre by "
+          "linear least squares"},
+         &CircleInstance::direct},
+    };
+    return methods;
+  }
+
+ protected:
   std::optional<CircleAnswer> decode(std::string_view formulation,
                                      const std::vector<double>& x) const override {
     const double L = scale_;
@@ -358,18 +398,7 @@ ProblemEntry circle_fit_entry() {
         false},
        {"constrained", "centre, normal, radius (7) with 5 equalities: start and end on the circle",
         true}},
-      {{"paper",
-        "Kim et al. sphere fit (Eq. 9-27) and Algorithm II: plane through start, end, "
-        "centre (Eq. 56-69)"},
-       {"paper:raw",
-        "the same, with the sphere system in the data's own units as printed "
-        "(its result depends on the units)"},
-       {"paper:projection",
-        "Kim et al. Algorithm I: points between projected on the sphere "
-        "(Eq. 28-55); not a circle"},
-       {"direct",
-        "closed form through start and end: best plane through the chord, centre by "
-        "linear least squares"}},
+      direct_solver_entries(circle::CircleInstance::direct_methods()),
       circle::metric_names(),
       [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
         auto instance = std::make_unique<circle::CircleInstance>(circle::from_json(doc));

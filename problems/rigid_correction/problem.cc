@@ -111,32 +111,54 @@ class RigidInstance final : public ProblemInstance<Correction> {
   }
 
  protected:
-  std::optional<Direct> run_direct(std::string_view solver, const SolveOptions&) const override {
-    if (solver != "paper" && solver != "kabsch") return std::nullopt;
+  std::optional<Direct> run_direct(std::string_view solver,
+                                   const SolveOptions& options) const override {
+    return run_method(direct_methods(), *this, solver, options);
+  }
+
+  Direct paper(const SolveOptions&) const {
     Direct d;
     d.result.raw_status = "closed form";
     Stopwatch timer;
-    if (solver == "paper") {
-      PaperOutcome paper = paper_correction(data_);
-      d.result.solve_time_s = timer.seconds();
-      if (!paper.ok) {
-        d.result.status = data_.num_points() == 3 ? Status::kFailed : Status::kSkipped;
-        d.result.reason = paper.reason;
-        return d;
-      }
-      d.answer = paper.correction;
-      d.solution = {{"theta", paper.theta}, {"dx", paper.dx}, {"dy", paper.dy}};
-    } else {
-      Correction c = kabsch_correction(data_);
-      d.result.solve_time_s = timer.seconds();
-      d.solution = {{"cross_covariance_rank", c.motion.rank},
-                    {"rotation_unique", c.motion.rank >= 2}};
-      d.answer = std::move(c);
+    PaperOutcome paper = paper_correction(data_);
+    d.result.solve_time_s = timer.seconds();
+    if (!paper.ok) {
+      d.result.status = data_.num_points() == 3 ? Status::kFailed : Status::kSkipped;
+      d.result.reason = paper.reason;
+      return d;
     }
+    d.answer = paper.correction;
+    d.solution = {{"theta", paper.theta}, {"dx", paper.dx}, {"dy", paper.dy}};
     d.result.status = Status::kOk;
     return d;
   }
 
+  Direct kabsch(const SolveOptions&) const {
+    Direct d;
+    d.result.raw_status = "closed form";
+    Stopwatch timer;
+    Correction c = kabsch_correction(data_);
+    d.result.solve_time_s = timer.seconds();
+    d.solution = {{"cross_covariance_rank", c.motion.rank},
+                  {"rotation_unique", c.motion.rank >= 2}};
+    d.answer = std::move(c);
+    d.result.status = Status::kOk;
+    return d;
+  }
+
+ public:
+  // The direct methods, declared once (the first is the problem's default solver).
+  static const std::vector<DirectMethod<RigidInstance>>& direct_methods() {
+    static const std::vector<DirectMethod<RigidInstance>> methods = {
+        {{"paper", "Choo's linearised closed form for 3 points (Eq. 4-10, Steps 1-6)"},
+         &RigidInstance::paper},
+        {{"kabsch", "exact optimum for any n: SVD Procrustes fit with reflection guard, midpoints"},
+         &RigidInstance::kabsch},
+    };
+    return methods;
+  }
+
+ protected:
   std::optional<Correction> decode(std::string_view formulation,
                                    const std::vector<double>& x) const override {
     const int n = data_.num_points();
@@ -248,8 +270,7 @@ ProblemEntry rigid_correction_entry() {
         "all corrected points (6n) with 3n - 6 equalities: the body's shape (anchor distances, "
         "coordinates in the anchor frame) equal in both poses",
         true}},
-      {{"paper", "Choo's linearised closed form for 3 points (Eq. 4-10, Steps 1-6)"},
-       {"kabsch", "exact optimum for any n: SVD Procrustes fit with reflection guard, midpoints"}},
+      direct_solver_entries(rigid::RigidInstance::direct_methods()),
       rigid::metric_names(),
       [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
         auto instance = std::make_unique<rigid::RigidInstance>(rigid::from_json(doc));

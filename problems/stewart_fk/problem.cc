@@ -86,21 +86,30 @@ class StewartInstance final : public ProblemInstance<Pose> {
  protected:
   std::optional<Direct> run_direct(std::string_view solver,
                                    const SolveOptions& options) const override {
-    if (solver == "newton") return newton(options);
-    if (solver != "paper" && solver != "paper:corrected") return std::nullopt;
+    return run_method(direct_methods(), *this, solver, options);
+  }
+
+  Direct paper(const SolveOptions&) const {
     Direct d;
     Stopwatch timer;
-    PaperSolution s;
-    if (solver == "paper") {
-      s = paper_solve(data_);
-    } else {
-      const CorrectedSolution cs = paper_corrected(data_);
-      s = cs.solution;
-      d.result.iterations = cs.steps;
-      d.solution["corrected_sensor_length"] = cs.corrected_sensor_length;
-      d.solution["correction_steps"] = cs.steps;
-    }
+    const PaperSolution s = paper_solve(data_);
     d.result.solve_time_s = timer.seconds();
+    return paper_outcome(s, std::move(d));
+  }
+
+  Direct paper_with_correction(const SolveOptions&) const {
+    Direct d;
+    Stopwatch timer;
+    const CorrectedSolution cs = paper_corrected(data_);
+    d.result.iterations = cs.steps;
+    d.solution["corrected_sensor_length"] = cs.corrected_sensor_length;
+    d.solution["correction_steps"] = cs.steps;
+    d.result.solve_time_s = timer.seconds();
+    return paper_outcome(cs.solution, std::move(d));
+  }
+
+  // The elimination's answer, candidates and roots as a direct solver's outcome.
+  static Direct paper_outcome(const PaperSolution& s, Direct d) {
     d.result.raw_status = "closed form";
     d.metrics = {{"num_real_candidates", static_cast<double>(s.candidates.size())}};
     auto candidates = nlohmann::json::array();
@@ -125,6 +134,25 @@ class StewartInstance final : public ProblemInstance<Pose> {
     return d;
   }
 
+ public:
+  // The direct methods, declared once (the first is the problem's default solver).
+  static const std::vector<DirectMethod<StewartInstance>>& direct_methods() {
+    static const std::vector<DirectMethod<StewartInstance>> methods = {
+        {{"paper",
+          "Lee & Shim elimination to a degree-8 polynomial in c3, back-substitution, "
+          "selection (Eq. 7-33)"},
+         &StewartInstance::paper},
+        {{"paper:corrected",
+          "the same with the sensor reading corrected by secant steps (Eq. 34-36)"},
+         &StewartInstance::paper_with_correction},
+        {{"newton", "plain Newton-Raphson on the six legs from the initial guess (rotation vector)",
+          true},
+         &StewartInstance::newton},
+    };
+    return methods;
+  }
+
+ protected:
   std::optional<Pose> decode(std::string_view formulation,
                              const std::vector<double>& x) const override {
     const Eigen::Vector3d p = scale_ * Eigen::Vector3d(x[0], x[1], x[2]);
@@ -276,7 +304,7 @@ class StewartInstance final : public ProblemInstance<Pose> {
 
   // Plain Newton–Raphson on legs 1..6 (the paper's named alternative), rotation vector, Jet
   // Jacobian of the same model; no line search, no damping.
-  std::optional<Direct> newton(const SolveOptions& options) const {
+  Direct newton(const SolveOptions& options) const {
     Direct d;
     SolveResult* result = &d.result;
     const auto problem = formulation_with("rotvec", 6);
@@ -429,13 +457,7 @@ ProblemEntry stewart_fk_entry() {
       {{"cayley", "position and Cayley vector (6), the paper's parameters; 7 length residuals",
         false},
        {"rotvec", "position and rotation vector (6); 7 length residuals", false}},
-      {{"paper",
-        "Lee & Shim elimination to a degree-8 polynomial in c3, back-substitution, "
-        "selection (Eq. 7-33)"},
-       {"paper:corrected",
-        "the same with the sensor reading corrected by secant steps (Eq. 34-36)"},
-       {"newton", "plain Newton-Raphson on the six legs from the initial guess (rotation vector)",
-        true}},
+      direct_solver_entries(stewart::StewartInstance::direct_methods()),
       {"leg_rms", "leg_max", "num_real_candidates", "position_error", "rotation_error_deg"},
       [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
         auto instance = std::make_unique<stewart::StewartInstance>(stewart::from_json(doc));
