@@ -233,12 +233,12 @@ std::vector<size_t> jobs_to_run(const std::vector<Job>& all, const RunOptions& o
   return queue;
 }
 
-// The file names of a run: results[.shard-K-of-N].csv and meta[.shard-K-of-N].json.
-std::string meta_name(const RunOptions& options) {
-  std::string name = results_name(options);
-  name.replace(0, 7, "meta");
-  name.replace(name.size() - 4, 4, ".json");
-  return name;
+// The meta file beside a results CSV: results[.shard-K-of-N].csv -> meta[.shard-K-of-N].json.
+// `results_file` must be so named.
+std::string meta_name(std::string results_file) {
+  results_file.replace(0, 7, "meta");
+  results_file.replace(results_file.size() - 4, 4, ".json");
+  return results_file;
 }
 
 }  // namespace
@@ -276,7 +276,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     throw SuiteError(options.out_dir + ": cannot create the output directory");
   }
   summary.csv_path = (fs::path(options.out_dir) / results_name(options)).string();
-  summary.meta_path = (fs::path(options.out_dir) / meta_name(options)).string();
+  summary.meta_path = (fs::path(options.out_dir) / meta_name(results_name(options))).string();
   // One run at a time per CSV: a second one (a resume started twice) would write every row
   // twice. The lock is released when the run ends, however it ends.
   const OutputLock lock(summary.csv_path + ".lock");
@@ -352,15 +352,13 @@ void require_complete_shards(const std::vector<std::string>& paths) {
   std::map<int, std::string> shards;  // k -> the CSV that holds it
   for (const auto& path : paths) {
     const fs::path csv(path);
-    std::string name = csv.filename().string();
+    const std::string name = csv.filename().string();
     if (name.rfind("results", 0) != 0 || csv.extension() != ".csv") {
       throw SuiteError(path +
                        ": not a results[.shard-K-of-N].csv file, so it has no meta file "
                        "to check (--require-complete)");
     }
-    name.replace(0, 7, "meta");
-    name.replace(name.size() - 4, 4, ".json");
-    const std::string meta_path = (csv.parent_path() / name).string();
+    const std::string meta_path = (csv.parent_path() / meta_name(name)).string();
     nlohmann::json meta;
     try {
       meta = nlohmann::json::parse(read_own_file(meta_path));

@@ -236,6 +236,18 @@ class ProblemInstance : public Instance {
     }
     return std::nullopt;
   }
+  // A closed form's result before it runs: raw status "closed form", status ok (a method that
+  // fails says so with fail()).
+  static Direct closed_form_direct() {
+    Direct d;
+    d.result.raw_status = "closed form";
+    d.result.status = Status::kOk;
+    return d;
+  }
+  static void fail(Direct* d, Status status, const std::string& reason) {
+    d->result.status = status;
+    d->result.reason = reason;
+  }
   // nullopt when `solver` is not one of the problem's direct solvers (run_method does this).
   virtual std::optional<Direct> run_direct(std::string_view solver,
                                            const SolveOptions& options) const = 0;
@@ -281,7 +293,6 @@ class ProblemInstance : public Instance {
   mutable std::shared_ptr<const Reference> reference_;
   mutable std::atomic<bool> reference_ready_{false};
 };
-
 
 struct FormulationInfo {
   std::string name;

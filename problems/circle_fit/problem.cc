@@ -86,26 +86,15 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
     return run_method(direct_methods(), *this, solver, options);
   }
 
-  static Direct closed_form() {
-    Direct d;
-    d.result.raw_status = "closed form";
-    d.result.status = Status::kOk;
-    return d;
-  }
-  static void fail(Direct* d, const std::string& reason) {
-    d->result.status = Status::kFailed;
-    d->result.reason = reason;
-  }
-
   Direct paper_in(Frame frame) const {
-    Direct d = closed_form();
+    Direct d = closed_form_direct();
     Stopwatch timer;
     const PaperCircle p = paper_circle(data_, frame);
     d.result.solve_time_s = timer.seconds();
     // The condition number is the evidence of a failure: kept even when infinite.
     d.metrics = {{"condition", p.sphere.condition}};
     if (!p.ok) {
-      fail(&d, p.reason);
+      fail(&d, Status::kFailed, p.reason);
       return d;
     }
     d.answer = CircleAnswer{p.circle, std::nullopt};
@@ -117,13 +106,13 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
   Direct paper_raw(const SolveOptions&) const { return paper_in(Frame::kRaw); }
 
   Direct projection(const SolveOptions&) const {
-    Direct d = closed_form();
+    Direct d = closed_form_direct();
     Stopwatch timer;
     PaperProjection p = paper_projection(data_);
     d.result.solve_time_s = timer.seconds();
     d.metrics = {{"condition", p.sphere.condition}};
     if (!p.ok) {
-      fail(&d, p.reason);
+      fail(&d, Status::kFailed, p.reason);
       return d;
     }
     d.answer = CircleAnswer{std::nullopt, std::move(p)};
@@ -131,13 +120,13 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
   }
 
   Direct direct(const SolveOptions&) const {
-    Direct d = closed_form();
+    Direct d = closed_form_direct();
     Stopwatch timer;
     // Timed here; the instance's cached copy (the backends' start) is the same fit.
     const DirectFit fit = direct_fit(data_);
     d.result.solve_time_s = timer.seconds();
     if (!fit.ok) {
-      fail(&d, fit.reason);
+      fail(&d, Status::kFailed, fit.reason);
       return d;
     }
     d.answer = CircleAnswer{fit.circle, std::nullopt};

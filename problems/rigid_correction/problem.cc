@@ -117,32 +117,27 @@ class RigidInstance final : public ProblemInstance<Correction> {
   }
 
   Direct paper(const SolveOptions&) const {
-    Direct d;
-    d.result.raw_status = "closed form";
+    Direct d = closed_form_direct();
     Stopwatch timer;
     PaperOutcome paper = paper_correction(data_);
     d.result.solve_time_s = timer.seconds();
     if (!paper.ok) {
-      d.result.status = data_.num_points() == 3 ? Status::kFailed : Status::kSkipped;
-      d.result.reason = paper.reason;
+      fail(&d, data_.num_points() == 3 ? Status::kFailed : Status::kSkipped, paper.reason);
       return d;
     }
     d.answer = paper.correction;
     d.solution = {{"theta", paper.theta}, {"dx", paper.dx}, {"dy", paper.dy}};
-    d.result.status = Status::kOk;
     return d;
   }
 
   Direct kabsch(const SolveOptions&) const {
-    Direct d;
-    d.result.raw_status = "closed form";
+    Direct d = closed_form_direct();
     Stopwatch timer;
     Correction c = kabsch_correction(data_);
     d.result.solve_time_s = timer.seconds();
     d.solution = {{"cross_covariance_rank", c.motion.rank},
                   {"rotation_unique", c.motion.rank >= 2}};
     d.answer = std::move(c);
-    d.result.status = Status::kOk;
     return d;
   }
 

@@ -90,7 +90,7 @@ class StewartInstance final : public ProblemInstance<Pose> {
   }
 
   Direct paper(const SolveOptions&) const {
-    Direct d;
+    Direct d = closed_form_direct();
     Stopwatch timer;
     const PaperSolution s = paper_solve(data_);
     d.result.solve_time_s = timer.seconds();
@@ -98,7 +98,7 @@ class StewartInstance final : public ProblemInstance<Pose> {
   }
 
   Direct paper_with_correction(const SolveOptions&) const {
-    Direct d;
+    Direct d = closed_form_direct();
     Stopwatch timer;
     const CorrectedSolution cs = paper_corrected(data_);
     d.result.iterations = cs.steps;
@@ -110,7 +110,6 @@ class StewartInstance final : public ProblemInstance<Pose> {
 
   // The elimination's answer, candidates and roots as a direct solver's outcome.
   static Direct paper_outcome(const PaperSolution& s, Direct d) {
-    d.result.raw_status = "closed form";
     d.metrics = {{"num_real_candidates", static_cast<double>(s.candidates.size())}};
     auto candidates = nlohmann::json::array();
     for (const auto& c : s.candidates) {
@@ -122,8 +121,7 @@ class StewartInstance final : public ProblemInstance<Pose> {
     for (const auto& r : s.roots) roots.push_back({r.real(), r.imag()});
     d.solution["c3_roots"] = roots;
     if (!s.ok) {
-      d.result.status = Status::kFailed;
-      d.result.reason = s.reason;
+      fail(&d, Status::kFailed, s.reason);
       return d;
     }
     d.result.status = s.reason.empty() ? Status::kOk : Status::kMaxIterations;
