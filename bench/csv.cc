@@ -51,13 +51,17 @@ std::string csv_escape(const std::string& field) {
   return out + "\"";
 }
 
-std::string csv_header(const std::vector<std::string>& metric_names) {
+std::string csv_header(const CsvColumns& columns) {
   std::string line;
   for (const auto& c : csv_fixed_columns()) {
     if (!line.empty()) line += ',';
     line += c;
   }
-  for (const auto& m : metric_names) {
+  for (const auto& p : columns.params) {
+    line += ",param_";
+    line += p;
+  }
+  for (const auto& m : columns.metrics) {
     line += ",metric_";
     line += m;
   }
@@ -65,7 +69,7 @@ std::string csv_header(const std::vector<std::string>& metric_names) {
 }
 
 std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& timing,
-                    const Outcome& o, const std::vector<std::string>& metric_names) {
+                    const Outcome& o, const nlohmann::json& params, const CsvColumns& columns) {
   const SolveResult& r = o.result;
   const std::vector<std::string> fields = {suite,
                                            id.problem,
@@ -91,7 +95,11 @@ std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& 
     if (i > 0) line += ',';
     line += csv_escape(fields[i]);
   }
-  for (const auto& name : metric_names) {
+  for (const auto& name : columns.params) {
+    line += ",";
+    if (params.is_object() && params.contains(name)) line += number(params[name].get<double>());
+  }
+  for (const auto& name : columns.metrics) {
     line += ",";
     for (const auto& [k, v] : o.metrics) {
       if (k == name) line += number(v);

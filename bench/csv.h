@@ -14,7 +14,13 @@ namespace kinbench {
 // The fixed columns, in order.
 const std::vector<std::string>& csv_fixed_columns();
 
-std::string csv_header(const std::vector<std::string>& metric_names);
+// The columns after the fixed ones: param_<key> for the generator parameters of the suite's
+// problems (an instance file's rows leave them empty), then metric_<name>.
+struct CsvColumns {
+  std::vector<std::string> params, metrics;
+};
+
+std::string csv_header(const CsvColumns& columns);
 
 // The timed solves behind a row's solve_time_s (their median): how many, and the fastest.
 struct RowTiming {
@@ -23,9 +29,11 @@ struct RowTiming {
 };
 
 // One row: the suite, the row's identity (its eight key columns, docs/csv-schema.md), its
-// timing, and the Outcome's status, times, objective, reference and metrics.
+// timing, the Outcome's status, times, objective, reference and metrics, and the generator
+// parameters `params` of its instance (an object; null for an instance file).
 std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& timing,
-                    const Outcome& outcome, const std::vector<std::string>& metric_names);
+                    const Outcome& outcome, const nlohmann::json& params,
+                    const CsvColumns& columns);
 
 // RFC 4180 quoting: fields with a comma, quote or line break are quoted, quotes doubled.
 std::string csv_escape(const std::string& field);

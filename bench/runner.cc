@@ -280,8 +280,8 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   // One run at a time per CSV: a second one (a resume started twice) would write every row
   // twice. The lock is released when the run ends, however it ends.
   const OutputLock lock(summary.csv_path + ".lock");
-  const std::vector<std::string> metrics = suite_metrics(suite);
-  const std::string header = csv_header(metrics);
+  const CsvColumns columns{suite_params(suite), suite_metrics(suite)};
+  const std::string header = csv_header(columns);
   const nlohmann::json inputs = input_hashes(all);
   std::set<std::string> present =
       rows_to_resume(summary.csv_path, summary.meta_path, suite, header, inputs, options.resume);
@@ -314,7 +314,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   };
   events.stop = [&] { return g_interrupted != 0 || !csv.failed().empty(); };
   events.tick = [&] { progress.report(false); };
-  run_workers(all, queue, {suite.name, metrics, options.jobs, options.grace_s}, events);
+  run_workers(all, queue, {suite.name, columns, options.jobs, options.grace_s}, events);
   summary.interrupted = g_interrupted != 0;
   progress.report(true);
   csv.close();

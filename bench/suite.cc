@@ -332,6 +332,20 @@ std::vector<std::string> suite_metrics(const Suite& suite) {
   return out;
 }
 
+std::vector<std::string> suite_params(const Suite& suite) {
+  std::vector<std::string> out;
+  for (const auto& p : problem_registry()) {
+    const bool used = std::any_of(suite.groups.begin(), suite.groups.end(),
+                                  [&](const SuiteGroup& g) { return g.problem == p.name; });
+    if (!used) continue;
+    for (const auto& g : p.generator_params) {
+      if (g.name == "seed" || g.name == "noise") continue;
+      if (std::find(out.begin(), out.end(), g.name) == out.end()) out.push_back(g.name);
+    }
+  }
+  return out;
+}
+
 namespace {
 
 // One source of a group: one instance, or the steps of one trajectory.
@@ -342,6 +356,7 @@ struct Source {
   std::string seed, noise;
   bool trajectory = false;
   std::string input, hash;  // what it was read or generated from, and its content's hash
+  nlohmann::json params;    // the generator's checked parameters; null for a file
 };
 
 std::shared_ptr<const Instance> build(const ProblemEntry& entry, const nlohmann::json& doc,
@@ -400,6 +415,11 @@ std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
       params["seed"] = static_cast<double>(seed);
       const std::string where = at + ": generate " + params.dump();
       s.input = at + ": the generated instances";
+      try {
+        s.params = checked_generator_params(entry, params);
+      } catch (const InputError& e) {
+        throw SuiteError(where + ": " + e.what());
+      }
       try {
         std::string docs;
         if (g.steps > 0) {
@@ -549,6 +569,7 @@ std::vector<Job> expand(const Suite& suite) {
           job.input = source.input;
           job.input_hash = source.hash;
           job.trajectory = source.trajectory;
+          job.params = source.params;
           for (const auto& name : source.names) {
             RowId id{entry.name,   name,        formulation,  solver,
                      source.trial, source.seed, source.noise, init};

@@ -90,6 +90,9 @@ struct Job {
   // generated instances) and a hash of their content: meta.json records them, and --resume
   // refuses to continue rows made from other inputs.
   std::string input, input_hash;
+  // The generator parameters its instances were made from (checked, every key; the CSV's
+  // param_<key> columns); null for an instance file.
+  nlohmann::json params;
 };
 
 // An upper bound of the jobs and instances a suite expands to (init kinds an instance cannot
@@ -109,6 +112,9 @@ std::vector<Job> expand(const Suite& suite);
 // The union of the metric names of the suite's problems, in registry order: the CSV's
 // metric_<name> columns.
 std::vector<std::string> suite_metrics(const Suite& suite);
+// The union of the generator parameter names of the suite's problems, in registry order,
+// without "seed" and "noise" (the seed and noise columns): the CSV's param_<key> columns.
+std::vector<std::string> suite_params(const Suite& suite);
 
 // fnv1a64 of a byte string, as 16 hex digits.
 std::string fnv1a64(const std::string& bytes);

@@ -27,7 +27,7 @@ using Clock = std::chrono::steady_clock;
 // The row of a solve that produced no outcome of its own (crash, timeout, worker error, not
 // run after an earlier step's failure).
 std::string failure_row(const Job& job, size_t k, const std::string& suite, Status status,
-                        const std::string& reason, const std::vector<std::string>& metrics) {
+                        const std::string& reason, const CsvColumns& columns) {
   const RowId& id = job.rows[k];
   Outcome o;
   // The instance's reference stays in the row: analysis counts it as a target not reached.
@@ -43,7 +43,7 @@ std::string failure_row(const Job& job, size_t k, const std::string& suite, Stat
   o.result.reason = reason;
   o.result.solve_time_s = NAN;
   o.result.setup_time_s = NAN;
-  return csv_row(suite, id, RowTiming{0, NAN}, o, metrics);
+  return csv_row(suite, id, RowTiming{0, NAN}, o, job.params, columns);
 }
 
 // Frames from a worker: 'R', 'F' or 'E', then the 8-byte length, then the bytes.
@@ -92,7 +92,7 @@ double median(const std::vector<double>& times) {
       if (instance.known_reference() != nullptr) continue;  // inherited from the parent
       send_frame(out, 'F', std::to_string(k) + " " + instance.reference().to_json().dump());
     }
-    execute_job(job, settings.suite_name, settings.metrics,
+    execute_job(job, settings.suite_name, settings.columns,
                 [&](const std::string& row) { send_frame(out, 'R', row); });
   } catch (const std::exception& e) {
     send_frame(out, 'E', e.what());
@@ -245,15 +245,15 @@ void Pool::finish(const Worker& w, int wait_status) {
   } else if (w.rows < job.rows.size()) {
     why = "the worker ended without all its rows";
   }
-  const std::vector<std::string>& metrics = settings_.metrics;
+  const CsvColumns& columns = settings_.columns;
   for (size_t k = w.rows; k < job.rows.size(); ++k) {
     events_.row(job, k,
-                k == w.rows ? failure_row(job, k, settings_.suite_name, status, why, metrics)
+                k == w.rows ? failure_row(job, k, settings_.suite_name, status, why, columns)
                             : failure_row(job, k, settings_.suite_name, Status::kSkipped,
                                           "not run: an earlier step of this trajectory ended "
                                           "with " +
                                               std::string(to_string(status)),
-                                          metrics));
+                                          columns));
   }
 }
 
@@ -301,7 +301,7 @@ void Pool::run(const std::vector<size_t>& queue) {
 }  // namespace
 
 std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
-                                     const std::vector<std::string>& metrics,
+                                     const CsvColumns& columns,
                                      const std::function<void(const std::string&)>& emit) {
   std::vector<std::string> rows;
   const bool direct = job.formulation == kClosedForm;
@@ -343,13 +343,13 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
         throw std::logic_error("the outcome's " + o.solver + " on " + o.formulation +
                                " is not the row's " + id.solver + " on " + id.formulation);
       }
-      rows.push_back(csv_row(suite_name, id, timing, o, metrics));
+      rows.push_back(csv_row(suite_name, id, timing, o, job.params, columns));
       have_outcome = true;
     } catch (const InputError& e) {
-      rows.push_back(failure_row(job, k, suite_name, Status::kInvalidInput, e.what(), metrics));
+      rows.push_back(failure_row(job, k, suite_name, Status::kInvalidInput, e.what(), columns));
     } catch (const std::exception& e) {
       rows.push_back(failure_row(job, k, suite_name, Status::kError,
-                                 std::string("exception: ") + e.what(), metrics));
+                                 std::string("exception: ") + e.what(), columns));
     }
     if (emit) emit(rows.back());
     previous = have_outcome ? o : Outcome{};

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/csv.h"  // CsvColumns
 #include "bench/suite.h"
 
 namespace kinbench {
@@ -23,13 +24,13 @@ inline constexpr std::array<int, 3> kInterruptSignals = {SIGINT, SIGTERM, SIGHUP
 // Runs one job in this process and returns its CSV rows (what a worker does); `emit` sees each
 // row as soon as it is made.
 std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
-                                     const std::vector<std::string>& metrics,
+                                     const CsvColumns& columns,
                                      const std::function<void(const std::string&)>& emit = nullptr);
 
 struct WorkerSettings {
   std::string suite_name;
-  std::vector<std::string> metrics;  // the CSV's metric columns
-  int workers = 1;                   // at once
+  CsvColumns columns;  // the CSV's param_ and metric_ columns
+  int workers = 1;     // at once
   // Seconds a worker may run past the sum of its solves' time limits before it is killed.
   double grace_s = 5.0;
 };

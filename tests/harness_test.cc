@@ -107,6 +107,51 @@ noise = 0.01
   for (size_t i = 0; i < jobs.size(); ++i) EXPECT_EQ(jobs[i].rows[0].key(), again[i].rows[0].key());
 }
 
+// Issue 14: a generated row carries its generator's parameters as data (param_<key>, every
+// parameter including the defaults), an instance file's row leaves them empty; nothing is
+// parsed from names.
+TEST_F(Harness, GeneratedRowsCarryTheirParametersAsColumns) {
+  const Suite s = suite(std::string(R"(
+repeats = 1
+[[group]]
+problem = "circle_fit"
+solvers = ["direct"]
+[group.generate]
+points = [7]
+sweep_deg = [90]
+radius = 2.5
+[[group]]
+problem = "rigid_correction"
+solvers = ["kabsch"]
+files = [")") + kCase1 + R"("]
+)");
+  const CsvColumns columns{suite_params(s), suite_metrics(s)};
+  // Registry order: rigid_correction's, then circle_fit's not seen yet; no seed, no noise.
+  EXPECT_EQ(columns.params, (std::vector<std::string>{"points", "size", "rotation_deg",
+                                                      "translation", "radius", "sweep_deg"}));
+  const auto jobs = expand(s);
+  ASSERT_EQ(jobs.size(), 2u);
+  std::string text = csv_header(columns) + "\n";
+  for (const auto& job : jobs) {
+    for (const auto& r : execute_job(job, "t", columns)) text += r + "\n";
+  }
+  const auto records = csv_parse(text, nullptr);
+  ASSERT_EQ(records.size(), 3u);
+  const auto& h = records[0];
+  auto at = [&](size_t row, const std::string& column) {
+    const auto it = std::find(h.begin(), h.end(), column);
+    EXPECT_NE(it, h.end()) << column;
+    return it == h.end() ? std::string("?") : records[row][it - h.begin()];
+  };
+  EXPECT_EQ(at(1, "problem"), "circle_fit");
+  EXPECT_EQ(at(1, "param_points"), "7");
+  EXPECT_EQ(at(1, "param_sweep_deg"), "90");
+  EXPECT_EQ(at(1, "param_radius"), "2.5");
+  EXPECT_EQ(at(1, "param_size"), "");  // not a circle_fit parameter
+  EXPECT_EQ(at(2, "problem"), "rigid_correction");
+  for (const auto& p : columns.params) EXPECT_EQ(at(2, "param_" + p), "") << p;
+}
+
 TEST_F(Harness, JsonSuitesReadLikeToml) {
   const fs::path p = write("s.json", R"({"name": "j", "group": [{"problem": "rigid_correction",
       "files": [")" + std::string(kCase1) +
@@ -426,8 +471,8 @@ noise = 0.0
   }
   // ceres along the trajectory, from the previous step and (for comparison) from home.
   auto iterations_of = [&](const Job& job) {
-    const auto out = execute_job(job, "t", suite_metrics(s));
-    std::string text = csv_header(suite_metrics(s)) + "\n";
+    const auto out = execute_job(job, "t", {suite_params(s), suite_metrics(s)});
+    std::string text = csv_header({suite_params(s), suite_metrics(s)}) + "\n";
     for (const auto& r : out) text += r + "\n";
     const auto records = csv_parse(text, nullptr);
     const auto& h = records.front();
