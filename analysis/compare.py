@@ -16,7 +16,12 @@ docs/design.md, Verdicts). Flags, and exits with 1 when any configuration regres
 * less accurate: the median objective gap grows by more than --error-ratio (default 10) and
   to more than --error-floor (default 1e-9; below that both are rounding).
 
-Exit codes: 0 no regression, 1 regressions (listed), 2 unusable input.
+The accuracy metric is the first of the problem's main metrics, from its analysis plug-in
+(problems/<id>/analysis.py; objective_gap, which every plug-in lists first and which a problem
+without a plug-in is measured by).
+
+Exit codes: 0 no regression, 1 regressions (listed), 2 unusable input or an analysis plug-in
+that declares too little.
 """
 
 from __future__ import annotations
@@ -40,7 +45,7 @@ def compare(base: pd.DataFrame, new: pd.DataFrame, time_ratio=1.5, success_drop=
     both = base.merge(new, on=KEY, suffixes=("_base", "_new"))
     rows = []
     for cfg, g in both.groupby(CONFIG, sort=True):
-        metric = "metric_objective_gap"
+        metric = "metric_" + kb.main_metrics(cfg[0])[0]
         okok = g[g["ok_base"] & g["ok_new"]]
         ratio = (float(np.median(okok["solve_time_s_new"]) / np.median(okok["solve_time_s_base"]))
                  if len(okok) and np.median(okok["solve_time_s_base"]) > 0 else np.nan)
@@ -92,8 +97,12 @@ def main(argv=None) -> int:
             print(f"compare.py: {path}: no objective_gap column (written before kinbench's "
                   "verdicts; rerun it)", file=sys.stderr)
             return 2
-    table = compare(*frames, time_ratio=args.time_ratio, success_drop=args.success_drop,
-                    error_ratio=args.error_ratio, error_floor=args.error_floor)
+    try:
+        table = compare(*frames, time_ratio=args.time_ratio, success_drop=args.success_drop,
+                        error_ratio=args.error_ratio, error_floor=args.error_floor)
+    except kb.PluginError as e:
+        print(f"compare.py: {e}", file=sys.stderr)
+        return 2
     if table.empty:
         print("compare.py: the two runs have no row in common", file=sys.stderr)
         return 2

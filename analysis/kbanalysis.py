@@ -1,33 +1,27 @@
-"""Reading kinbench results and the statistics the report and the comparison use.
+"""Reading kinbench results, the statistics the report and the comparison use, and the
+problems' analysis plug-ins.
 
 Only the results CSV (docs/csv-schema.md), meta.json and reproduction.csv are read; nothing
-here links or calls the C++.
+here links or calls the C++. Nothing here knows a problem either: what is particular to one
+(its quality and truth metrics, its own figures, how its rows split into regimes) is its
+plug-in, problems/<id>/analysis.py, found by the problem id of the rows (plugin()).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+import importlib.util
 import json
 import math
+import os
+import re
+import sys
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import pandas as pd
-
-# What an answer's quality is measured by, per problem (smaller is better): the verdict's
-# objective gap first (every problem), then the problem's own checks of the answer.
-MAIN_METRICS = {
-    "rigid_correction": ["objective_gap", "max_distance_mismatch"],
-    "circle_fit": ["objective_gap", "rms_distance", "endpoint_error"],
-    "stewart_fk": ["objective_gap", "leg_max"],
-}
-
-# Estimation accuracy against the generator's truth (a different question from whether the
-# solver reached the optimum): per problem, the metrics that compare with the truth.
-TRUTH_METRICS = {
-    "rigid_correction": ["point_error", "rotation_error_deg"],
-    "circle_fit": ["center_error", "radius_error", "normal_error_deg"],
-    "stewart_fk": ["position_error", "rotation_error_deg"],
-}
 
 # The statuses kinbench writes (docs/csv-schema.md), in the order the report lists them.
 STATUSES = ["ok", "inaccurate", "wrong_solution", "max_iterations", "failed", "error", "timeout",
@@ -64,7 +58,8 @@ REQUIRED_COLUMNS = STRING_COLUMNS + ["trial", "solve_time_s"]
 
 def read_csv(path: str | Path, target: float = 1e-6) -> pd.DataFrame:
     """A results CSV: text columns as text (an empty seed stays ""), the rest as numbers
-    (an empty field is NaN). Raises UnusableInput for what is not a results CSV."""
+    (an empty field is NaN), the generator parameters param_<key> among them. Raises
+    UnusableInput for what is not a results CSV."""
     try:
         frame = pd.read_csv(path, dtype=str, keep_default_na=False)
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as e:
@@ -103,8 +98,9 @@ def read_meta(results_dir: str | Path) -> dict:
 
 def add_derived(frame: pd.DataFrame, target: float = 1e-6) -> pd.DataFrame:
     """Columns the analysis groups by: the solver configuration, the instance key, the gap to
-    the best known objective (verdict target `target`), and the generator parameters encoded
-    in generated instances' names."""
+    the best known objective (verdict target `target`) and the noise as a number. The
+    generator parameters are the CSV's own param_<key> columns (numbers, NaN for instance
+    files); nothing is read out of an instance's name."""
     frame = frame.copy()
     frame["config"] = [config_name(r) for _, r in frame.iterrows()] if len(frame) else ""
     frame["case"] = (frame["problem"] + "|" + frame["instance"] + "|" + frame["trial"].astype(str)
@@ -112,9 +108,6 @@ def add_derived(frame: pd.DataFrame, target: float = 1e-6) -> pd.DataFrame:
     frame["ok"] = frame["status"] == "ok"
     frame["gap_best"] = gap_to_best_known(frame, target)
     frame["noise_value"] = pd.to_numeric(frame["noise"], errors="coerce")
-    params = frame["instance"].map(instance_params)
-    for key in sorted({k for p in params for k in p}):
-        frame["param_" + key] = params.map(lambda p, k=key: p.get(k, math.nan))
     return frame
 
 
@@ -186,21 +179,6 @@ def ecdf(frame: pd.DataFrame, budgets, targets=None) -> dict:
     return out
 
 
-def instance_params(name: str) -> dict:
-    """{"sweep_deg": 120.0, ...} from "synthetic:points=9:sweep_deg=120"; {} for files."""
-    parts = name.split(":")
-    if parts[0] not in ("synthetic", "trajectory"):
-        return {}
-    out = {}
-    for part in parts[1:]:
-        key, _, value = part.partition("=")
-        try:
-            out[key] = float(value)
-        except ValueError:
-            pass
-    return out
-
-
 def charged_times(frame: pd.DataFrame, time_limit_s: float) -> pd.Series:
     """Solve time of successful rows; every other row is charged the time limit."""
     times = frame["solve_time_s"].where(frame["ok"], time_limit_s)
@@ -256,7 +234,7 @@ def summary_table(frame: pd.DataFrame, time_limit_s: float,
             "sgm_time_s": shifted_geometric_mean(charged, shift),
         }
         row["other"] = 1.0 - row["success"] - row["inaccurate"] - row["wrong"]
-        for m in MAIN_METRICS.get(problem, ["objective_gap"]):
+        for m in main_metrics(problem):
             col = "gap_best" if m == "objective_gap" else "metric_" + m
             values = g[col].dropna() if col in g else pd.Series(dtype=float)
             row[m + "_median"] = float(values.median()) if len(values) else math.nan
@@ -285,3 +263,132 @@ def read_reproduction(results_dir: str | Path) -> pd.DataFrame | None:
     if not path.exists():
         return None
     return pd.read_csv(path, dtype=str, keep_default_na=False)
+
+
+# ------------------------------------------------------------------------------------------
+# Problem analysis plug-ins: a problem is its folder, and what the analysis knows of it is
+# that folder's analysis.py.
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+PLUGIN_FILE = "analysis.py"
+PLUGIN_PATH_ENV = "KINBENCH_ANALYSIS_PATH"
+# What a problem without a plug-in is measured by: the verdict's gap, which every row has.
+DEFAULT_MAIN_METRICS = ["objective_gap"]
+
+# A problem's own figure: (file stem, function(rows, path) -> bool: drawn?, caption).
+Figure = tuple[str, Callable[[pd.DataFrame, Path], bool], str]
+
+
+class PluginError(Exception):
+    """A problems/<id>/analysis.py that does not declare what the analysis needs."""
+
+
+def noise_regimes(g: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
+    """The default split of a problem's rows for the recommendation: where it has generated
+    rows both without and with noise, exact and noisy data are separate questions; otherwise
+    all its rows are one."""
+    noise = g["noise_value"]
+    exact, noisy = g[noise == 0], g[noise > 0]
+    if len(exact) and len(noisy):
+        return [("exact data (noise 0)", exact), ("noisy data", noisy)]
+    return [("all instances", g)]
+
+
+@dataclasses.dataclass(frozen=True)
+class Plugin:
+    """What a problem's analysis.py declares (module names in capitals), with the defaults
+    filled in: MAIN_METRICS (objective_gap first, then the problem's own checks of an answer,
+    smaller is better), TRUTH_METRICS (estimation accuracy against the generator's truth;
+    default none), FIGURES (its own figures; default none) and regimes (how its rows split
+    for the recommendation; default noise_regimes)."""
+
+    problem: str
+    path: Path
+    main_metrics: list[str]
+    truth_metrics: list[str]
+    figures: list[Figure]
+    regimes: Callable[[pd.DataFrame], list[tuple[str, pd.DataFrame]]]
+    module: object = dataclasses.field(repr=False, compare=False)
+
+
+def plugin_dirs() -> list[Path]:
+    """Where plug-ins are looked for, in this order (the first <id>/analysis.py found wins):
+    the repository's problems/, then the directories of $KINBENCH_ANALYSIS_PATH (separated
+    by os.pathsep), for problems registered outside the repository."""
+    extra = os.environ.get(PLUGIN_PATH_ENV, "")
+    return [REPO_ROOT / "problems"] + [Path(d) for d in extra.split(os.pathsep) if d]
+
+
+def plugin_candidates(problem: str) -> list[Path]:
+    """The files plugin(problem) looks for; none for an id that is not a plain folder name
+    (a CSV's problem column never reaches outside the search directories)."""
+    if not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_-]*", problem):
+        return []
+    return [d / problem / PLUGIN_FILE for d in plugin_dirs()]
+
+
+def display_path(path: Path) -> str:
+    """A path as the report prints it: relative to the repository when inside it."""
+    try:
+        return str(path.resolve().relative_to(REPO_ROOT))
+    except ValueError:
+        return str(path)
+
+
+def plugin(problem: str) -> Plugin | None:
+    """The analysis plug-in of a problem id, loaded once per file; None when no search
+    directory has <id>/analysis.py. Raises PluginError for one that declares too little."""
+    return _load_plugin(problem, tuple(plugin_candidates(problem)))
+
+
+@functools.lru_cache(maxsize=None)
+def _load_plugin(problem: str, candidates: tuple[Path, ...]) -> Plugin | None:
+    path = next((p for p in candidates if p.is_file()), None)
+    if path is None:
+        return None
+    here = str(Path(__file__).resolve().parent)
+    if here not in sys.path:  # plug-ins import kbanalysis and kbplot
+        sys.path.insert(0, here)
+    name = "kinbench_analysis_plugin_" + re.sub(r"\W", "_", str(path))
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+
+    def fail(what: str):
+        raise PluginError(f"{display_path(path)}: {what}")
+
+    main = getattr(module, "MAIN_METRICS", None)
+    if (not isinstance(main, (list, tuple)) or not main or main[0] != "objective_gap"
+            or not all(isinstance(m, str) for m in main)):
+        fail("MAIN_METRICS must be a list of metric names, objective_gap first")
+    truth = getattr(module, "TRUTH_METRICS", [])
+    if not isinstance(truth, (list, tuple)) or not all(isinstance(m, str) for m in truth):
+        fail("TRUTH_METRICS must be a list of metric names")
+    figures = getattr(module, "FIGURES", [])
+    if not isinstance(figures, (list, tuple)) or not all(
+            isinstance(f, tuple) and len(f) == 3 and isinstance(f[0], str) and callable(f[1])
+            and isinstance(f[2], str) for f in figures):
+        fail("FIGURES must be a list of (file stem, function(rows, path) -> bool, caption)")
+    regimes = getattr(module, "regimes", noise_regimes)
+    if not callable(regimes):
+        fail("regimes must be a function(rows) -> [(label, rows), ...]")
+    return Plugin(problem, path, list(main), list(truth), list(figures), regimes, module)
+
+
+def main_metrics(problem: str) -> list[str]:
+    """The problem's quality metrics, objective_gap first (just it without a plug-in)."""
+    p = plugin(problem)
+    return p.main_metrics if p else list(DEFAULT_MAIN_METRICS)
+
+
+def truth_metrics(problem: str) -> list[str]:
+    """The problem's metrics against the generator's truth (none without a plug-in)."""
+    p = plugin(problem)
+    return p.truth_metrics if p else []
+
+
+def regimes(problem: str, g: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
+    """The problem's rows split as its plug-in says (noise_regimes by default)."""
+    p = plugin(problem)
+    return (p.regimes if p else noise_regimes)(g)

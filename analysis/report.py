@@ -9,11 +9,15 @@ the reproduction of every printed figure; per problem a solver table (share of e
 charged times, objective gap to the best known value), a COCO-style runtime ECDF over the
 targets 1e-1 ... 1e-8, a Dolan–Moré performance profile, estimation accuracy against the
 truth (a different question from solver success), solve-time distributions and the problem's
-own figure where its rows are there (rigid_correction: the objective gap of 3-marker answers
-against noise; circle_fit: endpoint error and RMS distance against the arc's sweep; stewart_fk:
-success against the starting point's distance).
+own figures where its rows are there.
 
-Exit codes: 0 the report was written, 2 unusable input (one line on stderr).
+What is particular to a problem (its quality and truth metrics, its own figures, how its rows
+split into regimes for the recommendation) comes from its analysis plug-in,
+problems/<id>/analysis.py (analysis/README.md). A problem of the CSV without one still gets
+its generic section, measured by the objective gap alone; the report and stderr say so.
+
+Exit codes: 0 the report was written, 2 unusable input or an analysis plug-in that declares
+too little (one line on stderr).
 """
 
 from __future__ import annotations
@@ -23,44 +27,13 @@ import math
 import sys
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-# Up to 20 distinguishable lines (the default cycle repeats after 10).
-plt.rcParams["axes.prop_cycle"] = plt.cycler(color=plt.get_cmap("tab20").colors)
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
+import numpy as np
+import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import kbanalysis as kb  # noqa: E402
-
-
-def fmt_time(s: float) -> str:
-    if not np.isfinite(s):
-        return "–"
-    if s < 1e-3:
-        return f"{s * 1e6:.3g} µs"
-    if s < 1:
-        return f"{s * 1e3:.3g} ms"
-    return f"{s:.3g} s"
-
-
-def fmt(x: float, digits: int = 2) -> str:
-    if x is None or (isinstance(x, float) and not np.isfinite(x)):
-        return "–"
-    return f"{x:.{digits}g}"
-
-
-def pct(x: float) -> str:
-    return "–" if not np.isfinite(x) else f"{100 * x:.0f} %"
-
-
-def md_table(header: list[str], rows: list[list[str]]) -> str:
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(out)
+import kbplot  # noqa: E402
+from kbplot import fmt, fmt_time, md_table, pct, plt, step_plot  # noqa: E402
 
 
 def machine_section(meta: dict) -> str:
@@ -168,16 +141,6 @@ def reproduction_section(rep: pd.DataFrame | None) -> str:
 # ------------------------------------------------------------------------------------------
 # Which method to use
 
-def regimes(g: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
-    """Where a problem has generated rows both without and with noise, exact and noisy data
-    are separate questions; otherwise all its rows are one."""
-    noise = g["noise_value"]
-    exact, noisy = g[noise == 0], g[noise > 0]
-    if len(exact) and len(noisy):
-        return [("exact data (noise 0)", exact), ("noisy data", noisy)]
-    return [("all instances", g)]
-
-
 def candidates(table: pd.DataFrame, g: pd.DataFrame) -> pd.DataFrame:
     """The configurations that ran on (nearly) every case of these rows: a recommendation must
     not rest on a subset."""
@@ -188,7 +151,7 @@ def candidates(table: pd.DataFrame, g: pd.DataFrame) -> pd.DataFrame:
 
 def recommendation(problem: str, g: pd.DataFrame, limit: float) -> str:
     lines = []
-    for label, rows in regimes(g):
+    for label, rows in kb.regimes(problem, g):
         table = kb.summary_table(rows, limit)
         best = kb.recommend(candidates(table, rows))
         if best is None:
@@ -225,7 +188,7 @@ def recommendation(problem: str, g: pd.DataFrame, limit: float) -> str:
 def problem_table(g: pd.DataFrame, limit: float) -> tuple[str, pd.DataFrame]:
     t = kb.summary_table(g, limit)
     problem = g["problem"].iloc[0]
-    metrics = kb.MAIN_METRICS.get(problem, ["objective_gap"])
+    metrics = kb.main_metrics(problem)
     reached = {c: float(np.mean([kb.reached(x, tau).mean() for tau in kb.TARGETS]))
                for c, x in g.groupby("config")}
     header = ["solver", "rows", "ok", "inaccurate", "wrong", "other", "targets reached",
@@ -255,24 +218,6 @@ def common_cases(g: pd.DataFrame) -> pd.DataFrame:
     return h[h["case"].isin(common)]
 
 
-def step_plot(x, curves: dict, path: Path, xlabel: str, ylabel: str, title: str) -> None:
-    """Fractions against a log axis, one step line per configuration, the best covered first
-    in the legend (outside, right)."""
-    fig, ax = plt.subplots(figsize=(10, 4.8))
-    for c in sorted(curves, key=lambda c: -np.trapz(np.nan_to_num(curves[c]), np.log(x))):
-        ax.step(x, curves[c], where="post", label=c, linewidth=1.4)
-    ax.set_xscale("log")
-    ax.set_ylim(0, 1.02)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
 def plot_profile(g: pd.DataFrame, path: Path, title: str) -> int:
     h = common_cases(g)
     taus, prof = kb.performance_profile(h)
@@ -294,7 +239,7 @@ def plot_ecdf(g: pd.DataFrame, path: Path, title: str) -> int:
 
 
 def accuracy_section(g: pd.DataFrame, problem: str, figs: Path) -> list[str]:
-    metrics = [m for m in kb.TRUTH_METRICS.get(problem, []) if "metric_" + m in g]
+    metrics = [m for m in kb.truth_metrics(problem) if "metric_" + m in g]
     answered = g[g["objective"].notna()] if "objective" in g else g.iloc[0:0]
     h = answered[answered["noise_value"].notna()]
     if not metrics or h[["metric_" + m for m in metrics]].isna().all().all():
@@ -321,9 +266,7 @@ def accuracy_section(g: pd.DataFrame, problem: str, figs: Path) -> list[str]:
     ax.set_title(f"{problem}: estimation accuracy against the truth")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(figs / f"{problem}_accuracy_vs_noise.png", dpi=110)
-    plt.close(fig)
+    kbplot.save(fig, figs / f"{problem}_accuracy_vs_noise.png")
     return out + [f"![accuracy vs noise](figures/{problem}_accuracy_vs_noise.png)"]
 
 
@@ -340,114 +283,27 @@ def plot_time_distribution(g: pd.DataFrame, path: Path, title: str) -> bool:
     ax.set_title(title)
     ax.tick_params(axis="y", labelsize=7)
     ax.grid(alpha=0.3, axis="x")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    kbplot.save(fig, path)
     return True
 
 
-def plot_circle_sweep(g: pd.DataFrame, path: Path) -> bool:
-    """Endpoint error and RMS distance against the sweep, for the closed forms and the best
-    geometric fits; None of it without generated arcs."""
-    if "param_sweep_deg" not in g or g["param_sweep_deg"].isna().all():
-        return False
-    configs = ["paper", "paper:raw", "direct", "ceres reduced", "ipopt constrained"]
-    h = g[g["param_sweep_deg"].notna() & g["config"].isin(configs) & g["objective"].notna()]
-    if h.empty:
-        return False
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
-    for ax, metric in zip(axes, ["endpoint_error", "rms_distance"]):
-        for c, x in h.groupby("config"):
-            m = x.groupby("param_sweep_deg")["metric_" + metric].median()
-            ax.plot(m.index, np.maximum(m.values, 1e-17), marker="o", label=c)
-        ax.set_yscale("log")
-        ax.set_xlabel("arc sweep, degrees")
-        ax.set_ylabel(f"median {metric} (radius 1; rows with a circle)")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
-    fig.suptitle("circle_fit: exact start and end? and how well the points between fit")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
-
-
-def init_factor(init: str) -> float:
-    if init.startswith("truth-perturbed"):
-        _, _, f = init.partition(":")
-        try:
-            return float(f) if f else 1.0
-        except ValueError:
-            return math.nan
-    return math.nan
-
-
-def plot_stewart_init(g: pd.DataFrame, path: Path) -> bool:
-    h = g[g["init"].str.startswith("truth-perturbed:")].copy()
-    if h.empty:
-        return False
-    h["factor"] = h["init"].map(init_factor)
-    cases = set(h["case"])
-    rate = h.groupby(["solver", "formulation", "factor"])["ok"].mean().unstack("factor")
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
-    for (solver, formulation), r in rate.iterrows():
-        ax.plot(5 * r.index, 100 * r.values, marker="o", label=f"{solver} {formulation}"
-                if formulation != "closed_form" else solver)
-    paper = g[(g["solver"] == "paper") & g["case"].isin(cases)]["ok"]
-    if len(paper):
-        ax.axhline(100 * paper.mean(), color="k", linestyle="--", label="paper (needs no start)")
-    ax.set_xscale("log")
-    ax.set_xlabel("start's distance from the truth: % of the mean leg length, and degrees")
-    ax.set_ylabel("ok (reference reached), % of instances")
-    ax.set_ylim(-2, 102)
-    ax.set_title("stewart_fk: iterative solvers against how far they start")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
-
-
-def plot_rigid_gap(g: pd.DataFrame, path: Path) -> bool:
-    """The objective gap of 3-marker answers (where Choo's closed form applies) against noise."""
-    if "param_points" not in g:
-        return False
-    h = g[(g["param_points"] == 3) & g["noise_value"].notna() & g["gap_best"].notna()]
-    configs = [c for c in ["paper", "ceres reduced", "nlopt reduced", "ipopt constrained"]
-               if (h["config"] == c).any()]
-    if not configs:
-        return False
-    fig, ax = plt.subplots(figsize=(7.5, 4.2))
-    for c in configs:
-        m = h[h["config"] == c].groupby("noise_value")["gap_best"].median()
-        ax.plot(m.index, np.maximum(m.values, 1e-17), marker="o", label=c)
-    ax.set_xscale("symlog", linthresh=1e-4)
-    ax.set_yscale("log")
-    ax.set_xlabel("marker noise σ (body in a cube of edge 1), 3 markers")
-    ax.set_ylabel("median objective gap to kabsch's optimum")
-    ax.set_title("rigid_correction: how far above the optimum F0* each answer is")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
-
-
-# Problem-specific figures: (file stem, function, caption); a function that finds none of its
-# rows draws nothing and the report says so.
-SPECIAL_FIGURES = {
-    "rigid_correction": ("rigid_correction_gap", plot_rigid_gap, "objective gap, 3 markers"),
-    "circle_fit": ("circle_fit_sweep", plot_circle_sweep, "sweep"),
-    "stewart_fk": ("stewart_fk_init_distance", plot_stewart_init, "init distance"),
-}
+def no_plugin_note(problem: str) -> str:
+    """Why a problem's section is the generic one only."""
+    looked = kb.plugin_candidates(problem)
+    where = (", ".join(f"`{kb.display_path(p)}`" for p in looked) if looked
+             else "nothing (the id is not a plain folder name)")
+    return (f"no analysis plug-in (looked for {where}): the generic section only, quality "
+            f"measured by {', '.join(kb.DEFAULT_MAIN_METRICS)}, no truth metrics, no figures "
+            f"of its own")
 
 
 def problem_section(problem: str, g: pd.DataFrame, limit: float, figs: Path) -> str:
+    plugin = kb.plugin(problem)
     table_md, _ = problem_table(g, limit)
-    s = [f"## {problem}", "",
-         f"Every solver configuration (solver, formulation, start) over the rows it ran. *ok*, "
+    s = [f"## {problem}", ""]
+    if plugin is None:
+        s += [f"_{problem}: {no_plugin_note(problem)}._", ""]
+    s += [f"Every solver configuration (solver, formulation, start) over the rows it ran. *ok*, "
          f"*inaccurate*, *wrong*: kinbench's verdicts; *other*: the solver's own stops "
          f"(max_iterations, failed, timeout, skipped, ...). *targets reached*: the share of "
          f"(instance, target) pairs, targets 1e-1 … 1e-8, whose feasible answer is within the "
@@ -467,8 +323,9 @@ def problem_section(problem: str, g: pd.DataFrame, limit: float, figs: Path) -> 
     s += accuracy_section(g, problem, figs) + [""]
     if plot_time_distribution(g, figs / f"{problem}_times.png", f"{problem}: solve times"):
         s += [f"![solve times](figures/{problem}_times.png)", ""]
-    if problem in SPECIAL_FIGURES:
-        stem, plot, caption = SPECIAL_FIGURES[problem]
+    # The problem's own figures: one that finds none of its rows draws nothing and the report
+    # says so.
+    for stem, plot, caption in plugin.figures if plugin else []:
         if plot(g, figs / f"{stem}.png"):
             s += [f"![{caption}](figures/{stem}.png)", ""]
         else:
@@ -505,6 +362,13 @@ def main(argv=None) -> int:
         return 0
 
     problems = list(dict.fromkeys(frame["problem"]))
+    try:
+        missing = [p for p in problems if kb.plugin(p) is None]
+    except kb.PluginError as e:
+        print(f"report.py: {e}", file=sys.stderr)
+        return 2
+    for p in missing:
+        print(f"report.py: {p}: {no_plugin_note(p)}", file=sys.stderr)
     advice = [recommendation(p, frame[frame["problem"] == p], limit) for p in problems]
     sections = [problem_section(p, frame[frame["problem"] == p], limit, figs) for p in problems]
     report = ["# kinbench report", "", machine_section(meta), "", "## Which method to use", "",

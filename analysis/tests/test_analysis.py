@@ -1,8 +1,15 @@
 """analysis/ on a fixture with hand-computed answers: 2 instances × (kabsch, paper, ceres);
 paper fails on the second. Objective gaps: kabsch 0 and 0, paper 5e-7 (ok at the default
-target 1e-6), ceres 1e-12 and 0."""
+target 1e-6), ceres 1e-12 and 0.
+
+The fixture is hand-made in the CSV layout of a rigid_correction-only suite: the generator
+parameter columns param_points, param_size, param_rotation_deg, param_translation sit between
+reference_objective and the metric columns. Only what its names say is filled in
+(param_points = 3); the other parameters are left empty, where kinbench would write the
+generator's defaults."""
 
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -17,6 +24,8 @@ import compare  # noqa: E402
 import kbanalysis as kb  # noqa: E402
 
 FIXTURE = HERE / "fixture"
+REPO = HERE.parent.parent
+PROBLEMS = ["rigid_correction", "circle_fit", "stewart_fk"]
 
 
 @pytest.fixture
@@ -58,9 +67,9 @@ def test_performance_profile_by_hand(frame):
 
 
 def test_instance_parameters_and_configs(frame):
-    assert kb.instance_params("synthetic:points=9:sweep_deg=120") == {"points": 9.0,
-                                                                     "sweep_deg": 120.0}
-    assert kb.instance_params("choo1983_case1") == {}
+    # The generator parameters are the CSV's param_ columns, as numbers; empty is NaN.
+    assert list(frame["param_points"]) == [3.0] * 6
+    assert frame["param_size"].isna().all()
     assert set(frame["config"]) == {"kabsch", "paper", "ceres reduced"}
     assert frame["seed"].iloc[0] == "1"  # text, not a number
 
@@ -224,7 +233,9 @@ def test_report_works_on_every_csv_kinbench_writes(tmp_path):
                                               evaluations="0", repeats="0", **blank)
                                   for r in rows],
         "files_only": [header] + [with_fields(r, instance="choo1983_case" + r.split(",")[5],
-                                              seed="", noise="") for r in rows],
+                                              seed="", noise="",
+                                              **{c: "" for c in cols if c.startswith("param_")})
+                                  for r in rows],
     }
     for name, text in cases.items():
         d = tmp_path / name
@@ -251,3 +262,160 @@ def test_report_refuses_unusable_input_with_one_line(tmp_path):
     r = run_report(tmp_path, tmp_path / "out")
     assert r.returncode == 2 and "meta.json" in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+
+
+# ------------------------------------------------------------------------------------------
+# Problem analysis plug-ins, and generator parameters as data
+
+
+def fixture_with(tmp_path, name, edit):
+    """A results directory holding the fixture's lines passed through edit(header, rows)."""
+    lines = (FIXTURE / "results.csv").read_text().splitlines()
+    d = tmp_path / name
+    d.mkdir()
+    (d / "results.csv").write_text("\n".join(edit(lines[0], lines[1:])) + "\n")
+    return d
+
+
+def test_every_problem_has_an_analysis_plugin():
+    for problem in PROBLEMS:
+        plugin = kb.plugin(problem)
+        assert plugin is not None, problem
+        assert plugin.path == REPO / "problems" / problem / "analysis.py"
+        assert plugin.main_metrics[0] == "objective_gap" and len(plugin.main_metrics) > 1
+        assert kb.main_metrics(problem) == plugin.main_metrics
+        assert plugin.truth_metrics and kb.truth_metrics(problem) == plugin.truth_metrics
+        assert plugin.figures and all(stem.startswith(problem + "_") and callable(plot)
+                                      for stem, plot, _ in plugin.figures)
+        assert plugin.regimes is kb.noise_regimes  # none of them needs its own split
+        assert kb.plugin(problem) is plugin  # loaded once
+    # No plug-in: the defaults, and never a path outside the search directories.
+    assert kb.plugin("no_such_problem") is None
+    assert kb.main_metrics("no_such_problem") == ["objective_gap"]
+    assert kb.truth_metrics("no_such_problem") == []
+    assert kb.plugin("../problems/rigid_correction") is None
+    assert kb.plugin_candidates("../x") == []
+
+
+def test_generic_analysis_code_names_no_problem():
+    """What is particular to a problem lives in its folder: no problem id in analysis/*.py."""
+    ids = [d.name for d in (REPO / "problems").iterdir() if (d / "analysis.py").is_file()]
+    assert set(PROBLEMS) <= set(ids)
+    for path in (HERE.parent).glob("*.py"):
+        text = path.read_text()
+        for problem in ids:
+            assert problem not in text, f"{path.name} names {problem}"
+
+
+def test_params_come_from_the_param_columns_not_the_names(tmp_path):
+    # The names still say points=3, the columns say 6: the analysis sees 6 (and so rigid's
+    # 3-marker figure has no rows).
+    def six(header, rows):
+        at = header.split(",").index("param_points")
+        out = []
+        for r in rows:
+            v = r.split(",")
+            v[at] = "6"
+            out.append(",".join(v))
+        return [header] + out
+    d = fixture_with(tmp_path, "six", six)
+    f = kb.read_csv(d / "results.csv")
+    assert (f["instance"] == "synthetic:points=3").all()
+    assert list(f["param_points"]) == [6.0] * 6
+    rigid = kb.plugin("rigid_correction")
+    stem, plot, caption = rigid.figures[0]
+    assert not plot(f, tmp_path / "six.png")
+    assert plot(kb.read_csv(FIXTURE / "results.csv"), tmp_path / "three.png")
+    r = run_report(d, d / "out")
+    assert r.returncode == 0, r.stderr
+    text = (d / "out" / "REPORT.md").read_text()
+    assert f"_No rows for the {caption} figure in this run._" in text
+    r = run_report(FIXTURE, tmp_path / "out3")
+    assert f"![{caption}](figures/{stem}.png)" in (tmp_path / "out3" / "REPORT.md").read_text()
+    # Without the columns there are no parameters at all: nothing is parsed from a name.
+    def no_params(header, rows):
+        cols = header.split(",")
+        keep = [i for i, c in enumerate(cols) if not c.startswith("param_")]
+        return [",".join(line.split(",")[i] for i in keep) for line in [header] + rows]
+    g = kb.read_csv(fixture_with(tmp_path, "old_layout", no_params) / "results.csv")
+    assert not [c for c in g.columns if c.startswith("param_")]
+    # A parameter is a number like any other numeric column.
+    bad = fixture_with(tmp_path, "bad", lambda h, rows: [h, rows[0].replace(",3,,,,", ",three,,,,")]
+                       + rows[1:])
+    with pytest.raises(kb.UnusableInput, match="param_points"):
+        kb.read_csv(bad / "results.csv")
+
+
+def test_a_problem_without_plugin_keeps_its_rows_and_says_so(tmp_path):
+    # The fixture's rows once more under an unknown problem id.
+    d = fixture_with(tmp_path, "unknown", lambda h, rows: [h] + rows + [
+        r.replace(",rigid_correction,", ",toy_problem,") for r in rows])
+    r = run_report(d, d / "out")
+    assert r.returncode == 0, r.stderr
+    looked = "problems/toy_problem/analysis.py"
+    assert "toy_problem: no analysis plug-in" in r.stderr and looked in r.stderr
+    assert "rigid_correction: no analysis plug-in" not in r.stderr
+    text = (d / "out" / "REPORT.md").read_text()
+    section = text[text.index("## toy_problem"):]
+    assert "no analysis plug-in" in section and looked in section
+    assert text.count("no analysis plug-in") == 1  # rigid_correction has its plug-in
+    # Not a row dropped: the verdict table counts all 6, the solver table shows every one, the
+    # recommendation covers the problem, and its quality is the objective gap alone.
+    assert "| toy_problem | 6 | 5 | 1 |" in text
+    assert "**toy_problem, all instances: use `kabsch`.**" in text
+    table = section[section.index("| solver |"):].split("\n\n")[0].splitlines()
+    assert "objective_gap median" in table[0] and "max_distance_mismatch" not in table[0]
+    assert sum(int(line.split("|")[2]) for line in table[2:]) == 6
+    assert (d / "out" / "figures" / "toy_problem_profile.png").exists()
+    # compare.py measures it by the default main metric too.
+    f = kb.read_csv(d / "results.csv")
+    assert len(f[f["problem"] == "toy_problem"]) == 6
+    c = compare.compare(f, f)
+    assert set(c["problem"]) == {"rigid_correction", "toy_problem"}
+    assert (c["verdict"] == "ok").all()
+
+
+TOY_PLUGIN = """
+import kbplot
+from kbplot import plt
+
+MAIN_METRICS = ["objective_gap", "sum_delta"]
+
+def plot_toy(g, path):
+    fig, ax = plt.subplots()
+    ax.plot(g["solve_time_s"])
+    kbplot.save(fig, path)
+    return True
+
+def regimes(g):
+    return [("even trials", g[g["trial"] == 0]), ("odd trials", g[g["trial"] == 1])]
+
+FIGURES = [("toy_problem_times_again", plot_toy, "toy figure")]
+"""
+
+
+def test_a_plugin_outside_the_repository_is_found_through_the_path(tmp_path):
+    extra = tmp_path / "plugins"
+    (extra / "toy_problem").mkdir(parents=True)
+    (extra / "toy_problem" / "analysis.py").write_text(TOY_PLUGIN)
+    d = fixture_with(tmp_path, "toy", lambda h, rows: [h] + [
+        r.replace(",rigid_correction,", ",toy_problem,") for r in rows])
+    env = {**os.environ,
+           kb.PLUGIN_PATH_ENV: os.pathsep.join([str(tmp_path / "nowhere"), str(extra)])}
+    r = subprocess.run([sys.executable, str(HERE.parent / "report.py"), str(d), "--out",
+                        str(d / "out")], capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    assert "no analysis plug-in" not in r.stderr
+    text = (d / "out" / "REPORT.md").read_text()
+    assert "no analysis plug-in" not in text
+    assert "sum_delta median" in text
+    assert "**toy_problem, even trials:" in text and "**toy_problem, odd trials:" in text
+    assert "![toy figure](figures/toy_problem_times_again.png)" in text
+    assert (d / "out" / "figures" / "toy_problem_times_again.png").stat().st_size > 1000
+    # A plug-in that does not put objective_gap first is refused with one line.
+    (extra / "toy_problem" / "analysis.py").write_text('MAIN_METRICS = ["sum_delta"]\n')
+    r = subprocess.run([sys.executable, str(HERE.parent / "report.py"), str(d), "--out",
+                        str(d / "out")], capture_output=True, text=True, env=env)
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "MAIN_METRICS" in r.stderr
+    assert "Traceback" not in r.stderr
