@@ -1,4 +1,4 @@
-cmake_minimum_required(VERSION 3.22)
+cmake_minimum_required(VERSION 3.23)  # FILE_SET HEADERS
 project(kinbench VERSION 0.1.0 LANGUAGES CXX)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -39,76 +39,29 @@ if(KINBENCH_WERROR)
   list(APPEND KINBENCH_WARNINGS -Werror)
 endif()
 
-add_library(kinbench
-  problems/problem.cc
-  problems/verdict.cc
-  problems/instance.cc
-  problems/registry.cc
-  problems/reproduction.cc
-  problems/rigid_correction/instances.cc
-  problems/rigid_correction/kabsch.cc
-  problems/rigid_correction/paper.cc
-  problems/rigid_correction/metrics.cc
-  problems/rigid_correction/problem.cc
-  problems/circle_fit/instances.cc
-  problems/circle_fit/circle.cc
-  problems/circle_fit/paper.cc
-  problems/circle_fit/direct.cc
-  problems/circle_fit/problem.cc
-  problems/stewart_fk/instances.cc
-  problems/stewart_fk/paper.cc
-  problems/stewart_fk/problem.cc
-  solvers/solver.cc
-  solvers/size_model.cc
-  solvers/registry.cc
-  solvers/ceres.cc
-  solvers/nlopt.cc
-  solvers/ipopt.cc
-  solvers/tiny.cc
-  bench/csv.cc
-  bench/suite.cc
-  bench/runner.cc
-  bench/meta.cc
-  bench/io.cc
-  bench/submit.cc
-  bench/worker_pool.cc
-  bench/resume.cc
-  bench/progress.cc
-)
-target_include_directories(kinbench PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/kinbench>)
-target_compile_options(kinbench PRIVATE ${KINBENCH_WARNINGS})
-# Ipopt's headers need HAVE_CSTDDEF (from its pkg-config cflags); they are
-# third-party, so they are included as system headers to keep -Werror ours.
-target_link_libraries(kinbench
-  PUBLIC Eigen3::Eigen Ceres::ceres nlohmann_json::nlohmann_json
-  PRIVATE ${KINBENCH_NLOPT} PkgConfig::IPOPT tomlplusplus::tomlplusplus)
-# What meta.json records about the build (bench/meta.cc).
-string(TOUPPER "${CMAKE_BUILD_TYPE}" _build_type)
-set_source_files_properties(bench/meta.cc PROPERTIES COMPILE_DEFINITIONS
-  "KINBENCH_SOURCE_DIR=\"${PROJECT_SOURCE_DIR}\";KINBENCH_CXX_COMPILER=\"${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}\";KINBENCH_CXX_FLAGS=\"${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_build_type}}\";KINBENCH_BUILD_TYPE=\"${CMAKE_BUILD_TYPE}\"")
-get_target_property(_ipopt_inc PkgConfig::IPOPT INTERFACE_INCLUDE_DIRECTORIES)
-target_include_directories(kinbench SYSTEM PRIVATE ${_ipopt_inc})
+# The layers, each a target that sees only the ones below it (docs/design.md, "Layout"):
+#   kinbench_core      the residual-model contract, statuses, options, results, verdicts
+#   kinbench_solvers   the backends (Ceres, NLopt, Ipopt, TinySolver) and their registry
+#   kinbench_problems  the instance base, the problem registry and one folder per problem
+#   kinbench_harness   solve -> assess, suites, the runner, CSV, meta.json, SLURM submission
+#   kinbench_cli       the `kinbench` commands (kinbench_exe is the program)
+# `kinbench` is all of them, for a project that links "the library".
+function(kinbench_layer name)
+  target_include_directories(${name} PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/kinbench>)
+  target_compile_options(${name} PRIVATE ${KINBENCH_WARNINGS})
+endfunction()
 
-add_executable(kinbench_cli bench/main.cc)
-set_target_properties(kinbench_cli PROPERTIES OUTPUT_NAME kinbench)
-target_compile_options(kinbench_cli PRIVATE ${KINBENCH_WARNINGS})
-target_link_libraries(kinbench_cli PRIVATE kinbench CLI11::CLI11)
-target_compile_definitions(kinbench_cli PRIVATE KINBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  KINBENCH_DATA_DIR="${CMAKE_INSTALL_FULL_DATADIR}/kinbench")
+add_subdirectory(core)
+add_subdirectory(solvers)
+add_subdirectory(problems)
+add_subdirectory(bench)
+add_subdirectory(cli)
 
-if(KINBENCH_BUILD_BENCHMARKS)
-  find_package(benchmark REQUIRED)
-  add_executable(kinbench_micro bench/micro/micro_bench.cc)
-  target_compile_options(kinbench_micro PRIVATE ${KINBENCH_WARNINGS})
-  target_link_libraries(kinbench_micro PRIVATE kinbench benchmark::benchmark)
-  target_compile_definitions(kinbench_micro PRIVATE KINBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  # The calibration of the backends' size models (run by hand; docs/benchmarking.md).
-  add_executable(kinbench_size_model bench/micro/size_model_bench.cc)
-  target_compile_options(kinbench_size_model PRIVATE ${KINBENCH_WARNINGS})
-  target_link_libraries(kinbench_size_model PRIVATE kinbench benchmark::benchmark)
-endif()
+add_library(kinbench INTERFACE)
+target_link_libraries(kinbench INTERFACE kinbench_cli kinbench_harness kinbench_problems
+  kinbench_solvers kinbench_core)
 
 if(KINBENCH_BUILD_TESTS)
   enable_testing()
@@ -123,11 +76,13 @@ endif()
 # kinbenchConfig.cmake, so that another project can find_package(kinbench), add a backend and
 # run the suites with it (examples/external-backend).
 set(KINBENCH_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/kinbench)
-install(TARGETS kinbench kinbench_cli EXPORT kinbenchTargets
+# Only the layers' public headers (each target's HEADERS file set); a problem's internals
+# (its paper's algebra, polynomial.h, ...) stay in the source tree.
+install(TARGETS kinbench kinbench_core kinbench_solvers kinbench_problems kinbench_harness
+  kinbench_cli kinbench_exe EXPORT kinbenchTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(DIRECTORY problems solvers bench DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/kinbench
-  FILES_MATCHING PATTERN "*.h" PATTERN "bench/micro" EXCLUDE)
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+  FILE_SET HEADERS DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/kinbench)
 install(DIRECTORY problems DESTINATION ${KINBENCH_INSTALL_DATADIR}
   FILES_MATCHING PATTERN "*.json")
 install(DIRECTORY bench/suites DESTINATION ${KINBENCH_INSTALL_DATADIR}/bench

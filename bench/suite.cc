@@ -466,7 +466,7 @@ SuiteSize suite_size(const Suite& suite) {
         continue;
       }
       if (const NamedItem* direct = direct_solver(entry, name)) {
-        runs += direct->uses_initial_guess ? static_cast<double>(g.inits.size()) : 1.0;
+        runs += direct->uses_initial_guess() ? static_cast<double>(g.inits.size()) : 1.0;
         continue;
       }
       const auto backend = find_solver(name)->make();
@@ -525,7 +525,7 @@ std::vector<Job> expand(const Suite& suite) {
         const NamedItem* direct = direct_solver(entry, solver);
         std::vector<std::pair<std::string, std::string>> runs;  // formulation, init
         if (direct != nullptr) {
-          if (direct->uses_initial_guess) {
+          if (direct->uses_initial_guess()) {
             for (const auto& init : g.inits) runs.emplace_back(kClosedForm, init);
           } else {
             runs.emplace_back(kClosedForm, "none");
@@ -546,9 +546,11 @@ std::vector<Job> expand(const Suite& suite) {
         for (const auto& [formulation, init] : runs) {
           // An init kind this instance cannot provide (truth-perturbed without a truth) is
           // no solve of it: no job, no row (docs/suites.md).
+          const std::string guess_formulation =
+              direct != nullptr ? direct->guess_formulation : formulation;
           if (init != "none" && init != "default" && init != "previous") {
             try {
-              (void)source.instances.front()->initial_guess(formulation, init);
+              (void)source.instances.front()->initial_guess(guess_formulation, init);
               init_ok[init] = "";
             } catch (const InputError& e) {
               if (!init_ok.count(init)) init_ok[init] = e.what();
@@ -560,6 +562,7 @@ std::vector<Job> expand(const Suite& suite) {
           job.problem = &entry;
           job.solver = solver;
           job.formulation = formulation;
+          job.guess_formulation = guess_formulation;
           job.init = init;
           job.repeats = g.repeats > 0 ? g.repeats : suite.repeats;
           job.time_limit_s = g.time_limit_s > 0 ? g.time_limit_s : suite.time_limit_s;

@@ -50,7 +50,7 @@ struct Suite {
   int repeats = 5;
   double time_limit_s = 10.0;
   int max_iterations = 1000;
-  double target_gap = 1e-6;  // the verdict target (problems/verdict.h)
+  double target_gap = 1e-6;  // the verdict target (core/verdict.h)
   // expand() refuses a suite of more jobs, or instances, than this (`kinbench run --max-jobs`):
   // the default suite has 5752 jobs; a million take about a minute and 2.4 GB to expand here.
   std::int64_t max_jobs = kDefaultMaxJobs;
@@ -78,6 +78,9 @@ struct Job {
   int group = 0;
   const ProblemEntry* problem = nullptr;
   std::string solver, formulation, init;  // formulation "closed_form" for direct solvers
+  // The formulation its initial guesses are parameters of: `formulation`, or a direct solver's
+  // NamedItem::guess_formulation ("" for one that takes no guess).
+  std::string guess_formulation;
   int repeats = 1;
   double time_limit_s = 10.0;
   int max_iterations = 1000;

@@ -18,6 +18,7 @@
 
 #include "bench/csv.h"
 #include "bench/io.h"
+#include "bench/solve.h"
 
 namespace kinbench {
 namespace {
@@ -305,7 +306,9 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
                                      const std::function<void(const std::string&)>& emit) {
   std::vector<std::string> rows;
   const bool direct = job.formulation == kClosedForm;
-  Outcome previous;
+  // Under init `previous`, the x the solver found for the step before (in the job's
+  // guess_formulation), or empty when that step gave no answer.
+  std::vector<double> previous;
   for (size_t k = 0; k < job.instances.size(); ++k) {
     const Instance& instance = *job.instances[k];
     const RowId& id = job.rows[k];
@@ -317,18 +320,20 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
     bool have_outcome = false;
     try {
       if (job.init == "previous") {
-        // The first step starts near its (known) pose; each later one from the step before.
-        options.initial_guess = k == 0 || previous.solution.is_null()
-                                    ? instance.initial_guess(job.formulation, "truth-perturbed")
-                                    : instance.initial_guess_from(job.formulation, previous);
+        // The first step (and one after a step without an answer) starts where the problem
+        // says a start near the truth is; each later one from the step before.
+        options.initial_guess =
+            previous.empty()
+                ? instance.initial_guess(job.guess_formulation, job.problem->near_truth_init)
+                : previous;
       } else if (job.init != "none" && job.init != "default") {
-        options.initial_guess = instance.initial_guess(job.formulation, job.init);
+        options.initial_guess = instance.initial_guess(job.guess_formulation, job.init);
       }
       const std::string formulation = direct ? "" : job.formulation;
-      o = instance.solve(job.solver, formulation, options);  // warm-up
+      o = solve(instance, job.solver, formulation, options);  // warm-up
       std::vector<double> times;
       for (int r = 0; r < job.repeats && o.result.status != Status::kSkipped; ++r) {
-        o = instance.solve(job.solver, formulation, options);
+        o = solve(instance, job.solver, formulation, options);
         times.push_back(o.result.solve_time_s);
       }
       RowTiming timing{static_cast<int>(times.size()), NAN};
@@ -352,7 +357,10 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
                                  std::string("exception: ") + e.what(), columns));
     }
     if (emit) emit(rows.back());
-    previous = have_outcome ? o : Outcome{};
+    // An answer the problem judged (its solution fields are set) whose parameters are the
+    // guess formulation's: the solver's own x, passed on as it is.
+    const bool answered = have_outcome && !o.solution.is_null() && !o.result.x.empty();
+    previous = answered ? o.result.x : std::vector<double>{};
   }
   return rows;
 }

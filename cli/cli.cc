@@ -1,7 +1,9 @@
-// The kinbench command line (docs/design.md, "The CLI").
+// The kinbench command line (docs/design.md, "The CLI"): kinbench_cli, the top layer.
 //
 // Exit codes: 0 a result was produced (read its "status"), 2 unusable input or usage,
 // 1 an internal error. Errors are one line on stderr; stdout stays machine-readable.
+#include "cli/cli.h"
+
 #include <glog/logging.h>
 
 #include <CLI/CLI.hpp>
@@ -13,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
@@ -21,6 +24,7 @@
 #include "bench/csv.h"
 #include "bench/io.h"
 #include "bench/runner.h"
+#include "bench/solve.h"
 #include "bench/submit.h"
 #include "bench/suite.h"
 #include "problems/registry.h"
@@ -110,9 +114,26 @@ std::unique_ptr<kb::Instance> load_instance(const kb::ProblemEntry& entry, const
   }
 }
 
+const kb::NamedItem* direct_solver(const kb::ProblemEntry& entry, const std::string& solver) {
+  for (const auto& d : entry.direct_solvers) {
+    if (d.name == solver) return &d;
+  }
+  return nullptr;
+}
+
 bool is_direct(const kb::ProblemEntry& entry, const std::string& solver) {
-  return std::any_of(entry.direct_solvers.begin(), entry.direct_solvers.end(),
-                     [&](const kb::NamedItem& d) { return d.name == solver; });
+  return direct_solver(entry, solver) != nullptr;
+}
+
+// "circle_fit" or "a, b": the problems that declare the instance option `name`.
+std::string problems_with_option(const std::string& name) {
+  std::string out;
+  for (const auto& p : kb::problem_registry()) {
+    for (const auto& o : p.instance_options) {
+      if (o.name == name) out += (out.empty() ? "" : ", ") + p.name;
+    }
+  }
+  return out;
 }
 
 void check_solver(const kb::ProblemEntry& entry, const std::string& solver) {
@@ -198,8 +219,10 @@ int cmd_list(const std::string& problem_filter) {
 
 struct SolveArgs {
   std::string problem, input, solver, formulation;
-  std::optional<double> step;  // circle_fit path spacing; none: the instance's or the default
-  std::string init;            // initial-guess kind for iterative solvers (Instance::initial_guess)
+  // The problems' instance options (ProblemEntry::instance_options, e.g. circle_fit's step),
+  // by name: none given, the instance's own value.
+  std::map<std::string, std::optional<double>> instance_options;
+  std::string init;  // initial-guess kind for iterative solvers (Instance::initial_guess)
   int max_iterations = 1000;
   double time_limit = 60.0;
   double target_gap = kb::kDefaultTargetGap;
@@ -225,10 +248,15 @@ int cmd_solve(const SolveArgs& a) {
     check_formulation(entry, a.formulation);
   }
   nlohmann::json overrides = nlohmann::json::object();
-  if (a.step) {  // given: 0 is a value like any other (and rejected), not "not given"
-    if (entry.name != "circle_fit") throw UsageError{"--step", "applies to circle_fit only"};
-    if (!(*a.step > 0.0)) throw UsageError{"--step", "must be positive"};
-    overrides["step"] = *a.step;
+  for (const auto& [name, value] : a.instance_options) {
+    if (!value) continue;  // given: 0 is a value like any other (and rejected), not "not given"
+    const std::string option = "--" + name;
+    if (std::none_of(entry.instance_options.begin(), entry.instance_options.end(),
+                     [&](const kb::InstanceOption& o) { return o.name == name; })) {
+      throw UsageError{option, "applies to " + problems_with_option(name) + " only"};
+    }
+    if (!(*value > 0.0)) throw UsageError{option, "must be positive"};
+    overrides[name] = *value;
   }
   const auto instance = load_instance(entry, a.input, overrides);
   std::string formulation = a.formulation;
@@ -237,17 +265,18 @@ int cmd_solve(const SolveArgs& a) {
   }
   kb::SolveOptions options = options_of(a);
   if (!a.init.empty()) {
-    if (is_direct(entry, solver) && solver != "newton") {
+    const kb::NamedItem* direct = direct_solver(entry, solver);
+    if (direct != nullptr && !direct->uses_initial_guess()) {
       throw UsageError{"--init", "'" + solver + "' needs no initial guess"};
     }
     try {
-      options.initial_guess =
-          instance->initial_guess(formulation.empty() ? "rotvec" : formulation, a.init);
+      options.initial_guess = instance->initial_guess(
+          direct != nullptr ? direct->guess_formulation : formulation, a.init);
     } catch (const kb::InputError& e) {
       throw UsageError{"--init", e.what()};
     }
   }
-  const kb::Outcome o = instance->solve(solver, formulation, options);
+  const kb::Outcome o = solve(*instance, solver, formulation, options);
   kb::write_stdout(outcome_json(entry, *instance, o).dump(2) + "\n");
   return 0;
 }
@@ -548,15 +577,20 @@ void define_solve(Commands& c) {
       ->check(kPositive);
   solve_cmd->add_option("--init", solve.init,
                         "initial guess of iterative solvers: default, or the problem's kinds "
-                        "(stewart_fk: home, truth-perturbed)");
+                        "(docs/instances.md)");
   solve_cmd
       ->add_option("--target-gap", solve.target_gap,
                    "verdict target: ok when (objective - reference) / max(reference, "
                    "floor) is at most this (default 1e-6; docs/design.md, Verdicts)")
       ->check(kPositive);
-  solve_cmd->add_option("--step", solve.step,
-                        "circle_fit: arc length between path points (default: the instance's "
-                        "\"step\", else about 1 degree of arc)");
+  // Each problem's instance options (one --<name> however many problems declare it).
+  for (const auto& p : kb::problem_registry()) {
+    for (const auto& o : p.instance_options) {
+      if (solve.instance_options.count(o.name)) continue;
+      solve_cmd->add_option("--" + o.name, solve.instance_options[o.name],
+                            problems_with_option(o.name) + ": " + o.meaning);
+    }
+  }
 }
 
 void define_run(Commands& c) {
@@ -673,7 +707,9 @@ int dispatch(Commands& c, int argc, char** argv) {
   try {
     // CLI11's number checks let NaN through (every comparison with NaN is false).
     require_finite("--time-limit", *c.solve_cmd ? c.solve.time_limit : c.run.time_limit);
-    if (c.solve.step) require_finite("--step", *c.solve.step);
+    for (const auto& [name, value] : c.solve.instance_options) {
+      if (value) require_finite(("--" + name).c_str(), *value);
+    }
     require_finite("--target-gap", c.solve.target_gap);
     if (*c.list) return cmd_list(c.list_problem);
     if (*c.solve_cmd) return cmd_solve(c.solve);
@@ -705,7 +741,9 @@ int dispatch(Commands& c, int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+namespace kinbench {
+
+int cli_main(int argc, char** argv) {
   // Ceres logs a solver's failure through glog as well as in its summary; the summary is
   // already in the result, and stderr is kept for input errors.
   google::InitGoogleLogging(argv[0]);
@@ -729,3 +767,5 @@ int main(int argc, char** argv) {
   }
   return dispatch(c, argc, argv);
 }
+
+}  // namespace kinbench

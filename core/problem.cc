@@ -1,4 +1,4 @@
-#include "problems/problem.h"
+#include "core/problem.h"
 
 #include <cmath>
 

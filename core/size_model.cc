@@ -1,4 +1,4 @@
-#include "solvers/size_model.h"
+#include "core/size_model.h"
 
 #include <algorithm>
 #include <chrono>

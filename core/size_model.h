@@ -16,7 +16,7 @@
 #include <string>
 #include <string_view>
 
-#include "problems/problem.h"
+#include "core/problem.h"
 
 namespace kinbench {
 

@@ -1,4 +1,4 @@
-#include "solvers/solver.h"
+#include "core/solver.h"
 
 #include <array>
 #include <stdexcept>

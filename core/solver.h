@@ -15,8 +15,8 @@
 #include <string_view>
 #include <vector>
 
-#include "problems/problem.h"
-#include "solvers/size_model.h"
+#include "core/problem.h"
+#include "core/size_model.h"
 
 namespace kinbench {
 
@@ -68,7 +68,7 @@ struct SolveOptions {
   // Empty: the formulation's default initial guess.
   std::vector<double> initial_guess;
   // kinbench's verdict target, not a backend option: an answer is `ok` when its objective gap
-  // to the instance's reference is at most this (problems/verdict.h).
+  // to the instance's reference is at most this (core/verdict.h).
   double target_gap = 1e-6;
 };
 
@@ -93,7 +93,7 @@ class Solver {
   virtual std::string unsupported_reason(const FormulationTraits& traits) const = 0;
   // Never throws for a numerical failure: every outcome is a SolveResult.
   virtual SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const = 0;
-  // What its first iteration costs by size (solvers/size_model.h); none for a backend whose
+  // What its first iteration costs by size (core/size_model.h); none for a backend whose
   // iterations are cheap at every size it accepts. solve() declines by it.
   virtual std::optional<SizeModel> size_model(const FormulationTraits&) const {
     return std::nullopt;

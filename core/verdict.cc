@@ -1,4 +1,4 @@
-#include "problems/verdict.h"
+#include "core/verdict.h"
 
 #include <ceres/ceres.h>
 
@@ -8,7 +8,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "problems/instance.h"
+#include "core/outcome.h"
 
 namespace kinbench {
 namespace {

@@ -31,7 +31,7 @@
 #include <utility>
 #include <vector>
 
-#include "problems/problem.h"
+#include "core/problem.h"
 
 namespace kinbench {
 

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <string>
 
+#include "bench/solve.h"
 #include "problems/instance.h"
 #include "problems/registry.h"
 
@@ -32,8 +33,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   // Every closed form (they are fast; the iterative backends are covered by the tests).
   for (const auto& direct : entry.direct_solvers) {
-    if (direct.uses_initial_guess) continue;
-    const kinbench::Outcome o = instance->solve(direct.name, "", {});
+    if (direct.uses_initial_guess()) continue;
+    const kinbench::Outcome o = solve(*instance, direct.name, "", {});
     (void)o;
   }
   return 0;

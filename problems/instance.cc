@@ -6,38 +6,7 @@
 #include <cmath>
 #include <set>
 
-#include "solvers/registry.h"
-
 namespace kinbench {
-
-SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
-                        const SolveOptions& options) {
-  const SolverEntry* entry = find_solver(solver);
-  if (entry == nullptr) {
-    SolveResult result;
-    result.status = Status::kError;
-    result.reason = "no solver named '" + std::string(solver) + "'";
-    return result;
-  }
-  const auto backend = entry->make();
-  if (auto why = backend->unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
-  // A backend's exception is a result (status error), not the end of the run.
-  try {
-    return backend->solve(problem, options);
-  } catch (const std::exception& e) {
-    SolveResult result;
-    result.status = Status::kError;
-    result.reason = std::string("the backend threw: ") + e.what();
-    result.raw_status = "exception";
-    return result;
-  }
-}
-
-std::string shortest_text(double v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
 
 std::string describe_range(const GeneratorParam& p) {
   const std::string times = p.relative_to.empty() ? "" : "·" + p.relative_to;
@@ -116,15 +85,6 @@ nlohmann::json parse_json_strict(const std::string& text) {
     return true;
   };
   return nlohmann::json::parse(text, check);
-}
-
-double read_finite(const nlohmann::json& value, const std::string& what) {
-  if (!value.is_number()) {
-    throw InputError(what + " is not a number (found " + std::string(value.type_name()) + ")");
-  }
-  const double v = value.get<double>();
-  if (!std::isfinite(v)) throw InputError(what + " is not finite (overflow, Inf or NaN)");
-  return v;
 }
 
 std::vector<std::array<double, 3>> read_points(const nlohmann::json& doc, const std::string& key) {

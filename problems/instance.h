@@ -4,7 +4,10 @@
 // solvers (the paper's method and others) and a reader for its instance JSON. Everything a
 // solve produces, whoever solved it, is an Outcome: the shared SolveResult plus the problem's
 // objective, the instance's reference, the problem's own solution JSON and metrics. Every
-// solve goes through ProblemInstance::solve, which judges the answer (problems/verdict.h).
+// solve goes through the harness's solve() (bench/solve.h): a direct solver through
+// Instance::solve_direct, a backend between formulation() and assess_backend(); either way
+// ProblemInstance judges the answer (core/verdict.h). This layer (kinbench_problems) sees
+// kinbench_core only, never the backends.
 #pragma once
 
 #include <Eigen/Core>
@@ -22,47 +25,23 @@
 #include <utility>
 #include <vector>
 
-#include "problems/problem.h"
-#include "problems/verdict.h"
-#include "solvers/solver.h"
-#include "solvers/timer.h"
+#include "core/outcome.h"
+#include "core/problem.h"
+#include "core/solver.h"
+#include "core/timer.h"
+#include "core/verdict.h"
+#include "problems/reproduction.h"
 
 namespace kinbench {
-
-// An instance file that cannot be used: malformed, non-finite, wrong counts, degenerate.
-// The message names the fault; the CLI prefixes the file name and exits with code 2.
-class InputError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-// An instance cannot give this formulation (e.g. rigid_correction's `constrained` on collinear
-// points, where its anchor frame is undefined): the solve is `skipped` with the message.
-class FormulationUnavailable : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
-struct Outcome {
-  std::string formulation;  // "closed_form" for direct solvers
-  std::string solver;
-  SolveResult result;
-  // The problem's objective of the answer: Σ of squared residuals in the user's units, the same
-  // whoever solved it (problems/verdict.h); NaN without an answer.
-  double objective = std::numeric_limits<double>::quiet_NaN();
-  std::shared_ptr<const Reference> reference;           // the instance's, whatever the status
-  nlohmann::json solution;                              // problem-specific fields, or null
-  std::vector<std::pair<std::string, double>> metrics;  // objective_gap and the problem's own
-};
-
-// The formulation column of direct solvers, which solve no AnyProblem.
-inline constexpr const char* kClosedForm = "closed_form";
 
 // A direct solver's entry (ProblemEntry::direct_solvers).
 struct NamedItem {
   std::string name;
   std::string description;
-  bool uses_initial_guess = false;  // a direct solver that starts from SolveOptions::initial_guess
+  // A direct solver that starts from SolveOptions::initial_guess names the formulation whose
+  // parameters that guess is (stewart_fk's newton: "rotvec"); empty: it takes no guess.
+  std::string guess_formulation = {};
+  bool uses_initial_guess() const { return !guess_formulation.empty(); }
 };
 
 class Instance {
@@ -73,10 +52,15 @@ class Instance {
   // problem has no formulation of that name, FormulationUnavailable when this instance cannot
   // give it.
   virtual std::unique_ptr<AnyProblem> formulation(std::string_view name) const = 0;
-  // Runs a direct solver of the problem, or a registered backend on `formulation`, and judges
-  // the answer against the reference (ProblemInstance::solve).
-  virtual Outcome solve(std::string_view solver, std::string_view formulation,
-                        const SolveOptions& options) const = 0;
+  // The two halves of a solve (the harness's solve(), bench/solve.h, joins them and runs the
+  // backend between; problems never see the backends):
+  // runs the direct solver `solver` of the problem and judges its answer against the
+  // reference; nullopt when the problem has no direct solver of that name.
+  virtual std::optional<Outcome> solve_direct(std::string_view solver,
+                                              const SolveOptions& options) const = 0;
+  // Judges a backend's result on `formulation`: `out` holds solver, formulation and result;
+  // its x is decoded into the problem's answer and judged (ProblemInstance).
+  virtual void assess_backend(const SolveOptions& options, Outcome* out) const = 0;
   // The reference optimum, computed once on first use (outside every solve's timing; its cost
   // is in Reference::time_s).
   virtual const Reference& reference() const = 0;
@@ -94,69 +78,38 @@ class Instance {
     if (init.empty() || init == "default") return this->formulation(formulation)->initial_guess();
     throw InputError("this problem has no initial guess '" + std::string(init) + "' (default)");
   }
-  // The initial guess `previous` of a trajectory: the pose another instance's outcome found
-  // (its solution JSON), as parameters of `formulation` of this instance. Throws InputError
-  // where the problem has no trajectories or the outcome has no solution.
-  virtual std::vector<double> initial_guess_from(std::string_view formulation,
-                                                 const Outcome& previous) const {
-    (void)formulation, (void)previous;
-    throw InputError("this problem has no trajectories (init 'previous')");
-  }
 };
-
-// Runs the backend `solver` on `problem` (skipped when the backend cannot take it, error when
-// no backend has that name). Shared by every problem's Instance::solve.
-SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
-                        const SolveOptions& options);
 
 // The base of every problem's instance: the one solve → assess path. A problem supplies its
 // pieces for its own answer type (a corrected body, a circle, a pose): direct solvers,
 // decoding of backend parameters, the judgement of an answer, the reference, and a polish
-// formulation; the verdict is assess()'s (problems/verdict.h), never the problem's.
+// formulation; the verdict is assess()'s (core/verdict.h), never the problem's.
 template <class Answer>
 class ProblemInstance : public Instance {
  public:
-  Outcome solve(std::string_view solver, std::string_view formulation,
-                const SolveOptions& options) const final {
+  std::optional<Outcome> solve_direct(std::string_view solver,
+                                      const SolveOptions& options) const final {
+    const auto reference = reference_ptr();  // computed before, never inside, a solve
+    auto direct = run_direct(solver, options);
+    if (!direct) return std::nullopt;
     Outcome out;
     out.solver = solver;
-    out.reference = reference_ptr();
-    std::optional<Answer> answer;
-    if (auto direct = run_direct(solver, options)) {
-      out.formulation = kClosedForm;
-      out.result = std::move(direct->result);
-      out.solution = std::move(direct->solution);
-      out.metrics = std::move(direct->metrics);
-      answer = std::move(direct->answer);
-    } else {
-      out.formulation = formulation;
-      std::unique_ptr<AnyProblem> problem;
-      try {
-        problem = this->formulation(formulation);
-      } catch (const FormulationUnavailable& e) {
-        out.result = skipped(e.what());
-        return out;
-      }
-      out.result = run_backend(solver, *problem, options);
-      if (!out.result.x.empty() && out.result.status != Status::kSkipped) {
-        answer = decode(formulation, out.result.x);
-      }
-    }
-    if (!answer) {
-      if (out.result.status == Status::kOk) {
-        out.result.status = Status::kWrongSolution;
-        out.result.reason = "the solver claimed success but gave no answer to judge";
-      }
-      return out;
-    }
-    VerdictContext context;
-    context.reference = out.reference.get();
-    context.floor = objective_floor();
-    context.target_gap = options.target_gap;
-    context.make_polish = [this] { return polish_formulation(); };
-    context.objective_scale = scale() * scale();
-    assess(context, judge(*answer), &out);
+    out.formulation = kClosedForm;
+    out.reference = reference;
+    out.result = std::move(direct->result);
+    out.solution = std::move(direct->solution);
+    out.metrics = std::move(direct->metrics);
+    finish(direct->answer, options, &out);
     return out;
+  }
+
+  void assess_backend(const SolveOptions& options, Outcome* out) const final {
+    out->reference = reference_ptr();
+    std::optional<Answer> answer;
+    if (!out->result.x.empty() && out->result.status != Status::kSkipped) {
+      answer = decode(out->formulation, out->result.x);
+    }
+    finish(answer, options, out);
   }
 
   const Reference& reference() const final { return *reference_ptr(); }
@@ -266,6 +219,25 @@ class ProblemInstance : public Instance {
   virtual double scale() const = 0;
 
  private:
+  // The verdict on `answer` (none: a solver that claimed ok gave nothing to judge).
+  void finish(const std::optional<Answer>& answer, const SolveOptions& options,
+              Outcome* out) const {
+    if (!answer) {
+      if (out->result.status == Status::kOk) {
+        out->result.status = Status::kWrongSolution;
+        out->result.reason = "the solver claimed success but gave no answer to judge";
+      }
+      return;
+    }
+    VerdictContext context;
+    context.reference = out->reference.get();
+    context.floor = objective_floor();
+    context.target_gap = options.target_gap;
+    context.make_polish = [this] { return polish_formulation(); };
+    context.objective_scale = scale() * scale();
+    assess(context, judge(*answer), out);
+  }
+
   std::shared_ptr<const Reference> reference_ptr() const {
     std::call_once(reference_once_, [this] {
       Stopwatch timer;
@@ -314,6 +286,22 @@ struct GeneratorParam {
   std::string meaning;  // one line for docs and messages
 };
 
+// The conformance probe of a problem (tests/backends_test.cc, EveryBackendEveryProblem): a
+// generated instance on which every backend must reach the reference on some formulation, and
+// the metric that must then be below `tolerance` (in the instance's units).
+struct ConformanceProbe {
+  nlohmann::json params = nlohmann::json::object();
+  std::string error_metric;
+  double tolerance = 0.0;
+};
+
+// A top-level key of the problem's instance JSON that `kinbench solve --<name> VALUE` may set
+// (circle_fit's "step"): a positive number, checked again by the instance reader.
+struct InstanceOption {
+  std::string name;
+  std::string meaning;  // one line for --help
+};
+
 struct ProblemEntry {
   std::string name;
   std::string description;
@@ -331,6 +319,16 @@ struct ProblemEntry {
   // Optional: a smooth trajectory of `steps` instances from the same params (suites with
   // "steps"; the init `previous` starts each step from the one before).
   std::function<std::vector<nlohmann::json>(const nlohmann::json&, int steps)> generate_trajectory;
+  // Optional: an init kind that starts near a generated instance's truth ("" when the
+  // default start serves): a trajectory's first step under init `previous` starts there (each
+  // later step from the x the solver found for the step before), the conformance probe and the
+  // micro benchmarks' warm starts use it.
+  std::string near_truth_init = {};
+  ConformanceProbe probe = {};
+  std::vector<InstanceOption> instance_options = {};
+  // Optional: every figure the problem's paper prints beside kinbench's value (`kinbench
+  // reproduce`, problems/reproduction.h), given the folder of the shipped instances.
+  std::function<std::vector<Figure>(const std::string& problems_dir)> figures = {};
 };
 
 // The ProblemEntry's direct_solvers, read off an instance class's direct_methods() table.
@@ -340,10 +338,6 @@ std::vector<NamedItem> direct_solver_entries(const Methods& methods) {
   for (const auto& m : methods) entries.push_back(m.info);
   return entries;
 }
-
-// The shortest text that reads back as the same double ("1e-08", "0.1"; "inf", "nan").
-// Messages use it: std::to_string prints 1e-8 as 0.000000.
-std::string shortest_text(double v);
 
 // The generator's parameters, checked: every key known, every value a finite number of its
 // kind inside its range, the absent ones at their fallback. Throws InputError naming the key,
@@ -362,7 +356,6 @@ std::vector<nlohmann::json> generate_trajectory_instances(const ProblemEntry& en
 nlohmann::json parse_json_strict(const std::string& text);
 
 // JSON readers shared by the problems' instance parsers; each throws InputError naming `what`.
-double read_finite(const nlohmann::json& value, const std::string& what);
 std::vector<std::array<double, 3>> read_points(const nlohmann::json& doc, const std::string& key);
 // obj[key] as a finite 3-vector; `where` names obj in the error ("\"truth\"").
 Eigen::Vector3d read_vector3(const nlohmann::json& obj, const std::string& key,

@@ -3,13 +3,20 @@
 #include <stdexcept>
 
 namespace kinbench {
+
+// Each problem's entry, defined in problems/<id>/ (problem_list.inc is generated from the
+// add_subdirectory lines of problems/CMakeLists.txt, in their order).
+#define KINBENCH_PROBLEM(id) ProblemEntry id##_entry();
+#include "problem_list.inc"
+#undef KINBENCH_PROBLEM
+
 namespace {
 
 std::vector<ProblemEntry>& registry() {
   static std::vector<ProblemEntry> entries = {
-      rigid_correction_entry(),
-      circle_fit_entry(),
-      stewart_fk_entry(),
+#define KINBENCH_PROBLEM(id) id##_entry(),
+#include "problem_list.inc"
+#undef KINBENCH_PROBLEM
   };
   return entries;
 }

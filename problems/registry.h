@@ -1,4 +1,5 @@
-// The registry of problems: one line per problem in registry.cc.
+// The registry of problems: every folder problems/CMakeLists.txt adds (one line per problem),
+// in that order; more can be registered at run time (register_problem).
 #pragma once
 
 #include <string_view>
@@ -14,10 +15,5 @@ const std::vector<ProblemEntry>& problem_registry();
 void register_problem(ProblemEntry entry);
 // nullptr when no problem has that name.
 const ProblemEntry* find_problem(std::string_view name);
-
-// Each problem's entry (defined in problems/<id>/problem.cc).
-ProblemEntry rigid_correction_entry();
-ProblemEntry circle_fit_entry();
-ProblemEntry stewart_fk_entry();
 
 }  // namespace kinbench

@@ -6,7 +6,7 @@
 #include <exception>
 
 #include "solvers/registry.h"
-#include "solvers/timer.h"
+#include "core/timer.h"
 
 namespace kinbench {
 namespace {

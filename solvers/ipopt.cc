@@ -12,7 +12,7 @@
 #include <exception>
 
 #include "solvers/registry.h"
-#include "solvers/timer.h"
+#include "core/timer.h"
 
 namespace kinbench {
 namespace {
@@ -26,7 +26,7 @@ constexpr double kIpoptInfinity = 1e19;
 // long before memory runs out.
 constexpr std::int64_t kMaxDenseEntries = 200'000'000;
 
-// Seconds per unit of the first iteration (solvers/size_model.h), measured with
+// Seconds per unit of the first iteration (core/size_model.h), measured with
 // kinbench_size_model (docs/benchmarking.md, "Size models"): the exact Hessian from nested Jets
 // and the KKT factorisation; for the limited-memory variant the KKT factorisation alone.
 constexpr double kExactSecondsPerUnit = 1.25e-8;

@@ -9,7 +9,7 @@
 #include <nlopt.hpp>
 
 #include "solvers/registry.h"
-#include "solvers/timer.h"
+#include "core/timer.h"
 
 namespace kinbench {
 namespace {
@@ -52,7 +52,7 @@ void equality_constraints(unsigned /*m*/, double* h, unsigned /*n*/, const doubl
 // are skipped with this reason rather than left to run into the time limit.
 constexpr int kCobylaMaxConstrainedParameters = 100;
 
-// Seconds per unit of each algorithm's first iteration (solvers/size_model.h), measured with
+// Seconds per unit of each algorithm's first iteration (core/size_model.h), measured with
 // kinbench_size_model (docs/benchmarking.md, "Size models"). SLSQP's dense least-squares
 // subproblem is far slower per flop with equalities than without.
 constexpr double kSlsqpSecondsPerUnit = 2.2e-10;

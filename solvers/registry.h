@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "solvers/solver.h"
+#include "core/solver.h"
 
 namespace kinbench {
 

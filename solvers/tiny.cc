@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "solvers/registry.h"
-#include "solvers/timer.h"
+#include "core/timer.h"
 
 namespace kinbench {
 namespace {

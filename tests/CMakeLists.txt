@@ -7,7 +7,7 @@ function(kinbench_test name)
   target_link_libraries(${name} PRIVATE kinbench GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     KINBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    KINBENCH_CLI="$<TARGET_FILE:kinbench_cli>")
+    KINBENCH_CLI="$<TARGET_FILE:kinbench_exe>")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
 
@@ -26,16 +26,19 @@ kinbench_test(reproduction_test)
 kinbench_test(bad_input_test)
 kinbench_test(hardening_test)
 kinbench_test(submit_test)
-add_dependencies(hardening_test kinbench_cli)
-add_dependencies(bad_input_test kinbench_cli)
-add_dependencies(harness_test kinbench_cli)
-add_dependencies(cli_test kinbench_cli)
-add_dependencies(submit_test kinbench_cli)
+add_dependencies(hardening_test kinbench_exe)
+add_dependencies(bad_input_test kinbench_exe)
+add_dependencies(harness_test kinbench_exe)
+add_dependencies(cli_test kinbench_exe)
+add_dependencies(submit_test kinbench_exe)
 
 # docs/cluster.md's SLURM recipe on a real one-node cluster (scripts/slurm-test, about 2 min):
 # skipped (exit 77, the reason printed) only when the SLURM daemons cannot start on this machine;
 # KINBENCH_SLURM_REQUIRED=1 (CI) makes that a failure too. Alone, since it uses both cores.
 add_test(NAME slurm COMMAND ${PROJECT_SOURCE_DIR}/scripts/slurm-test
-                            $<TARGET_FILE:kinbench_cli> ${CMAKE_BINARY_DIR}/slurm-test)
+                            $<TARGET_FILE:kinbench_exe> ${CMAKE_BINARY_DIR}/slurm-test)
 set_tests_properties(slurm PROPERTIES LABELS slurm RUN_SERIAL TRUE SKIP_RETURN_CODE 77
                                       TIMEOUT 400)
+
+# The layers see only downward (scripts/check-layers; docs/design.md, "Layout").
+add_test(NAME layers COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layers ${PROJECT_SOURCE_DIR})

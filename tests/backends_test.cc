@@ -9,9 +9,10 @@
 #include <fstream>
 #include <set>
 
+#include "bench/solve.h"
+#include "core/verdict.h"
 #include "problems/registry.h"
 #include "problems/rigid_correction/instances.h"
-#include "problems/verdict.h"
 #include "solvers/registry.h"
 #include "tests/testing/outcomes.h"
 
@@ -56,7 +57,7 @@ TEST_P(EveryBackend, ReachesTheExactOptimumOrSkipsWithAReason) {
   const ProblemEntry& entry = *find_problem("rigid_correction");
   for (const auto& c : cases()) {
     const auto instance = entry.from_json(c.doc);
-    const Outcome exact = instance->solve("kabsch", "", SolveOptions{});
+    const Outcome exact = solve(*instance, "kabsch", "", SolveOptions{});
     const double f0_exact = metric(exact, "f0");
     const double scale = [&] {
       const auto d = rigid::from_json(c.doc);
@@ -65,7 +66,7 @@ TEST_P(EveryBackend, ReachesTheExactOptimumOrSkipsWithAReason) {
     int solved = 0;  // formulations not skipped: each must reach the optimum
     for (const auto& f : entry.formulations) {
       SCOPED_TRACE(c.label + " / " + f.name + " / " + GetParam());
-      const Outcome o = instance->solve(GetParam(), f.name, SolveOptions{});
+      const Outcome o = solve(*instance, GetParam(), f.name, SolveOptions{});
       if (o.result.status == Status::kSkipped) {
         EXPECT_FALSE(o.result.reason.empty());
         continue;
@@ -92,46 +93,28 @@ INSTANTIATE_TEST_SUITE_P(Registry, EveryBackend, ::testing::ValuesIn(testing::ba
 class EveryBackendEveryProblem : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(EveryBackendEveryProblem, OkMeansRightAndEverythingElseSaysWhy) {
-  struct Probe {
-    std::string problem;
-    nlohmann::json params;
-    std::string init;   // initial-guess kind for the iterative solvers
-    std::string error;  // metric that must be small when ok
-    double tolerance;   // ... below this (the instance's units; scale 1)
-  };
-  const Probe probes[] = {
-      // Noisy, so the optimum is not zero: on a zero-residual body NLopt's L-BFGS stops at its
-      // own absolute gradient tolerance (NloptLbfgsStopsAtItsFixedGradientTolerance below).
-      {"rigid_correction",
-       {{"points", 5}, {"noise", 0.001}, {"seed", 3}},
-       "default",
-       "max_distance_mismatch",
-       1e-9},
-      {"circle_fit",
-       {{"points", 9}, {"sweep_deg", 150}, {"noise", 0.0}, {"seed", 3}},
-       "default",
-       "rms_distance",
-       1e-6},
-      {"stewart_fk", {{"seed", 3}, {"noise", 0.0}}, "truth-perturbed", "position_error", 1e-6},
-  };
-  for (const auto& probe : probes) {
-    int ok = 0;  // per problem: a backend must solve each of the three
-    const ProblemEntry& entry = *find_problem(probe.problem);
+  // Each problem's conformance probe (ProblemEntry::probe): a generated instance, started
+  // where the problem says a start near the truth is (or from its default).
+  for (const ProblemEntry& entry : problem_registry()) {
+    const ConformanceProbe& probe = entry.probe;
+    ASSERT_FALSE(probe.error_metric.empty()) << entry.name << " declares no conformance probe";
+    const std::string init = entry.near_truth_init.empty() ? "default" : entry.near_truth_init;
+    int ok = 0;  // per problem: a backend must solve at least one formulation
     const auto instance = entry.from_json(generate_instance(entry, probe.params));
     for (const auto& f : entry.formulations) {
-      SCOPED_TRACE(probe.problem + " / " + f.name + " / " + GetParam());
+      SCOPED_TRACE(entry.name + " / " + f.name + " / " + GetParam());
       SolveOptions options;
-      options.initial_guess = instance->initial_guess(f.name, probe.init);
-      const Outcome o = instance->solve(GetParam(), f.name, options);
+      options.initial_guess = instance->initial_guess(f.name, init);
+      const Outcome o = solve(*instance, GetParam(), f.name, options);
       if (o.result.status == Status::kOk) {
         ++ok;
-        EXPECT_LT(metric(o, probe.error), probe.tolerance);
+        EXPECT_LT(metric(o, probe.error_metric), probe.tolerance);
         EXPECT_FALSE(o.result.raw_status.empty());
       } else {
         EXPECT_FALSE(o.result.reason.empty()) << to_string(o.result.status);
       }
     }
-    EXPECT_GT(ok, 0) << GetParam() << " solves no formulation of " << probe.problem;
+    EXPECT_GT(ok, 0) << GetParam() << " solves no formulation of " << entry.name;
   }
 }
 
@@ -147,7 +130,7 @@ TEST(Backends, NloptLbfgsStopsAtItsFixedGradientTolerance) {
   const ProblemEntry& entry = *find_problem("rigid_correction");
   const auto instance =
       entry.from_json(generate_instance(entry, {{"points", 5}, {"noise", 0.0}, {"seed", 3}}));
-  const Outcome o = instance->solve("nlopt:lbfgs", "reduced", SolveOptions{});
+  const Outcome o = solve(*instance, "nlopt:lbfgs", "reduced", SolveOptions{});
   EXPECT_EQ(o.result.raw_status, "SUCCESS");
   EXPECT_EQ(o.result.status, Status::kInaccurate) << o.result.reason;
   EXPECT_NE(o.result.reason.find("objective gap"), std::string::npos) << o.result.reason;
@@ -157,11 +140,11 @@ TEST(Backends, NloptLbfgsStopsAtItsFixedGradientTolerance) {
   EXPECT_EQ(o.result.reason.find("0.000000"), std::string::npos) << o.result.reason;
   EXPECT_LT(o.objective, 1e-16);  // close: the gradient test, not a wrong basin
   // Ceres, whose tolerances are relative, reaches the zero on the same body.
-  EXPECT_EQ(instance->solve("ceres", "reduced", SolveOptions{}).result.status, Status::kOk);
+  EXPECT_EQ(solve(*instance, "ceres", "reduced", SolveOptions{}).result.status, Status::kOk);
 }
 
 // Issue #12, item 3: a dense backend that could not stop within its time limit declines by its
-// size model (solvers/size_model.h), saying what it estimated. Before: on 1000 markers with a
+// size model (core/size_model.h), saying what it estimated. Before: on 1000 markers with a
 // 2 s limit ipopt ran past 100 s, nlopt 55 s, ceres 18.5 s (3000 markers), inside one
 // iteration each.
 TEST(Backends, DenseBackendsDeclineWhatTheyCouldNotStopWithinTheirLimit) {
@@ -199,7 +182,7 @@ TEST(Backends, DenseBackendsDeclineWhatTheyCouldNotStopWithinTheirLimit) {
   // The same backends take the instance when the limit allows their first iteration.
   const auto small = entry.from_json(generate_instance(entry, {{"points", 30}, {"noise", 0.01}}));
   for (const char* name : {"ceres", "nlopt", "ipopt", "tiny"}) {
-    EXPECT_EQ(small->solve(name, "reduced", SolveOptions{}).result.status, Status::kOk) << name;
+    EXPECT_EQ(solve(*small, name, "reduced", SolveOptions{}).result.status, Status::kOk) << name;
   }
 }
 
@@ -207,18 +190,18 @@ TEST(Backends, DenseBackendsDeclineWhatTheyCouldNotStopWithinTheirLimit) {
 TEST(Backends, CobylaSkipsLargeConstrainedFormulationsWithAReason) {
   const auto big = find_problem("rigid_correction")
                        ->from_json(rigid::to_json(rigid::generate({.num_points = 20})));
-  const Outcome o = big->solve("nlopt:cobyla", "constrained", SolveOptions{});
+  const Outcome o = solve(*big, "nlopt:cobyla", "constrained", SolveOptions{});
   EXPECT_EQ(o.result.status, Status::kSkipped);
   EXPECT_NE(o.result.reason.find("54 equalities on 120 parameters"), std::string::npos)
       << o.result.reason;
-  EXPECT_EQ(big->solve("nlopt:cobyla", "reduced", SolveOptions{}).result.status, Status::kOk);
+  EXPECT_EQ(solve(*big, "nlopt:cobyla", "reduced", SolveOptions{}).result.status, Status::kOk);
 }
 
 TEST(Backends, ConstrainedFormulationIsSkippedByUnconstrainedBackends) {
   const auto instance = find_problem("rigid_correction")
                             ->from_json(rigid::to_json(rigid::generate({.num_points = 4})));
   for (const char* name : {"ceres", "ceres:dogleg", "nlopt:lbfgs"}) {
-    const Outcome o = instance->solve(name, "constrained", SolveOptions{});
+    const Outcome o = solve(*instance, name, "constrained", SolveOptions{});
     EXPECT_EQ(o.result.status, Status::kSkipped) << name;
     EXPECT_NE(o.result.reason.find("equality"), std::string::npos) << name;
   }
@@ -233,7 +216,7 @@ TEST(Backends, IterationCapMapsToMaxIterations) {
   SolveOptions options;
   options.max_iterations = 1;
   for (const auto& s : solver_registry()) {
-    const Outcome o = instance->solve(s.name, "reduced", options);
+    const Outcome o = solve(*instance, s.name, "reduced", options);
     EXPECT_EQ(o.result.status, Status::kMaxIterations) << s.name << ": " << o.result.raw_status;
   }
 }
@@ -246,7 +229,7 @@ TEST(Backends, TimeLimitMapsToTimeout) {
   SolveOptions options;
   options.time_limit_s = 1e-9;
   for (const auto& s : solver_registry()) {
-    const Outcome o = instance->solve(s.name, "reduced", options);
+    const Outcome o = solve(*instance, s.name, "reduced", options);
     EXPECT_EQ(o.result.status, Status::kTimeout) << s.name << ": " << o.result.raw_status;
   }
 }
@@ -281,7 +264,7 @@ TEST(Backends, WrongSizedInitialGuessIsAnError) {
   SolveOptions options;
   options.initial_guess = {1.0, 2.0};
   for (const auto& s : solver_registry()) {
-    const Outcome o = instance->solve(s.name, "reduced", options);
+    const Outcome o = solve(*instance, s.name, "reduced", options);
     EXPECT_EQ(o.result.status, Status::kError) << s.name;
   }
 }
@@ -326,11 +309,11 @@ TEST(Metrics, EveryReportedMetricIsDeclaredAndEveryDeclaredOneReported) {
     SolveOptions options;
     options.time_limit_s = 5.0;
     for (const auto& d : entry.direct_solvers) {
-      check(instance->solve(d.name, "", options), d.name);
+      check(solve(*instance, d.name, "", options), d.name);
     }
     for (const auto& f : entry.formulations) {
       for (const char* backend : {"ceres", "ipopt"}) {
-        check(instance->solve(backend, f.name, options), std::string(backend) + " on " + f.name);
+        check(solve(*instance, backend, f.name, options), std::string(backend) + " on " + f.name);
       }
     }
     for (const auto& name : declared) {
@@ -356,12 +339,12 @@ TEST(DirectSolvers, EveryDeclaredNameIsRunDirectAndNoOtherIs) {
     SolveOptions options;
     options.time_limit_s = 5.0;
     for (const auto& d : entry.direct_solvers) {
-      const Outcome o = instance->solve(d.name, "", options);
+      const Outcome o = solve(*instance, d.name, "", options);
       EXPECT_EQ(o.formulation, kClosedForm) << d.name << " was not run as a direct method";
       EXPECT_EQ(o.solver, d.name);
     }
     const std::string formulation = entry.formulations.front().name;
-    const Outcome other = instance->solve("paper:undeclared", formulation, options);
+    const Outcome other = solve(*instance, "paper:undeclared", formulation, options);
     EXPECT_EQ(other.result.status, Status::kError) << other.result.reason;
     EXPECT_NE(other.result.reason.find("paper:undeclared"), std::string::npos)
         << other.result.reason;

@@ -7,11 +7,12 @@
 #include <fstream>
 #include <iostream>
 
+#include "bench/solve.h"
+#include "core/verdict.h"
 #include "problems/circle_fit/circle.h"
 #include "problems/circle_fit/direct.h"
 #include "problems/circle_fit/paper.h"
 #include "problems/registry.h"
-#include "problems/verdict.h"
 #include "solvers/registry.h"
 #include "tests/testing/derivative_check.h"
 #include "tests/testing/outcomes.h"
@@ -66,9 +67,9 @@ TEST(CirclePaper, OutputIHasAnExactSphereButAGreatCircleFarFromThePointsBetween)
     EXPECT_NEAR((d.points.col(i) - sphere.center).norm(), sphere.radius, 1e-12 * sphere.radius);
   }
   const auto inst = instance_of(d);
-  const Outcome paper = inst->solve("paper", "", {});
-  const Outcome direct = inst->solve("direct", "", {});
-  const Outcome fit = inst->solve("ceres", "reduced", {});
+  const Outcome paper = solve(*inst, "paper", "", {});
+  const Outcome direct = solve(*inst, "direct", "", {});
+  const Outcome fit = solve(*inst, "ceres", "reduced", {});
   // The great circle passes through start and end (the sphere does): feasible, but Σ dist² is
   // 7.4 times the optimum's (objective gap 6.42) and the circle far from the optimum's: a
   // descent from it reaches the optimum, but it did not stop short of it: wrong_solution.
@@ -84,7 +85,7 @@ TEST(CirclePaper, OutputIHasAnExactSphereButAGreatCircleFarFromThePointsBetween)
   // Algorithm I puts each point between on the sphere; with the sphere through them all
   // nothing moves (the noisy case is SphereMissesStartAndEnd… below).
   // It gives no circle at all, so no answer to the problem: wrong_solution, saying why.
-  const Outcome projection = inst->solve("paper:projection", "", {});
+  const Outcome projection = solve(*inst, "paper:projection", "", {});
   ASSERT_EQ(projection.result.status, Status::kWrongSolution);
   EXPECT_NE(projection.result.reason.find("no circle"), std::string::npos);
   EXPECT_LT(metric(projection, "max_distance"), 1e-12 * data_scale(d));
@@ -101,18 +102,18 @@ TEST(CirclePaper, OutputIIIsCoplanarAndTheSphereSystemIsSingular) {
   const SphereFit sphere = paper_sphere(d);
   EXPECT_FALSE(sphere.ok);
   EXPECT_GT(sphere.condition, kSingularCondition);
-  const Outcome o = instance_of(d)->solve("paper", "", {});
+  const Outcome o = solve(*instance_of(d), "paper", "", {});
   EXPECT_EQ(o.result.status, Status::kFailed);
   EXPECT_NE(o.result.reason.find("numerically singular"), std::string::npos);
   EXPECT_GT(metric(o, "condition"), kSingularCondition);
   // The well-posed fits still work on it: `direct` gives a circle through start and end (but
   // its objective is 5.8 times the optimum's, objective gap 4.84, far from it:
   // wrong_solution), the geometric fit the optimum.
-  const Outcome direct = instance_of(d)->solve("direct", "", {});
+  const Outcome direct = solve(*instance_of(d), "direct", "", {});
   EXPECT_EQ(direct.result.status, Status::kWrongSolution) << direct.result.reason;
   EXPECT_EQ(direct.result.reason.rfind("far from the reference", 0), 0u) << direct.result.reason;
   EXPECT_NEAR(metric(direct, "objective_gap"), 4.845, 5e-4);
-  EXPECT_EQ(instance_of(d)->solve("ceres", "reduced", {}).result.status, Status::kOk);
+  EXPECT_EQ(solve(*instance_of(d), "ceres", "reduced", {}).result.status, Status::kOk);
 }
 
 // Flaw 1: start and end are rows of a least-squares system, not constraints. For noisy
@@ -120,14 +121,14 @@ TEST(CirclePaper, OutputIIIsCoplanarAndTheSphereSystemIsSingular) {
 // error 1.6 % of the radius.
 TEST(CirclePaper, SphereMissesStartAndEndWhenTheSystemIsInconsistent) {
   Data d = generate({.num_points = 9, .radius = 1.0, .sweep_deg = 120.0, .noise = 0.05, .seed = 4});
-  const Outcome o = instance_of(d)->solve("paper", "", {});
+  const Outcome o = solve(*instance_of(d), "paper", "", {});
   // A circle that misses start or end is no answer to the problem: infeasible.
   ASSERT_EQ(o.result.status, Status::kWrongSolution) << o.result.reason;
   EXPECT_EQ(o.result.reason.rfind("infeasible: the circle misses start or end", 0), 0u)
       << o.result.reason;
   EXPECT_GT(metric(o, "endpoint_error"), 1e-3);
   // While the direct and geometric fits pass through them to rounding.
-  EXPECT_LT(metric(instance_of(d)->solve("direct", "", {}), "endpoint_error"), 1e-14);
+  EXPECT_LT(metric(solve(*instance_of(d), "direct", "", {}), "endpoint_error"), 1e-14);
   // Algorithm I on the same data: each point between moves along the sphere's normal, i.e. to
   // C + R (P − C)/|P − C|, computed here independently of Eq. 48–55.
   const PaperProjection proj = paper_projection(d);
@@ -176,15 +177,15 @@ TEST(CirclePaper, RawSystemDependsOnTheUnitsNormalisedDoesNot) {
   EXPECT_NEAR(n_big.radius / 1000.0, n.radius, 1e-12 * n.radius);
   EXPECT_LT((n_big.center / 1000.0 - n.center).norm(), 1e-12 * n.radius);
   // Through the solvers: `paper:raw` changes with the units, `paper` does not.
-  const double raw_rms = metric(instance_of(d)->solve("paper:raw", "", {}), "rms_distance");
-  const double raw_rms_big = metric(instance_of(big)->solve("paper:raw", "", {}), "rms_distance");
+  const double raw_rms = metric(solve(*instance_of(d), "paper:raw", "", {}), "rms_distance");
+  const double raw_rms_big = metric(solve(*instance_of(big), "paper:raw", "", {}), "rms_distance");
   EXPECT_GT(std::abs(raw_rms_big / 1000.0 - raw_rms), 1e-4 * raw_rms);
 }
 
 // An exact circle is singular, and the condition number stays in the metrics as evidence.
 TEST(CirclePaper, ConditionIsReportedWhenThePaperFails) {
   const Data d = generate({.num_points = 7, .radius = 3.0, .sweep_deg = 90.0, .seed = 2});
-  const Outcome o = instance_of(d)->solve("paper", "", {});
+  const Outcome o = solve(*instance_of(d), "paper", "", {});
   EXPECT_EQ(o.result.status, Status::kFailed);
   EXPECT_GT(metric(o, "condition"), kSingularCondition);
 }
@@ -227,7 +228,7 @@ TEST_P(EveryBackend, RecoversNoiseFreeArcsExactly) {
     for (const char* f : {"reduced", "constrained"}) {
       SCOPED_TRACE(GetParam() + " / " + f + " / sweep " + std::to_string(sweep) + " radius " +
                    std::to_string(radius));
-      const Outcome o = inst->solve(GetParam(), f, {});
+      const Outcome o = solve(*inst, GetParam(), f, {});
       if (o.result.status == Status::kSkipped) {
         EXPECT_FALSE(o.result.reason.empty());
         continue;
@@ -251,13 +252,13 @@ TEST_P(EveryBackend, NoisyArcsGeometricFitBeatsDirectBeatsPaper) {
                              .noise = 0.02,
                              .seed = seed});
     const auto inst = instance_of(d);
-    const double direct = metric(inst->solve("direct", "", {}), "rms_distance");
-    const Outcome paper = inst->solve("paper", "", {});
+    const double direct = metric(solve(*inst, "direct", "", {}), "rms_distance");
+    const Outcome paper = solve(*inst, "paper", "", {});
     ASSERT_EQ(paper.result.status, Status::kWrongSolution) << paper.result.reason;  // misses E
     EXPECT_LT(direct, metric(paper, "rms_distance")) << "seed " << seed;
     // The reference optimum: Ipopt with the exact Hessian on `reduced` (checked against
     // `constrained` in ReducedAndConstrainedAgree).
-    const double best = metric(inst->solve("ipopt", "reduced", {}), "rms_distance");
+    const double best = metric(solve(*inst, "ipopt", "reduced", {}), "rms_distance");
     EXPECT_LT(best, direct * (1 - 1e-6)) << "the geometric optimum must beat direct strictly";
     for (const char* f : {"reduced", "constrained"}) {
       // Started away from the direct fit (its plane tilted, its centre moved), so that a
@@ -268,7 +269,7 @@ TEST_P(EveryBackend, NoisyArcsGeometricFitBeatsDirectBeatsPaper) {
       for (size_t i = 0; i < options.initial_guess.size(); ++i) {
         options.initial_guess[i] += 0.05 * std::cos(3.0 * static_cast<double>(i) + 1.0);
       }
-      const Outcome o = inst->solve(GetParam(), f, options);
+      const Outcome o = solve(*inst, GetParam(), f, options);
       if (o.result.status == Status::kSkipped) continue;
       // At the reference (the global minimum of the reduced objective, grid + LM), or in its
       // basin and close (COBYLA, derivative-free, may stop short).
@@ -296,8 +297,8 @@ TEST(CircleFit, ReducedAndConstrainedAgree) {
   const Data d =
       generate({.num_points = 9, .radius = 1.0, .sweep_deg = 120.0, .noise = 0.02, .seed = 9});
   const auto inst = instance_of(d);
-  const Outcome a = inst->solve("ipopt", "reduced", {}),
-                b = inst->solve("ipopt", "constrained", {});
+  const Outcome a = solve(*inst, "ipopt", "reduced", {}),
+                b = solve(*inst, "ipopt", "constrained", {});
   ASSERT_EQ(a.result.status, Status::kOk);
   ASSERT_EQ(b.result.status, Status::kOk);
   EXPECT_NEAR(metric(a, "rms_distance"), metric(b, "rms_distance"), 1e-10);
@@ -424,7 +425,7 @@ TEST(CirclePath, RunsFromStartToEndOnTheSideOfThePointsBetween) {
   for (double sweep : {40.0, 179.0, 181.0, 300.0}) {
     Data d = generate({.num_points = 5, .radius = 2.0, .sweep_deg = sweep, .seed = 3});
     d.step = 0.05;
-    const Outcome o = instance_of(d)->solve("direct", "", {});
+    const Outcome o = solve(*instance_of(d), "direct", "", {});
     ASSERT_EQ(o.result.status, Status::kOk);
     SCOPED_TRACE("sweep " + std::to_string(sweep));
     EXPECT_NEAR(o.solution["sweep_deg"].get<double>(), sweep, 1e-9);
@@ -450,7 +451,7 @@ TEST(CircleFit, DataFarFromTheOriginKeepTheirVerdicts) {
   d.points.colwise() += Eigen::Vector3d(1e7, -3e6, 2e6);
   const auto inst = instance_of(d);
   for (const char* solver : {"direct", "ceres", "nlopt", "ipopt"}) {
-    const Outcome o = inst->solve(solver, "reduced", {});
+    const Outcome o = solve(*inst, solver, "reduced", {});
     // `direct` is the algebraic fit: 2.6e-4 above the optimum here, as at the origin.
     const Status want = std::string(solver) == "direct" ? Status::kInaccurate : Status::kOk;
     EXPECT_EQ(o.result.status, want) << solver << ": " << o.result.reason;
@@ -467,7 +468,7 @@ TEST(CircleFit, NoiseFreeDataFarFromTheOriginAreOk) {
   const auto inst = instance_of(d);
   EXPECT_TRUE(inst->reference().certified);
   for (const char* solver : {"direct", "ceres", "nlopt", "ipopt"}) {
-    const Outcome o = inst->solve(solver, "reduced", {});
+    const Outcome o = solve(*inst, solver, "reduced", {});
     EXPECT_EQ(o.result.status, Status::kOk) << solver << ": " << o.result.reason;
   }
 }
@@ -488,7 +489,7 @@ TEST(CircleFit, AxisPointAndIsotropicSpreadAreHandled) {
     const auto inst = find_problem("circle_fit")->from_json(nlohmann::json::parse(c.doc));
     EXPECT_NEAR(inst->reference().objective, c.reference, 1e-12) << c.doc;
     for (const char* solver : {"direct", "ceres", "nlopt", "ipopt"}) {
-      const Outcome o = inst->solve(solver, "reduced", {});
+      const Outcome o = solve(*inst, solver, "reduced", {});
       EXPECT_EQ(o.result.status, Status::kWrongSolution) << c.doc << " " << solver;
       EXPECT_EQ(o.result.reason.rfind("not at a minimum (a saddle or a kink", 0), 0u)
           << c.doc << " " << solver << ": " << o.result.reason;
@@ -500,14 +501,14 @@ TEST(CircleFit, AxisPointAndIsotropicSpreadAreHandled) {
 TEST(CirclePath, TooFineAStepIsCoarsenedAndSaysSo) {
   Data d = generate({.num_points = 5, .radius = 1.0, .sweep_deg = 90.0, .seed = 3});
   d.step = 1e-9;
-  const Outcome o = instance_of(d)->solve("direct", "", {});
+  const Outcome o = solve(*instance_of(d), "direct", "", {});
   EXPECT_EQ(o.solution["path"].size(), static_cast<size_t>(kMaxPathSegments) + 1);
   EXPECT_NEAR(o.solution["path_step"].get<double>(), M_PI / 2 / kMaxPathSegments, 1e-12);
 }
 
 TEST(CirclePath, DefaultSpacingIsAboutOneDegree) {
   const Data d = generate({.num_points = 5, .radius = 1.0, .sweep_deg = 90.0, .seed = 3});
-  const Outcome o = instance_of(d)->solve("direct", "", {});
+  const Outcome o = solve(*instance_of(d), "direct", "", {});
   EXPECT_EQ(o.solution["path"].size(), 91u);
 }
 
@@ -516,11 +517,11 @@ TEST(CircleFit, ScaledDataGiveTheSameRelativeResults) {
   const Data base =
       generate({.num_points = 9, .radius = 1.0, .sweep_deg = 120.0, .noise = 0.02, .seed = 4});
   for (const char* solver : {"paper", "direct", "ceres", "ipopt"}) {
-    const Outcome ref = instance_of(base)->solve(solver, "reduced", {});
+    const Outcome ref = solve(*instance_of(base), solver, "reduced", {});
     for (double s : {1e-90, 1e-6, 1e6, 1e90}) {
       Data d = base;
       d.points = (d.points.array() * s).matrix().colwise() + Eigen::Vector3d(3, -2, 5) * s;
-      const Outcome o = instance_of(d)->solve(solver, "reduced", {});
+      const Outcome o = solve(*instance_of(d), solver, "reduced", {});
       EXPECT_EQ(o.result.status, ref.result.status) << solver << " at " << s;
       EXPECT_NEAR(metric(o, "rms_distance") / s, metric(ref, "rms_distance"),
                   1e-8 * metric(ref, "rms_distance"))

@@ -1,6 +1,6 @@
 // The residual-model contract: Jet evaluation, nested-Jet Hessians, the Ceres adapter and the
 // rotation helper, checked against closed forms.
-#include "problems/problem.h"
+#include "core/problem.h"
 
 #include <gtest/gtest.h>
 

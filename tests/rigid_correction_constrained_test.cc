@@ -9,6 +9,7 @@
 #include <iostream>
 #include <random>
 
+#include "bench/solve.h"
 #include "problems/registry.h"
 #include "problems/rigid_correction/instances.h"
 #include "problems/rigid_correction/kabsch.h"
@@ -74,7 +75,7 @@ TEST_P(ConstrainedBackend, ReachesTheKabschOptimumOnAThousandBodies) {
     const double noise = 0.01 + 0.04 * static_cast<double>((seed * 7) % 11) / 10.0;
     const auto instance = entry.from_json(to_json(make_body(n, kind, noise, seed)));
     ++bodies;
-    const Outcome o = instance->solve(GetParam(), "constrained", SolveOptions{});
+    const Outcome o = solve(*instance, GetParam(), "constrained", SolveOptions{});
     if (o.result.status != Status::kOk) {
       ++not_ok;
       ADD_FAILURE() << GetParam() << " seed " << seed << " n " << n << " kind "
@@ -98,10 +99,10 @@ TEST(RigidConstrained, CollinearPointsAreSkippedWithTheReason) {
   for (int i = 0; i < 5; ++i) d.pose1.col(i) = Eigen::Vector3d(i, 2.0 * i, -i) * 0.1;
   d.pose2 = (d.pose1.colwise() + Eigen::Vector3d(1, 0, 0));
   const auto instance = find_problem("rigid_correction")->from_json(to_json(d));
-  const Outcome o = instance->solve("ipopt", "constrained", SolveOptions{});
+  const Outcome o = solve(*instance, "ipopt", "constrained", SolveOptions{});
   EXPECT_EQ(o.result.status, Status::kSkipped);
   EXPECT_NE(o.result.reason.find("collinear"), std::string::npos) << o.result.reason;
-  EXPECT_EQ(instance->solve("ceres", "reduced", SolveOptions{}).result.status, Status::kOk);
+  EXPECT_EQ(solve(*instance, "ceres", "reduced", SolveOptions{}).result.status, Status::kOk);
 }
 
 // The equalities' Jet Jacobian and the exact Lagrangian Hessian (nested Jets) against central

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <iostream>
 
+#include "bench/solve.h"
 #include "problems/registry.h"
 #include "problems/rigid_correction/kabsch.h"
 #include "problems/rigid_correction/metrics.h"
@@ -100,7 +101,7 @@ TEST(Kabsch, NoiseFreeBodiesFarFromTheOriginAreOk) {
   d.truth.reset();
   const auto inst = find_problem("rigid_correction")->from_json(to_json(d));
   for (const char* solver : {"kabsch", "ceres", "ipopt"}) {
-    const Outcome o = inst->solve(solver, "reduced", {});
+    const Outcome o = solve(*inst, solver, "reduced", {});
     EXPECT_EQ(o.result.status, Status::kOk) << solver << ": " << o.result.reason;
   }
 }

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "bench/solve.h"
 #include "problems/registry.h"
 #include "problems/rigid_correction/kabsch.h"
 #include "problems/rigid_correction/metrics.h"
@@ -96,7 +97,7 @@ TEST(ChooPaper, Case2ExactOptimumSumOfDelta) {
 
 // Sec. V: the approximate solution is close to the exact one. Measured here: F0 of the
 // paper's correction exceeds the optimum by 2.91e-5 (case 1) and 4.36e-7 (case 2) relative.
-// Through the verdict (problems/verdict.h) that is `inaccurate` for case 1 at the default
+// Through the verdict (core/verdict.h) that is `inaccurate` for case 1 at the default
 // target 1e-6 (a local polish from Choo's answer reaches kabsch's optimum: same basin, stopped
 // short by the linearisation), and `ok` for case 2, which becomes `inaccurate` at 1e-7.
 TEST(ChooPaper, VerdictIsInaccurateWithTheLinearisationsGap) {
@@ -118,7 +119,7 @@ TEST(ChooPaper, VerdictIsInaccurateWithTheLinearisationsGap) {
     SolveOptions options;
     for (const auto& [target, want] : {std::pair{1e-6, w.at_1e6}, std::pair{1e-7, w.at_1e7}}) {
       options.target_gap = target;
-      const Outcome o = instance->solve("paper", "", options);
+      const Outcome o = solve(*instance, "paper", "", options);
       EXPECT_EQ(o.result.status, want) << w.name << " at " << target << ": " << o.result.reason;
       EXPECT_NEAR(testing::metric(o, "objective_gap"), w.gap, 0.005 * w.gap);
       EXPECT_EQ(o.result.raw_status, "closed form");
@@ -173,13 +174,13 @@ TEST(ChooPaper, ProblemInterfaceReportsStatuses) {
   std::ifstream in(std::string(KINBENCH_SOURCE_DIR) +
                    "/problems/rigid_correction/instances/choo1983_case1.json");
   const auto instance = entry->from_json(nlohmann::json::parse(in));
-  const Outcome ok = instance->solve("paper", "", SolveOptions{});
+  const Outcome ok = solve(*instance, "paper", "", SolveOptions{});
   EXPECT_EQ(ok.result.status, Status::kInaccurate);  // the linearisation's gap, 2.9e-5
   EXPECT_EQ(ok.formulation, kClosedForm);
   EXPECT_NEAR(ok.solution["pose1"][0][2].get<double>(), 3.037072, kPrinted6);
 
   const auto four = entry->from_json(to_json(generate({.num_points = 4, .seed = 3})));
-  const Outcome skipped = four->solve("paper", "", SolveOptions{});
+  const Outcome skipped = solve(*four, "paper", "", SolveOptions{});
   EXPECT_EQ(skipped.result.status, Status::kSkipped);
   EXPECT_FALSE(skipped.result.reason.empty());
 }

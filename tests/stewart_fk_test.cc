@@ -6,9 +6,10 @@
 #include <cmath>
 #include <fstream>
 
+#include "bench/solve.h"
+#include "core/verdict.h"
 #include "problems/registry.h"
 #include "problems/stewart_fk/paper.h"
-#include "problems/verdict.h"
 #include "solvers/registry.h"
 #include "tests/testing/derivative_check.h"
 #include "tests/testing/outcomes.h"
@@ -129,7 +130,7 @@ TEST(LeeShimSensorCorrection, IterationConvergesToTheTrueSensorLength) {
   // error (0.028): least squares over the seven lengths spreads it and is lower, so the
   // correction is `inaccurate` against that reference (in its basin).
   const auto inst = instance_of(load("lee_shim2001_sensor_12.47"));
-  const Outcome o = inst->solve("paper:corrected", "", {});
+  const Outcome o = solve(*inst, "paper:corrected", "", {});
   EXPECT_EQ(o.result.status, Status::kInaccurate) << o.result.reason;
   EXPECT_FALSE(inst->reference().certified);  // the lengths fit no pose
   EXPECT_NEAR(o.objective, std::pow(12.47 - 12.4418648119966, 2), 1e-12);
@@ -143,7 +144,7 @@ TEST(LeeShimTable1, PrintedLengthsNeverGiveACleanOk) {
   for (const auto& s : solver_registry()) solvers.push_back(s.name);
   for (const auto& solver : solvers) {
     for (const char* f : {"cayley", "rotvec"}) {
-      const Outcome o = inst->solve(solver, f, {});
+      const Outcome o = solve(*inst, solver, f, {});
       const bool clean_ok = o.result.status == Status::kOk && o.result.reason.empty();
       EXPECT_FALSE(clean_ok) << solver << " / " << f;
       if (o.result.status == Status::kOk) {
@@ -173,7 +174,7 @@ TEST(StewartBackends, EveryBackendConvergesFromATruthPerturbedStart) {
     for (const char* f : {"cayley", "rotvec"}) {
       SolveOptions options;
       options.initial_guess = inst->initial_guess(f, "truth-perturbed");
-      const Outcome o = inst->solve(s.name, f, options);
+      const Outcome o = solve(*inst, s.name, f, options);
       if (s.name == "nlopt:cobyla" && o.result.status == Status::kMaxIterations) {
         // COBYLA's linear models crawl on this smooth least-squares problem: measured, the
         // 35000-evaluation budget ends 4e-5 (rotvec) and 0.25 (cayley) from the pose. That is
@@ -197,7 +198,7 @@ TEST(StewartBackends, EveryBackendConvergesFromATruthPerturbedStart) {
   }
   SolveOptions options;
   options.initial_guess = inst->initial_guess("rotvec", "truth-perturbed");
-  const Outcome newton = inst->solve("newton", "", options);
+  const Outcome newton = solve(*inst, "newton", "", options);
   ASSERT_EQ(newton.result.status, Status::kOk) << newton.result.reason;
   EXPECT_LT(metric(newton, "position_error"), 1e-9);
 }
@@ -217,11 +218,11 @@ TEST(StewartVerdict, LocalMinimaFromHomeAreWrongSolutions) {
     const Reference& ref = inst->reference();
     EXPECT_TRUE(ref.certified) << seed;
     EXPECT_LT(ref.objective, 1e-20 * std::pow(length_scale(d), 2)) << seed;
-    EXPECT_EQ(inst->solve("paper", "", {}).result.status, Status::kOk) << seed;
+    EXPECT_EQ(solve(*inst, "paper", "", {}).result.status, Status::kOk) << seed;
     int local = 0;
     for (const auto& s : solver_registry()) {
       for (const char* f : {"rotvec", "cayley"}) {
-        const Outcome o = inst->solve(s.name, f, {});  // from home
+        const Outcome o = solve(*inst, s.name, f, {});  // from home
         SCOPED_TRACE(std::to_string(seed) + " " + s.name + " / " + f + ": " + o.result.reason);
         if (o.result.status == Status::kWrongSolution) {
           EXPECT_EQ(o.result.reason.rfind("local minimum: ", 0), 0u);
@@ -265,7 +266,7 @@ TEST(StewartVerdict, MeasuredLengthsGetAMultiStartReference) {
   EXPECT_FALSE(ref.certified);
   EXPECT_GE(ref.starts, 19);  // candidates, truth, home and the 16 seeded poses
   EXPECT_GE(ref.distinct_minima, 1);
-  const Outcome o = inst->solve("ceres", "rotvec", {});
+  const Outcome o = solve(*inst, "ceres", "rotvec", {});
   ASSERT_EQ(o.result.status, Status::kOk) << o.result.reason;
   EXPECT_NE(o.result.reason.find("the lengths fit no pose exactly"), std::string::npos);
   EXPECT_NEAR(o.objective, ref.objective, 1e-9 * ref.objective);
@@ -280,7 +281,7 @@ TEST(StewartRandom, PaperRecoversRandomPosesOrReportsWhy) {
   int ok = 0, failed = 0, polished = 0;
   for (int seed = 1; seed <= 1000; ++seed) {
     const Data d = generate(nlohmann::json{{"seed", seed}, {"rotation_deg", 60.0}});
-    const Outcome o = instance_of(d)->solve("paper", "", {});
+    const Outcome o = solve(*instance_of(d), "paper", "", {});
     if (o.result.status == Status::kOk) {
       ++ok;
       EXPECT_LT(metric(o, "position_error"), 1e-8 * length_scale(d)) << "seed " << seed;
@@ -351,7 +352,7 @@ TEST(StewartDegenerate, SingularBlockOfLegsTwoToFiveFailsWithTheReason) {
   const PaperSolution s = paper_solve(d);
   EXPECT_FALSE(s.ok);
   EXPECT_NE(s.reason.find("4x4 block"), std::string::npos) << s.reason;
-  const Outcome o = instance_of(d)->solve("paper", "", {});
+  const Outcome o = solve(*instance_of(d), "paper", "", {});
   EXPECT_EQ(o.result.status, Status::kFailed);
 }
 
@@ -368,8 +369,8 @@ TEST(StewartNoise, LeastSquaresBeatsTheSensorCorrectionWhenEveryLengthIsNoisy) {
     const auto inst = instance_of(d);
     SolveOptions options;
     options.initial_guess = inst->initial_guess("rotvec", "truth-perturbed");
-    const Outcome ls = inst->solve("ceres", "rotvec", options);
-    const Outcome corrected = inst->solve("paper:corrected", "", {});
+    const Outcome ls = solve(*inst, "ceres", "rotvec", options);
+    const Outcome corrected = solve(*inst, "paper:corrected", "", {});
     ASSERT_EQ(ls.result.status, Status::kOk) << "seed " << seed << ": " << ls.result.reason;
     // The correction gives a pose (it is never the least-squares optimum, so `inaccurate` or
     // `wrong_solution` against it), or none.
@@ -400,14 +401,14 @@ TEST(StewartTrajectory, PreviousPoseInitialGuessTracksTheTruth) {
       const auto inst = instance_of(steps[k]);
       SolveOptions options;
       options.initial_guess = k == 0 ? inst->initial_guess("rotvec", "truth-perturbed") : previous;
-      const Outcome o = inst->solve(solver, "rotvec", options);
+      const Outcome o = solve(*inst, solver, "rotvec", options);
       ASSERT_EQ(o.result.status, Status::kOk) << solver << " step " << k << ": " << o.result.reason;
       EXPECT_LT(metric(o, "position_error"), 1e-8) << solver << " step " << k;
       previous = o.result.x;
     }
   }
   for (const auto& d : steps) {
-    EXPECT_EQ(instance_of(d)->solve("paper", "", {}).result.status, Status::kOk) << d.name;
+    EXPECT_EQ(solve(*instance_of(d), "paper", "", {}).result.status, Status::kOk) << d.name;
   }
 }
 
@@ -436,7 +437,7 @@ TEST(StewartScale, SameRelativePoseAndVerdictsAt1eMinus6And1e6) {
       if (std::string(solver) == "ceres")
         options.initial_guess = inst->initial_guess("rotvec", "home");
       const Outcome o =
-          inst->solve(solver, std::string(solver) == "ceres" ? "rotvec" : "", options);
+          solve(*inst, solver, std::string(solver) == "ceres" ? "rotvec" : "", options);
       ASSERT_EQ(o.result.status, Status::kOk) << o.result.reason;
       EXPECT_LT(metric(o, "position_error"), 1e-8 * s * length_scale(table1));
       EXPECT_LT(metric(o, "rotation_error_deg"), 1e-6);

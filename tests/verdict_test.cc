@@ -7,12 +7,13 @@
 //
 // The global minimum is x = 1, f* = c²; for small ε there is a second, local minimum near
 // x = −1 with f ≈ 4ε² + c². An answer is feasible when |x| <= 2.
-#include "problems/verdict.h"
+#include "core/verdict.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
+#include "bench/solve.h"
 #include "problems/instance.h"
 #include "problems/registry.h"
 #include "solvers/registry.h"
@@ -167,13 +168,13 @@ TEST(Verdict, DirectAnswersGetEveryVerdictFromTheFramework) {
   EXPECT_TRUE(inst->reference().certified);
   EXPECT_DOUBLE_EQ(inst->reference().objective, 0.01);
 
-  const Outcome exact = inst->solve("exact", "", {});
+  const Outcome exact = solve(*inst, "exact", "", {});
   EXPECT_EQ(exact.result.status, Status::kOk) << exact.result.reason;
   EXPECT_EQ(metric(exact, "objective_gap"), 0.0);
   EXPECT_EQ(exact.formulation, kClosedForm);
 
   // f(1 + δ) − f* = (2δ + δ²)² + ε² δ² for δ = 1e-3: gap 4.0950e-4 against f* = 0.01.
-  const Outcome approx = inst->solve("approx", "", {});
+  const Outcome approx = solve(*inst, "approx", "", {});
   const double want = (std::pow(2e-3 + 1e-6, 2) + std::pow(kEpsilon * 1e-3, 2)) / 0.01;
   EXPECT_NEAR(metric(approx, "objective_gap"), want, 1e-12);
   EXPECT_EQ(approx.result.status, Status::kInaccurate) << approx.result.reason;
@@ -181,21 +182,21 @@ TEST(Verdict, DirectAnswersGetEveryVerdictFromTheFramework) {
             std::string::npos);
   SolveOptions loose;
   loose.target_gap = 1e-3;  // the same answer at a looser target
-  EXPECT_EQ(inst->solve("approx", "", loose).result.status, Status::kOk);
+  EXPECT_EQ(solve(*inst, "approx", "", loose).result.status, Status::kOk);
 
-  const Outcome local = inst->solve("local", "", {});
+  const Outcome local = solve(*inst, "local", "", {});
   EXPECT_EQ(local.result.status, Status::kWrongSolution);
   EXPECT_EQ(local.result.reason.rfind("local minimum: objective ", 0), 0u) << local.result.reason;
   EXPECT_NE(local.result.reason.find("reference 0.01 (closed form, certified)"), std::string::npos)
       << local.result.reason;
   EXPECT_NEAR(local.objective, f(local_minimum_near_minus_one(), 0.1), 1e-15);
 
-  const Outcome outside = inst->solve("outside", "", {});
+  const Outcome outside = solve(*inst, "outside", "", {});
   EXPECT_EQ(outside.result.status, Status::kWrongSolution);
   EXPECT_EQ(outside.result.reason, "infeasible: |x| > 2");
 
   // A solver that did not claim success keeps its status; kinbench adds what it checked.
-  const Outcome gave_up = inst->solve("gave_up", "", {});
+  const Outcome gave_up = solve(*inst, "gave_up", "", {});
   EXPECT_EQ(gave_up.result.status, Status::kMaxIterations);
   EXPECT_NE(gave_up.result.reason.find("reaches the reference nonetheless"), std::string::npos);
 }
@@ -214,7 +215,7 @@ TEST(Verdict, BackendsOnATestProblemNeedNoProblemCode) {
       SCOPED_TRACE(s.name + " from " + std::to_string(x0));
       SolveOptions options;
       options.initial_guess = {x0};
-      const Outcome o = inst->solve(s.name, "well", options);
+      const Outcome o = solve(*inst, s.name, "well", options);
       EXPECT_FALSE(o.result.raw_status.empty());
       const double x = metric(o, "x");
       switch (o.result.status) {
@@ -246,20 +247,20 @@ TEST(Verdict, BeatingAnUncertifiedReferenceIsOkAndSaysSo) {
   EXPECT_FALSE(inst->reference().certified);
   EXPECT_NEAR(inst->reference().x[0], local_minimum_near_minus_one(), 1e-8);
   EXPECT_EQ(inst->reference().starts, 1);
-  const Outcome exact = inst->solve("exact", "", {});
+  const Outcome exact = solve(*inst, "exact", "", {});
   EXPECT_EQ(exact.result.status, Status::kOk);
   EXPECT_LT(metric(exact, "objective_gap"), -0.5);
   EXPECT_EQ(exact.result.reason.rfind("improved the reference: objective 0.01 below", 0), 0u)
       << exact.result.reason;
   // Above the reference (f(0.45) = 0.673, gap 0.86: near it in objective), and a polish from
   // it goes below the reference: in the basin of a better minimum, short of it.
-  const Outcome midway = inst->solve("midway", "", {});
+  const Outcome midway = solve(*inst, "midway", "", {});
   EXPECT_EQ(midway.result.status, Status::kInaccurate);
   EXPECT_NE(midway.result.reason.find("goes below the reference"), std::string::npos)
       << midway.result.reason;
   // x = 0.2 (f = 0.989, gap 1.73) also descends to x = 1, but from 0.8 away: not near, so not
   // an answer that stopped short of a minimum.
-  const Outcome far = inst->solve("far", "", {});
+  const Outcome far = solve(*inst, "far", "", {});
   EXPECT_EQ(far.result.status, Status::kWrongSolution);
   EXPECT_EQ(far.result.reason.rfind("far from the reference: objective 0.9892", 0), 0u)
       << far.result.reason;
@@ -280,8 +281,8 @@ TEST(Verdict, ObjectiveGapUsesTheFloorAtAZeroOptimum) {
   EXPECT_NEAR(objective_gap(0.011, 0.01, 1e-12), 0.1, 1e-15);
   EXPECT_TRUE(std::isnan(objective_gap(NAN, 0.01, 1e-12)));
   const auto inst = well({{"c", 0.0}});
-  EXPECT_EQ(inst->solve("exact", "", {}).result.status, Status::kOk);
-  EXPECT_NEAR(metric(inst->solve("approx", "", {}), "objective_gap"), 4.095e6, 1e3);
+  EXPECT_EQ(solve(*inst, "exact", "", {}).result.status, Status::kOk);
+  EXPECT_NEAR(metric(solve(*inst, "approx", "", {}), "objective_gap"), 4.095e6, 1e3);
 }
 
 // An instance file may carry a reference; the reader checks that its x has its objective and
@@ -324,7 +325,7 @@ TEST(Verdict, ASuccessClaimWithoutAnAnswerIsAWrongSolution) {
     register_solver({"test:claims", "claims ok, returns nothing",
                      [] { return std::make_unique<ClaimsWithoutAnswer>(); }});
   }
-  const Outcome o = well({{"c", 0.1}})->solve("test:claims", "well", {});
+  const Outcome o = solve(*well({{"c", 0.1}}), "test:claims", "well", {});
   EXPECT_EQ(o.result.status, Status::kWrongSolution);
   EXPECT_EQ(o.result.reason, "the solver claimed success but gave no answer to judge");
   EXPECT_EQ(o.result.raw_status, "trust me");

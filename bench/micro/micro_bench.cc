@@ -1,5 +1,6 @@
 // Google Benchmark cases generated from the registries: every solver (direct and backend ×
-// formulation) on every shipped paper instance. Run with
+// formulation) on every shipped paper instance; each problem adds its own from its folder
+// (the MICRO sources of problems/<id>/CMakeLists.txt, registered when they load). Run with
 //   kinbench_micro --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
 //                  --benchmark_out=results/micro.json --benchmark_out_format=json
 #include <benchmark/benchmark.h>
@@ -7,9 +8,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "bench/solve.h"
 #include "problems/registry.h"
-#include "problems/stewart_fk/instances.h"
-#include "problems/stewart_fk/paper.h"
 #include "solvers/registry.h"
 
 #ifndef KINBENCH_SOURCE_DIR
@@ -26,7 +26,7 @@ void run_solve(benchmark::State& state, std::shared_ptr<kb::Instance> instance, 
   options.initial_guess = std::move(initial_guess);
   kb::Outcome last;
   for (auto _ : state) {
-    last = instance->solve(solver, formulation, options);
+    last = solve(*instance, solver, formulation, options);
     benchmark::DoNotOptimize(last.objective);
   }
   if (last.result.status != kb::Status::kOk) {
@@ -36,32 +36,6 @@ void run_solve(benchmark::State& state, std::shared_ptr<kb::Instance> instance, 
   }
   state.counters["iterations"] = last.result.iterations;
   state.counters["evaluations"] = last.result.evaluations;
-}
-
-// The paper's method alone on the paper's instance: the elimination, the roots, the
-// back-substitution and the selection, without the instance layer's JSON and metrics
-// (issue #4's speed goal is about this number).
-void register_core() {
-  const std::filesystem::path dir =
-      std::filesystem::path(KINBENCH_SOURCE_DIR) / "problems/stewart_fk/instances";
-  for (const std::string name : {"lee_shim2001_table1", "lee_shim2001_sensor_12.47"}) {
-    std::ifstream in(dir / (name + ".json"));
-    const auto data = kb::stewart::from_json(nlohmann::json::parse(in));
-    benchmark::RegisterBenchmark(("stewart_fk/" + name + "/core/paper_solve").c_str(),
-                                 [data](benchmark::State& state) {
-                                   for (auto _ : state) {
-                                     auto s = kb::stewart::paper_solve(data);
-                                     benchmark::DoNotOptimize(s.p);
-                                   }
-                                 });
-    benchmark::RegisterBenchmark(("stewart_fk/" + name + "/core/paper_corrected").c_str(),
-                                 [data](benchmark::State& state) {
-                                   for (auto _ : state) {
-                                     auto s = kb::stewart::paper_corrected(data);
-                                     benchmark::DoNotOptimize(s.corrected_sensor_length);
-                                   }
-                                 });
-  }
 }
 
 void register_all() {
@@ -88,13 +62,14 @@ void register_all() {
           }
           benchmark::RegisterBenchmark((prefix + f.name + "/" + s.name).c_str(), run_solve,
                                        instance, s.name, f.name, std::vector<double>());
-          // A warm start where the problem has one (stewart_fk: truth-perturbed).
+          // A warm start where the problem has one (ProblemEntry::near_truth_init).
+          if (problem.near_truth_init.empty()) continue;
           try {
-            const auto warm = instance->initial_guess(f.name, "truth-perturbed");
+            const auto warm = instance->initial_guess(f.name, problem.near_truth_init);
             benchmark::RegisterBenchmark(
-                (prefix + f.name + "/" + s.name + "/init=truth-perturbed").c_str(), run_solve,
-                instance, s.name, f.name, warm);
-          } catch (const kb::InputError&) {
+                (prefix + f.name + "/" + s.name + "/init=" + problem.near_truth_init).c_str(),
+                run_solve, instance, s.name, f.name, warm);
+          } catch (const kb::InputError&) {  // an instance without a truth
           }
         }
       }
@@ -106,7 +81,6 @@ void register_all() {
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
-  register_core();
   register_all();
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -1,4 +1,4 @@
-// The calibration of the backends' size models (solvers/size_model.h): each backend's first
+// The calibration of the backends' size models (core/size_model.h): each backend's first
 // iteration (max_iterations = 1, no time limit) on generated instances of growing size, with
 // the model's units and the measured seconds per unit. Run on an idle machine with
 //   kinbench_size_model --benchmark_repetitions=3 --benchmark_report_aggregates_only=true

@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "solvers/registry.h"
-#include "solvers/timer.h"
+#include "core/timer.h"
 
 namespace example {
 

@@ -6,13 +6,13 @@
 #include <cstdio>
 #include <limits>
 
+#include "core/timer.h"
 #include "problems/circle_fit/circle.h"
 #include "problems/circle_fit/direct.h"
 #include "problems/circle_fit/model.h"
 #include "problems/circle_fit/paper.h"
 #include "problems/instance.h"
 #include "problems/registry.h"
-#include "solvers/timer.h"
 
 namespace kinbench::circle {
 namespace {
@@ -377,8 +377,11 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
 
 namespace kinbench {
 
+// problems/circle_fit/reproduction.cc
+std::vector<Figure> circle_fit_figures(const std::string& problems_dir);
+
 ProblemEntry circle_fit_entry() {
-  return {
+  ProblemEntry entry{
       "circle_fit",
       "Kim et al.: circle through exact start and end points fitting the taught points between",
       {{"reduced",
@@ -415,6 +418,14 @@ ProblemEntry circle_fit_entry() {
       },
       {},  // no trajectories
   };
+  entry.probe = {
+      {{"points", 9}, {"sweep_deg", 150}, {"noise", 0.0}, {"seed", 3}}, "rms_distance", 1e-6};
+  entry.instance_options = {
+      {"step",
+       "arc length between path points (default: the instance's \"step\", else about "
+       "1 degree of arc)"}};
+  entry.figures = circle_fit_figures;
+  return entry;
 }
 
 }  // namespace kinbench

@@ -23,7 +23,7 @@ struct Metrics {
   double point_error = std::numeric_limits<double>::quiet_NaN();         // RMS |Y1_i − body_i|
   double rotation_error_deg = std::numeric_limits<double>::quiet_NaN();  // angle of Rᵀ R_true
 };
-// How far F0 is above the optimum is the verdict's objective_gap (problems/verdict.h).
+// How far F0 is above the optimum is the verdict's objective_gap (core/verdict.h).
 
 Metrics compute_metrics(const Data& data, const Correction& c);
 // F0 alone (O(n)).

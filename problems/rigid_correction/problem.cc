@@ -3,6 +3,7 @@
 // metrics) and the reference (kabsch, certified).
 #include <Eigen/Geometry>
 
+#include "core/timer.h"
 #include "problems/instance.h"
 #include "problems/registry.h"
 #include "problems/rigid_correction/kabsch.h"
@@ -10,7 +11,6 @@
 #include "problems/rigid_correction/model.h"
 #include "problems/rigid_correction/paper.h"
 #include "problems/rotation.h"
-#include "solvers/timer.h"
 
 namespace kinbench::rigid {
 
@@ -254,8 +254,11 @@ class RigidInstance final : public ProblemInstance<Correction> {
 
 namespace kinbench {
 
+// problems/rigid_correction/reproduction.cc
+std::vector<Figure> rigid_correction_figures(const std::string& problems_dir);
+
 ProblemEntry rigid_correction_entry() {
-  return {
+  ProblemEntry entry{
       "rigid_correction",
       "Choo 1983: correct markers measured in two poses so the body is rigid (least squares)",
       {{"reduced",
@@ -296,6 +299,11 @@ ProblemEntry rigid_correction_entry() {
       },
       {},  // no trajectories
   };
+  // Noisy, so the optimum is not zero: on a zero-residual body NLopt's L-BFGS stops at its own
+  // absolute gradient tolerance (backends_test, NloptLbfgsStopsAtItsFixedGradientTolerance).
+  entry.probe = {{{"points", 5}, {"noise", 0.001}, {"seed", 3}}, "max_distance_mismatch", 1e-9};
+  entry.figures = rigid_correction_figures;
+  return entry;
 }
 
 }  // namespace kinbench

@@ -8,13 +8,13 @@
 #include <cstdlib>
 #include <random>
 
+#include "core/timer.h"
 #include "problems/instance.h"
 #include "problems/registry.h"
 #include "problems/rotation.h"
 #include "problems/stewart_fk/instances.h"
 #include "problems/stewart_fk/model.h"
 #include "problems/stewart_fk/paper.h"
-#include "solvers/timer.h"
 
 namespace kinbench::stewart {
 namespace {
@@ -67,20 +67,6 @@ class StewartInstance final : public ProblemInstance<Pose> {
     }
     throw InputError("stewart_fk has no initial guess '" + std::string(init) +
                      "' (home, truth-perturbed, truth-perturbed:f, previous)");
-  }
-
-  std::vector<double> initial_guess_from(std::string_view formulation,
-                                         const Outcome& previous) const override {
-    const auto& s = previous.solution;
-    if (!s.is_object() || !s.contains("p") || !s.contains("R")) {
-      throw InputError("init 'previous': the previous step has no pose");
-    }
-    Pose pose;
-    for (int k = 0; k < 3; ++k) pose.p(k) = s["p"][k].get<double>();
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) pose.R(i, j) = s["R"][i][j].get<double>();
-    }
-    return parameters(formulation, pose);
   }
 
  protected:
@@ -144,7 +130,7 @@ class StewartInstance final : public ProblemInstance<Pose> {
           "the same with the sensor reading corrected by secant steps (Eq. 34-36)"},
          &StewartInstance::paper_with_correction},
         {{"newton", "plain Newton-Raphson on the six legs from the initial guess (rotation vector)",
-          true},
+          "rotvec"},
          &StewartInstance::newton},
     };
     return methods;
@@ -448,8 +434,11 @@ std::vector<Data> generate_trajectory(const nlohmann::json& params, int steps) {
 
 namespace kinbench {
 
+// problems/stewart_fk/reproduction.cc
+std::vector<Figure> stewart_fk_figures(const std::string& problems_dir);
+
 ProblemEntry stewart_fk_entry() {
-  return {
+  ProblemEntry entry{
       "stewart_fk",
       "Lee & Shim 2001: 6-6 Stewart platform (planar) pose from 6 legs and 1 extra length sensor",
       {{"cayley", "position and Cayley vector (6), the paper's parameters; 7 length residuals",
@@ -482,6 +471,10 @@ ProblemEntry stewart_fk_entry() {
         return out;
       },
   };
+  entry.near_truth_init = "truth-perturbed";
+  entry.probe = {{{"seed", 3}, {"noise", 0.0}}, "position_error", 1e-6};
+  entry.figures = stewart_fk_figures;
+  return entry;
 }
 
 }  // namespace kinbench

@@ -16,7 +16,7 @@
 #include <sstream>
 #include <vector>
 
-#include "problems/problem.h"
+#include "core/problem.h"
 
 namespace kinbench::testing {
 

@@ -1,0 +1,51 @@
+#include "bench/solve.h"
+
+#include <exception>
+#include <memory>
+#include <string>
+
+#include "solvers/registry.h"
+
+namespace kinbench {
+
+SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
+                        const SolveOptions& options) {
+  const SolverEntry* entry = find_solver(solver);
+  if (entry == nullptr) {
+    SolveResult result;
+    result.status = Status::kError;
+    result.reason = "no solver named '" + std::string(solver) + "'";
+    return result;
+  }
+  const auto backend = entry->make();
+  if (auto why = backend->unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
+  try {
+    return backend->solve(problem, options);
+  } catch (const std::exception& e) {
+    SolveResult result;
+    result.status = Status::kError;
+    result.reason = std::string("the backend threw: ") + e.what();
+    result.raw_status = "exception";
+    return result;
+  }
+}
+
+Outcome solve(const Instance& instance, std::string_view solver, std::string_view formulation,
+              const SolveOptions& options) {
+  if (auto direct = instance.solve_direct(solver, options)) return std::move(*direct);
+  (void)instance.reference();  // before the backend's solve, never inside its timing
+  Outcome out;
+  out.solver = solver;
+  out.formulation = formulation;
+  std::unique_ptr<AnyProblem> problem;
+  try {
+    problem = instance.formulation(formulation);
+  } catch (const FormulationUnavailable& e) {
+    out.result = skipped(e.what());
+  }
+  if (problem) out.result = run_backend(solver, *problem, options);
+  instance.assess_backend(options, &out);
+  return out;
+}
+
+}  // namespace kinbench

@@ -1,0 +1,25 @@
+// The one solve → assess step (kinbench_harness): the only place where a problem's instance
+// and the backends meet. A direct solver of the problem runs inside the instance; a backend
+// runs on the instance's formulation, and the instance judges what it returned.
+#pragma once
+
+#include <string_view>
+
+#include "core/outcome.h"
+#include "core/problem.h"
+#include "problems/instance.h"
+
+namespace kinbench {
+
+// Runs the backend `solver` on `problem` (skipped when the backend cannot take it, error when
+// no backend has that name; a backend's exception is an error result, not the end of the run).
+SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
+                        const SolveOptions& options);
+
+// Runs `solver` on `instance`: one of its problem's direct solvers, or a registered backend on
+// `formulation` (skipped where the instance cannot give that formulation), and returns the
+// judged Outcome. The instance's reference is computed first, outside every solve's timing.
+Outcome solve(const Instance& instance, std::string_view solver, std::string_view formulation,
+              const SolveOptions& options);
+
+}  // namespace kinbench
