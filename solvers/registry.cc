@@ -4,6 +4,14 @@
 
 namespace kinbench {
 
+// The backends' factories, each defined in its own file (docs/adding-a-backend.md): a new
+// backend is its file, its factory here and its entries below, and its file in
+// solvers/CMakeLists.txt.
+std::unique_ptr<Solver> make_ceres_solver(bool dogleg);
+std::unique_ptr<Solver> make_nlopt_solver(std::string_view algorithm);  // slsqp, lbfgs, cobyla
+std::unique_ptr<Solver> make_ipopt_solver(bool limited_memory);
+std::unique_ptr<Solver> make_tiny_solver();
+
 namespace {
 
 std::vector<SolverEntry>& registry() {

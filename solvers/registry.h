@@ -1,4 +1,4 @@
-// The registry of generic backends: one line per backend in registry.cc.
+// The registry of generic backends: one entry per backend (and variant) in registry.cc.
 #pragma once
 
 #include <functional>
@@ -22,12 +22,5 @@ const std::vector<SolverEntry>& solver_registry();
 void register_solver(SolverEntry entry);
 // nullptr when no backend has that name.
 const SolverEntry* find_solver(std::string_view name);
-
-// The backends (each defined in its own file).
-std::unique_ptr<Solver> make_ceres_solver(bool dogleg);
-std::unique_ptr<Solver> make_nlopt_solver(
-    std::string_view algorithm);  // "slsqp", "lbfgs", "cobyla"
-std::unique_ptr<Solver> make_ipopt_solver(bool limited_memory);
-std::unique_ptr<Solver> make_tiny_solver();
 
 }  // namespace kinbench
