@@ -53,11 +53,16 @@ function(kinbench_layer name)
   target_compile_options(${name} PRIVATE ${KINBENCH_WARNINGS})
 endfunction()
 
+# The programs (kinbench, kinbench_micro, kinbench_size_model) at the top of the build tree:
+# build/release/kinbench, as the README and the docs say.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
 add_subdirectory(core)
 add_subdirectory(solvers)
 add_subdirectory(problems)
 add_subdirectory(bench)
 add_subdirectory(cli)
+unset(CMAKE_RUNTIME_OUTPUT_DIRECTORY)
 
 add_library(kinbench INTERFACE)
 target_link_libraries(kinbench INTERFACE kinbench_cli kinbench_harness kinbench_problems
