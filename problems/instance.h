@@ -1,7 +1,8 @@
 // One loaded instance of one problem, type-erased for the CLI and the harness.
 //
-// A problem registers a ProblemEntry (problems/registry.cc): its formulations, its direct
-// solvers (the paper's method and others) and a reader for its instance JSON. Everything a
+// A problem (its folder problems/<id>/, one add_subdirectory line in problems/CMakeLists.txt;
+// docs/adding-a-problem.md) defines a ProblemEntry: its formulations, its direct solvers (the
+// paper's method and others), a reader for its instance JSON, its generator and hooks. Everything a
 // solve produces, whoever solved it, is an Outcome: the shared SolveResult plus the problem's
 // objective, the instance's reference, the problem's own solution JSON and metrics. Every
 // solve goes through the harness's solve() (bench/solve.h): a direct solver through
@@ -282,8 +283,8 @@ struct GeneratorParam {
   bool integer = false;                     // a whole number (seeds, counts)
   // When set, the bounds are multiples of this other parameter's value: a noise is bounded
   // relative to the data's size, never in absolute units.
-  std::string relative_to;
-  std::string meaning;  // one line for docs and messages
+  std::string relative_to = {};
+  std::string meaning = {};  // one line for docs and messages
 };
 
 // The conformance probe of a problem (tests/backends_test.cc, EveryBackendEveryProblem): a

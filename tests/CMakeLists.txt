@@ -42,3 +42,4 @@ set_tests_properties(slurm PROPERTIES LABELS slurm RUN_SERIAL TRUE SKIP_RETURN_C
 
 # The layers see only downward (scripts/check-layers; docs/design.md, "Layout").
 add_test(NAME layers COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layers ${PROJECT_SOURCE_DIR})
+include(docs_examples.cmake)
