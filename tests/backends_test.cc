@@ -289,6 +289,19 @@ namespace {
 // `metrics` (the CSV's metric_<name> columns); a misspelt one would be a blank column. On
 // every registered problem, every metric an Outcome reports is declared (by the problem, or by
 // the verdict for every problem), and every declared metric is reported by some solver.
+// What the entry declares of a formulation before any instance exists (FormulationInfo, read
+// by `kinbench list` and by suite expansion to pick the backends that take it) is what the
+// formulation built on an instance says of itself.
+TEST(Formulations, DeclaredEqualitiesAreTheModelsOwn) {
+  for (const ProblemEntry& entry : problem_registry()) {
+    const auto instance = entry.from_json(generate_instance(entry, {{"seed", 5}}));
+    for (const auto& f : entry.formulations) {
+      SCOPED_TRACE(entry.name + " / " + f.name);
+      EXPECT_EQ(f.has_equalities, instance->formulation(f.name)->traits().has_equalities);
+    }
+  }
+}
+
 TEST(Metrics, EveryReportedMetricIsDeclaredAndEveryDeclaredOneReported) {
   for (const ProblemEntry& entry : problem_registry()) {
     SCOPED_TRACE(entry.name);
