@@ -31,16 +31,19 @@
 // `AnyProblem` is the double-only, type-erased view that backends see. Its derivatives come
 // from one Jet evaluator (evaluate_jacobian / evaluate_lagrangian_hessian below): no backend
 // ever differentiates by hand or by finite differences, and no residual is re-written for a
-// backend. Ceres gets a DynamicAutoDiffCostFunction built on the same model, so it
-// differentiates with its own machinery.
+// backend. Ceres gets an AutoDiffCostFunction (a model with static sizes) or a
+// DynamicAutoDiffCostFunction built on the same model, so it differentiates with its own
+// machinery.
 #pragma once
 
+#include <ceres/autodiff_cost_function.h>
 #include <ceres/dynamic_autodiff_cost_function.h>
 #include <ceres/jet.h>
 
 #include <concepts>
 #include <limits>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -91,6 +94,17 @@ template <class M>
 concept HasBounds = requires(const M& m, double* lo, double* hi) {
   m.bounds(lo, hi);
 };
+
+// Optional: sizes known at compile time (`static constexpr int kNumParameters, kNumResiduals`,
+// equal to what num_parameters() and num_residuals() return). Ceres then differentiates with
+// the fixed-size AutoDiffCostFunction, as its authors recommend where the sizes are known,
+// instead of the dynamic one (issue 15: 1.6x cheaper Jacobians at 7 x 6).
+template <class M>
+concept HasStaticSizes = requires {
+  { M::kNumParameters } -> std::convertible_to<int>;
+  { M::kNumResiduals } -> std::convertible_to<int>;
+}
+&&(M::kNumParameters > 0) && (M::kNumResiduals > 0);
 
 // How many derivative directions one Jet pass carries. 8 keeps a nested Jet (81 doubles per
 // scalar) small while covering the reduced formulations of small problems in few passes.
@@ -202,7 +216,14 @@ class AnyProblem {
 template <ResidualModel Model>
 class ModelProblem final : public AnyProblem {
  public:
-  ModelProblem(std::string name, Model model) : name_(std::move(name)), model_(std::move(model)) {}
+  ModelProblem(std::string name, Model model) : name_(std::move(name)), model_(std::move(model)) {
+    if constexpr (HasStaticSizes<Model>) {
+      if (model_.num_parameters() != Model::kNumParameters ||
+          model_.num_residuals() != Model::kNumResiduals) {
+        throw std::logic_error(name_ + ": the model's static sizes are not its sizes");
+      }
+    }
+  }
 
   const Model& model() const { return model_; }
   const std::string& name() const override { return name_; }
@@ -239,6 +260,11 @@ class ModelProblem final : public AnyProblem {
   }
 
   ceres::CostFunction* new_cost_function() const override {
+    if constexpr (HasStaticSizes<Model>) {
+      return new ceres::AutoDiffCostFunction<StaticCeresAdapter, Model::kNumResiduals,
+                                             Model::kNumParameters>(
+          new StaticCeresAdapter{&model_});
+    }
     // Ceres's own stride; its Jets never leave Ceres.
     auto* cost = new ceres::DynamicAutoDiffCostFunction<CeresAdapter, 8>(new CeresAdapter{&model_});
     cost->AddParameterBlock(num_parameters());
@@ -247,6 +273,13 @@ class ModelProblem final : public AnyProblem {
   }
 
  private:
+  struct StaticCeresAdapter {
+    const Model* model;
+    template <class T>
+    bool operator()(const T* x, T* residuals) const {
+      return model->residuals(x, residuals);
+    }
+  };
   struct CeresAdapter {
     const Model* model;
     template <class T>

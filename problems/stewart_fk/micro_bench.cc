@@ -1,13 +1,18 @@
 // stewart_fk's own micro benchmarks (part of kinbench_micro; problems/stewart_fk/CMakeLists.txt).
 #include <benchmark/benchmark.h>
+#include <ceres/ceres.h>
 
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "core/problem.h"
+#include "problems/registry.h"
 #include "problems/stewart_fk/instances.h"
+#include "problems/stewart_fk/model.h"
 #include "problems/stewart_fk/paper.h"
+#include "solvers/registry.h"
 
 #ifndef KINBENCH_SOURCE_DIR
 #define KINBENCH_SOURCE_DIR "."
@@ -43,6 +48,93 @@ void register_core() {
   }
 }
 
-[[maybe_unused]] const bool registered = (register_core(), true);
+// Anchors (issue 15): the `ceres` backend on the rotvec formulation of Table 1 from home, and
+// the same solve wired by hand in the same binary on the same model: the fixed-size
+// AutoDiffCostFunction<F, 7, 6> (what Ceres's authors recommend for known sizes) and, for
+// comparison, the DynamicAutoDiffCostFunction at stride 8, each with the backend's options.
+// kinbench/reference is the wrapper's cost; the backend alone is timed (no verdict).
+ceres::Solver::Options backend_options() {
+  const kb::SolveOptions defaults;
+  ceres::Solver::Options o;
+  o.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  o.linear_solver_type = ceres::DENSE_QR;
+  o.max_num_iterations = defaults.max_iterations;
+  o.max_solver_time_in_seconds = defaults.time_limit_s;
+  o.function_tolerance = defaults.function_tolerance;
+  o.parameter_tolerance = defaults.parameter_tolerance;
+  o.gradient_tolerance = defaults.gradient_tolerance;
+  o.num_threads = 1;
+  o.logging_type = ceres::SILENT;
+  return o;
+}
+
+using Model = kb::stewart::RotvecFormulation;
+
+struct StaticFunctor {
+  const Model* model;
+  template <class T>
+  bool operator()(const T* x, T* r) const {
+    return model->residuals(x, r);
+  }
+};
+struct DynamicFunctor {
+  const Model* model;
+  template <class T>
+  bool operator()(T const* const* x, T* r) const {
+    return model->residuals(x[0], r);
+  }
+};
+
+template <bool kStatic>
+void hand_wired(benchmark::State& state, std::shared_ptr<const kb::AnyProblem> problem) {
+  const Model& model = dynamic_cast<const kb::ModelProblem<Model>&>(*problem).model();
+  const ceres::Solver::Options options = backend_options();
+  int iterations = 0;
+  for (auto _ : state) {
+    std::array<double, 6> x = model.x0;
+    ceres::Problem p;
+    ceres::CostFunction* cost = nullptr;
+    if constexpr (kStatic) {
+      cost = new ceres::AutoDiffCostFunction<StaticFunctor, 7, 6>(new StaticFunctor{&model});
+    } else {
+      auto* dynamic =
+          new ceres::DynamicAutoDiffCostFunction<DynamicFunctor, 8>(new DynamicFunctor{&model});
+      dynamic->AddParameterBlock(6);
+      dynamic->SetNumResiduals(7);
+      cost = dynamic;
+    }
+    p.AddResidualBlock(cost, nullptr, x.data());
+    ceres::Solver::Summary summary;
+    ceres::Solve(options, &p, &summary);
+    iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
+    benchmark::DoNotOptimize(x);
+  }
+  state.counters["iterations"] = iterations;
+}
+
+void register_anchors() {
+  const std::filesystem::path file = std::filesystem::path(KINBENCH_SOURCE_DIR) /
+                                     "problems/stewart_fk/instances/lee_shim2001_table1.json";
+  std::ifstream in(file);
+  const kb::ProblemEntry& entry = *kb::find_problem("stewart_fk");
+  const std::shared_ptr<const kb::Instance> instance = entry.from_json(nlohmann::json::parse(in));
+  const std::shared_ptr<const kb::AnyProblem> problem = instance->formulation("rotvec");
+  benchmark::RegisterBenchmark("anchor/ceres_stewart/kinbench", [problem](benchmark::State& s) {
+    const auto backend = kb::find_solver("ceres")->make();
+    const kb::SolveOptions options;
+    kb::SolveResult r;
+    for (auto _ : s) {
+      r = backend->solve(*problem, options);
+      benchmark::DoNotOptimize(r.x);
+    }
+    s.counters["iterations"] = r.iterations;
+    if (r.status != kb::Status::kOk) s.SkipWithError(r.reason.c_str());
+  });
+  benchmark::RegisterBenchmark("anchor/ceres_stewart/reference", hand_wired<true>, problem);
+  benchmark::RegisterBenchmark("anchor/ceres_stewart/reference_dynamic", hand_wired<false>,
+                               problem);
+}
+
+[[maybe_unused]] const bool registered = (register_core(), register_anchors(), true);
 
 }  // namespace

@@ -40,21 +40,26 @@ void rotate_by_cayley(const T* c, const T* p, T* out) {
 struct Legs {
   std::array<std::array<double, 3>, 7> a, b;  // normalised joints
   std::array<double, 7> L;                    // normalised lengths
-  int count = 7;                              // 6: the six legs only (newton)
 };
 
-template <bool kCayley>
+// kLegs = 7: the seven lengths (the backends' formulations); 6: the six legs alone (newton).
+// The sizes are compile-time, so Ceres differentiates it with the fixed-size AutoDiff.
+template <bool kCayley, int kLegs = 7>
 struct PoseFormulation {
+  static_assert(kLegs == 6 || kLegs == 7);
+  static constexpr int kNumParameters = 6;
+  static constexpr int kNumResiduals = kLegs;
+
   Legs legs;
   std::array<double, 6> x0{};
 
-  int num_parameters() const { return 6; }
-  int num_residuals() const { return legs.count; }
+  int num_parameters() const { return kNumParameters; }
+  int num_residuals() const { return kNumResiduals; }
 
   template <class T>
   bool residuals(const T* x, T* r) const {
     using std::sqrt;
-    for (int i = 0; i < legs.count; ++i) {
+    for (int i = 0; i < kLegs; ++i) {
       const T b[3] = {lift<T>(legs.b[i][0]), lift<T>(legs.b[i][1]), lift<T>(legs.b[i][2])};
       T rb[3];
       if constexpr (kCayley) {
@@ -74,5 +79,6 @@ struct PoseFormulation {
 
 using CayleyFormulation = PoseFormulation<true>;
 using RotvecFormulation = PoseFormulation<false>;
+using SixLegRotvecFormulation = PoseFormulation<false, 6>;
 
 }  // namespace kinbench::stewart

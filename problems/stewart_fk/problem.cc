@@ -271,7 +271,6 @@ class StewartInstance final : public ProblemInstance<Pose> {
                        "' (cayley, rotvec)");
     }
     Legs l;
-    l.count = legs;
     for (int i = 0; i < 7; ++i) {
       for (int k = 0; k < 3; ++k) {
         l.a[i][k] = data_.base(k, i) / scale_;
@@ -282,6 +281,10 @@ class StewartInstance final : public ProblemInstance<Pose> {
     const auto x0 = parameters(name, home());
     std::array<double, 6> start{};
     std::copy(x0.begin(), x0.end(), start.begin());
+    if (legs == 6) {  // newton's square system (rotation vector)
+      if (name != "rotvec") throw std::logic_error("stewart_fk: six legs only in rotvec");
+      return make_problem("rotvec", SixLegRotvecFormulation{l, start});
+    }
     if (name == "cayley") return make_problem("cayley", CayleyFormulation{l, start});
     return make_problem("rotvec", RotvecFormulation{l, start});
   }
