@@ -22,7 +22,9 @@ if(KINBENCH_BUILD_BENCHMARKS)
   get_property(_micro GLOBAL PROPERTY KINBENCH_MICRO_SOURCES)
   add_executable(kinbench_micro micro/micro_bench.cc ${_micro})
   target_compile_options(kinbench_micro PRIVATE ${KINBENCH_WARNINGS})
-  target_link_libraries(kinbench_micro PRIVATE kinbench_harness benchmark::benchmark)
+  target_link_libraries(kinbench_micro PRIVATE kinbench_harness benchmark::benchmark
+    PkgConfig::IPOPT)
+  target_include_directories(kinbench_micro SYSTEM PRIVATE ${_ipopt_inc})
   target_compile_definitions(kinbench_micro PRIVATE KINBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # The calibration of the backends' size models (run by hand; docs/benchmarking.md).
   add_executable(kinbench_size_model micro/size_model_bench.cc)

@@ -11,8 +11,9 @@
 #include <cstdint>
 #include <exception>
 
-#include "solvers/registry.h"
 #include "core/timer.h"
+#include "solvers/ipopt_settings.h"
+#include "solvers/registry.h"
 
 namespace kinbench {
 namespace {
@@ -186,6 +187,29 @@ constexpr StatusMap kStatusMap[] = {
     {Ipopt::Internal_Error, "Internal_Error", Status::kError},
 };
 
+// One IpoptApplication per variant and thread, created and initialised on first use and reused
+// by every later solve (a worker process solves many instances): creating one costs about
+// 0.7 ms, several times a small solve (issue 15). OptimizeTNLP builds a new algorithm from the
+// options at every call, so the options set before it are the ones a solve runs with. Null
+// when Ipopt cannot initialise.
+Ipopt::SmartPtr<Ipopt::IpoptApplication> application(bool limited_memory) {
+  thread_local Ipopt::SmartPtr<Ipopt::IpoptApplication> apps[2];
+  Ipopt::SmartPtr<Ipopt::IpoptApplication>& app = apps[limited_memory ? 1 : 0];
+  if (Ipopt::IsNull(app)) {
+    Ipopt::SmartPtr<Ipopt::IpoptApplication> made = IpoptApplicationFactory();
+    auto opts = made->Options();
+    opts->SetIntegerValue("print_level", 0);
+    opts->SetStringValue("sb", "yes");  // no banner on stdout
+    opts->SetIntegerValue("mumps_mem_percent", kIpoptMumpsMemPercent);
+    if (limited_memory) opts->SetStringValue("hessian_approximation", "limited-memory");
+    // "" skips Ipopt's default options file: a stray ipopt.opt in the working directory
+    // would otherwise change benchmark results silently. Options come from SolveOptions.
+    if (made->Initialize(std::string()) != Ipopt::Solve_Succeeded) return nullptr;
+    app = made;
+  }
+  return app;
+}
+
 class IpoptSolver final : public Solver {
  public:
   explicit IpoptSolver(bool limited_memory) : limited_memory_(limited_memory) {}
@@ -220,23 +244,18 @@ class IpoptSolver final : public Solver {
       Stopwatch setup;
       auto* nlp_raw = new Nlp(problem, starting_point(problem, options));
       Ipopt::SmartPtr<Ipopt::TNLP> nlp = nlp_raw;
-      Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-      auto opts = app->Options();
-      opts->SetIntegerValue("print_level", 0);
-      opts->SetStringValue("sb", "yes");  // no banner on stdout
-      opts->SetNumericValue("tol", options.gradient_tolerance);
-      opts->SetNumericValue("constr_viol_tol", options.constraint_tolerance);
-      opts->SetIntegerValue("max_iter", options.max_iterations);
-      opts->SetNumericValue("max_cpu_time", options.time_limit_s);
-      if (limited_memory_) opts->SetStringValue("hessian_approximation", "limited-memory");
-      // "" skips Ipopt's default options file: a stray ipopt.opt in the working directory
-      // would otherwise change benchmark results silently. Options come from SolveOptions.
-      if (app->Initialize(std::string()) != Ipopt::Solve_Succeeded) {
+      const Ipopt::SmartPtr<Ipopt::IpoptApplication> app = application(limited_memory_);
+      if (Ipopt::IsNull(app)) {
         result.status = Status::kError;
         result.reason = "Ipopt failed to initialise";
         result.raw_status = "Initialize";
         return result;
       }
+      auto opts = app->Options();
+      opts->SetNumericValue("tol", options.gradient_tolerance);
+      opts->SetNumericValue("constr_viol_tol", options.constraint_tolerance);
+      opts->SetIntegerValue("max_iter", options.max_iterations);
+      opts->SetNumericValue("max_cpu_time", options.time_limit_s);
       result.setup_time_s = setup.seconds();
 
       Stopwatch timer;

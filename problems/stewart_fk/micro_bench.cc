@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "bench/micro/ipopt_reference.h"
 #include "core/problem.h"
 #include "problems/registry.h"
 #include "problems/stewart_fk/instances.h"
@@ -133,6 +134,7 @@ void register_anchors() {
   benchmark::RegisterBenchmark("anchor/ceres_stewart/reference", hand_wired<true>, problem);
   benchmark::RegisterBenchmark("anchor/ceres_stewart/reference_dynamic", hand_wired<false>,
                                problem);
+  kb::micro::register_ipopt_anchor("ipopt_stewart", problem);
 }
 
 [[maybe_unused]] const bool registered = (register_core(), register_anchors(), true);
