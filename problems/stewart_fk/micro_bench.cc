@@ -2,6 +2,8 @@
 #include <benchmark/benchmark.h>
 #include <ceres/ceres.h>
 
+#include <Eigen/Dense>
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -135,6 +137,52 @@ void register_anchors() {
   benchmark::RegisterBenchmark("anchor/ceres_stewart/reference_dynamic", hand_wired<false>,
                                problem);
   kb::micro::register_ipopt_anchor("ipopt_stewart", problem);
+
+  // newton from 0.1 % of the mean length and 0.1° away (truth-perturbed:0.02). kinbench: the
+  // direct method through the instance, timed as its row is (the method's own solve_time_s,
+  // manual time; the verdict after it is not in a row's time either); reference: the same
+  // Newton-Raphson written out on the same six-leg model (fixed-size Jets, PartialPivLU).
+  const std::vector<double> near = instance->initial_guess("rotvec", "truth-perturbed:0.02");
+  benchmark::RegisterBenchmark("anchor/newton_stewart/kinbench", [instance,
+                                                                  near](benchmark::State& s) {
+    kb::SolveOptions options;
+    options.initial_guess = near;
+    int iterations = 0;
+    for (auto _ : s) {
+      const auto o = instance->solve_direct("newton", options);
+      s.SetIterationTime(o->result.solve_time_s);
+      iterations = o->result.iterations;
+      if (o->result.status != kb::Status::kOk) {
+        s.SkipWithError(o->result.reason.c_str());
+      }
+    }
+    s.counters["iterations"] = iterations;
+  })->UseManualTime();
+  const Model& seven = dynamic_cast<const kb::ModelProblem<Model>&>(*problem).model();
+  const kb::stewart::SixLegRotvecFormulation six{seven.legs, seven.x0};
+  benchmark::RegisterBenchmark("anchor/newton_stewart/reference", [six, near](benchmark::State& s) {
+    using Jet = ceres::Jet<double, 6>;
+    int iterations = 0;
+    for (auto _ : s) {
+      Eigen::Matrix<double, 6, 1> x = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(near.data());
+      std::array<Jet, 6> xj, rj;
+      Eigen::Matrix<double, 6, 1> r;
+      Eigen::Matrix<double, 6, 6> J;
+      for (iterations = 1; iterations <= 100; ++iterations) {
+        for (int k = 0; k < 6; ++k) xj[k] = Jet(x(k), k);
+        six.residuals(xj.data(), rj.data());
+        for (int i = 0; i < 6; ++i) {
+          r(i) = rj[i].a;
+          J.row(i) = rj[i].v.transpose();
+        }
+        const Eigen::Matrix<double, 6, 1> step = J.partialPivLu().solve(-r);
+        x += step;
+        if (step.norm() <= 1e-12 * (1.0 + x.norm())) break;
+      }
+      benchmark::DoNotOptimize(x);
+    }
+    s.counters["iterations"] = iterations;
+  });
 }
 
 [[maybe_unused]] const bool registered = (register_core(), register_anchors(), true);

@@ -1,8 +1,11 @@
 // stewart_fk as a registered problem: formulations, the paper's solver and its sensor
 // correction, Newton-Raphson, initial guesses, decoding, the judgement of a pose (Σ leg
 // residual², metrics) and the reference (the exact pose, or the best of a multi-start).
+#include <ceres/jet.h>
+
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -265,11 +268,8 @@ class StewartInstance final : public ProblemInstance<Pose> {
     return {pose.p(0) / scale_, pose.p(1) / scale_, pose.p(2) / scale_, r(0), r(1), r(2)};
   }
 
-  std::unique_ptr<AnyProblem> formulation_with(std::string_view name, int legs) const {
-    if (name != "cayley" && name != "rotvec") {
-      throw InputError("stewart_fk has no formulation '" + std::string(name) +
-                       "' (cayley, rotvec)");
-    }
+  // The joints and lengths, normalised by the mean length.
+  Legs normalised_legs() const {
     Legs l;
     for (int i = 0; i < 7; ++i) {
       for (int k = 0; k < 3; ++k) {
@@ -278,6 +278,15 @@ class StewartInstance final : public ProblemInstance<Pose> {
       }
       l.L[i] = data_.lengths(i) / scale_;
     }
+    return l;
+  }
+
+  std::unique_ptr<AnyProblem> formulation_with(std::string_view name, int legs) const {
+    if (name != "cayley" && name != "rotvec") {
+      throw InputError("stewart_fk has no formulation '" + std::string(name) +
+                       "' (cayley, rotvec)");
+    }
+    const Legs l = normalised_legs();
     const auto x0 = parameters(name, home());
     std::array<double, 6> start{};
     std::copy(x0.begin(), x0.end(), start.begin());
@@ -289,48 +298,65 @@ class StewartInstance final : public ProblemInstance<Pose> {
     return make_problem("rotvec", RotvecFormulation{l, start});
   }
 
-  // Plain Newton–Raphson on legs 1..6 (the paper's named alternative), rotation vector, Jet
-  // Jacobian of the same model; no line search, no damping.
+  // Plain Newton–Raphson on legs 1..6 (the paper's named alternative), rotation vector; no line
+  // search, no damping. The model is the six-leg formulation itself, its Jacobian from
+  // fixed-size Jets of it (ceres::Jet<double, 6>), the step from a partial-pivoting LU: nothing
+  // in the loop touches the heap (issue 15, item 4).
   Direct newton(const SolveOptions& options) const {
     Direct d;
     SolveResult* result = &d.result;
-    const auto problem = formulation_with("rotvec", 6);
     Stopwatch timer;
-    std::vector<double> x;
+    const SixLegRotvecFormulation model{normalised_legs(), {}};
+    using Vector6 = Eigen::Matrix<double, 6, 1>;
+    Vector6 x;
     try {
-      x = options.initial_guess.empty() ? parameters("rotvec", home())
-                                        : starting_point(*problem, options);
+      const std::vector<double> start =
+          options.initial_guess.empty() ? parameters("rotvec", home()) : options.initial_guess;
+      if (start.size() != 6) {
+        throw std::invalid_argument("initial guess has " + std::to_string(start.size()) +
+                                    " values, formulation 'rotvec' has 6 parameters");
+      }
+      for (int k = 0; k < 6; ++k) x(k) = start[k];
     } catch (const std::exception& e) {
       record_exception(e, result);
       return d;
     }
-    Eigen::Matrix<double, 6, 1> r;
-    Eigen::Matrix<double, 6, 6, Eigen::RowMajor> J;
+    using Jet = ceres::Jet<double, 6>;
+    std::array<Jet, 6> xj, rj;
+    Vector6 r;
+    Eigen::Matrix<double, 6, 6> J;
     result->status = Status::kMaxIterations;
     result->reason = "Newton-Raphson reached the iteration limit";
     for (int it = 0; it < options.max_iterations; ++it) {
       ++result->evaluations;
-      if (!problem->evaluate(x.data(), r.data(), J.data())) {
+      for (int k = 0; k < 6; ++k) xj[k] = Jet(x(k), k);
+      if (!model.residuals(xj.data(), rj.data())) {
         result->status = Status::kFailed;
         result->reason = "the model could not be evaluated";
         break;
       }
-      const Eigen::FullPivLU<Eigen::Matrix<double, 6, 6>> lu(J);
-      if (!lu.isInvertible()) {
+      for (int i = 0; i < 6; ++i) {
+        r(i) = rj[i].a;
+        J.row(i) = rj[i].v.transpose();
+      }
+      const Eigen::PartialPivLU<Eigen::Matrix<double, 6, 6>> lu(J);
+      // FullPivLU's rank test on this LU's pivots: a pivot at rounding relative to the largest
+      // (6 ε, Eigen's default threshold at this size) is a singular configuration of the legs.
+      const Vector6 pivots = lu.matrixLU().diagonal().cwiseAbs();
+      if (!(pivots.minCoeff() > 6.0 * std::numeric_limits<double>::epsilon() * pivots.maxCoeff())) {
         result->status = Status::kFailed;
         result->reason = "singular Jacobian (a singular configuration of the six legs)";
         break;
       }
-      const Eigen::Matrix<double, 6, 1> step = lu.solve(-r);
-      for (int k = 0; k < 6; ++k) x[k] += step(k);
+      const Vector6 step = lu.solve(-r);
+      x += step;
       result->iterations = it + 1;
       if (!step.allFinite()) {
         result->status = Status::kFailed;
         result->reason = "the iteration diverged";
         break;
       }
-      if (step.norm() <= options.parameter_tolerance *
-                             (1.0 + Eigen::Map<Eigen::Matrix<double, 6, 1>>(x.data()).norm())) {
+      if (step.norm() <= options.parameter_tolerance * (1.0 + x.norm())) {
         result->status = Status::kOk;
         result->reason.clear();
         break;
@@ -338,10 +364,8 @@ class StewartInstance final : public ProblemInstance<Pose> {
     }
     result->solve_time_s = timer.seconds();
     result->raw_status = "newton";
-    result->x = x;
-    if (Eigen::Map<Eigen::Matrix<double, 6, 1>>(x.data()).allFinite()) {
-      d.answer = decode("rotvec", x);
-    }
+    result->x.assign(x.data(), x.data() + 6);
+    if (x.allFinite()) d.answer = decode("rotvec", result->x);
     return d;
   }
 
