@@ -95,16 +95,20 @@ concept HasBounds = requires(const M& m, double* lo, double* hi) {
   m.bounds(lo, hi);
 };
 
-// Optional: sizes known at compile time (`static constexpr int kNumParameters, kNumResiduals`,
-// equal to what num_parameters() and num_residuals() return). Ceres then differentiates with
-// the fixed-size AutoDiffCostFunction, as its authors recommend where the sizes are known,
-// instead of the dynamic one (issue 15: 1.6x cheaper Jacobians at 7 x 6).
+// Optional: sizes known at compile time, `static constexpr int kNumParameters` (and
+// `kNumResiduals`), equal to what num_parameters() (and num_residuals()) return. Ceres then
+// differentiates with AutoDiffCostFunction, Jets of exactly that many parameters (residuals
+// ceres::DYNAMIC when only the parameters are fixed), as its authors recommend where the sizes
+// are known, instead of the dynamic cost function's stride-8 sweeps (issue 15).
 template <class M>
-concept HasStaticSizes = requires {
+concept HasStaticParameters = requires {
   { M::kNumParameters } -> std::convertible_to<int>;
+};
+
+template <class M>
+concept HasStaticSizes = HasStaticParameters<M> && requires {
   { M::kNumResiduals } -> std::convertible_to<int>;
-}
-&&(M::kNumParameters > 0) && (M::kNumResiduals > 0);
+};
 
 // How many derivative directions one Jet pass carries. 8 keeps a nested Jet (81 doubles per
 // scalar) small while covering the reduced formulations of small problems in few passes.
@@ -217,10 +221,16 @@ template <ResidualModel Model>
 class ModelProblem final : public AnyProblem {
  public:
   ModelProblem(std::string name, Model model) : name_(std::move(name)), model_(std::move(model)) {
+    if constexpr (HasStaticParameters<Model>) {
+      static_assert(Model::kNumParameters > 0);
+      if (model_.num_parameters() != Model::kNumParameters) {
+        throw std::logic_error(name_ + ": the model's kNumParameters is not its size");
+      }
+    }
     if constexpr (HasStaticSizes<Model>) {
-      if (model_.num_parameters() != Model::kNumParameters ||
-          model_.num_residuals() != Model::kNumResiduals) {
-        throw std::logic_error(name_ + ": the model's static sizes are not its sizes");
+      static_assert(Model::kNumResiduals > 0);
+      if (model_.num_residuals() != Model::kNumResiduals) {
+        throw std::logic_error(name_ + ": the model's kNumResiduals is not its size");
       }
     }
   }
@@ -264,6 +274,10 @@ class ModelProblem final : public AnyProblem {
       return new ceres::AutoDiffCostFunction<StaticCeresAdapter, Model::kNumResiduals,
                                              Model::kNumParameters>(
           new StaticCeresAdapter{&model_});
+    } else if constexpr (HasStaticParameters<Model>) {
+      return new ceres::AutoDiffCostFunction<StaticCeresAdapter, ceres::DYNAMIC,
+                                             Model::kNumParameters>(new StaticCeresAdapter{&model_},
+                                                                    num_residuals());
     }
     // Ceres's own stride; its Jets never leave Ceres.
     auto* cost = new ceres::DynamicAutoDiffCostFunction<CeresAdapter, 8>(new CeresAdapter{&model_});

@@ -63,7 +63,8 @@ struct ReducedFormulation {
   double eta = 0.0;  // h / L
   double phi0 = 0.0, sigma0 = 0.0;
 
-  int num_parameters() const { return 2; }
+  static constexpr int kNumParameters = 2;  // Ceres: AutoDiffCostFunction<F, DYNAMIC, 2>
+  int num_parameters() const { return kNumParameters; }
   int num_residuals() const { return 2 * static_cast<int>(between.size()); }
 
   // z = q·n (the centre s v lies in the plane), and ρ − R in the cancellation-free form
@@ -108,7 +109,8 @@ struct ConstrainedFormulation {
   std::array<double, 3> start, end;  // normalised
   std::array<double, 7> x0{};
 
-  int num_parameters() const { return 7; }
+  static constexpr int kNumParameters = 7;
+  int num_parameters() const { return kNumParameters; }
   int num_residuals() const { return 2 * static_cast<int>(between.size()); }
   int num_equalities() const { return 5; }
 
