@@ -5,8 +5,8 @@
 #include <cmath>
 #include <exception>
 
-#include "solvers/registry.h"
 #include "core/timer.h"
+#include "solvers/registry.h"
 
 namespace kinbench {
 namespace {

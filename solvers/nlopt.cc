@@ -8,8 +8,8 @@
 #include <limits>
 #include <nlopt.hpp>
 
-#include "solvers/registry.h"
 #include "core/timer.h"
+#include "solvers/registry.h"
 
 namespace kinbench {
 namespace {

@@ -12,8 +12,8 @@
 #include <cmath>
 #include <vector>
 
-#include "solvers/registry.h"
 #include "core/timer.h"
+#include "solvers/registry.h"
 
 namespace kinbench {
 namespace {

@@ -5,8 +5,8 @@
 #include <chrono>
 #include <cmath>
 
-#include "solvers/registry.h"
 #include "core/timer.h"
+#include "solvers/registry.h"
 
 namespace example {
 
