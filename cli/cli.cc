@@ -248,7 +248,10 @@ int cmd_solve(const SolveArgs& a) {
     check_formulation(entry, a.formulation);
   }
   nlohmann::json overrides = nlohmann::json::object();
-  for (const auto& [name, value] : a.instance_options) {
+  for (const auto& given : a.instance_options) {
+    // Not a structured binding: clang before 16 cannot capture one in the lambda below.
+    const std::string& name = given.first;
+    const std::optional<double>& value = given.second;
     if (!value) continue;  // given: 0 is a value like any other (and rejected), not "not given"
     const std::string option = "--" + name;
     if (std::none_of(entry.instance_options.begin(), entry.instance_options.end(),

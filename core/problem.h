@@ -306,11 +306,11 @@ class ModelProblem final : public AnyProblem {
     return [this](const auto* x, auto* r) { return model_.residuals(x, r); };
   }
   auto equality_fn() const {
-    return [this](const auto* x, auto* h) {
+    return [model = &model_](const auto* x, auto* h) {
       if constexpr (HasEqualities<Model>) {
-        return model_.equalities(x, h);
+        return model->equalities(x, h);
       } else {
-        (void)x, (void)h;
+        (void)model, (void)x, (void)h;  // no equalities: clang would call the capture unused
         return true;
       }
     };
