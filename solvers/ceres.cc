@@ -6,6 +6,7 @@
 #include <exception>
 
 #include "core/timer.h"
+#include "solvers/ceres_settings.h"
 #include "solvers/registry.h"
 
 namespace kinbench {
@@ -50,18 +51,7 @@ class CeresSolver final : public Solver {
           if (std::isfinite(hi[i])) ceres_problem.SetParameterUpperBound(result.x.data(), i, hi[i]);
         }
       }
-      ceres::Solver::Options ceres_options;
-      ceres_options.trust_region_strategy_type =
-          dogleg_ ? ceres::DOGLEG : ceres::LEVENBERG_MARQUARDT;
-      ceres_options.linear_solver_type = ceres::DENSE_QR;
-      ceres_options.max_num_iterations = options.max_iterations;
-      ceres_options.max_solver_time_in_seconds = options.time_limit_s;
-      ceres_options.function_tolerance = options.function_tolerance;
-      ceres_options.parameter_tolerance = options.parameter_tolerance;
-      ceres_options.gradient_tolerance = options.gradient_tolerance;
-      ceres_options.num_threads = 1;
-      ceres_options.logging_type = ceres::SILENT;
-      ceres_options.minimizer_progress_to_stdout = false;
+      const ceres::Solver::Options ceres_options = ceres_backend_options(options, dogleg_);
       result.setup_time_s = setup.seconds();
       if (std::string why; !ceres_options.IsValid(&why)) {
         result.status = Status::kError;

@@ -11,6 +11,7 @@
 #include "core/problem.h"
 #include "problems/circle_fit/model.h"
 #include "problems/registry.h"
+#include "solvers/ceres_settings.h"
 #include "solvers/registry.h"
 
 #ifndef KINBENCH_SOURCE_DIR
@@ -39,22 +40,6 @@ struct Functor {
   }
 };
 
-// The `ceres` backend's options (solvers/ceres.cc) at the SolveOptions defaults.
-ceres::Solver::Options backend_options() {
-  const kb::SolveOptions defaults;
-  ceres::Solver::Options o;
-  o.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  o.linear_solver_type = ceres::DENSE_QR;
-  o.max_num_iterations = defaults.max_iterations;
-  o.max_solver_time_in_seconds = defaults.time_limit_s;
-  o.function_tolerance = defaults.function_tolerance;
-  o.parameter_tolerance = defaults.parameter_tolerance;
-  o.gradient_tolerance = defaults.gradient_tolerance;
-  o.num_threads = 1;
-  o.logging_type = ceres::SILENT;
-  return o;
-}
-
 // Anchors (issue 15) on the reduced formulation of a noisy 120° arc: the `ceres` backend
 // against the same solve wired by hand (AutoDiffCostFunction<F, DYNAMIC, 2>, the backend's
 // options), and the `ipopt` backend against a minimal TNLP (bench/micro/ipopt_reference.h).
@@ -78,7 +63,7 @@ void register_anchors() {
   });
   benchmark::RegisterBenchmark("anchor/ceres_circle/reference", [problem](benchmark::State& s) {
     const Model& model = dynamic_cast<const kb::ModelProblem<Model>&>(*problem).model();
-    const ceres::Solver::Options options = backend_options();
+    const ceres::Solver::Options options = kb::ceres_backend_options(kb::SolveOptions{}, false);
     int iterations = 0;
     for (auto _ : s) {
       std::vector<double> x = problem->initial_guess();
@@ -97,7 +82,7 @@ void register_anchors() {
   benchmark::RegisterBenchmark(
       "anchor/ceres_circle/reference_dynamic", [problem](benchmark::State& s) {
         const Model& model = dynamic_cast<const kb::ModelProblem<Model>&>(*problem).model();
-        const ceres::Solver::Options options = backend_options();
+        const ceres::Solver::Options options = kb::ceres_backend_options(kb::SolveOptions{}, false);
         for (auto _ : s) {
           std::vector<double> x = problem->initial_guess();
           ceres::Problem p;

@@ -15,6 +15,7 @@
 #include "problems/stewart_fk/instances.h"
 #include "problems/stewart_fk/model.h"
 #include "problems/stewart_fk/paper.h"
+#include "solvers/ceres_settings.h"
 #include "solvers/registry.h"
 
 #ifndef KINBENCH_SOURCE_DIR
@@ -56,21 +57,6 @@ void register_core() {
 // AutoDiffCostFunction<F, 7, 6> (what Ceres's authors recommend for known sizes) and, for
 // comparison, the DynamicAutoDiffCostFunction at stride 8, each with the backend's options.
 // kinbench/reference is the wrapper's cost; the backend alone is timed (no verdict).
-ceres::Solver::Options backend_options() {
-  const kb::SolveOptions defaults;
-  ceres::Solver::Options o;
-  o.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  o.linear_solver_type = ceres::DENSE_QR;
-  o.max_num_iterations = defaults.max_iterations;
-  o.max_solver_time_in_seconds = defaults.time_limit_s;
-  o.function_tolerance = defaults.function_tolerance;
-  o.parameter_tolerance = defaults.parameter_tolerance;
-  o.gradient_tolerance = defaults.gradient_tolerance;
-  o.num_threads = 1;
-  o.logging_type = ceres::SILENT;
-  return o;
-}
-
 using Model = kb::stewart::RotvecFormulation;
 
 struct StaticFunctor {
@@ -91,7 +77,7 @@ struct DynamicFunctor {
 template <bool kStatic>
 void hand_wired(benchmark::State& state, std::shared_ptr<const kb::AnyProblem> problem) {
   const Model& model = dynamic_cast<const kb::ModelProblem<Model>&>(*problem).model();
-  const ceres::Solver::Options options = backend_options();
+  const ceres::Solver::Options options = kb::ceres_backend_options(kb::SolveOptions{}, false);
   int iterations = 0;
   for (auto _ : state) {
     std::array<double, 6> x = model.x0;
