@@ -36,7 +36,8 @@ import pandas as pd
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import kbanalysis as kb  # noqa: E402
 
-KEY = ["problem", "instance", "formulation", "solver", "trial", "seed", "noise", "init"]
+KEY = ["problem", "instance", "formulation", "solver", "solver_options", "trial", "seed", "noise",
+       "init"]
 CONFIG = ["problem", "solver", "formulation", "init"]
 
 

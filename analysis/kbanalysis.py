@@ -35,8 +35,8 @@ TARGETS = [10.0 ** -k for k in range(1, 9)]
 # 1 µs keeps the closed forms apart without letting sub-microsecond jitter dominate.
 DEFAULT_SHIFT_S = 1e-6
 
-STRING_COLUMNS = ["suite", "problem", "instance", "formulation", "solver", "seed", "noise",
-                  "init", "status", "reason"]
+STRING_COLUMNS = ["suite", "problem", "instance", "formulation", "solver", "solver_options",
+                  "seed", "noise", "init", "status", "reason"]
 
 
 class UnusableInput(Exception):

@@ -24,6 +24,7 @@ const std::vector<std::string>& csv_fixed_columns() {
                                                    "instance",
                                                    "formulation",
                                                    "solver",
+                                                   "solver_options",
                                                    "trial",
                                                    "seed",
                                                    "noise",
@@ -76,6 +77,7 @@ std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& 
                                            id.instance,
                                            id.formulation,
                                            id.solver,
+                                           id.solver_options,
                                            std::to_string(id.trial),
                                            id.seed,
                                            id.noise,
@@ -166,19 +168,14 @@ IdColumns id_columns(const std::vector<std::string>& header, const std::string& 
     if (it == header.end()) throw SuiteError(where + ": the header has no column '" + name + "'");
     return static_cast<int>(it - header.begin());
   };
-  return {at("problem"), at("instance"), at("formulation"), at("solver"),
+  return {at("problem"), at("instance"), at("formulation"), at("solver"), at("solver_options"),
           at("trial"),   at("seed"),     at("noise"),       at("init")};
 }
 
 std::string row_key(const std::vector<std::string>& record, const IdColumns& c) {
-  RowId id{record[c.problem],
-           record[c.instance],
-           record[c.formulation],
-           record[c.solver],
-           std::atoi(record[c.trial].c_str()),
-           record[c.seed],
-           record[c.noise],
-           record[c.init]};
+  RowId id{record[c.problem], record[c.instance],       record[c.formulation],
+           record[c.solver],  record[c.solver_options], std::atoi(record[c.trial].c_str()),
+           record[c.seed],    record[c.noise],          record[c.init]};
   return id.key();
 }
 

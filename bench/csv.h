@@ -28,7 +28,7 @@ struct RowTiming {
   double solve_time_min_s = 0.0;
 };
 
-// One row: the suite, the row's identity (its eight key columns, docs/csv-schema.md), its
+// One row: the suite, the row's identity (its nine key columns, docs/csv-schema.md), its
 // timing, the Outcome's status, times, objective, reference and metrics, and the generator
 // parameters `params` of its instance (an object; null for an instance file).
 std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& timing,
@@ -41,10 +41,11 @@ std::string csv_escape(const std::string& field);
 // The fields as one CSV line (each escaped, comma-separated, no line break).
 std::string csv_line(const std::vector<std::string>& fields);
 
-// Where the row id's fields (problem, instance, formulation, solver, trial, seed, noise, init)
-// are in a results CSV's header; SuiteError naming `where` when one is missing.
+// Where the row id's fields (problem, instance, formulation, solver, solver_options, trial,
+// seed, noise, init) are in a results CSV's header; SuiteError naming `where` when one is
+// missing.
 struct IdColumns {
-  int problem, instance, formulation, solver, trial, seed, noise, init;
+  int problem, instance, formulation, solver, solver_options, trial, seed, noise, init;
 };
 IdColumns id_columns(const std::vector<std::string>& header, const std::string& where);
 // The row id key (RowId::key) of one parsed record.

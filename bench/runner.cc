@@ -20,6 +20,7 @@
 #include "bench/meta.h"
 #include "bench/progress.h"
 #include "bench/resume.h"
+#include "solvers/registry.h"
 
 namespace kinbench {
 namespace fs = std::filesystem;
@@ -205,6 +206,32 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
     }
   }
   meta["seeds"] = seeds;
+  // Every backend's effective native settings at the suite's iteration cap and time limit (a
+  // group's own time limit replaces the time entries; a row's own options are in its
+  // solver_options column, over these), and the suite's solver tables.
+  SolveOptions suite_options;
+  suite_options.max_iterations = suite.max_iterations;
+  suite_options.time_limit_s = suite.time_limit_s;
+  nlohmann::json backends = nlohmann::json::object();
+  for (const auto& entry : solver_registry()) {
+    nlohmann::json defaults = nlohmann::json::object();
+    for (const auto& [key, value] : entry.make()->effective_options(suite_options)) {
+      defaults[key] = utf8_escaped(value);
+    }
+    backends[entry.name] = {{"description", utf8_escaped(entry.description)},
+                            {"defaults", defaults}};
+  }
+  meta["backends"] = backends;
+  nlohmann::json configurations = nlohmann::json::array();
+  for (size_t g = 0; g < suite.groups.size(); ++g) {
+    for (const auto& c : suite.groups[g].solver_tables) {
+      configurations.push_back({{"group", g + 1},
+                                {"label", utf8_escaped(c.label)},
+                                {"backend", c.name},
+                                {"solver_options", utf8_escaped(canonical_options(c.options))}});
+    }
+  }
+  meta["solver_configurations"] = configurations;
   meta["timing"] =
       "one warm-up solve, then `repeats` timed solves (steady clock); solve_time_s is their "
       "median, solve_time_min_s the minimum; docs/benchmarking.md";

@@ -30,8 +30,34 @@ SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
   }
 }
 
+std::string check_solver_options(const ProblemEntry& entry, std::string_view solver,
+                                 BackendOptions* options) {
+  for (const auto& d : entry.direct_solvers) {
+    if (d.name == solver) {
+      if (options->empty()) return {};
+      return "solver '" + d.name + "' is a direct method of " + entry.name +
+             ": it takes no options";
+    }
+  }
+  const SolverEntry* backend = find_solver(solver);
+  if (backend == nullptr) return "no solver named '" + std::string(solver) + "'";
+  if (auto why = backend->make()->check_options(options); !why.empty()) {
+    return "solver '" + backend->name + "': " + why;
+  }
+  return {};
+}
+
 Outcome solve(const Instance& instance, std::string_view solver, std::string_view formulation,
               const SolveOptions& options) {
+  if (!options.backend_options.empty() && find_solver(solver) == nullptr) {
+    Outcome out;
+    out.solver = solver;
+    out.formulation = kClosedForm;
+    out.result.status = Status::kError;
+    out.result.raw_status = "options";
+    out.result.reason = "solver '" + std::string(solver) + "' takes no options: it is no backend";
+    return out;
+  }
   if (auto direct = instance.solve_direct(solver, options)) return std::move(*direct);
   (void)instance.reference();  // before the backend's solve, never inside its timing
   Outcome out;

@@ -8,6 +8,7 @@
 #include "core/outcome.h"
 #include "core/problem.h"
 #include "problems/instance.h"
+#include "problems/registry.h"
 
 namespace kinbench {
 
@@ -16,9 +17,16 @@ namespace kinbench {
 SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
                         const SolveOptions& options);
 
+// Checks native options for `solver` of the problem `entry` (the backend's own table, values
+// rewritten canonically): empty when they are valid; else one sentence naming the solver and
+// the option. A direct solver of the problem takes none.
+std::string check_solver_options(const ProblemEntry& entry, std::string_view solver,
+                                 BackendOptions* options);
+
 // Runs `solver` on `instance`: one of its problem's direct solvers, or a registered backend on
 // `formulation` (skipped where the instance cannot give that formulation), and returns the
 // judged Outcome. The instance's reference is computed first, outside every solve's timing.
+// Native options (options.backend_options) on a direct solver are an `error` outcome.
 Outcome solve(const Instance& instance, std::string_view solver, std::string_view formulation,
               const SolveOptions& options);
 

@@ -119,6 +119,20 @@ const NamedItem* direct_solver(const ProblemEntry& entry, const std::string& nam
 
 }  // namespace
 
+std::vector<SolverConfig> group_solvers(const SuiteGroup& group, const ProblemEntry& entry) {
+  std::vector<SolverConfig> out;
+  for (const auto& name : all_solvers(entry)) {
+    if (std::any_of(group.solvers.begin(), group.solvers.end(),
+                    [&](const std::string& p) { return glob_match(p, name); })) {
+      out.push_back({name, name, {}});
+    }
+    for (const auto& t : group.solver_tables) {
+      if (t.name == name) out.push_back(t);
+    }
+  }
+  return out;
+}
+
 std::string fnv1a64(const std::string& bytes) {
   std::uint64_t h = 0xcbf29ce484222325ULL;
   for (unsigned char c : bytes) {
@@ -132,8 +146,8 @@ std::string fnv1a64(const std::string& bytes) {
 
 std::string RowId::key() const {
   const char sep = '\x1f';  // ASCII unit separator: in no name, number or kind
-  return problem + sep + instance + sep + formulation + sep + solver + sep + std::to_string(trial) +
-         sep + seed + sep + noise + sep + init;
+  return problem + sep + instance + sep + formulation + sep + solver + sep + solver_options + sep +
+         std::to_string(trial) + sep + seed + sep + noise + sep + init;
 }
 
 Suite read_suite(const std::string& name_or_path, const std::string& suites_dir) {
@@ -236,6 +250,107 @@ void read_generate(const nlohmann::json& gen, const ProblemEntry& problem, const
   }
 }
 
+// An option value of a solver table as text: strings as they are, integers in decimal, reals
+// in shortest form, booleans as true/false.
+std::string option_text(const nlohmann::json& v, const std::string& key, const std::string& at) {
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_boolean()) return v.get<bool>() ? "true" : "false";
+  if (v.is_number_integer()) return std::to_string(v.get<std::int64_t>());
+  if (v.is_number_unsigned()) return std::to_string(v.get<std::uint64_t>());
+  if (v.is_number_float()) return shortest_text(v.get<double>());
+  throw SuiteError(at + ": option '" + key + "' is not a string, number or boolean");
+}
+
+// One solver table: { name = "ipopt", label = "ipopt:adaptive", options = { ... } }.
+SolverConfig read_solver_table(const nlohmann::json& t, const ProblemEntry& entry,
+                               const std::string& pat) {
+  check_keys(t, {"name", "label", "options"}, pat + ": solver table");
+  if (!t.contains("name") || !t["name"].is_string()) {
+    throw SuiteError(pat + ": a solver table needs 'name' (a string)");
+  }
+  SolverConfig c;
+  c.name = t["name"].get<std::string>();
+  const std::string at = pat + ": solver '" + c.name + "'";
+  if (direct_solver(entry, c.name) != nullptr) {
+    throw SuiteError(at +
+                     " is a direct method of the problem: it has no options (list it by name)");
+  }
+  const SolverEntry* backend = find_solver(c.name);
+  if (backend == nullptr) {
+    std::string list;
+    for (const auto& s : solver_registry()) (list += list.empty() ? "" : ", ") += s.name;
+    throw SuiteError(at + " is no backend (backends: " + list + ")");
+  }
+  c.label = c.name;
+  if (t.contains("label")) {
+    if (!t["label"].is_string()) throw SuiteError(at + ": 'label' is not a string");
+    c.label = t["label"].get<std::string>();
+  }
+  // The label says which backend ran: the name itself, or the name, ':' and a suffix, and no
+  // other solver's name (a label "ipopt:lbfgs" on `ipopt` would read as the other backend).
+  const bool well_formed =
+      c.label == c.name || (c.label.size() > c.name.size() + 1 &&
+                            c.label.compare(0, c.name.size() + 1, c.name + ":") == 0);
+  if (!well_formed || c.label.find_first_of(",\"; \t\r\n*?[") != std::string::npos) {
+    throw SuiteError(at + ": label '" + c.label + "' is not '" + c.name + "' or '" + c.name +
+                     ":<suffix>' without spaces, commas, quotes or wildcards");
+  }
+  for (const auto& other : all_solvers(entry)) {
+    if (other != c.name && other == c.label) {
+      throw SuiteError(at + ": label '" + c.label + "' is another solver's name");
+    }
+  }
+  if (t.contains("options")) {
+    if (!t["options"].is_object()) throw SuiteError(at + ": 'options' is not a table");
+    for (const auto& [key, value] : t["options"].items()) {
+      c.options[key] = option_text(value, key, at);
+    }
+  }
+  if (auto why = backend->make()->check_options(&c.options); !why.empty()) {
+    throw SuiteError(at + ": " + why);
+  }
+  // The rows' solver column must tell a configuration from the backend's defaults.
+  if (!c.options.empty() && c.label == c.name) {
+    throw SuiteError(at + ": a table with options needs a 'label' ('" + c.name + ":<suffix>')");
+  }
+  return c;
+}
+
+// The group's `solvers`: names and globs over the problem's solvers, and solver tables.
+void read_solvers(const nlohmann::json& g, const ProblemEntry& entry, const std::string& pat,
+                  SuiteGroup* group) {
+  const auto known = all_solvers(entry);
+  if (g.contains("solvers")) {
+    const auto& v = g.at("solvers");
+    const nlohmann::json items = v.is_array() ? v : nlohmann::json::array({v});
+    for (const auto& item : items) {
+      if (item.is_object()) {
+        group->solver_tables.push_back(read_solver_table(item, entry, pat));
+        continue;
+      }
+      if (!item.is_string()) {
+        throw SuiteError(pat + ": 'solvers' holds something that is not a name or a table");
+      }
+      const std::string s = item.get<std::string>();
+      if (std::none_of(known.begin(), known.end(),
+                       [&](const std::string& n) { return glob_match(s, n); })) {
+        std::string list;
+        for (const auto& n : known) (list += list.empty() ? "" : ", ") += n;
+        throw SuiteError(pat + ": solver '" + s + "' matches none of " + list);
+      }
+      group->solvers.push_back(s);
+    }
+  }
+  if (group->solvers.empty() && group->solver_tables.empty()) group->solvers = {"*"};
+  std::set<std::string> labels;
+  for (const auto& c : group_solvers(*group, entry)) {
+    if (!labels.insert(c.label).second) {
+      throw SuiteError(pat + ": two solver entries are labelled '" + c.label +
+                       "' (give each table its own 'label')");
+    }
+  }
+}
+
 // One [[group]] (the `index`-th, from 1): its problem, solvers, formulations, inits, sources.
 SuiteGroup read_group(const nlohmann::json& g, int index, const std::string& where,
                       const std::string& base_dir) {
@@ -253,17 +368,7 @@ SuiteGroup read_group(const nlohmann::json& g, int index, const std::string& whe
   const ProblemEntry* entry = find_problem(group.problem);
   if (entry == nullptr) throw SuiteError(at + ": unknown problem '" + group.problem + "'");
   const std::string pat = at + " (" + group.problem + ")";
-  group.solvers = string_list(g, "solvers", pat);
-  if (group.solvers.empty()) group.solvers = {"*"};
-  const auto known = all_solvers(*entry);
-  for (const auto& s : group.solvers) {
-    if (std::none_of(known.begin(), known.end(),
-                     [&](const std::string& n) { return glob_match(s, n); })) {
-      std::string list;
-      for (const auto& n : known) (list += list.empty() ? "" : ", ") += n;
-      throw SuiteError(pat + ": solver '" + s + "' matches none of " + list);
-    }
-  }
+  read_solvers(g, *entry, pat, &group);
   group.formulations = string_list(g, "formulations", pat);
   for (const auto& f : group.formulations) {
     if (std::none_of(entry->formulations.begin(), entry->formulations.end(),
@@ -460,11 +565,8 @@ SuiteSize suite_size(const Suite& suite) {
     const double sources = static_cast<double>(g.files.size()) + grid;
     size.instances += static_cast<double>(g.files.size()) + grid * std::max(1, g.steps);
     double runs = 0.0;  // jobs per source
-    for (const auto& name : all_solvers(entry)) {
-      if (std::none_of(g.solvers.begin(), g.solvers.end(),
-                       [&](const std::string& p) { return glob_match(p, name); })) {
-        continue;
-      }
+    for (const auto& config : group_solvers(g, entry)) {
+      const std::string& name = config.name;
       if (const NamedItem* direct = direct_solver(entry, name)) {
         runs += direct->uses_initial_guess() ? static_cast<double>(g.inits.size()) : 1.0;
         continue;
@@ -507,13 +609,7 @@ std::vector<Job> expand(const Suite& suite) {
     const ProblemEntry& entry = *find_problem(g.problem);
     const std::string at = (suite.path.empty() ? std::string("the command line") : suite.path) +
                            ": group " + std::to_string(gi + 1);
-    std::vector<std::string> solvers;
-    for (const auto& name : all_solvers(entry)) {
-      if (std::any_of(g.solvers.begin(), g.solvers.end(),
-                      [&](const std::string& p) { return glob_match(p, name); })) {
-        solvers.push_back(name);
-      }
-    }
+    const std::vector<SolverConfig> solvers = group_solvers(g, entry);
     std::vector<std::string> formulations = g.formulations;
     if (formulations.empty()) {
       for (const auto& f : entry.formulations) formulations.push_back(f.name);
@@ -521,7 +617,8 @@ std::vector<Job> expand(const Suite& suite) {
     // Per init kind: "" once some instance provided it, else the last refusal.
     std::map<std::string, std::string> init_ok;
     for (const Source& source : sources_of(g, entry, at)) {
-      for (const auto& solver : solvers) {
+      for (const auto& config : solvers) {
+        const std::string& solver = config.name;
         const NamedItem* direct = direct_solver(entry, solver);
         std::vector<std::pair<std::string, std::string>> runs;  // formulation, init
         if (direct != nullptr) {
@@ -560,7 +657,9 @@ std::vector<Job> expand(const Suite& suite) {
           Job job;
           job.group = static_cast<int>(gi);
           job.problem = &entry;
-          job.solver = solver;
+          job.solver = config.label;
+          job.backend = solver;
+          job.backend_options = config.options;
           job.formulation = formulation;
           job.guess_formulation = guess_formulation;
           job.init = init;
@@ -574,11 +673,18 @@ std::vector<Job> expand(const Suite& suite) {
           job.trajectory = source.trajectory;
           job.params = source.params;
           for (const auto& name : source.names) {
-            RowId id{entry.name,   name,        formulation,  solver,
-                     source.trial, source.seed, source.noise, init};
+            RowId id{entry.name,
+                     name,
+                     formulation,
+                     config.label,
+                     canonical_options(config.options),
+                     source.trial,
+                     source.seed,
+                     source.noise,
+                     init};
             if (!seen.insert(id.key()).second) {
               throw SuiteError(at + ": the row (" + entry.name + ", " + name + ", " + formulation +
-                               ", " + solver + ", trial " + std::to_string(source.trial) +
+                               ", " + config.label + ", trial " + std::to_string(source.trial) +
                                ", init " + init +
                                ") is already in the suite (instance files of one group need "
                                "distinct \"name\"s)");

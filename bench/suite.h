@@ -23,13 +23,24 @@ class SuiteError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// A configuration of a backend (docs/suites.md): a suite's solver table
+// `{ name = "ipopt", label = "ipopt:adaptive", options = { mu_strategy = "adaptive" } }`, or a
+// plain name. Its rows' `solver` column is the label, their `solver_options` column the
+// options' canonical text.
+struct SolverConfig {
+  std::string name;        // the registered solver that runs
+  std::string label;       // `name`, or `name:suffix`
+  BackendOptions options;  // checked by the backend, canonical (Solver::check_options)
+};
+
 // One [[group]] of a suite: one problem, its sources, what solves them.
 struct SuiteGroup {
   std::string problem;
-  std::vector<std::string> solvers;       // names or globs over the problem's solvers
-  std::vector<std::string> formulations;  // empty: all of the problem's
-  std::vector<std::string> inits;         // initial-guess kinds of iterative solvers
-  std::vector<std::string> files;         // instance files (resolved, sorted)
+  std::vector<std::string> solvers;         // names or globs over the problem's solvers
+  std::vector<SolverConfig> solver_tables;  // the solver entries given as tables
+  std::vector<std::string> formulations;    // empty: all of the problem's
+  std::vector<std::string> inits;           // initial-guess kinds of iterative solvers
+  std::vector<std::string> files;           // instance files (resolved, sorted)
   // The generator: every combination of the grid's values, `trials` seeds each.
   bool generated = false;
   int trials = 1;
@@ -67,17 +78,20 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
 
 // The identity of a row (the resume and merge key, docs/csv-schema.md).
 struct RowId {
-  std::string problem, instance, formulation, solver;
+  std::string problem, instance, formulation, solver, solver_options;
   int trial = 0;
   std::string seed, noise, init;
-  std::string key() const;  // the eight fields joined with a separator no field holds
+  std::string key() const;  // the nine fields joined with a separator no field holds
 };
 
 // One unit of work: every row it yields shares solver, formulation and init.
 struct Job {
   int group = 0;
   const ProblemEntry* problem = nullptr;
-  std::string solver, formulation, init;  // formulation "closed_form" for direct solvers
+  // `solver` is the configuration's label (the rows' solver column); `backend` the registered
+  // solver that runs, with `backend_options`.
+  std::string solver, backend, formulation, init;  // formulation "closed_form" for direct solvers
+  BackendOptions backend_options;
   // The formulation its initial guesses are parameters of: `formulation`, or a direct solver's
   // NamedItem::guess_formulation ("" for one that takes no guess).
   std::string guess_formulation;
@@ -118,6 +132,10 @@ std::vector<std::string> suite_metrics(const Suite& suite);
 // The union of the generator parameter names of the suite's problems, in registry order,
 // without "seed" and "noise" (the seed and noise columns): the CSV's param_<key> columns.
 std::vector<std::string> suite_params(const Suite& suite);
+
+// The group's solver configurations in order: for each of the problem's solvers in registry
+// order, the plain entry if a name or glob matches it, then its tables in the order given.
+std::vector<SolverConfig> group_solvers(const SuiteGroup& group, const ProblemEntry& entry);
 
 // fnv1a64 of a byte string, as 16 hex digits.
 std::string fnv1a64(const std::string& bytes);

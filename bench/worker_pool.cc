@@ -316,6 +316,7 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
     options.max_iterations = job.max_iterations;
     options.time_limit_s = job.time_limit_s;
     options.target_gap = job.target_gap;
+    options.backend_options = job.backend_options;
     Outcome o;
     bool have_outcome = false;
     try {
@@ -330,10 +331,10 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
         options.initial_guess = instance.initial_guess(job.guess_formulation, job.init);
       }
       const std::string formulation = direct ? "" : job.formulation;
-      o = solve(instance, job.solver, formulation, options);  // warm-up
+      o = solve(instance, job.backend, formulation, options);  // warm-up
       std::vector<double> times;
       for (int r = 0; r < job.repeats && o.result.status != Status::kSkipped; ++r) {
-        o = solve(instance, job.solver, formulation, options);
+        o = solve(instance, job.backend, formulation, options);
         times.push_back(o.result.solve_time_s);
       }
       RowTiming timing{static_cast<int>(times.size()), NAN};
@@ -344,9 +345,9 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
       }
       // The key columns are the row's id; the Outcome (Instance::solve: closed_form for a
       // direct solver) must agree with it, never be overwritten.
-      if (o.formulation != id.formulation || o.solver != id.solver) {
+      if (o.formulation != id.formulation || o.solver != job.backend) {
         throw std::logic_error("the outcome's " + o.solver + " on " + o.formulation +
-                               " is not the row's " + id.solver + " on " + id.formulation);
+                               " is not the row's " + job.backend + " on " + id.formulation);
       }
       rows.push_back(csv_row(suite_name, id, timing, o, job.params, columns));
       have_outcome = true;

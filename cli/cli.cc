@@ -169,7 +169,7 @@ std::string default_formulation(const kb::ProblemEntry& entry, const kb::Instanc
 }
 
 nlohmann::json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& instance,
-                            const kb::Outcome& o) {
+                            const kb::Outcome& o, const kb::BackendOptions& options) {
   nlohmann::json metrics = nlohmann::json::object();
   for (const auto& [k, v] : o.metrics) metrics[k] = std::isfinite(v) ? nlohmann::json(v) : nullptr;
   return {{"problem", entry.name},
@@ -178,6 +178,7 @@ nlohmann::json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& i
           {"reason", o.result.reason},
           {"raw_status", o.result.raw_status},
           {"solver", o.solver},
+          {"solver_options", kb::canonical_options(options)},
           {"formulation", o.formulation},
           {"solution", o.solution},
           {"metrics", metrics},
@@ -223,10 +224,30 @@ struct SolveArgs {
   // by name: none given, the instance's own value.
   std::map<std::string, std::optional<double>> instance_options;
   std::string init;  // initial-guess kind for iterative solvers (Instance::initial_guess)
+  std::vector<std::string> options;  // --option key=value, the backend's native options
   int max_iterations = 1000;
   double time_limit = 60.0;
   double target_gap = kb::kDefaultTargetGap;
 };
+
+// The --option key=value arguments as the solver's checked, canonical native options.
+kb::BackendOptions backend_options_of(const kb::ProblemEntry& entry, const std::string& solver,
+                                      const std::vector<std::string>& given) {
+  kb::BackendOptions options;
+  for (const auto& text : given) {
+    const auto eq = text.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      throw UsageError{"--option", "'" + text + "' is not key=value"};
+    }
+    if (!options.emplace(text.substr(0, eq), text.substr(eq + 1)).second) {
+      throw UsageError{"--option", "'" + text.substr(0, eq) + "' is given twice"};
+    }
+  }
+  if (auto why = kb::check_solver_options(entry, solver, &options); !why.empty()) {
+    throw UsageError{"--option", why};
+  }
+  return options;
+}
 
 kb::SolveOptions options_of(const SolveArgs& a) {
   kb::SolveOptions o;
@@ -247,6 +268,7 @@ int cmd_solve(const SolveArgs& a) {
     }
     check_formulation(entry, a.formulation);
   }
+  const kb::BackendOptions backend_options = backend_options_of(entry, solver, a.options);
   nlohmann::json overrides = nlohmann::json::object();
   for (const auto& given : a.instance_options) {
     // Not a structured binding: clang before 16 cannot capture one in the lambda below.
@@ -267,6 +289,7 @@ int cmd_solve(const SolveArgs& a) {
     formulation = default_formulation(entry, *instance, solver);
   }
   kb::SolveOptions options = options_of(a);
+  options.backend_options = backend_options;
   if (!a.init.empty()) {
     const kb::NamedItem* direct = direct_solver(entry, solver);
     if (direct != nullptr && !direct->uses_initial_guess()) {
@@ -280,7 +303,7 @@ int cmd_solve(const SolveArgs& a) {
     }
   }
   const kb::Outcome o = solve(*instance, solver, formulation, options);
-  kb::write_stdout(outcome_json(entry, *instance, o).dump(2) + "\n");
+  kb::write_stdout(outcome_json(entry, *instance, o, options.backend_options).dump(2) + "\n");
   return 0;
 }
 
@@ -586,6 +609,9 @@ void define_solve(Commands& c) {
                    "verdict target: ok when (objective - reference) / max(reference, "
                    "floor) is at most this (default 1e-6; docs/design.md, Verdicts)")
       ->check(kPositive);
+  solve_cmd->add_option("--option", solve.options,
+                        "key=value: a native option of the backend (repeatable; "
+                        "docs/backend-options.md)");
   // Each problem's instance options (one --<name> however many problems declare it).
   for (const auto& p : kb::problem_registry()) {
     for (const auto& o : p.instance_options) {

@@ -47,11 +47,46 @@ std::vector<double> starting_point(const AnyProblem& problem, const SolveOptions
   return options.initial_guess;
 }
 
+std::string canonical_options(const BackendOptions& options) {
+  std::string text;
+  for (const auto& [key, value] : options) {
+    if (!text.empty()) text += ';';
+    text += key;
+    text += '=';
+    text += value;
+  }
+  return text;
+}
+
+std::string check_option_text(const std::string& key, const std::string& value) {
+  if (key.empty()) return "an option has an empty name";
+  if (key.find_first_of("=; \t\r\n,\"") != std::string::npos) {
+    return "option name '" + key + "' holds one of = ; , \" or white space";
+  }
+  if (value.find_first_of(";\r\n") != std::string::npos) {
+    return "option '" + key + "': the value holds ';' or a line break";
+  }
+  return {};
+}
+
+std::string Solver::check_options(BackendOptions* options) const {
+  if (options->empty()) return {};
+  return "takes no options (option '" + options->begin()->first + "')";
+}
+
 SolveResult skipped(std::string reason) {
   SolveResult result;
   result.status = Status::kSkipped;
   result.raw_status = "not run";
   result.reason = std::move(reason);
+  return result;
+}
+
+SolveResult invalid_options(std::string why) {
+  SolveResult result;
+  result.status = Status::kError;
+  result.raw_status = "options";
+  result.reason = std::move(why);
   return result;
 }
 

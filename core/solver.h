@@ -10,6 +10,7 @@
 #pragma once
 
 #include <exception>
+#include <map>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -53,6 +54,19 @@ enum class Status {
 std::string_view to_string(Status status);
 std::optional<Status> status_from_string(std::string_view text);
 
+// A backend's native options (docs/backend-options.md): option name → value as text, as the
+// user gave it on `kinbench solve --option key=value` or in a suite's solver table. Each backend
+// checks them against its own option table (Solver::check_options) and applies them over the
+// settings it derives from SolveOptions: a native option wins.
+using BackendOptions = std::map<std::string, std::string>;
+
+// The canonical text of a backend's options: "key=value;key=value" in key order, "" for none.
+// Keys hold no '=', ';' or space and values no ';' (check_option_text), so the text is one
+// field of the results CSV and part of a row's identity.
+std::string canonical_options(const BackendOptions& options);
+// Empty when `key` and `value` can be written as canonical text; else what is wrong.
+std::string check_option_text(const std::string& key, const std::string& value);
+
 struct SolveOptions {
   // Stopping tolerances. Their meaning follows each backend's own (relative cost decrease,
   // relative step, gradient / KKT error, constraint violation); docs/design.md maps them.
@@ -70,6 +84,8 @@ struct SolveOptions {
   // kinbench's verdict target, not a backend option: an answer is `ok` when its objective gap
   // to the instance's reference is at most this (core/verdict.h).
   double target_gap = 1e-6;
+  // The backend's native options, already checked and canonical (Solver::check_options).
+  BackendOptions backend_options;
 };
 
 struct SolveResult {
@@ -98,6 +114,17 @@ class Solver {
   virtual std::optional<SizeModel> size_model(const FormulationTraits&) const {
     return std::nullopt;
   }
+  // Checks native options against the backend's own option table and rewrites each value in
+  // its canonical text (1e-8 for 0.00000001, an enum's own spelling), so that equal settings
+  // make equal rows. Empty when every option is known and its value well-typed and in range;
+  // else one sentence naming the first bad option. A backend without options rejects any.
+  virtual std::string check_options(BackendOptions* options) const;
+  // The native settings a solve with `options` runs with (its backend_options, checked, over
+  // what the backend derives from the rest), option by option as check_options accepts them;
+  // meta.json records them for the suite's settings: the backend's effective defaults.
+  virtual BackendOptions effective_options(const SolveOptions& options) const {
+    return options.backend_options;
+  }
 };
 
 // The initial guess a solve starts from: options.initial_guess, or the formulation's.
@@ -106,6 +133,8 @@ std::vector<double> starting_point(const AnyProblem& problem, const SolveOptions
 
 // Result helpers shared by the backends.
 SolveResult skipped(std::string reason);
+// Status `error` for native options the backend refuses at solve time (raw_status "options").
+SolveResult invalid_options(std::string why);
 // Records an exception that escaped a backend's library as status `error`.
 void record_exception(const std::exception& e, SolveResult* result);
 

@@ -1,5 +1,6 @@
 // Backend `ceres` / `ceres:dogleg`: Ceres Solver's trust-region minimiser on the model's own
-// DynamicAutoDiffCostFunction (AnyProblem::new_cost_function), dense QR, one thread.
+// AutoDiffCostFunction (AnyProblem::new_cost_function), dense QR, one thread; any
+// Solver::Options field by name as a native option.
 #include <ceres/ceres.h>
 
 #include <cmath>
@@ -7,10 +8,107 @@
 
 #include "core/timer.h"
 #include "solvers/ceres_settings.h"
+#include "solvers/option_table.h"
 #include "solvers/registry.h"
 
 namespace kinbench {
 namespace {
+
+using Options = ceres::Solver::Options;
+
+// The Solver::Options fields a user may set by name (docs/backend-options.md): every numeric,
+// boolean and enumerated field of the minimiser and the linear solvers. Left out: output and
+// logging (kinbench keeps the solve silent), callbacks, orderings and dump files, which have
+// no text form. Ranges are Ceres' own: Options::IsValid checks the whole set afterwards.
+const OptionTable<Options>& option_table() {
+  static const OptionTable<Options> table = [] {
+    OptionTable<Options> t("Ceres");
+    using O = Options;
+    t.choice("minimizer_type", &O::minimizer_type, ceres::StringToMinimizerType,
+             ceres::MinimizerTypeToString);
+    t.choice("line_search_direction_type", &O::line_search_direction_type,
+             ceres::StringToLineSearchDirectionType, ceres::LineSearchDirectionTypeToString);
+    t.choice("line_search_type", &O::line_search_type, ceres::StringToLineSearchType,
+             ceres::LineSearchTypeToString);
+    t.choice("nonlinear_conjugate_gradient_type", &O::nonlinear_conjugate_gradient_type,
+             ceres::StringToNonlinearConjugateGradientType,
+             ceres::NonlinearConjugateGradientTypeToString);
+    t.integer("max_lbfgs_rank", &O::max_lbfgs_rank);
+    t.boolean("use_approximate_eigenvalue_bfgs_scaling",
+              &O::use_approximate_eigenvalue_bfgs_scaling);
+    t.choice("line_search_interpolation_type", &O::line_search_interpolation_type,
+             ceres::StringToLineSearchInterpolationType,
+             ceres::LineSearchInterpolationTypeToString);
+    t.real("min_line_search_step_size", &O::min_line_search_step_size);
+    t.real("line_search_sufficient_function_decrease",
+           &O::line_search_sufficient_function_decrease);
+    t.real("max_line_search_step_contraction", &O::max_line_search_step_contraction);
+    t.real("min_line_search_step_contraction", &O::min_line_search_step_contraction);
+    t.integer("max_num_line_search_step_size_iterations",
+              &O::max_num_line_search_step_size_iterations);
+    t.integer("max_num_line_search_direction_restarts", &O::max_num_line_search_direction_restarts);
+    t.real("line_search_sufficient_curvature_decrease",
+           &O::line_search_sufficient_curvature_decrease);
+    t.real("max_line_search_step_expansion", &O::max_line_search_step_expansion);
+    t.choice("trust_region_strategy_type", &O::trust_region_strategy_type,
+             ceres::StringToTrustRegionStrategyType, ceres::TrustRegionStrategyTypeToString);
+    t.choice("dogleg_type", &O::dogleg_type, ceres::StringToDoglegType, ceres::DoglegTypeToString);
+    t.boolean("use_nonmonotonic_steps", &O::use_nonmonotonic_steps);
+    t.integer("max_consecutive_nonmonotonic_steps", &O::max_consecutive_nonmonotonic_steps);
+    t.integer("max_num_iterations", &O::max_num_iterations);
+    t.real("max_solver_time_in_seconds", &O::max_solver_time_in_seconds);
+    t.integer("num_threads", &O::num_threads);
+    t.real("initial_trust_region_radius", &O::initial_trust_region_radius);
+    t.real("max_trust_region_radius", &O::max_trust_region_radius);
+    t.real("min_trust_region_radius", &O::min_trust_region_radius);
+    t.real("min_relative_decrease", &O::min_relative_decrease);
+    t.real("min_lm_diagonal", &O::min_lm_diagonal);
+    t.real("max_lm_diagonal", &O::max_lm_diagonal);
+    t.integer("max_num_consecutive_invalid_steps", &O::max_num_consecutive_invalid_steps);
+    t.real("function_tolerance", &O::function_tolerance);
+    t.real("gradient_tolerance", &O::gradient_tolerance);
+    t.real("parameter_tolerance", &O::parameter_tolerance);
+    t.choice("linear_solver_type", &O::linear_solver_type, ceres::StringToLinearSolverType,
+             ceres::LinearSolverTypeToString);
+    t.choice("preconditioner_type", &O::preconditioner_type, ceres::StringToPreconditionerType,
+             ceres::PreconditionerTypeToString);
+    t.choice("visibility_clustering_type", &O::visibility_clustering_type,
+             ceres::StringToVisibilityClusteringType, ceres::VisibilityClusteringTypeToString);
+    t.choice("dense_linear_algebra_library_type", &O::dense_linear_algebra_library_type,
+             ceres::StringToDenseLinearAlgebraLibraryType,
+             ceres::DenseLinearAlgebraLibraryTypeToString);
+    t.choice("sparse_linear_algebra_library_type", &O::sparse_linear_algebra_library_type,
+             ceres::StringToSparseLinearAlgebraLibraryType,
+             ceres::SparseLinearAlgebraLibraryTypeToString);
+    t.boolean("use_explicit_schur_complement", &O::use_explicit_schur_complement);
+    t.boolean("use_postordering", &O::use_postordering);
+    t.boolean("dynamic_sparsity", &O::dynamic_sparsity);
+    t.boolean("use_mixed_precision_solves", &O::use_mixed_precision_solves);
+    t.integer("max_num_refinement_iterations", &O::max_num_refinement_iterations);
+    t.boolean("use_inner_iterations", &O::use_inner_iterations);
+    t.real("inner_iteration_tolerance", &O::inner_iteration_tolerance);
+    t.integer("min_linear_solver_iterations", &O::min_linear_solver_iterations);
+    t.integer("max_linear_solver_iterations", &O::max_linear_solver_iterations);
+    t.real("eta", &O::eta);
+    t.boolean("jacobi_scaling", &O::jacobi_scaling);
+    t.boolean("check_gradients", &O::check_gradients);
+    t.real("gradient_check_relative_precision", &O::gradient_check_relative_precision);
+    t.real("gradient_check_numeric_derivative_relative_step_size",
+           &O::gradient_check_numeric_derivative_relative_step_size);
+    return t;
+  }();
+  return table;
+}
+
+// kinbench's settings for `options`, its native options applied over them; empty `why` when
+// they are valid together (Options::IsValid).
+Options solver_options(const SolveOptions& options, bool dogleg, std::string* why) {
+  Options o = ceres_backend_options(options, dogleg);
+  BackendOptions native = options.backend_options;
+  *why = option_table().apply(&native, &o);
+  if (why->empty() && !o.IsValid(why)) *why = "Ceres rejects the options: " + *why;
+  return o;
+}
 
 // Seconds per m·n² of the first iteration (residual and Jacobian at the start, one dense QR
 // step), measured with kinbench_size_model (docs/benchmarking.md, "Size models").
@@ -29,6 +127,18 @@ class CeresSolver final : public Solver {
 
   std::optional<SizeModel> size_model(const FormulationTraits&) const override {
     return SizeModel{SizeModel::Work::kJacobianQr, kSecondsPerUnit};
+  }
+
+  std::string check_options(BackendOptions* options) const override {
+    Options o = ceres_backend_options(SolveOptions{}, dogleg_);
+    std::string why = option_table().apply(options, &o);
+    if (why.empty() && !o.IsValid(&why)) why = "Ceres rejects the options: " + why;
+    return why;
+  }
+
+  BackendOptions effective_options(const SolveOptions& options) const override {
+    std::string why;
+    return option_table().values(solver_options(options, dogleg_, &why));
   }
 
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
@@ -51,14 +161,10 @@ class CeresSolver final : public Solver {
           if (std::isfinite(hi[i])) ceres_problem.SetParameterUpperBound(result.x.data(), i, hi[i]);
         }
       }
-      const ceres::Solver::Options ceres_options = ceres_backend_options(options, dogleg_);
+      std::string why;
+      const Options ceres_options = solver_options(options, dogleg_, &why);
       result.setup_time_s = setup.seconds();
-      if (std::string why; !ceres_options.IsValid(&why)) {
-        result.status = Status::kError;
-        result.reason = "invalid Ceres options: " + why;
-        result.raw_status = "Solver::Options::IsValid";
-        return result;
-      }
+      if (!why.empty()) return invalid_options(why);
 
       ceres::Solver::Summary summary;
       Stopwatch timer;

@@ -4,6 +4,7 @@
 // Hessian of the Lagrangian (nested Jets, AnyProblem::lagrangian_hessian), `ipopt:lbfgs`
 // lets Ipopt build its limited-memory quasi-Newton approximation instead.
 #include <IpIpoptApplication.hpp>
+#include <IpRegOptions.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
 #include <algorithm>
@@ -13,6 +14,7 @@
 
 #include "core/timer.h"
 #include "solvers/ipopt_settings.h"
+#include "solvers/option_table.h"
 #include "solvers/registry.h"
 
 namespace kinbench {
@@ -190,24 +192,103 @@ constexpr StatusMap kStatusMap[] = {
 // One IpoptApplication per variant and thread, created and initialised on first use and reused
 // by every later solve (a worker process solves many instances): creating one costs about
 // 0.7 ms, several times a small solve (issue 15). OptimizeTNLP builds a new algorithm from the
-// options at every call, so the options set before it are the ones a solve runs with. Null
-// when Ipopt cannot initialise.
+// options at every call, and each solve clears and sets every option it runs with
+// (set_options), so no solve inherits another's. Null when Ipopt cannot initialise.
 Ipopt::SmartPtr<Ipopt::IpoptApplication> application(bool limited_memory) {
   thread_local Ipopt::SmartPtr<Ipopt::IpoptApplication> apps[2];
   Ipopt::SmartPtr<Ipopt::IpoptApplication>& app = apps[limited_memory ? 1 : 0];
   if (Ipopt::IsNull(app)) {
     Ipopt::SmartPtr<Ipopt::IpoptApplication> made = IpoptApplicationFactory();
     auto opts = made->Options();
-    opts->SetIntegerValue("print_level", 0);
-    opts->SetStringValue("sb", "yes");  // no banner on stdout
-    opts->SetIntegerValue("mumps_mem_percent", kIpoptMumpsMemPercent);
-    if (limited_memory) opts->SetStringValue("hessian_approximation", "limited-memory");
+    opts->SetIntegerValue("print_level", 0);  // read by Initialize, for the console journal
     // "" skips Ipopt's default options file: a stray ipopt.opt in the working directory
-    // would otherwise change benchmark results silently. Options come from SolveOptions.
+    // would otherwise change benchmark results silently. Options come from SolveOptions and
+    // the native options.
     if (made->Initialize(std::string()) != Ipopt::Solve_Succeeded) return nullptr;
     app = made;
   }
   return app;
+}
+
+// Options that decide where Ipopt writes, read once by Initialize or printing on stdout, which
+// is the worker's: kinbench keeps every solve silent, so they cannot be set.
+constexpr const char* kOutputOptions[] = {"print_level",
+                                          "file_print_level",
+                                          "output_file",
+                                          "option_file_name",
+                                          "print_options_documentation",
+                                          "sb"};
+
+// kinbench's settings, on top of Ipopt's defaults (docs/backend-options.md).
+BackendOptions base_options(const SolveOptions& options, bool limited_memory) {
+  BackendOptions o = {
+      {"sb", "yes"},  // no banner on stdout
+      {"print_level", "0"},
+      {"mumps_mem_percent", std::to_string(kIpoptMumpsMemPercent)},
+      {"tol", shortest_text(options.gradient_tolerance)},
+      {"constr_viol_tol", shortest_text(options.constraint_tolerance)},
+      {"max_iter", std::to_string(options.max_iterations)},
+      {"max_cpu_time", shortest_text(options.time_limit_s)},
+  };
+  if (limited_memory) o.emplace("hessian_approximation", "limited-memory");
+  return o;
+}
+
+// Checks `value` of the option `key` against Ipopt's own registry (its type, range and list
+// of values) and rewrites it in canonical text; empty or why not.
+std::string check_ipopt_option(Ipopt::IpoptApplication& app, const std::string& key,
+                               std::string* value, Ipopt::RegisteredOptionType* type) {
+  if (auto why = check_option_text(key, *value); !why.empty()) return why;
+  const Ipopt::SmartPtr<const Ipopt::RegisteredOption> option = app.RegOptions()->GetOption(key);
+  if (Ipopt::IsNull(option)) return "unknown Ipopt option '" + key + "'";
+  const std::string at = "Ipopt option '" + key + "' = '" + *value + "' ";
+  *type = option->Type();
+  switch (option->Type()) {
+    case Ipopt::OT_Number: {
+      double v = 0.0;
+      if (!parse_real(*value, &v)) return at + "is not a finite number";
+      if (!option->IsValidNumberSetting(v)) return at + "is outside its range";
+      *value = shortest_text(v);
+      return {};
+    }
+    case Ipopt::OT_Integer: {
+      int v = 0;
+      if (!parse_integer(*value, &v)) return at + "is not an integer";
+      if (!option->IsValidIntegerSetting(v)) return at + "is outside its range";
+      *value = std::to_string(v);
+      return {};
+    }
+    case Ipopt::OT_String:
+      if (!option->IsValidStringSetting(*value)) return at + "is not one of its values";
+      *value = option->MapStringSetting(*value);
+      return {};
+    default:
+      return at + "has a type kinbench cannot set";
+  }
+}
+
+// Clears the application's options and sets kinbench's, then the user's native ones; empty or
+// why an option was refused.
+std::string set_options(Ipopt::IpoptApplication& app, const SolveOptions& options,
+                        bool limited_memory) {
+  BackendOptions all = base_options(options, limited_memory);
+  for (const auto& [key, value] : options.backend_options) all[key] = value;
+  auto list = app.Options();
+  list->clear();
+  for (auto& [key, value] : all) {
+    Ipopt::RegisteredOptionType type = Ipopt::OT_Unknown;
+    if (auto why = check_ipopt_option(app, key, &value, &type); !why.empty()) return why;
+    bool set = false;
+    if (type == Ipopt::OT_Number) {
+      set = list->SetNumericValue(key, std::strtod(value.c_str(), nullptr));
+    } else if (type == Ipopt::OT_Integer) {
+      set = list->SetIntegerValue(key, static_cast<Index>(std::strtol(value.c_str(), nullptr, 10)));
+    } else {
+      set = list->SetStringValue(key, value);
+    }
+    if (!set) return "Ipopt refused option '" + key + "' = '" + value + "'";
+  }
+  return {};
 }
 
 class IpoptSolver final : public Solver {
@@ -215,6 +296,31 @@ class IpoptSolver final : public Solver {
   explicit IpoptSolver(bool limited_memory) : limited_memory_(limited_memory) {}
 
   std::string unsupported_reason(const FormulationTraits&) const override { return {}; }
+
+  std::string check_options(BackendOptions* options) const override {
+    const Ipopt::SmartPtr<Ipopt::IpoptApplication> app = application(limited_memory_);
+    if (Ipopt::IsNull(app)) return "Ipopt failed to initialise";
+    const BackendOptions base = base_options(SolveOptions{}, limited_memory_);
+    for (auto& [key, value] : *options) {
+      for (const char* reserved : kOutputOptions) {
+        // kinbench's own value (as meta.json records it) is accepted, any other refused.
+        const auto own = base.find(key);
+        if (key == reserved && (own == base.end() || own->second != value)) {
+          return "Ipopt option '" + key + "' is kinbench's: every solve is silent on stdout";
+        }
+      }
+      Ipopt::RegisteredOptionType type = Ipopt::OT_Unknown;
+      if (auto why = check_ipopt_option(*app, key, &value, &type); !why.empty()) return why;
+    }
+    return {};
+  }
+
+  // kinbench's settings and the native options; every other option is Ipopt's default.
+  BackendOptions effective_options(const SolveOptions& options) const override {
+    BackendOptions all = base_options(options, limited_memory_);
+    for (const auto& [key, value] : options.backend_options) all[key] = value;
+    return all;
+  }
 
   std::optional<SizeModel> size_model(const FormulationTraits& traits) const override {
     if (limited_memory_) {
@@ -251,11 +357,9 @@ class IpoptSolver final : public Solver {
         result.raw_status = "Initialize";
         return result;
       }
-      auto opts = app->Options();
-      opts->SetNumericValue("tol", options.gradient_tolerance);
-      opts->SetNumericValue("constr_viol_tol", options.constraint_tolerance);
-      opts->SetIntegerValue("max_iter", options.max_iterations);
-      opts->SetNumericValue("max_cpu_time", options.time_limit_s);
+      if (auto why = set_options(*app, options, limited_memory_); !why.empty()) {
+        return invalid_options(why);
+      }
       result.setup_time_s = setup.seconds();
 
       Stopwatch timer;

@@ -9,6 +9,7 @@
 #include <nlopt.hpp>
 
 #include "core/timer.h"
+#include "solvers/option_table.h"
 #include "solvers/registry.h"
 
 namespace kinbench {
@@ -59,6 +60,48 @@ constexpr double kSlsqpSecondsPerUnit = 2.2e-10;
 constexpr double kSlsqpConstrainedSecondsPerUnit = 1e-9;
 constexpr double kCobylaSecondsPerUnit = 5e-10;
 
+// What an NLopt solve is configured with: kinbench's mapping of SolveOptions, then the native
+// options (docs/backend-options.md), each an NLopt stopping criterion or setting of the same
+// name (nlopt_set_<name>; constraint_tol is the tolerance of every equality).
+struct NloptSettings {
+  double ftol_rel = 0.0, ftol_abs = 0.0, xtol_rel = 0.0, xtol_abs = 0.0;
+  double maxtime = 0.0, constraint_tol = 0.0;
+  // 0: derived from SolveOptions::max_iterations and the size (see solve()).
+  int maxeval = 0;
+  // L-BFGS's number of stored gradients; 0: NLopt's own choice (nlopt_set_vector_storage).
+  int vector_storage = 0;
+  // COBYLA's first step, relative to each parameter's size (at least 1); 0: kinbench's 0.1.
+  double initial_step = 0.0;
+};
+
+NloptSettings settings_of(const SolveOptions& options) {
+  NloptSettings s;
+  s.ftol_rel = options.function_tolerance;
+  s.xtol_rel = options.parameter_tolerance;
+  s.maxtime = options.time_limit_s;
+  s.constraint_tol = options.constraint_tolerance;
+  s.maxeval = options.max_evaluations;
+  return s;
+}
+
+const OptionTable<NloptSettings>& option_table() {
+  static const OptionTable<NloptSettings> table = [] {
+    OptionTable<NloptSettings> t("NLopt");
+    constexpr double kBig = std::numeric_limits<double>::max();
+    t.real("ftol_rel", &NloptSettings::ftol_rel, 0.0, kBig);
+    t.real("ftol_abs", &NloptSettings::ftol_abs, 0.0, kBig);
+    t.real("xtol_rel", &NloptSettings::xtol_rel, 0.0, kBig);
+    t.real("xtol_abs", &NloptSettings::xtol_abs, 0.0, kBig);
+    t.real("maxtime", &NloptSettings::maxtime, 0.0, kBig);
+    t.real("constraint_tol", &NloptSettings::constraint_tol, 0.0, kBig);
+    t.integer("maxeval", &NloptSettings::maxeval, 0);
+    t.integer("vector_storage", &NloptSettings::vector_storage, 0);
+    t.real("initial_step", &NloptSettings::initial_step, 0.0, 1e6);
+    return t;
+  }();
+  return table;
+}
+
 class NloptSolver final : public Solver {
  public:
   explicit NloptSolver(std::string_view variant) {
@@ -102,8 +145,30 @@ class NloptSolver final : public Solver {
                      true};
   }
 
+  std::string check_options(BackendOptions* options) const override {
+    NloptSettings s = settings_of(SolveOptions{});
+    return option_table().apply(options, &s);
+  }
+
+  BackendOptions effective_options(const SolveOptions& options) const override {
+    NloptSettings s = settings_of(options);
+    BackendOptions native = options.backend_options;
+    (void)option_table().apply(&native, &s);
+    // The cap solve() derives, where it does not depend on the size (COBYLA's does: 0).
+    if (s.maxeval <= 0 && !derivative_free_) {
+      s.maxeval = static_cast<int>(std::min<std::int64_t>(std::int64_t{options.max_iterations} * 10,
+                                                          std::numeric_limits<int>::max()));
+    }
+    return option_table().values(s);
+  }
+
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
     if (auto why = unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
+    NloptSettings settings = settings_of(options);
+    BackendOptions native = options.backend_options;
+    if (auto why = option_table().apply(&native, &settings); !why.empty()) {
+      return invalid_options(why);
+    }
     const char* name = algorithm_ == nlopt::LD_LBFGS ? "nlopt:lbfgs"
                        : derivative_free_            ? "nlopt:cobyla"
                                                      : "nlopt";
@@ -123,16 +188,21 @@ class NloptSolver final : public Solver {
       opt.set_min_objective(objective, &cb);
       if (m > 0) {
         opt.add_equality_mconstraint(equality_constraints, &cb,
-                                     std::vector<double>(m, options.constraint_tolerance));
+                                     std::vector<double>(m, settings.constraint_tol));
       }
       if (problem.has_bounds()) {
         opt.set_lower_bounds(problem.lower_bounds());
         opt.set_upper_bounds(problem.upper_bounds());
       }
-      opt.set_ftol_rel(options.function_tolerance);
-      opt.set_xtol_rel(options.parameter_tolerance);
-      opt.set_maxtime(options.time_limit_s);
-      std::int64_t max_evaluations = options.max_evaluations;
+      opt.set_ftol_rel(settings.ftol_rel);
+      opt.set_ftol_abs(settings.ftol_abs);
+      opt.set_xtol_rel(settings.xtol_rel);
+      opt.set_xtol_abs(settings.xtol_abs);
+      opt.set_maxtime(settings.maxtime);
+      if (settings.vector_storage > 0) {
+        opt.set_vector_storage(static_cast<unsigned>(settings.vector_storage));
+      }
+      std::int64_t max_evaluations = settings.maxeval;
       if (max_evaluations <= 0) {
         // A derivative-free method needs O(n) evaluations for what one gradient gives.
         max_evaluations = derivative_free_ ? std::int64_t{options.max_iterations} * 5 * (n + 1)
@@ -144,8 +214,9 @@ class NloptSolver final : public Solver {
         // NLopt's default first step for a parameter starting at 0 stalls COBYLA (measured on
         // both Choo cases: 800000 evaluations, F0 2.6% high). Formulations keep parameters of
         // order one, so a tenth of the parameter's size, at least 0.1, is a sensible first step.
+        const double relative = settings.initial_step > 0.0 ? settings.initial_step : 0.1;
         std::vector<double> step(n);
-        for (int i = 0; i < n; ++i) step[i] = 0.1 * std::max(1.0, std::abs(result.x[i]));
+        for (int i = 0; i < n; ++i) step[i] = relative * std::max(1.0, std::abs(result.x[i]));
         opt.set_initial_step(step);
       }
       result.setup_time_s = setup.seconds();

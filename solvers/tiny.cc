@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "core/timer.h"
+#include "solvers/option_table.h"
 #include "solvers/registry.h"
 
 namespace kinbench {
@@ -67,6 +68,34 @@ constexpr double kMaxJacobianEntries = 4e6;
 // with kinbench_size_model (docs/benchmarking.md, "Size models").
 constexpr double kSecondsPerUnit = 1e-10;
 
+// TinySolver's Options from SolveOptions; max_num_iterations is the whole solve's cap (the
+// chunks below share it).
+Tiny::Options tiny_options(const SolveOptions& options) {
+  Tiny::Options o;
+  o.gradient_tolerance = options.gradient_tolerance;
+  o.parameter_tolerance = options.parameter_tolerance;
+  o.function_tolerance = options.function_tolerance;
+  o.max_num_iterations = options.max_iterations;
+  return o;
+}
+
+// Every field of TinySolver::Options (docs/backend-options.md).
+const OptionTable<Tiny::Options>& option_table() {
+  static const OptionTable<Tiny::Options> table = [] {
+    OptionTable<Tiny::Options> t("TinySolver");
+    constexpr double kBig = std::numeric_limits<double>::max();
+    t.integer("max_num_iterations", &Tiny::Options::max_num_iterations, 0);
+    t.real("gradient_tolerance", &Tiny::Options::gradient_tolerance, 0.0, kBig);
+    t.real("parameter_tolerance", &Tiny::Options::parameter_tolerance, 0.0, kBig);
+    t.real("function_tolerance", &Tiny::Options::function_tolerance, 0.0, kBig);
+    t.real("cost_threshold", &Tiny::Options::cost_threshold, 0.0, kBig);
+    t.real("initial_trust_region_radius", &Tiny::Options::initial_trust_region_radius, 1e-300,
+           kBig);
+    return t;
+  }();
+  return table;
+}
+
 class TinyBackend final : public Solver {
  public:
   std::string unsupported_reason(const FormulationTraits& traits) const override {
@@ -80,8 +109,25 @@ class TinyBackend final : public Solver {
     return SizeModel{SizeModel::Work::kJacobianQr, kSecondsPerUnit};
   }
 
+  std::string check_options(BackendOptions* options) const override {
+    Tiny::Options o = tiny_options(SolveOptions{});
+    return option_table().apply(options, &o);
+  }
+
+  BackendOptions effective_options(const SolveOptions& options) const override {
+    Tiny::Options o = tiny_options(options);
+    BackendOptions native = options.backend_options;
+    (void)option_table().apply(&native, &o);
+    return option_table().values(o);
+  }
+
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
     if (auto why = unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
+    Tiny::Options settings = tiny_options(options);
+    BackendOptions native = options.backend_options;
+    if (auto why = option_table().apply(&native, &settings); !why.empty()) {
+      return invalid_options(why);
+    }
     if (auto why =
             decline_by_size("tiny", *size_model(problem.traits()), problem, options.time_limit_s);
         !why.empty()) {
@@ -97,9 +143,8 @@ class TinyBackend final : public Solver {
     const std::vector<double> start = starting_point(problem, options);
     TinyFunction function{&problem, {}, 0};
     Tiny solver;
-    solver.options.gradient_tolerance = options.gradient_tolerance;
-    solver.options.parameter_tolerance = options.parameter_tolerance;
-    solver.options.function_tolerance = options.function_tolerance;
+    solver.options = settings;
+    const int max_iterations = settings.max_num_iterations;
     Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(start.data(), start.size());
     result.setup_time_s = setup.seconds();
     // TinySolver has no clock: it runs in chunks of `chunk` iterations, the time limit checked
@@ -115,9 +160,8 @@ class TinyBackend final : public Solver {
     Stopwatch timer;
     Tiny::Status last = Tiny::HIT_MAX_ITERATIONS;
     bool out_of_time = false;
-    while (result.iterations < options.max_iterations) {
-      solver.options.max_num_iterations =
-          std::min(chunk, options.max_iterations - result.iterations);
+    while (result.iterations < max_iterations) {
+      solver.options.max_num_iterations = std::min(chunk, max_iterations - result.iterations);
       const Tiny::Summary& summary = solver.Solve(function, &x);
       result.iterations += summary.iterations;
       last = summary.status;

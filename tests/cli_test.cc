@@ -60,6 +60,35 @@ TEST_F(Cli, DefaultFormulationIsOneTheBackendTakes) {
   EXPECT_EQ(j["formulation"], "reduced");
 }
 
+// --option passes a backend's native options (docs/backend-options.md): checked, written in
+// canonical text beside the result; a bad one is exit 2 with one line naming the option and
+// the backend, and nothing on stdout.
+TEST_F(Cli, OptionPassesNativeOptionsToTheBackend) {
+  const std::string solve = "solve --problem stewart_fk --input " KINBENCH_SOURCE_DIR
+                            "/problems/stewart_fk/instances/lee_shim2001_table1.json ";
+  const CliRun capped = run(solve + "--solver ipopt --option max_iter=2 --option tol=0.0000001");
+  ASSERT_EQ(capped.code, 0) << capped.err;
+  const auto j = nlohmann::json::parse(capped.out);
+  EXPECT_EQ(j["status"], "max_iterations");
+  EXPECT_EQ(j["solver_options"], "max_iter=2;tol=1e-07");
+  EXPECT_EQ(j["iterations"], 2);
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"--solver ipopt --option mu_strategy=fast", "solver 'ipopt': Ipopt option 'mu_strategy'"},
+      {"--solver ceres --option no_such=1", "solver 'ceres': unknown Ceres option 'no_such'"},
+      {"--solver nlopt --option xtol_rel", "'xtol_rel' is not key=value"},
+      {"--solver tiny --option cost_threshold=1 --option cost_threshold=2", "given twice"},
+      {"--solver paper --option tol=1", "takes no options"},
+  };
+  for (const auto& [args, words] : bad) {
+    const CliRun r = run(solve + args);
+    EXPECT_EQ(r.code, 2) << args;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.err.find("--option"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(words), std::string::npos) << r.err;
+  }
+}
+
 TEST_F(Cli, ASkippedSolveIsAResultNotAnError) {
   const CliRun r = run("solve --problem rigid_correction --input " KINBENCH_SOURCE_DIR
                        "/problems/rigid_correction/instances/choo1983_case1.json --solver ceres "
@@ -422,7 +451,8 @@ TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
   std::string header, row;
   std::getline(lines, header);
   EXPECT_EQ(header,
-            "suite,problem,instance,formulation,solver,trial,seed,noise,init,status,reason,"
+            "suite,problem,instance,formulation,solver,solver_options,trial,seed,noise,init,status,"
+            "reason,"
             "iterations,evaluations,setup_time_s,solve_time_s,solve_time_min_s,repeats,objective,"
             "reference_objective,param_points,param_size,param_rotation_deg,param_translation,"
             "metric_objective_gap,metric_feasible,metric_sum_delta,metric_f0,"

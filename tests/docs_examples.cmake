@@ -138,7 +138,7 @@ for noise in (0.0, 0.01, 0.1):
     for solver, formulation, status in (("algebraic", "closed_form", "inaccurate"),
                                         ("ceres", "formulation", "ok")):
         row = dict(suite="s", problem=problem, instance=f"n20_noise{noise}", formulation=formulation,
-                   solver=solver, trial=0, seed=1, noise=noise,
+                   solver=solver, solver_options="", trial=0, seed=1, noise=noise,
                    init="none" if formulation == "closed_form" else "default", status=status,
                    reason="", iterations=3, evaluations=4, setup_time_s=0, solve_time_s=1e-5,
                    solve_time_min_s=1e-5, repeats=1, objective=1 + noise,

@@ -118,8 +118,8 @@ noise = 0.01
 // Standard output that cannot be written (/dev/full) is a failure of every subcommand that
 // prints: exit 1 and one line naming it. Before: exit 0 and the output lost.
 TEST_F(Hardening, OutputToAFullDeviceIsAFailure) {
-  const fs::path csv = write("a.csv", std::string("suite,problem,instance,formulation,solver,trial,"
-                                                  "seed,noise,init,status\n"));
+  const fs::path csv = write("a.csv", std::string("suite,problem,instance,formulation,solver,"
+                                                  "solver_options,trial,seed,noise,init,status\n"));
   for (const std::string& args :
        {std::string("list"), "solve --problem rigid_correction --solver kabsch --input " + kCase1,
         std::string("generate --problem circle_fit"), std::string("reproduce"),

@@ -26,6 +26,11 @@ extern char** environ;
 
 namespace kinbench {
 namespace {
+
+// Where `name` is in a CSV header (the header's size when it is missing).
+size_t column_of(const std::vector<std::string>& header, const std::string& name) {
+  return static_cast<size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+}
 namespace fs = std::filesystem;
 
 using testing::slurp;
@@ -58,9 +63,9 @@ class Harness : public testing::ScratchDirTest {
       const auto& r = records[i];
       EXPECT_EQ(r.size(), h.size()) << csv << " row " << i;
       if (r.size() != h.size()) continue;
-      const RowId id{
-          r[col("problem")],          r[col("instance")], r[col("formulation")], r[col("solver")],
-          std::stoi(r[col("trial")]), r[col("seed")],     r[col("noise")],       r[col("init")]};
+      const RowId id{r[col("problem")], r[col("instance")],       r[col("formulation")],
+                     r[col("solver")],  r[col("solver_options")], std::stoi(r[col("trial")]),
+                     r[col("seed")],    r[col("noise")],          r[col("init")]};
       EXPECT_TRUE(out.emplace(id.key(), r[col("status")]).second) << "duplicate row " << i;
     }
     return out;
@@ -179,6 +184,30 @@ TEST_F(Harness, SuiteErrorsNameTheFileAndTheFault) {
        "needs trajectories"},
       {"repeats = 0\n[[group]]\nproblem = \"circle_fit\"\n[group.generate]", "'repeats' = 0"},
       {"[[group]]\nproblem = \"circle_fit\"", "neither 'files' nor 'generate'"},
+      // Solver tables (docs/suites.md, "Solver configurations").
+      {"[[group]]\nproblem = \"circle_fit\"\nsolvers = [{ name = \"ceres\", options = { "
+       "max_num_iterations = 5 } }]\n[group.generate]",
+       "needs a 'label'"},
+      {"[[group]]\nproblem = \"circle_fit\"\nsolvers = [{ name = \"ipopt\", label = "
+       "\"ipopt:lbfgs\" }]\n[group.generate]",
+       "another solver's name"},
+      {"[[group]]\nproblem = \"circle_fit\"\nsolvers = [{ name = \"ceres\", label = \"fast\" "
+       "}]\n[group.generate]",
+       "label 'fast' is not 'ceres' or 'ceres:<suffix>'"},
+      {"[[group]]\nproblem = \"circle_fit\"\nsolvers = [{ name = \"ceres\", label = "
+       "\"ceres:x\", options = { max_num_iteration = 5 } }]\n[group.generate]",
+       "unknown Ceres option 'max_num_iteration'"},
+      {"[[group]]\nproblem = \"circle_fit\"\nsolvers = [{ name = \"ipopt\", label = "
+       "\"ipopt:x\", options = { tol = \"small\" } }]\n[group.generate]",
+       "'tol' = 'small' is not a finite number"},
+      {"[[group]]\nproblem = \"circle_fit\"\nsolvers = [{ name = \"paper\" }]\n[group.generate]",
+       "direct method"},
+      {"[[group]]\nproblem = \"circle_fit\"\nsolvers = [{ name = \"tiny\", label = \"tiny:a\" }, "
+       "{ name = \"tiny\", label = \"tiny:a\", options = { cost_threshold = 0.0 } }]\n"
+       "[group.generate]",
+       "two solver entries are labelled 'tiny:a'"},
+      {"[[group]]\nproblem = \"circle_fit\"\nsolvers = [3]\n[group.generate]",
+       "not a name or a table"},
   };
   for (const auto& [text, words] : cases) {
     SCOPED_TRACE(text);
@@ -207,6 +236,47 @@ TEST_F(Harness, SuiteErrorsNameTheFileAndTheFault) {
       SuiteError);
 }
 
+// A solver table runs its backend with native options under its label: the rows' solver
+// column is the label, solver_options the options' canonical text (part of the row id), and
+// meta.json records the configuration and every backend's effective settings.
+TEST_F(Harness, SolverTablesRunABackendWithOptionsUnderALabel) {
+  const Suite s = suite(std::string(R"(name = "tables"
+repeats = 1
+[[group]]
+problem = "rigid_correction"
+solvers = ["ceres", { name = "ceres", label = "ceres:normal", options = { linear_solver_type = "dense_normal_cholesky", max_num_iterations = 50 } }, { name = "tiny", label = "tiny:capped", options = { max_num_iterations = 1 } }]
+formulations = ["reduced"]
+files = [")") + kCase1 + "\"]\n");
+  const auto jobs = expand(s);
+  ASSERT_EQ(jobs.size(), 3u);
+  EXPECT_EQ(jobs[1].solver, "ceres:normal");
+  EXPECT_EQ(jobs[1].backend, "ceres");
+  EXPECT_EQ(jobs[1].rows[0].solver_options,
+            "linear_solver_type=DENSE_NORMAL_CHOLESKY;max_num_iterations=50");
+  EXPECT_NE(jobs[0].rows[0].key(), jobs[1].rows[0].key());
+  const RunSummary summary = run_suite(s, options("out"));
+  ASSERT_EQ(summary.rows_written, 3);
+  const auto records = csv_parse(slurp(summary.csv_path), nullptr);
+  const size_t solver = column_of(records[0], "solver"), status = column_of(records[0], "status"),
+               opts = column_of(records[0], "solver_options");
+  std::map<std::string, std::pair<std::string, std::string>> by_solver;
+  for (size_t i = 1; i < records.size(); ++i) {
+    by_solver[records[i][solver]] = {records[i][opts], records[i][status]};
+  }
+  EXPECT_EQ(by_solver["ceres"], std::make_pair(std::string(), std::string("ok")));
+  EXPECT_EQ(by_solver["ceres:normal"].first,
+            "linear_solver_type=DENSE_NORMAL_CHOLESKY;max_num_iterations=50");
+  EXPECT_EQ(by_solver["ceres:normal"].second, "ok");
+  EXPECT_EQ(by_solver["tiny:capped"].second, "max_iterations");
+  const auto meta = nlohmann::json::parse(slurp(summary.meta_path));
+  EXPECT_EQ(meta["backends"]["ceres"]["defaults"]["linear_solver_type"], "DENSE_QR");
+  EXPECT_EQ(meta["backends"]["ipopt"]["defaults"]["mumps_mem_percent"], "10");
+  EXPECT_EQ(meta["backends"]["tiny"]["defaults"]["max_num_iterations"], "1000");
+  ASSERT_EQ(meta["solver_configurations"].size(), 2u);
+  EXPECT_EQ(meta["solver_configurations"][0]["label"], "ceres:normal");
+  EXPECT_EQ(meta["solver_configurations"][0]["backend"], "ceres");
+}
+
 // The three isolation cases: a crash (signal), a hang (past the watchdog), a throw. Each is a
 // row with its status; the solves after them still run.
 TEST_F(Harness, FaultySolversBecomeRowsAndTheRunGoesOn) {
@@ -231,16 +301,18 @@ files = [")") + kCase1 + "\"]\n");
   std::map<std::string, std::string> by_solver;
   const std::string text = slurp(summary.csv_path);
   const auto records = csv_parse(text, nullptr);
+  const size_t solver = column_of(records[0], "solver"), status = column_of(records[0], "status"),
+               reason = column_of(records[0], "reason");
   for (size_t i = 1; i < records.size(); ++i) {
-    by_solver[records[i][4]] = records[i][9];
-    if (records[i][4] == "test:crash") {
+    by_solver[records[i][solver]] = records[i][status];
+    if (records[i][solver] == "test:crash") {
       // SIGSEGV (11); under AddressSanitizer its handler reports and aborts (SIGABRT, 6).
-      EXPECT_TRUE(records[i][10].find("signal 11") != std::string::npos ||
-                  records[i][10].find("signal 6") != std::string::npos)
-          << records[i][10];
+      EXPECT_TRUE(records[i][reason].find("signal 11") != std::string::npos ||
+                  records[i][reason].find("signal 6") != std::string::npos)
+          << records[i][reason];
     }
-    if (records[i][4] == "test:throw") {
-      EXPECT_NE(records[i][10].find("the faulty test solver throws"), std::string::npos);
+    if (records[i][solver] == "test:throw") {
+      EXPECT_NE(records[i][reason].find("the faulty test solver throws"), std::string::npos);
     }
   }
   EXPECT_EQ(by_solver["test:crash"], "crash");
@@ -254,7 +326,7 @@ files = [")") + kCase1 + "\"]\n");
       std::find(records[0].begin(), records[0].end(), "reference_objective") - records[0].begin());
   ASSERT_LT(reference, static_cast<int>(records[0].size()));
   for (size_t i = 1; i < records.size(); ++i) {
-    EXPECT_NEAR(std::stod(records[i][reference]), 0.007502003, 1e-9) << records[i][4];
+    EXPECT_NEAR(std::stod(records[i][reference]), 0.007502003, 1e-9) << records[i][solver];
   }
   const auto meta = nlohmann::json::parse(slurp(summary.meta_path));
   EXPECT_EQ(meta["references"]["rigid_correction"]["instances"], 1);
@@ -652,12 +724,15 @@ files = [")" + kCase1 + "\"]\n");
   const auto records = csv_parse(text, nullptr);
   ASSERT_EQ(records.size(), 3u);
   std::map<std::string, std::vector<std::string>> by_problem;
-  for (size_t i = 1; i < records.size(); ++i) by_problem[records[i][1]] = records[i];
-  EXPECT_EQ(by_problem["test_slow_reference"][9], "timeout");
-  EXPECT_NE(by_problem["test_slow_reference"][10].find("reference optimum was not found"),
+  const size_t status = column_of(records[0], "status"), reason = column_of(records[0], "reason");
+  for (size_t i = 1; i < records.size(); ++i) {
+    by_problem[records[i][column_of(records[0], "problem")]] = records[i];
+  }
+  EXPECT_EQ(by_problem["test_slow_reference"][status], "timeout");
+  EXPECT_NE(by_problem["test_slow_reference"][reason].find("reference optimum was not found"),
             std::string::npos)
-      << by_problem["test_slow_reference"][10];
-  EXPECT_EQ(by_problem["rigid_correction"][9], "ok");
+      << by_problem["test_slow_reference"][reason];
+  EXPECT_EQ(by_problem["rigid_correction"][status], "ok");
   const auto meta = nlohmann::json::parse(slurp(summary.meta_path));
   EXPECT_EQ(meta["status"], "complete");
   EXPECT_EQ(meta["references"]["rigid_correction"]["instances"], 1);

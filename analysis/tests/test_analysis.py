@@ -196,7 +196,7 @@ def test_report_writes_markdown_and_figures(tmp_path):
     data = tmp_path / "data"
     data.mkdir()
     lines = (FIXTURE / "results.csv").read_text().splitlines()
-    lines = [line.replace(",kabsch,1,2,0.01,none,ok,", ",kabsch,1,2,0.01,none,wrong_solution,")
+    lines = [line.replace(",kabsch,,1,2,0.01,none,ok,", ",kabsch,,1,2,0.01,none,wrong_solution,")
              for line in lines]
     (data / "results.csv").write_text("\n".join(lines) + "\n")
     r = subprocess.run([sys.executable, str(HERE.parent / "report.py"), str(data), "--out",

@@ -6,6 +6,7 @@
 
 #include <cctype>
 #include <limits>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -36,3 +37,8 @@ inline std::string backend_test_name(const ::testing::TestParamInfo<std::string>
 }
 
 }  // namespace kinbench::testing
+
+namespace kinbench {
+// GoogleTest prints a Status by its name ("max_iterations"), not as a 4-byte object.
+inline void PrintTo(Status status, std::ostream* os) { *os << to_string(status); }
+}  // namespace kinbench
