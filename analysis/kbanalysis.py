@@ -265,6 +265,43 @@ def read_reproduction(results_dir: str | Path) -> pd.DataFrame | None:
     return pd.read_csv(path, dtype=str, keep_default_na=False)
 
 
+# Goals of the anchors (issue 15): kinbench/reference at most this per case, and for the cases
+# named here their own.
+ANCHOR_GOAL = 1.10
+ANCHOR_GOALS = {"newton_stewart": 1.5}
+
+
+def read_anchors(results_dir: str | Path) -> pd.DataFrame | None:
+    """The anchor pairs of micro.json (Google Benchmark JSON): per case, the median time of
+    `anchor/<case>/kinbench` and of `anchor/<case>/reference`, measured in one run of one
+    binary; None without micro.json. Raises UnusableInput for a file that is not JSON."""
+    path = Path(results_dir) / "micro.json"
+    if not path.exists():
+        return None
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise UnusableInput(f"{path}: not Google Benchmark JSON ({e})") from e
+    medians: dict[tuple[str, str], float] = {}
+    for b in doc.get("benchmarks", []):
+        name = b.get("run_name", b.get("name", ""))
+        parts = name.split("/")
+        if len(parts) < 3 or parts[0] != "anchor" or b.get("aggregate_name", "median") != "median":
+            continue
+        if b.get("run_type") == "aggregate" or "aggregate_name" not in b:
+            scale = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}.get(b.get("time_unit", "ns"))
+            medians[(parts[1], parts[2])] = float(b["real_time"]) * scale
+    rows = []
+    for (case, side), t in sorted(medians.items()):
+        if side != "kinbench" or (case, "reference") not in medians:
+            continue
+        ref = medians[(case, "reference")]
+        goal = ANCHOR_GOALS.get(case, ANCHOR_GOAL)
+        rows.append({"case": case, "kinbench_s": t, "reference_s": ref, "ratio": t / ref,
+                     "goal": goal})
+    return pd.DataFrame(rows, columns=["case", "kinbench_s", "reference_s", "ratio", "goal"])
+
+
 # ------------------------------------------------------------------------------------------
 # Problem analysis plug-ins: a problem is its folder, and what the analysis knows of it is
 # that folder's analysis.py.

@@ -138,6 +138,24 @@ def reproduction_section(rep: pd.DataFrame | None) -> str:
     return "\n".join(out)
 
 
+def overhead_section(anchors: pd.DataFrame | None) -> str:
+    if anchors is None:
+        return ("_No micro.json beside the results (./scripts/bench writes it with "
+                "`kinbench_micro`): no framework overhead measured._")
+    if anchors.empty:
+        return "_micro.json holds no anchor pairs (`anchor/<case>/kinbench` and `/reference`)._"
+    rows = [[r.case, fmt_time(r.kinbench_s), fmt_time(r.reference_s), f"{r.ratio:.2f}",
+             f"≤ {r.goal:.2f}", "met" if r.ratio <= r.goal else "**not met**"]
+            for r in anchors.itertuples()]
+    met = int((anchors["ratio"] <= anchors["goal"]).sum())
+    return "\n".join([
+        "Each case times kinbench's path and a hand-wired use of the same library on the same "
+        "data, with the same options, interleaved in one `kinbench_micro` process (medians of "
+        "its repetitions; docs/benchmarking.md, \"Anchors\", says what each side times). A ratio "
+        f"above 1 is kinbench's own cost. {met} of {len(anchors)} cases meet their goal.", "",
+        md_table(["case", "kinbench", "reference", "ratio", "goal", ""], rows)])
+
+
 # ------------------------------------------------------------------------------------------
 # Which method to use
 
@@ -361,6 +379,11 @@ def main(argv=None) -> int:
         print(f"report.py: wrote {out / 'REPORT.md'} (no rows)", file=sys.stderr)
         return 0
 
+    try:
+        anchors = kb.read_anchors(results)
+    except kb.UnusableInput as e:
+        print(f"report.py: {e}", file=sys.stderr)
+        return 2
     problems = list(dict.fromkeys(frame["problem"]))
     try:
         missing = [p for p in problems if kb.plugin(p) is None]
@@ -378,7 +401,8 @@ def main(argv=None) -> int:
               "\n".join(advice), "", "## Verdicts and references", "",
               verdict_section(frame, meta), "",
               "## Reproduction of the papers' printed figures", "",
-              reproduction_section(kb.read_reproduction(results)), ""] + sections
+              reproduction_section(kb.read_reproduction(results)), "",
+              "## Framework overhead", "", overhead_section(anchors), ""] + sections
     (out / "REPORT.md").write_text("\n".join(report) + "\n")
     print(f"report.py: wrote {out / 'REPORT.md'} and {len(list(figs.glob('*.png')))} figures",
           file=sys.stderr)

@@ -8,6 +8,7 @@ reference_objective and the metric columns. Only what its names say is filled in
 (param_points = 3); the other parameters are left empty, where kinbench would write the
 generator's defaults."""
 
+import json
 import math
 import os
 import shutil
@@ -419,3 +420,43 @@ def test_a_plugin_outside_the_repository_is_found_through_the_path(tmp_path):
     assert r.returncode == 2, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "MAIN_METRICS" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_report_has_the_framework_overhead_table_from_the_anchors(tmp_path):
+    data = tmp_path / "data"
+    data.mkdir()
+    shutil.copy(FIXTURE / "results.csv", data / "results.csv")
+    # Google Benchmark's JSON with --benchmark_report_aggregates_only: medians per run_name.
+    def agg(run_name, ns, unit="ns", aggregate="median"):
+        return {"name": f"{run_name}_{aggregate}", "run_name": run_name, "run_type": "aggregate",
+                "aggregate_name": aggregate, "real_time": ns, "cpu_time": ns, "time_unit": unit}
+    micro = {"benchmarks": [
+        agg("anchor/ceres_stewart/kinbench", 105.0, "us"),
+        agg("anchor/ceres_stewart/reference", 100.0, "us"),
+        agg("anchor/ceres_stewart/reference", 1.0, "us", "stddev"),  # not a median: ignored
+        agg("anchor/ceres_stewart/reference_dynamic", 120.0, "us"),  # no kinbench twin
+        agg("anchor/kabsch_n100/kinbench/manual_time", 4.6, "us"),
+        agg("anchor/kabsch_n100/reference/manual_time", 2.0, "us"),
+        agg("anchor/newton_stewart/kinbench/manual_time", 1400.0),
+        agg("anchor/newton_stewart/reference/manual_time", 1000.0),
+        agg("stewart_fk/lee_shim2001_table1/core/paper_solve", 4000.0),
+    ]}
+    (data / "micro.json").write_text(json.dumps(micro))
+    r = subprocess.run([sys.executable, str(HERE.parent / "report.py"), str(data), "--out",
+                        str(tmp_path / "out")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    text = (tmp_path / "out" / "REPORT.md").read_text()
+    section = text[text.index("## Framework overhead"):]
+    section = section[:section.index("\n## ", 5)]
+    assert "2 of 3 cases meet their goal" in section
+    row = {line.split("|")[1].strip(): line for line in section.splitlines()
+           if line.startswith("| ") and "---" not in line}
+    assert "1.05" in row["ceres_stewart"] and "met" in row["ceres_stewart"]
+    assert "2.30" in row["kabsch_n100"] and "**not met**" in row["kabsch_n100"]
+    assert "1.40" in row["newton_stewart"] and "≤ 1.50" in row["newton_stewart"]
+    assert "reference_dynamic" not in section
+    # A micro.json that is not JSON is refused in one line, exit 2.
+    (data / "micro.json").write_text("{")
+    r = subprocess.run([sys.executable, str(HERE.parent / "report.py"), str(data), "--out",
+                        str(tmp_path / "out")], capture_output=True, text=True)
+    assert r.returncode == 2 and "micro.json" in r.stderr and r.stderr.count("\n") == 1
