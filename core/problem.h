@@ -114,18 +114,32 @@ concept HasStaticSizes = HasStaticParameters<M> && requires {
 // scalar) small while covering the reduced formulations of small problems in few passes.
 inline constexpr int kJetStride = 8;
 
+// The stride of a model's Jets: its own parameter count where it is known at compile time and
+// at most kJetStride (a circle's 2 parameters: Jet<Jet<double, 2>, 2>, 9 doubles a scalar,
+// where stride 8 carried 81 and cost 38 µs against 0.77 µs a Hessian; issue 15), else
+// kJetStride.
+template <class M>
+constexpr int jet_stride() {
+  if constexpr (HasStaticParameters<M>) {
+    return M::kNumParameters < kJetStride ? M::kNumParameters : kJetStride;
+  } else {
+    return kJetStride;
+  }
+}
+
 // Value and dense row-major Jacobian (m x n) of f: R^n -> R^m, where f is any callable
-// `template <class T> bool f(const T* x, T* y)`. `jacobian` may be null.
-template <class F>
+// `template <class T> bool f(const T* x, T* y)`. `jacobian` may be null. S directions a pass.
+template <int S = kJetStride, class F>
 bool evaluate_jacobian(const F& f, int n, int m, const double* x, double* value, double* jacobian) {
+  static_assert(S >= 1);
   if (jacobian == nullptr || n == 0) {
     if (!f(x, value)) return false;
     if (jacobian == nullptr) return true;
   }
-  using J = ceres::Jet<double, kJetStride>;
+  using J = ceres::Jet<double, S>;
   std::vector<J> xj(n), yj(m);
-  for (int start = 0; start < n; start += kJetStride) {
-    const int width = std::min(kJetStride, n - start);
+  for (int start = 0; start < n; start += S) {
+    const int width = std::min(S, n - start);
     for (int i = 0; i < n; ++i) xj[i] = J(x[i]);
     for (int k = 0; k < width; ++k) xj[start + k].v[k] = 1.0;
     if (!f(xj.data(), yj.data())) return false;
@@ -140,17 +154,19 @@ bool evaluate_jacobian(const F& f, int n, int m, const double* x, double* value,
 // Dense row-major Hessian (n x n) of the scalar L(x) = sigma * ½‖r(x)‖² + Σ_j lambda_j h_j(x),
 // by forward-over-forward Jets: exact second derivatives of the same templated code.
 // `residuals` and `equalities` are callables as in evaluate_jacobian; m_r and m_h their sizes.
-template <class R, class H>
+// S directions a pass (both levels).
+template <int S = kJetStride, class R, class H>
 bool evaluate_lagrangian_hessian(const R& residuals, const H& equalities, int n, int m_r, int m_h,
                                  const double* x, double sigma, const double* lambda,
                                  double* hessian) {
-  using I = ceres::Jet<double, kJetStride>;
-  using O = ceres::Jet<I, kJetStride>;
+  static_assert(S >= 1);
+  using I = ceres::Jet<double, S>;
+  using O = ceres::Jet<I, S>;
   std::vector<O> xo(n), ro(m_r), ho(m_h);
-  for (int a0 = 0; a0 < n; a0 += kJetStride) {
-    const int wa = std::min(kJetStride, n - a0);
-    for (int b0 = 0; b0 <= a0; b0 += kJetStride) {
-      const int wb = std::min(kJetStride, n - b0);
+  for (int a0 = 0; a0 < n; a0 += S) {
+    const int wa = std::min(S, n - a0);
+    for (int b0 = 0; b0 <= a0; b0 += S) {
+      const int wb = std::min(S, n - b0);
       for (int i = 0; i < n; ++i) {
         I value(x[i]);
         if (i >= a0 && i < a0 + wa) value.v[i - a0] = 1.0;
@@ -235,6 +251,9 @@ class ModelProblem final : public AnyProblem {
     }
   }
 
+  // The Jets' stride of every evaluation (jet_stride).
+  static constexpr int kStride = jet_stride<Model>();
+
   const Model& model() const { return model_; }
   const std::string& name() const override { return name_; }
   int num_parameters() const override { return model_.num_parameters(); }
@@ -257,16 +276,18 @@ class ModelProblem final : public AnyProblem {
   std::vector<double> upper_bounds() const override { return bounds().second; }
 
   bool evaluate(const double* x, double* r, double* jacobian) const override {
-    return evaluate_jacobian(residual_fn(), num_parameters(), num_residuals(), x, r, jacobian);
+    return evaluate_jacobian<kStride>(residual_fn(), num_parameters(), num_residuals(), x, r,
+                                      jacobian);
   }
   bool equalities(const double* x, double* h, double* jacobian) const override {
-    return evaluate_jacobian(equality_fn(), num_parameters(), num_equalities(), x, h, jacobian);
+    return evaluate_jacobian<kStride>(equality_fn(), num_parameters(), num_equalities(), x, h,
+                                      jacobian);
   }
   bool lagrangian_hessian(const double* x, double sigma, const double* lambda,
                           double* hessian) const override {
-    return evaluate_lagrangian_hessian(residual_fn(), equality_fn(), num_parameters(),
-                                       num_residuals(), num_equalities(), x, sigma, lambda,
-                                       hessian);
+    return evaluate_lagrangian_hessian<kStride>(residual_fn(), equality_fn(), num_parameters(),
+                                                num_residuals(), num_equalities(), x, sigma, lambda,
+                                                hessian);
   }
 
   ceres::CostFunction* new_cost_function() const override {
