@@ -65,14 +65,22 @@ int polish(const Eigen::Matrix<double, 3, 7>& a, const Eigen::Matrix<double, 3, 
 // The data in the method's frame: a_1 = b_1 = 0 (both frames shifted), lengths in units of
 // their mean (the coefficients of Eq. 28 are products of dozens of lengths, which overflow, or
 // underflow, double at scales like 1e9, or 1e-9).
+// Only the geometry and lengths are copied (not Data's name and source strings, which would
+// put heap allocations in the timed path).
+struct Geometry {
+  Eigen::Matrix<double, 3, 7> base, platform;
+  Eigen::Matrix<double, 7, 1> lengths;
+};
+
 struct Normalized {
-  Data d;
+  Geometry d;
   Eigen::Vector3d a1, b1;  // the shifts, undone at the end
   double unit;             // the mean length
 };
 
 Normalized normalized(const Data& in) {
-  Normalized n{in, in.base.col(0), in.platform.col(0), in.lengths.mean()};
+  Normalized n{
+      {in.base, in.platform, in.lengths}, in.base.col(0), in.platform.col(0), in.lengths.mean()};
   n.d.base.colwise() -= n.a1;
   n.d.platform.colwise() -= n.b1;
   n.d.base /= n.unit;
@@ -87,7 +95,7 @@ struct LegRows {
   Eigen::Matrix<double, 6, 6> f;  // row i − 1: ΔF_i's monomial coefficients
 };
 
-LegRows leg_rows(const Data& d) {
+LegRows leg_rows(const Geometry& d) {
   const auto& a = d.base;
   const auto& b = d.platform;
   const auto& L = d.lengths;
@@ -186,7 +194,8 @@ bool eliminate(const LegRows& rows, Elimination* e, std::string* reason) {
   // singular for special geometries (e.g. two of those legs with parallel joint vectors).
   const Eigen::Matrix4d B = A.topRows<4>();
   const double det_b = B.determinant();
-  if (!(std::abs(det_b) > 1e-10 * std::pow(B.cwiseAbs().maxCoeff(), 4))) {
+  const double biggest = B.cwiseAbs().maxCoeff();
+  if (!(std::abs(det_b) > 1e-10 * (biggest * biggest) * (biggest * biggest))) {
     *reason = "the 4x4 block of legs 2-5 (Eq. 13, 31) is singular for this geometry";
     return false;
   }
@@ -259,7 +268,7 @@ void candidates_at_root(const Elimination& e, const LegRows& rows, double l1sq,
   const Eigen::Vector3d sq = (rhs(0) * x12 + rhs(1) * x20) / det29;  // rhs(2) = 0
   const double scale = 1.0 + std::abs(sq(0)) + std::abs(sq(2));
   if (sq(0) < -1e-9 * scale || sq(2) < -1e-9 * scale) return;  // complex c1 or c2 (Sec. 3.5)
-  std::vector<Eigen::Vector3d> cs;
+  Eigen::Vector3d c;
   const bool c12_zero = std::abs(sq(0)) <= 1e-12 * scale && std::abs(sq(2)) <= 1e-12 * scale;
   if (c12_zero) {
     // Sec. 3.5: a real solution with c1 = c2 = 0 makes c3 a triple root.
@@ -268,14 +277,14 @@ void candidates_at_root(const Elimination& e, const LegRows& rows, double l1sq,
       if (std::abs(other - root) <= 1e-5 * (1.0 + std::abs(root))) ++multiplicity;
     }
     if (multiplicity < 3) return;
-    cs.push_back({0.0, 0.0, c3});
+    c = {0.0, 0.0, c3};
   } else if (sq(0) > 1e-12 * scale) {  // Eq. 30
     const double c1 = std::sqrt(sq(0));
-    cs.push_back({c1, sq(1) / c1, c3});
+    c = {c1, sq(1) / c1, c3};
   } else {
-    cs.push_back({0.0, std::sqrt(std::max(0.0, sq(2))), c3});
+    c = {0.0, std::sqrt(std::max(0.0, sq(2))), c3};
   }
-  for (const Eigen::Vector3d& c : cs) {
+  {
     // Eq. 31: (p_x, p_y, q_x, q_y) from legs 2..5 with F at c.
     const double delta = 1.0 + c.squaredNorm();
     const Quadric monomials(1.0, c(2), c(2) * c(2), c(0) * c(0), c(0) * c(1), c(1) * c(1));
@@ -329,6 +338,7 @@ PaperSolution solve_once(const Data& in) {
     return out;
   }
   const double l1sq = L(0) * L(0);
+  out.candidates.reserve(8);  // at most one per root
   for (const auto& root : out.roots) {
     if (std::abs(root.imag()) > 1e-8 * (1.0 + std::abs(root))) continue;
     candidates_at_root(e, rows, l1sq, root, out.roots, &out.candidates);
@@ -419,11 +429,30 @@ std::vector<std::complex<double>> polynomial_roots(const std::array<double, 9>& 
   if (hull[0] > 0) {  // s_0 = 0: zero roots (a start at 0 is returned at once below)
     for (; placed < hull[0]; ++placed) z[placed] = 0.0;
   }
+  // The angles 2πm/n + 2πe/8 + 0.4 as rotations: the group's first start by the tabulated
+  // unit vector of 2πe/8 + 0.4, the next ones by repeated turns through 2π/n (no sincos).
+  static const std::array<C, 8> kGroupStart = [] {
+    std::array<C, 8> t;
+    for (int e = 0; e < 8; ++e) t[e] = std::polar(1.0, 2.0 * M_PI * e / 8.0 + 0.4);
+    return t;
+  }();
+  static const std::array<C, 9> kTurn = [] {
+    std::array<C, 9> t;
+    for (int n = 1; n <= 8; ++n) t[n] = std::polar(1.0, 2.0 * M_PI / n);
+    return t;
+  }();
   for (int e = 0; e + 1 < nh; ++e) {
     const int n = hull[e + 1] - hull[e];
-    const double radius = std::exp((logs[hull[e]] - logs[hull[e + 1]]) / n);
+    const double ratio = std::abs(s[hull[e]] / s[hull[e + 1]]);
+    const double radius = n == 1   ? ratio
+                          : n == 2 ? std::sqrt(ratio)
+                                   : std::exp((logs[hull[e]] - logs[hull[e + 1]]) / n);
+    double x = radius * kGroupStart[e].real(), y = radius * kGroupStart[e].imag();
+    const double tc = kTurn[n].real(), ts = kTurn[n].imag();
     for (int m = 0; m < n; ++m, ++placed) {
-      z[placed] = std::polar(radius, 2.0 * M_PI * m / n + 2.0 * M_PI * e / 8.0 + 0.4);
+      z[placed] = C(x, y);
+      const double nx = x * tc - y * ts;
+      y = x * ts + y * tc, x = nx;
     }
   }
   // A root whose last correction was below 1e-10 of its size is frozen (its error is then of
@@ -438,24 +467,59 @@ std::vector<std::complex<double>> polynomial_roots(const std::array<double, 9>& 
   std::array<double, 8> re, im;
   for (int k = 0; k < 8; ++k) re[k] = z[k].real(), im[k] = z[k].imag();
   for (int sweep = 0; sweep < 100 && remaining > 0; ++sweep) {
-    std::array<double, 8> pr, pi, dr, di;  // p(z_k) and p'(z_k) by Horner
-    for (int k = 0; k < 8; ++k) pr[k] = s[8], pi[k] = 0.0, dr[k] = 0.0, di[k] = 0.0;
-    for (int i = 7; i >= 0; --i) {
+    // p(z_k) and p'(z_k) with real arithmetic only (the coefficients are real): divide p by
+    // the real quadratic D(t) = (t − z)(t − z̄) = t² − r t − q, r = 2x, q = −|z|² (Bairstow's
+    // recurrence b_i = s_i + r b_(i+1) + q b_(i+2)), p(t) = Q(t) D(t) + b_1 (t − r) + b_0, so
+    //   p(z) = b_1 (z − r) + b_0 = (b_0 − x b_1) + i y b_1,
+    //   p'(z) = Q(z) D'(z) + b_1 = 2iy Q(z) + b_1,
+    // and Q(z) the same way from Q's division by D (c_i = b_i + r c_(i+1) + q c_(i+2)):
+    //   Q(z) = (c_2 − x c_3) + i y c_3,  p'(z) = (b_1 − 2y² c_3) + 2iy (c_2 − x c_3).
+    // Half the operations of complex Horner for p and p'. At y = 0 this is two successive
+    // divisions by t − x, as stable as Horner's rule.
+    std::array<double, 8> pr, pi, dr, di;
+    {
+      std::array<double, 8> r, q, b1, b2, c1, c2;
       for (int k = 0; k < 8; ++k) {
+        r[k] = 2.0 * re[k], q[k] = -(re[k] * re[k] + im[k] * im[k]);
+        b2[k] = s[8], b1[k] = s[7] + r[k] * s[8];     // b_8, b_7
+        c2[k] = b2[k], c1[k] = b1[k] + r[k] * b2[k];  // c_8, c_7
+      }
+      for (int i = 6; i >= 2; --i) {  // b_i and c_i; afterwards b1 = b_2, c1 = c_2, c2 = c_3
+        for (int k = 0; k < 8; ++k) {
+          const double b = s[i] + r[k] * b1[k] + q[k] * b2[k];
+          b2[k] = b1[k], b1[k] = b;
+          const double c = b + r[k] * c1[k] + q[k] * c2[k];
+          c2[k] = c1[k], c1[k] = c;
+        }
+      }
+      for (int k = 0; k < 8; ++k) {
+        const double bb1 = s[1] + r[k] * b1[k] + q[k] * b2[k];  // b_1
+        const double bb0 = s[0] + r[k] * bb1 + q[k] * b1[k];    // b_0
         const double x = re[k], y = im[k];
-        const double ndr = dr[k] * x - di[k] * y + pr[k], ndi = dr[k] * y + di[k] * x + pi[k];
-        const double npr = pr[k] * x - pi[k] * y + s[i], npi = pr[k] * y + pi[k] * x;
-        dr[k] = ndr, di[k] = ndi, pr[k] = npr, pi[k] = npi;
+        pr[k] = bb0 - x * bb1, pi[k] = y * bb1;
+        const double qre = c1[k] - x * c2[k];
+        dr[k] = bb1 - 2.0 * y * y * c2[k], di[k] = 2.0 * y * qre;
       }
     }
-    std::array<double, 8> sr{}, si{};  // Σ_j 1 / (z_k − z_j)
-    for (int k = 0; k < 8; ++k) {
-      for (int j = k + 1; j < 8; ++j) {
-        const double ur = re[k] - re[j], ui = im[k] - im[j];
-        const double inv = 1.0 / (ur * ur + ui * ui);
-        sr[k] += ur * inv, si[k] -= ui * inv;
-        sr[j] -= ur * inv, si[j] += ui * inv;
-      }
+    // Σ_j 1 / (z_k − z_j), one reciprocal per pair k < j (the 28 pairs listed, so that the
+    // divisions run two at a time), stored antisymmetrically in W and summed along rows
+    // (no chain of updates through memory).
+    static constexpr std::array<int, 28> kPairK = {0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 2,
+                                                   2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 5, 5, 6};
+    static constexpr std::array<int, 28> kPairJ = {1, 2, 3, 4, 5, 6, 7, 2, 3, 4, 5, 6, 7, 3,
+                                                   4, 5, 6, 7, 4, 5, 6, 7, 5, 6, 7, 6, 7, 7};
+    std::array<std::array<double, 8>, 8> wr, wi;  // wr[j][k] + i wi[j][k] = 1 / (z_k − z_j)
+    for (int k = 0; k < 8; ++k) wr[k][k] = 0.0, wi[k][k] = 0.0;
+    for (int m = 0; m < 28; ++m) {
+      const int k = kPairK[m], j = kPairJ[m];
+      const double ur = re[k] - re[j], ui = im[k] - im[j];
+      const double inv = 1.0 / (ur * ur + ui * ui);
+      wr[j][k] = ur * inv, wi[j][k] = -ui * inv;
+      wr[k][j] = -ur * inv, wi[k][j] = ui * inv;
+    }
+    std::array<double, 8> sr{}, si{};
+    for (int j = 0; j < 8; ++j) {
+      for (int k = 0; k < 8; ++k) sr[k] += wr[j][k], si[k] += wi[j][k];
     }
     for (int k = 0; k < 8; ++k) {
       if (done[k]) continue;
@@ -463,13 +527,11 @@ std::vector<std::complex<double>> polynomial_roots(const std::array<double, 9>& 
         done[k] = true, --remaining;
         continue;
       }
-      // ratio = p / p', then step = ratio / (1 − ratio · sum)
-      const double dn = 1.0 / (dr[k] * dr[k] + di[k] * di[k]);
-      const double rr = (pr[k] * dr[k] + pi[k] * di[k]) * dn;
-      const double ri = (pi[k] * dr[k] - pr[k] * di[k]) * dn;
-      const double qr = 1.0 - (rr * sr[k] - ri * si[k]), qi = -(rr * si[k] + ri * sr[k]);
-      const double qn = 1.0 / (qr * qr + qi * qi);
-      const double str = (rr * qr + ri * qi) * qn, sti = (ri * qr - rr * qi) * qn;
+      // Aberth's correction (p/p') / (1 − (p/p') Σ) written as one division: p / (p' − p Σ).
+      const double er = dr[k] - (pr[k] * sr[k] - pi[k] * si[k]);
+      const double ei = di[k] - (pr[k] * si[k] + pi[k] * sr[k]);
+      const double en = 1.0 / (er * er + ei * ei);
+      const double str = (pr[k] * er + pi[k] * ei) * en, sti = (pi[k] * er - pr[k] * ei) * en;
       re[k] -= str, im[k] -= sti;
       const double step2 = str * str + sti * sti;
       if (!(step2 > 1e-20 * (1.0 + re[k] * re[k] + im[k] * im[k]))) done[k] = true, --remaining;
