@@ -7,7 +7,11 @@ namespace kinbench::rigid {
 
 RigidTransform fit_rigid_transform(const Eigen::Matrix3Xd& P, const Eigen::Matrix3Xd& Q) {
   const Eigen::Vector3d cp = P.rowwise().mean(), cq = Q.rowwise().mean();
-  const Eigen::Matrix3d H = (P.colwise() - cp) * (Q.colwise() - cq).transpose();
+  // H = Σ (pᵢ − cp)(qᵢ − cq)ᵀ, one point at a time: no centred copies of P and Q.
+  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+  for (Eigen::Index i = 0; i < P.cols(); ++i) {
+    H.noalias() += (P.col(i) - cp) * (Q.col(i) - cq).transpose();
+  }
   const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Matrix3d& U = svd.matrixU();
   const Eigen::Matrix3d& V = svd.matrixV();
@@ -24,12 +28,20 @@ RigidTransform fit_rigid_transform(const Eigen::Matrix3Xd& P, const Eigen::Matri
   return fit;
 }
 
+void kabsch_correction(const Data& data, Correction* out) {
+  out->motion = fit_rigid_transform(data.pose1, data.pose2);
+  const auto& [R, t, rank] = out->motion;
+  // Coefficient-wise products of a 3 × 3 and a 3 × n (inner size 3): Eigen evaluates them
+  // lazily, straight into the poses.
+  out->pose2.noalias() = 0.5 * (((R * data.pose1).colwise() + t) + data.pose2);
+  out->pose1.noalias() = R.transpose() * (out->pose2.colwise() - t);
+}
+
 Correction kabsch_correction(const Data& data) {
   Correction c;
-  c.motion = fit_rigid_transform(data.pose1, data.pose2);
-  const auto& [R, t, rank] = c.motion;
-  c.pose2 = 0.5 * (((R * data.pose1).colwise() + t) + data.pose2);
-  c.pose1 = R.transpose() * (c.pose2.colwise() - t);
+  c.pose1.resize(3, data.num_points());
+  c.pose2.resize(3, data.num_points());
+  kabsch_correction(data, &c);
   return c;
 }
 

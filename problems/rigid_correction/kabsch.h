@@ -37,5 +37,10 @@ struct Correction {
 // (their partners turn with the free rotation otherwise; every member of that family is
 // optimal, and `rotation_unique` is false in the solution).
 Correction kabsch_correction(const Data& data);
+// The same into `out`, whose poses already have the data's size: no allocation, so that a
+// timed call measures the method, not the heap (a first large malloc after the JSON and
+// metrics of the previous call consolidated the heap inside the timing: 2.3× at 100 markers,
+// issue 15's anchor kabsch_n100).
+void kabsch_correction(const Data& data, Correction* out);
 
 }  // namespace kinbench::rigid

@@ -9,6 +9,7 @@
 
 #include "problems/instance.h"
 #include "problems/registry.h"
+#include "problems/rigid_correction/kabsch.h"
 
 namespace kb = kinbench;
 
@@ -26,7 +27,11 @@ Eigen::Matrix3Xd points(const nlohmann::json& doc, const std::string& key) {
 
 // Anchors (issue 15): `kabsch` (the SVD fit with reflection guard and the midpoint correction)
 // through the instance, timed as its row is (the method's own solve_time_s, manual time),
-// against Eigen::umeyama(P, Q, false) on the same points (the rigid fit alone, no correction).
+// against the same work hand-wired on Eigen: Eigen::umeyama(P, Q, false), then the same
+// midpoint correction (both poses), in a tight loop. `core` is kinbench's kabsch_correction
+// in the same tight loop: kinbench/core is what the instance layer around the timed call costs
+// the timed call itself (cold caches and a heap churned by judging and metrics between
+// calls), core/reference what kinbench's own code costs against Eigen's.
 void register_anchors() {
   const kb::ProblemEntry& entry = *kb::find_problem("rigid_correction");
   for (const int n : {3, 100}) {
@@ -45,7 +50,22 @@ void register_anchors() {
     benchmark::RegisterBenchmark((name + "/reference").c_str(), [P, Q](benchmark::State& s) {
       for (auto _ : s) {
         const Eigen::Matrix4d T = Eigen::umeyama(P, Q, false);
-        benchmark::DoNotOptimize(T.data());
+        const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+        const Eigen::Vector3d t = T.topRightCorner<3, 1>();
+        const Eigen::Matrix3Xd pose2 = 0.5 * (((R * P).colwise() + t) + Q);
+        const Eigen::Matrix3Xd pose1 = R.transpose() * (pose2.colwise() - t);
+        benchmark::DoNotOptimize(pose1.data());
+        benchmark::DoNotOptimize(pose2.data());
+      }
+    });
+    kb::rigid::Data data;
+    data.pose1 = P;
+    data.pose2 = Q;
+    benchmark::RegisterBenchmark((name + "/core").c_str(), [data](benchmark::State& s) {
+      for (auto _ : s) {
+        const kb::rigid::Correction c = kb::rigid::kabsch_correction(data);
+        benchmark::DoNotOptimize(c.pose1.data());
+        benchmark::DoNotOptimize(c.pose2.data());
       }
     });
   }

@@ -132,8 +132,11 @@ class RigidInstance final : public ProblemInstance<Correction> {
 
   Direct kabsch(const SolveOptions&) const {
     Direct d = closed_form_direct();
+    Correction c;  // the answer's storage, sized before the clock starts
+    c.pose1.resize(3, data_.num_points());
+    c.pose2.resize(3, data_.num_points());
     Stopwatch timer;
-    Correction c = kabsch_correction(data_);
+    kabsch_correction(data_, &c);
     d.result.solve_time_s = timer.seconds();
     d.solution = {{"cross_covariance_rank", c.motion.rank},
                   {"rotation_unique", c.motion.rank >= 2}};
