@@ -47,6 +47,39 @@ std::string check_solver_options(const ProblemEntry& entry, std::string_view sol
   return {};
 }
 
+Outcome solve_timed(const Instance& instance, std::string_view solver, std::string_view formulation,
+                    const SolveOptions& options, int repeats, std::vector<double>* times) {
+  times->clear();
+  // A direct solver, or an error outcome: each solve is the whole solve.
+  if (find_solver(solver) == nullptr) {
+    Outcome o = solve(instance, solver, formulation, options);  // warm-up
+    for (int r = 0; r < repeats && o.result.status != Status::kSkipped; ++r) {
+      o = solve(instance, solver, formulation, options);
+      times->push_back(o.result.solve_time_s);
+    }
+    return o;
+  }
+  (void)instance.reference();  // before the backend's solves, never inside their timing
+  Outcome out;
+  out.solver = solver;
+  out.formulation = formulation;
+  std::unique_ptr<AnyProblem> problem;
+  try {
+    problem = instance.formulation(formulation);
+  } catch (const FormulationUnavailable& e) {
+    out.result = skipped(e.what());
+  }
+  if (problem) {
+    out.result = run_backend(solver, *problem, options);  // warm-up
+    for (int r = 0; r < repeats && out.result.status != Status::kSkipped; ++r) {
+      out.result = run_backend(solver, *problem, options);
+      times->push_back(out.result.solve_time_s);
+    }
+  }
+  instance.assess_backend(options, &out);
+  return out;
+}
+
 Outcome solve(const Instance& instance, std::string_view solver, std::string_view formulation,
               const SolveOptions& options) {
   if (!options.backend_options.empty() && find_solver(solver) == nullptr) {

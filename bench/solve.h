@@ -4,6 +4,7 @@
 #pragma once
 
 #include <string_view>
+#include <vector>
 
 #include "core/outcome.h"
 #include "core/problem.h"
@@ -29,5 +30,13 @@ std::string check_solver_options(const ProblemEntry& entry, std::string_view sol
 // Native options (options.backend_options) on a direct solver are an `error` outcome.
 Outcome solve(const Instance& instance, std::string_view solver, std::string_view formulation,
               const SolveOptions& options);
+
+// A row's solves (docs/benchmarking.md, "A row"): one warm-up, then `repeats` timed solves of
+// the same input, and the Outcome of the last, judged. A backend's formulation is built once
+// and the instance layer (decoding, judging, metrics, a polish) runs once, on the last solve:
+// the warm-up and the other repeats are the backend's solve alone. `times` gets the timed
+// solves' solve_time_s, in order. A warm-up that is `skipped` is not repeated.
+Outcome solve_timed(const Instance& instance, std::string_view solver, std::string_view formulation,
+                    const SolveOptions& options, int repeats, std::vector<double>* times);
 
 }  // namespace kinbench

@@ -317,6 +317,7 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
     options.time_limit_s = job.time_limit_s;
     options.target_gap = job.target_gap;
     options.backend_options = job.backend_options;
+    options.solution_details = false;  // the CSV has no solution
     Outcome o;
     bool have_outcome = false;
     try {
@@ -331,12 +332,8 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
         options.initial_guess = instance.initial_guess(job.guess_formulation, job.init);
       }
       const std::string formulation = direct ? "" : job.formulation;
-      o = solve(instance, job.backend, formulation, options);  // warm-up
       std::vector<double> times;
-      for (int r = 0; r < job.repeats && o.result.status != Status::kSkipped; ++r) {
-        o = solve(instance, job.backend, formulation, options);
-        times.push_back(o.result.solve_time_s);
-      }
+      o = solve_timed(instance, job.backend, formulation, options, job.repeats, &times);
       RowTiming timing{static_cast<int>(times.size()), NAN};
       if (!times.empty()) {
         std::sort(times.begin(), times.end());

@@ -84,6 +84,11 @@ struct SolveOptions {
   // kinbench's verdict target, not a backend option: an answer is `ok` when its objective gap
   // to the instance's reference is at most this (core/verdict.h).
   double target_gap = 1e-6;
+  // kinbench's, not a backend option: whether the judged outcome's solution carries the
+  // problem's large fields too (circle_fit's sampled arc path, ProblemInstance::
+  // solution_details). `kinbench solve` prints them; the harness, whose CSV has no solution,
+  // leaves them off.
+  bool solution_details = true;
   // The backend's native options, already checked and canonical (Solver::check_options).
   BackendOptions backend_options;
 };

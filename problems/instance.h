@@ -218,6 +218,10 @@ class ProblemInstance : public Instance {
   virtual std::unique_ptr<AnyProblem> polish_formulation() const = 0;
   // The data's size: the objective floor is kObjectiveFloor · scale()².
   virtual double scale() const = 0;
+  // Solution fields too large to build at every solve (circle_fit's sampled arc path), added
+  // to a judged answer's solution only when SolveOptions::solution_details is set. None by
+  // default.
+  virtual void solution_details(const Answer& /*answer*/, nlohmann::json* /*solution*/) const {}
 
  private:
   // The verdict on `answer` (none: a solver that claimed ok gave nothing to judge).
@@ -237,6 +241,7 @@ class ProblemInstance : public Instance {
     context.make_polish = [this] { return polish_formulation(); };
     context.objective_scale = scale() * scale();
     assess(context, judge(*answer), out);
+    if (options.solution_details) solution_details(*answer, &out->solution);
   }
 
   std::shared_ptr<const Reference> reference_ptr() const {

@@ -17,6 +17,7 @@
 
 #include "bench/csv.h"
 #include "bench/runner.h"
+#include "bench/solve.h"
 #include "bench/suite.h"
 #include "problems/registry.h"
 #include "testing/faulty_solvers.h"
@@ -275,6 +276,58 @@ files = [")") + kCase1 + "\"]\n");
   ASSERT_EQ(meta["solver_configurations"].size(), 2u);
   EXPECT_EQ(meta["solver_configurations"][0]["label"], "ceres:normal");
   EXPECT_EQ(meta["solver_configurations"][0]["backend"], "ceres");
+}
+
+// A row's solves (solve_timed): the warm-up and the repeats run the backend alone on one
+// formulation, the last is judged; the Outcome is the one a single solve gives, and the times
+// are the repeats'. A skipped warm-up is not repeated; a direct solver is solved whole.
+TEST(SolveTimed, JudgesTheLastOfTheRepeatsAsASingleSolveWould) {
+  const ProblemEntry& entry = *find_problem("circle_fit");
+  const auto instance =
+      entry.from_json(generate_instance(entry, {{"sweep_deg", 120}, {"noise", 0.01}, {"seed", 3}}));
+  SolveOptions options;
+  for (const char* solver : {"ceres", "ipopt", "direct", "paper"}) {
+    SCOPED_TRACE(solver);
+    const std::string formulation =
+        std::string(solver) == "ceres" || std::string(solver) == "ipopt" ? "reduced" : "";
+    const Outcome once = solve(*instance, solver, formulation, options);
+    std::vector<double> times = {42.0};
+    const Outcome timed = solve_timed(*instance, solver, formulation, options, 3, &times);
+    ASSERT_EQ(times.size(), 3u);
+    for (double t : times) EXPECT_GE(t, 0.0);
+    EXPECT_EQ(timed.result.status, once.result.status);
+    EXPECT_EQ(timed.result.reason, once.result.reason);
+    EXPECT_EQ(timed.result.iterations, once.result.iterations);
+    EXPECT_EQ(timed.objective, once.objective);
+    EXPECT_EQ(timed.metrics, once.metrics);
+    EXPECT_EQ(timed.solution, once.solution);
+  }
+  // Ceres cannot take the constrained formulation: skipped at the warm-up, never repeated.
+  std::vector<double> times;
+  const Outcome skipped_once = solve_timed(*instance, "ceres", "constrained", options, 5, &times);
+  EXPECT_EQ(skipped_once.result.status, Status::kSkipped);
+  EXPECT_TRUE(times.empty());
+}
+
+// The harness leaves circle_fit's sampled arc path out of the solution (solution_details);
+// the verdict and the metrics do not depend on it.
+TEST(SolveTimed, SolutionDetailsAreOnlyWhatIsPrinted) {
+  const ProblemEntry& entry = *find_problem("circle_fit");
+  const auto instance =
+      entry.from_json(generate_instance(entry, {{"sweep_deg", 90}, {"noise", 0.0}, {"seed", 4}}));
+  SolveOptions printed, harness;
+  harness.solution_details = false;
+  const Outcome a = solve(*instance, "ceres", "reduced", printed);
+  const Outcome b = solve(*instance, "ceres", "reduced", harness);
+  EXPECT_TRUE(a.solution.contains("path"));
+  EXPECT_TRUE(a.solution.contains("path_step"));
+  EXPECT_FALSE(b.solution.contains("path"));
+  EXPECT_FALSE(b.solution.contains("path_step"));
+  EXPECT_TRUE(b.solution.contains("radius"));
+  EXPECT_EQ(a.result.status, Status::kOk);
+  EXPECT_EQ(b.result.status, a.result.status);
+  EXPECT_EQ(b.metrics, a.metrics);
+  EXPECT_EQ(b.objective, a.objective);
 }
 
 // The three isolation cases: a crash (signal), a hang (past the watchdog), a throw. Each is a

@@ -1,10 +1,13 @@
 // Google Benchmark cases generated from the registries: every solver (direct and backend ×
 // formulation) on every shipped paper instance; each problem adds its own from its folder
-// (the MICRO sources of problems/<id>/CMakeLists.txt, registered when they load). Run with
+// (the MICRO sources of problems/<id>/CMakeLists.txt, registered when they load). These time the
+// whole kinbench::solve (instance layer included); their counter `layer` is the instance
+// layer's cost as a fraction of the backend's own setup and solve time. Run with
 //   kinbench_micro --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
 //                  --benchmark_out=results/micro.json --benchmark_out_format=json
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 
@@ -24,11 +27,20 @@ void run_solve(benchmark::State& state, std::shared_ptr<kb::Instance> instance, 
                std::string formulation, std::vector<double> initial_guess) {
   kb::SolveOptions options;
   options.initial_guess = std::move(initial_guess);
+  options.solution_details = false;  // as the harness solves: its CSV has no solution
   kb::Outcome last;
+  // The backend's (or direct method's) own times, to tell the instance layer's share: the
+  // counter `layer` is (whole solve − setup − solve time) / (setup + solve time).
+  double own_s = 0.0;
+  const auto start = std::chrono::steady_clock::now();
   for (auto _ : state) {
     last = solve(*instance, solver, formulation, options);
+    own_s += last.result.setup_time_s + last.result.solve_time_s;
     benchmark::DoNotOptimize(last.objective);
   }
+  const double whole_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (own_s > 0.0) state.counters["layer"] = (whole_s - own_s) / own_s;
   if (last.result.status != kb::Status::kOk) {
     state.SkipWithError(
         ("status " + std::string(kb::to_string(last.result.status)) + ": " + last.result.reason)

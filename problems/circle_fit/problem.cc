@@ -181,9 +181,6 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
     j.solution["normal"] = vector_json(arc.circle.normal);
     j.solution["radius"] = arc.circle.radius;
     j.solution["sweep_deg"] = arc.sweep * 180.0 / M_PI;
-    const Path path = sample_path(arc, data_, data_.step);
-    j.solution["path"] = path_json(path.points);
-    j.solution["path_step"] = path.step;
     if (!(m.endpoint_error <= endpoint_tolerance())) {
       j.infeasible = "the circle misses start or end by " +
                      short_number(m.endpoint_error / scale_) +
@@ -191,6 +188,15 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
     }
     j.polish_x = reduced_parameters(arc.circle);
     return j;
+  }
+
+  // The arc path for circular interpolation (at least 8 segments, one a degree, or the
+  // instance's step): hundreds of points, so only where the solution is printed.
+  void solution_details(const CircleAnswer& answer, nlohmann::json* solution) const override {
+    if (!answer.circle) return;
+    const Path path = sample_path(arc_for(*answer.circle, data_), data_, data_.step);
+    (*solution)["path"] = path_json(path.points);
+    (*solution)["path_step"] = path.step;
   }
 
   Reference compute_reference() const override {
