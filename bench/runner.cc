@@ -341,7 +341,9 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   };
   events.stop = [&] { return g_interrupted != 0 || !csv.failed().empty(); };
   events.tick = [&] { progress.report(false); };
-  run_workers(all, queue, {suite.name, columns, options.jobs, options.grace_s}, events);
+  run_workers(all, queue,
+              {suite.name, columns, options.jobs, options.grace_s, options.jobs_per_worker},
+              events);
   summary.interrupted = g_interrupted != 0;
   progress.report(true);
   csv.close();

@@ -27,6 +27,8 @@ struct RunOptions {
   bool progress = true;      // on stderr
   // Seconds a worker may run past the sum of its solves' time limits before it is killed.
   double grace_s = 5.0;
+  // Jobs a worker process runs before a fresh one takes over (bench/worker_pool.h).
+  int jobs_per_worker = 1000;
 };
 
 struct RunSummary {

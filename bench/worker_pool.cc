@@ -4,6 +4,7 @@
 #include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -84,35 +85,61 @@ double median(const std::vector<double>& times) {
   return times.size() % 2 ? times[mid] : 0.5 * (times[mid - 1] + times[mid]);
 }
 
-// What a worker does after the references: runs its job, sends each row, exits. Never returns.
-[[noreturn]] void worker_main(const Job& job, const WorkerSettings& settings, int out) {
-  try {
-    // The references first (outside the timed solves, inside the watchdog's budget).
-    for (size_t k = 0; k < job.instances.size(); ++k) {
-      const Instance& instance = *job.instances[k];
-      if (instance.known_reference() != nullptr) continue;  // inherited from the parent
-      send_frame(out, 'F', std::to_string(k) + " " + instance.reference().to_json().dump());
-    }
-    execute_job(job, settings.suite_name, settings.columns,
-                [&](const std::string& row) { send_frame(out, 'R', row); });
-  } catch (const std::exception& e) {
-    send_frame(out, 'E', e.what());
-    _exit(3);
-  } catch (...) {
-    send_frame(out, 'E', "an exception that is not a std::exception");
-    _exit(3);
+// Reads exactly `n` bytes; false at end of file or on an error.
+bool read_exact(int fd, void* data, size_t n) {
+  auto* p = static_cast<char*>(data);
+  while (n > 0) {
+    const ssize_t got = ::read(fd, p, n);
+    if (got < 0 && errno == EINTR) continue;
+    if (got <= 0) return false;
+    p += got;
+    n -= static_cast<size_t>(got);
   }
-  _exit(0);
+  return true;
 }
 
-// A running worker and what it has sent so far.
+// What a worker does: takes a job index from `in`, computes the job's missing references, runs
+// the job, sends each reference ('F') and row ('R') as it has it and 'D' when the job is done;
+// then the next job, until the parent closes `in`. A failure outside a solve is an 'E' frame
+// and the end of the worker. Never returns.
+[[noreturn]] void worker_loop(const std::vector<Job>& jobs, const WorkerSettings& settings, int in,
+                              int out) {
+  for (;;) {
+    std::uint64_t j = 0;
+    if (!read_exact(in, &j, sizeof j) || j >= jobs.size()) _exit(0);
+    const Job& job = jobs[j];
+    try {
+      // The references first (outside the timed solves, inside the watchdog's budget).
+      for (size_t k = 0; k < job.instances.size(); ++k) {
+        const Instance& instance = *job.instances[k];
+        if (instance.known_reference() != nullptr) continue;  // inherited, or computed here
+        send_frame(out, 'F', std::to_string(k) + " " + instance.reference().to_json().dump());
+      }
+      execute_job(job, settings.suite_name, settings.columns,
+                  [&](const std::string& row) { send_frame(out, 'R', row); });
+    } catch (const std::exception& e) {
+      send_frame(out, 'E', e.what());
+      _exit(3);
+    } catch (...) {
+      send_frame(out, 'E', "an exception that is not a std::exception");
+      _exit(3);
+    }
+    send_frame(out, 'D', std::string());
+  }
+}
+
+// A worker process and the job it runs (if any), with what it has sent of it so far.
 struct Worker {
   pid_t pid = -1;
-  int fd = -1;
+  int fd = -1;        // frames from the worker
+  int job_fd = -1;    // job indices to the worker (a socket: a dead worker is EPIPE, no SIGPIPE)
+  bool busy = false;  // running `job`
   size_t job = 0;
+  int jobs_done = 0;
   int references_pending = 0;  // references it computes before its solves (sent as 'F')
   std::string buffer;          // bytes received, not yet a whole frame
-  size_t rows = 0;             // rows received
+  size_t rows = 0;             // rows received of the current job
+  bool done = false;           // its 'D' frame arrived
   std::string error;           // an 'E' frame: the worker failed outside a solve
   Clock::time_point deadline;
   bool killed_for_time = false;
@@ -126,7 +153,9 @@ class Pool {
   void run(const std::vector<size_t>& queue);
 
  private:
-  void launch(size_t j);
+  void launch();
+  void assign(Worker& w, size_t j);
+  void retire(Worker& w);
   void renew_deadline(Worker& w) const;
   void receive(Worker& w, bool* eof);
   void take_frame(Worker& w, char type, const std::string& payload);
@@ -148,10 +177,16 @@ void Pool::renew_deadline(Worker& w) const {
                    std::chrono::duration<double>(job_budget_s(jobs_[w.job]) + settings_.grace_s));
 }
 
-void Pool::launch(size_t j) {
+void Pool::launch() {
   int pipe_fds[2];
   if (pipe2(pipe_fds, O_CLOEXEC) != 0) {
     throw SuiteError(std::string("pipe: ") + std::strerror(errno));
+  }
+  int job_fds[2];
+  if (socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, job_fds) != 0) {
+    ::close(pipe_fds[0]);
+    ::close(pipe_fds[1]);
+    throw SuiteError(std::string("socketpair: ") + std::strerror(errno));
   }
   std::fflush(nullptr);
   const pid_t parent = ::getpid();
@@ -164,19 +199,49 @@ void Pool::launch(size_t j) {
     // no solver running on. The check after the call covers a parent that died before it.
     prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (::getppid() != parent) _exit(5);
+    // The other workers' channels are not this one's: a copy of their job socket here would
+    // keep them from seeing the parent close it.
+    for (const auto& other : running_) {
+      ::close(other.fd);
+      ::close(other.job_fd);
+    }
     ::close(pipe_fds[0]);
-    worker_main(jobs_[j], settings_, pipe_fds[1]);
+    ::close(job_fds[0]);
+    worker_loop(jobs_, settings_, job_fds[1], pipe_fds[1]);
   }
   ::close(pipe_fds[1]);
+  ::close(job_fds[1]);
   Worker w;
   w.pid = pid;
   w.fd = pipe_fds[0];
+  w.job_fd = job_fds[0];
+  running_.push_back(std::move(w));
+}
+
+void Pool::assign(Worker& w, size_t j) {
+  w.busy = true;
   w.job = j;
+  w.rows = 0;
+  w.done = false;
+  w.error.clear();
+  w.killed_for_time = false;
+  w.references_pending = 0;
   for (const auto& instance : jobs_[j].instances) {
     w.references_pending += instance->known_reference() == nullptr ? 1 : 0;
   }
   renew_deadline(w);
-  running_.push_back(std::move(w));
+  const std::uint64_t index = j;
+  // A worker that died since its last job cannot take it: its end of file follows, and the job
+  // gets its rows from finish() as any job of a dead worker.
+  if (::send(w.job_fd, &index, sizeof index, MSG_NOSIGNAL) != static_cast<ssize_t>(sizeof index)) {
+    kill(w.pid, SIGKILL);
+  }
+}
+
+// No more jobs for `w`: it exits when it reads the end of its job socket.
+void Pool::retire(Worker& w) {
+  if (w.job_fd >= 0) ::close(w.job_fd);
+  w.job_fd = -1;
 }
 
 void Pool::take_frame(Worker& w, char type, const std::string& payload) {
@@ -204,6 +269,8 @@ void Pool::take_frame(Worker& w, char type, const std::string& payload) {
     renew_deadline(w);
   } else if (type == 'E') {
     w.error = payload;
+  } else if (type == 'D') {
+    w.done = true;
   }
 }
 
@@ -260,9 +327,25 @@ void Pool::finish(const Worker& w, int wait_status) {
 
 void Pool::run(const std::vector<size_t>& queue) {
   size_t next = 0;
-  while ((next < queue.size() || !running_.empty()) && !events_.stop()) {
-    while (running_.size() < static_cast<size_t>(settings_.workers) && next < queue.size()) {
-      launch(queue[next++]);
+  auto busy = [&] {
+    return std::any_of(running_.begin(), running_.end(), [](const Worker& w) { return w.busy; });
+  };
+  while ((next < queue.size() || busy()) && !events_.stop()) {
+    // Idle workers take the next jobs; new ones start while fewer than `workers` run. Once the
+    // queue is empty, idle workers are retired.
+    for (auto& w : running_) {
+      if (w.busy || w.job_fd < 0) continue;
+      if (next < queue.size() && w.jobs_done < std::max(1, settings_.jobs_per_worker)) {
+        assign(w, queue[next++]);
+      } else {
+        retire(w);
+      }
+    }
+    const auto alive = std::count_if(running_.begin(), running_.end(),
+                                     [](const Worker& w) { return w.job_fd >= 0; });
+    for (auto n = alive; n < settings_.workers && next < queue.size(); ++n) {
+      launch();
+      assign(running_.back(), queue[next++]);
     }
     std::vector<pollfd> fds;
     for (const auto& w : running_) fds.push_back({w.fd, POLLIN, 0});
@@ -272,7 +355,12 @@ void Pool::run(const std::vector<size_t>& queue) {
       Worker& w = running_[i];
       bool eof = false;
       if (ready > 0 && (fds[i].revents & (POLLIN | POLLHUP | POLLERR))) receive(w, &eof);
-      if (!eof && Clock::now() > w.deadline && !w.killed_for_time) {
+      if (w.busy && w.done) {  // the job ended in order: its rows are in
+        if (!events_.stop()) finish(w, 0);
+        w.busy = false;
+        ++w.jobs_done;
+      }
+      if (!eof && w.busy && Clock::now() > w.deadline && !w.killed_for_time) {
         kill(w.pid, SIGKILL);
         w.killed_for_time = true;
       }
@@ -280,8 +368,9 @@ void Pool::run(const std::vector<size_t>& queue) {
         int status = 0;
         waitpid(w.pid, &status, 0);
         ::close(w.fd);
+        retire(w);
         // Stopped meanwhile: what the worker did not finish is for --resume, not a row.
-        if (!events_.stop()) finish(w, status);
+        if (w.busy && !events_.stop()) finish(w, status);
         w.pid = -1;
       }
     }
@@ -290,11 +379,12 @@ void Pool::run(const std::vector<size_t>& queue) {
         running_.end());
     events_.tick();
   }
-  for (auto& w : running_) {  // stopped: nothing of theirs is kept
+  for (auto& w : running_) {  // stopped, or done: nothing unfinished of theirs is kept
     kill(w.pid, SIGKILL);
     int status = 0;
     waitpid(w.pid, &status, 0);
     ::close(w.fd);
+    retire(w);
   }
   running_.clear();
 }

@@ -1,8 +1,11 @@
-// The workers of `kinbench run`: each job runs in a forked process under a watchdog, so that a
+// The workers of `kinbench run`: jobs run in forked processes under a watchdog, so that a
 // solver that crashes, hangs or throws becomes a row (crash, timeout, error), never a harness
-// that stops. A worker first computes its instances' missing references (inside the watchdog's
-// budget, outside the timed solves), then runs its job, and sends each reference ('F') and each
-// row ('R') back over a pipe as soon as it has it; an 'E' frame is a failure outside a solve.
+// that stops. A worker is persistent: it takes a job's index over a socket, computes the job's
+// missing references (inside the watchdog's budget, outside the timed solves), runs the job,
+// sends each reference ('F') and each row ('R') back over a pipe as soon as it has it and 'D'
+// when the job is done, then takes the next; an 'E' frame is a failure outside a solve, after
+// which the worker exits. A worker that dies or is killed is replaced for the next job; one
+// that ran kJobsPerWorker jobs is retired.
 #pragma once
 
 #include <array>
@@ -33,6 +36,10 @@ struct WorkerSettings {
   int workers = 1;     // at once
   // Seconds a worker may run past the sum of its solves' time limits before it is killed.
   double grace_s = 5.0;
+  // A worker runs this many jobs, then the next job gets a fresh one: what one job leaves
+  // behind in a process (heap growth, a library's caches) stays bounded, and so does what a
+  // corrupted process could blame on later jobs.
+  int jobs_per_worker = 1000;
 };
 
 struct WorkerEvents {

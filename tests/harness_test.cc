@@ -332,6 +332,48 @@ TEST(SolveTimed, SolutionDetailsAreOnlyWhatIsPrinted) {
 
 // The three isolation cases: a crash (signal), a hang (past the watchdog), a throw. Each is a
 // row with its status; the solves after them still run.
+// Workers are persistent (bench/worker_pool.h): a worker that crashed, hung or failed is
+// replaced, one that ran jobs_per_worker jobs retired, and each job's rows are its own, in any
+// interleaving of faulty and sound jobs, with one worker or two.
+TEST_F(Harness, PersistentWorkersAreReplacedAndRecycled) {
+  testing::register_faulty_solvers();
+  const Suite s = suite(std::string(R"(
+repeats = 1
+time_limit_s = 0.2
+[[group]]
+problem = "rigid_correction"
+formulations = ["reduced"]
+solvers = ["kabsch", "test:crash", "ceres", "test:throw", "test:hang", "tiny"]
+files = [")") + kCase1 + "\", \"" +
+                        KINBENCH_SOURCE_DIR +
+                        "/problems/rigid_correction/instances/choo1983_case2.json\"]\n");
+  for (const int jobs : {1, 2}) {
+    for (const int per_worker : {1, 2, 1000}) {
+      SCOPED_TRACE("jobs " + std::to_string(jobs) + ", jobs per worker " +
+                   std::to_string(per_worker));
+      RunOptions o = options("out" + std::to_string(jobs) + "_" + std::to_string(per_worker));
+      o.grace_s = 0.5;
+      o.jobs = jobs;
+      o.jobs_per_worker = per_worker;
+      const RunSummary summary = run_suite(s, o);
+      ASSERT_EQ(summary.rows_written, 12);
+      const auto records = csv_parse(slurp(summary.csv_path), nullptr);
+      const size_t solver = column_of(records[0], "solver"),
+                   status = column_of(records[0], "status");
+      std::map<std::string, std::multiset<std::string>> by_solver;
+      for (size_t i = 1; i < records.size(); ++i) {
+        by_solver[records[i][solver]].insert(records[i][status]);
+      }
+      EXPECT_EQ(by_solver["kabsch"], (std::multiset<std::string>{"ok", "ok"}));
+      EXPECT_EQ(by_solver["ceres"], (std::multiset<std::string>{"ok", "ok"}));
+      EXPECT_EQ(by_solver["tiny"], (std::multiset<std::string>{"ok", "ok"}));
+      EXPECT_EQ(by_solver["test:crash"], (std::multiset<std::string>{"crash", "crash"}));
+      EXPECT_EQ(by_solver["test:throw"], (std::multiset<std::string>{"error", "error"}));
+      EXPECT_EQ(by_solver["test:hang"], (std::multiset<std::string>{"timeout", "timeout"}));
+    }
+  }
+}
+
 TEST_F(Harness, FaultySolversBecomeRowsAndTheRunGoesOn) {
   testing::register_faulty_solvers();
   const Suite s = suite(std::string(R"(
