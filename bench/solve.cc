@@ -47,18 +47,13 @@ std::string check_solver_options(const ProblemEntry& entry, std::string_view sol
   return {};
 }
 
-Outcome solve_timed(const Instance& instance, std::string_view solver, std::string_view formulation,
-                    const SolveOptions& options, int repeats, std::vector<double>* times) {
-  times->clear();
-  // A direct solver, or an error outcome: each solve is the whole solve.
-  if (find_solver(solver) == nullptr) {
-    Outcome o = solve(instance, solver, formulation, options);  // warm-up
-    for (int r = 0; r < repeats && o.result.status != Status::kSkipped; ++r) {
-      o = solve(instance, solver, formulation, options);
-      times->push_back(o.result.solve_time_s);
-    }
-    return o;
-  }
+namespace {
+
+// A backend on one formulation, built once: a solve, then `repeats` more (their times in
+// `times`), the last judged. A first solve that is `skipped` is not repeated.
+Outcome backend_solves(const Instance& instance, std::string_view solver,
+                       std::string_view formulation, const SolveOptions& options, int repeats,
+                       std::vector<double>* times) {
   (void)instance.reference();  // before the backend's solves, never inside their timing
   Outcome out;
   out.solver = solver;
@@ -70,7 +65,7 @@ Outcome solve_timed(const Instance& instance, std::string_view solver, std::stri
     out.result = skipped(e.what());
   }
   if (problem) {
-    out.result = run_backend(solver, *problem, options);  // warm-up
+    out.result = run_backend(solver, *problem, options);
     for (int r = 0; r < repeats && out.result.status != Status::kSkipped; ++r) {
       out.result = run_backend(solver, *problem, options);
       times->push_back(out.result.solve_time_s);
@@ -79,6 +74,8 @@ Outcome solve_timed(const Instance& instance, std::string_view solver, std::stri
   instance.assess_backend(options, &out);
   return out;
 }
+
+}  // namespace
 
 Outcome solve(const Instance& instance, std::string_view solver, std::string_view formulation,
               const SolveOptions& options) {
@@ -92,19 +89,24 @@ Outcome solve(const Instance& instance, std::string_view solver, std::string_vie
     return out;
   }
   if (auto direct = instance.solve_direct(solver, options)) return std::move(*direct);
-  (void)instance.reference();  // before the backend's solve, never inside its timing
-  Outcome out;
-  out.solver = solver;
-  out.formulation = formulation;
-  std::unique_ptr<AnyProblem> problem;
-  try {
-    problem = instance.formulation(formulation);
-  } catch (const FormulationUnavailable& e) {
-    out.result = skipped(e.what());
+  std::vector<double> none;
+  return backend_solves(instance, solver, formulation, options, 0, &none);
+}
+
+Outcome solve_timed(const Instance& instance, std::string_view solver,
+                    std::string_view formulation, const SolveOptions& options, int repeats,
+                    std::vector<double>* times) {
+  times->clear();
+  if (find_solver(solver) != nullptr) {
+    return backend_solves(instance, solver, formulation, options, repeats, times);
   }
-  if (problem) out.result = run_backend(solver, *problem, options);
-  instance.assess_backend(options, &out);
-  return out;
+  // A direct solver (or no solver at all): each solve is the whole solve.
+  Outcome o = solve(instance, solver, formulation, options);  // warm-up
+  for (int r = 0; r < repeats && o.result.status != Status::kSkipped; ++r) {
+    o = solve(instance, solver, formulation, options);
+    times->push_back(o.result.solve_time_s);
+  }
+  return o;
 }
 
 }  // namespace kinbench
