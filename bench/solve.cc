@@ -93,9 +93,8 @@ Outcome solve(const Instance& instance, std::string_view solver, std::string_vie
   return backend_solves(instance, solver, formulation, options, 0, &none);
 }
 
-Outcome solve_timed(const Instance& instance, std::string_view solver,
-                    std::string_view formulation, const SolveOptions& options, int repeats,
-                    std::vector<double>* times) {
+Outcome solve_timed(const Instance& instance, std::string_view solver, std::string_view formulation,
+                    const SolveOptions& options, int repeats, std::vector<double>* times) {
   times->clear();
   if (find_solver(solver) != nullptr) {
     return backend_solves(instance, solver, formulation, options, repeats, times);
