@@ -2,6 +2,7 @@
 //   kinbench_external SUITE.toml OUT_DIR
 // The suite's `solvers` may name "example:*". Exits 0 when the run completes and the external
 // backend solved at least one instance (status ok), 1 otherwise, 2 for a bad suite.
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -28,11 +29,21 @@ int main(int argc, char** argv) {
     const kinbench::RunSummary s = kinbench::run_suite(suite, options);
     std::ifstream in(s.csv_path);
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    // Columns by name (docs/csv-schema.md): their positions change as the schema grows.
+    const auto records = kinbench::csv_parse(text, nullptr);
     int ours = 0, ours_ok = 0;
-    for (const auto& row : kinbench::csv_parse(text, nullptr)) {
-      if (row.size() > 9 && row[4] == "example:gauss-newton") {
-        ++ours;
-        ours_ok += row[9] == "ok";
+    if (!records.empty()) {
+      const auto& header = records.front();
+      const auto column = [&](const char* name) {
+        return static_cast<size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+      };
+      const size_t solver = column("solver"), status = column("status");
+      for (size_t i = 1; i < records.size(); ++i) {
+        const auto& row = records[i];
+        if (solver < row.size() && status < row.size() && row[solver] == "example:gauss-newton") {
+          ++ours;
+          ours_ok += row[status] == "ok";
+        }
       }
     }
     std::cerr << "kinbench_external: " << s.rows_written << " rows in " << s.csv_path << "; "
