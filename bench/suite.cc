@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "bench/io.h"
+#include "bench/solve.h"
 #include "solvers/registry.h"
 
 namespace kinbench {
@@ -306,8 +307,8 @@ SolverConfig read_solver_table(const nlohmann::json& t, const ProblemEntry& entr
       c.options[key] = option_text(value, key, at);
     }
   }
-  if (auto why = backend->make()->check_options(&c.options); !why.empty()) {
-    throw SuiteError(at + ": " + why);
+  if (auto why = check_solver_options(entry, c.name, &c.options); !why.empty()) {
+    throw SuiteError(pat + ": " + why);
   }
   // The rows' solver column must tell a configuration from the backend's defaults.
   if (!c.options.empty() && c.label == c.name) {

@@ -234,6 +234,13 @@ BackendOptions base_options(const SolveOptions& options, bool limited_memory) {
   return o;
 }
 
+// What a solve runs with: kinbench's settings, the native options over them.
+BackendOptions run_options(const SolveOptions& options, bool limited_memory) {
+  BackendOptions all = base_options(options, limited_memory);
+  for (const auto& [key, value] : options.backend_options) all[key] = value;
+  return all;
+}
+
 // Checks `value` of the option `key` against Ipopt's own registry (its type, range and list
 // of values) and rewrites it in canonical text; empty or why not.
 std::string check_ipopt_option(Ipopt::IpoptApplication& app, const std::string& key,
@@ -271,8 +278,7 @@ std::string check_ipopt_option(Ipopt::IpoptApplication& app, const std::string& 
 // why an option was refused.
 std::string set_options(Ipopt::IpoptApplication& app, const SolveOptions& options,
                         bool limited_memory) {
-  BackendOptions all = base_options(options, limited_memory);
-  for (const auto& [key, value] : options.backend_options) all[key] = value;
+  BackendOptions all = run_options(options, limited_memory);
   auto list = app.Options();
   list->clear();
   for (auto& [key, value] : all) {
@@ -317,9 +323,7 @@ class IpoptSolver final : public Solver {
 
   // kinbench's settings and the native options; every other option is Ipopt's default.
   BackendOptions effective_options(const SolveOptions& options) const override {
-    BackendOptions all = base_options(options, limited_memory_);
-    for (const auto& [key, value] : options.backend_options) all[key] = value;
-    return all;
+    return run_options(options, limited_memory_);
   }
 
   std::optional<SizeModel> size_model(const FormulationTraits& traits) const override {
