@@ -110,18 +110,24 @@ LegRows leg_rows(const Geometry& d) {
 }
 
 // What the elimination (Eq. 15–28) leaves for the back substitution (Eq. 29–33).
+// Eq. 16: Φ_i = G_i(c3) + g_i4 c1² + g_i5 c1c2 + g_i6 c2².
+struct Phi {
+  Poly<3> G;
+  double g4, g5, g6;
+};
+
 struct Elimination {
   double det_b = 0.0;
-  Eigen::Matrix4d B_inv;        // legs 2..5's block of Eq. 31
-  std::array<UPoly, 4> g1, g2;  // Eq. 16: {G_i, g_i4, g_i5, g_i6}
-  UPoly U1, U2;                 // Eq. 24: Φ3' = U1 c1 + U2 c2
-  UPoly s;                      // Eq. 28: degree 8 in c3
+  Eigen::Matrix4d B_inv;  // legs 2..5's block of Eq. 31
+  Phi g1, g2;             // Eq. 16
+  Poly<4> U1, U2;         // Eq. 24: Φ3' = U1 c1 + U2 c2
+  Poly<9> s;              // Eq. 28: degree 8 in c3
 };
 
 // Φ3's coefficients as polynomials in c3 (Eq. 18–21): T1 c1 + T2 c2 + Σ_j T3j c1^(3−j) c2^j.
 struct Phi3 {
-  UPoly T1, T2;
-  std::array<UPoly, 4> T3;
+  Poly<4> T1, T2;
+  std::array<Poly<2>, 4> T3;
 };
 
 Phi3 phi3_terms(const Eigen::Matrix4d& B_inv, double det_b, const Eigen::Matrix<double, 6, 6>& f) {
@@ -139,10 +145,10 @@ Phi3 phi3_terms(const Eigen::Matrix4d& B_inv, double det_b, const Eigen::Matrix<
   const Quadric Q0 = -det_b * (H.row(1) - H.row(3)).transpose();
   const Quadric Q1 = det_b * (H.row(0) + H.row(2)).transpose();
   auto quadratic_part = [](const Quadric& q0, const Quadric& q1) {  // (q0 + c3 q1)'s 1, c3, c3²
-    return UPoly{q0(k1), q0(kC3) + q1(k1), q0(kC3C3) + q1(kC3), q1(kC3C3)};
+    return Poly<4>{{q0(k1), q0(kC3) + q1(k1), q0(kC3C3) + q1(kC3), q1(kC3C3)}};
   };
   auto linear = [](const Quadric& q0, const Quadric& q1, Monomial m) {
-    return UPoly{q0(m), q1(m)};
+    return Poly<2>{{q0(m), q1(m)}};
   };
   return {quadratic_part(P0, P1),
           quadratic_part(Q0, Q1),
@@ -156,52 +162,68 @@ Phi3 phi3_terms(const Eigen::Matrix4d& B_inv, double det_b, const Eigen::Matrix<
 
 // The cofactors K_1..K_5 of the first column of N (Eq. 22): its rows 1–4 in the other
 // columns are constants (g_i4..g_i6), row 5 the linear T3j, so a cofactor K_r (r < 5) expands
-// along the T3 row into 3×3 constant determinants; K_5 is constant.
-std::array<UPoly, 5> first_column_cofactors(const std::array<UPoly, 4>& g1,
-                                            const std::array<UPoly, 4>& g2,
-                                            const std::array<UPoly, 4>& T3) {
+// along the T3 row into 3×3 constant determinants; K_5 is constant (returned in `k5`).
+std::array<Poly<2>, 4> first_column_cofactors(const Phi& g1, const Phi& g2,
+                                              const std::array<Poly<2>, 4>& T3, double* k5) {
   Eigen::Matrix4d G;
-  G << g1[1].a[0], g1[2].a[0], g1[3].a[0], 0.0,  //
-      g2[1].a[0], g2[2].a[0], g2[3].a[0], 0.0,   //
-      0.0, g1[1].a[0], g1[2].a[0], g1[3].a[0],   //
-      0.0, g2[1].a[0], g2[2].a[0], g2[3].a[0];
-  std::array<UPoly, 5> K;
+  G << g1.g4, g1.g5, g1.g6, 0.0,  //
+      g2.g4, g2.g5, g2.g6, 0.0,   //
+      0.0, g1.g4, g1.g5, g1.g6,   //
+      0.0, g2.g4, g2.g5, g2.g6;
+  std::array<Poly<2>, 4> K;
   for (int r = 0; r < 4; ++r) {
     Eigen::Matrix<double, 3, 4> rows;
     for (int i = 0, k = 0; i < 4; ++i) {
       if (i != r) rows.row(k++) = G.row(i);
     }
-    UPoly cofactor{0.0};
+    Poly<2> cofactor;
     for (int col = 0; col < 4; ++col) {
       Eigen::Matrix3d m3;
       for (int c = 0, k = 0; c < 4; ++c) {
         if (c != col) m3.col(k++) = rows.col(c);
       }
       const double sign = ((3 + col) % 2 == 0) ? 1.0 : -1.0;  // T3 row is row 4 of the minor
-      cofactor = cofactor + T3[col] * UPoly{sign * m3.determinant()};
+      cofactor = cofactor + T3[col] * (sign * m3.determinant());
     }
     K[r] = (r % 2 == 0) ? cofactor : -cofactor;
   }
-  K[4] = UPoly{G.determinant()};  // (−1)^(4+0) = +1
+  *k5 = G.determinant();  // (−1)^(4+0) = +1
   return K;
 }
 
 // Eq. 15–28 on the rows of Eq. 13. False, with `reason`, when legs 2..5's block is singular.
-bool eliminate(const LegRows& rows, Elimination* e, std::string* reason) {
+// Flattened: the polynomial products are small fixed loops, which must be inlined to unroll
+// (GCC's unit-wide inlining limits otherwise decide differently from build to build).
+[[gnu::flatten]] bool eliminate(const LegRows& rows, Elimination* e, std::string* reason) {
   const auto& A = rows.A;
   const auto& f = rows.f;
   // Eq. 31 solves legs 2..5 for (p_x, p_y, q_x, q_y): their 4×4 block B must be regular. It is
   // singular for special geometries (e.g. two of those legs with parallel joint vectors).
   const Eigen::Matrix4d B = A.topRows<4>();
-  const double det_b = B.determinant();
+  // Every cofactor the elimination needs is one of B's: Cof_B(r, j) = det B · (B⁻¹)(j, r).
+  // Both from one LU with partial pivoting. The inverse by substitution on the rows of the
+  // permuted identity: Eigen's PartialPivLU::inverse() goes through its blocked triangular
+  // solvers, a tenth of the solve at 4×4; its cofactor-based Matrix4d::inverse() is fast but
+  // less accurate (StewartRandom's 1000 geometries: the selected pose needed the Newton polish
+  // 418 times, against 324 with this LU).
+  const Eigen::PartialPivLU<Eigen::Matrix4d> lu(B);
+  const double det_b = lu.determinant();
   const double biggest = B.cwiseAbs().maxCoeff();
   if (!(std::abs(det_b) > 1e-10 * (biggest * biggest) * (biggest * biggest))) {
     *reason = "the 4x4 block of legs 2-5 (Eq. 13, 31) is singular for this geometry";
     return false;
   }
   e->det_b = det_b;
-  // Every cofactor the elimination needs is one of B's: Cof_B(r, j) = det B · (B⁻¹)(j, r).
-  e->B_inv = B.partialPivLu().inverse();
+  const Eigen::Matrix4d& LU = lu.matrixLU();
+  Eigen::Matrix4d& Y = e->B_inv;
+  Y = lu.permutationP() * Eigen::Matrix4d::Identity();
+  for (int i = 1; i < 4; ++i) {  // L (unit lower) Y = P
+    for (int k = 0; k < i; ++k) Y.row(i) -= LU(i, k) * Y.row(k);
+  }
+  for (int i = 3; i >= 0; --i) {  // U B⁻¹ = Y
+    for (int k = i + 1; k < 4; ++k) Y.row(i) -= LU(i, k) * Y.row(k);
+    Y.row(i) /= LU(i, i);
+  }
 
   // Φ1, Φ2 (Eq. 15–16): det M_6 = Σ_r ΔF_r Cof(r, 5), expanded along the ΔF column. With B's
   // rows first and leg 6 (or 7) last, those cofactors are det B · [−a_6ᵀ B⁻¹, 1], so
@@ -213,9 +235,10 @@ bool eliminate(const LegRows& rows, Elimination* e, std::string* reason) {
 
   // The coefficients named in Eq. 16: Φ_i = G_i(c3) + g_i4 c1² + g_i5 c1c2 + g_i6 c2².
   auto g = [&](int i) {
-    return std::array<UPoly, 4>{UPoly{phi12(i, k1), phi12(i, kC3), phi12(i, kC3C3)},
-                                UPoly{phi12(i, kC1C1)}, UPoly{phi12(i, kC1C2)},
-                                UPoly{phi12(i, kC2C2)}};
+    return Phi{{{phi12(i, k1), phi12(i, kC3), phi12(i, kC3C3)}},
+               phi12(i, kC1C1),
+               phi12(i, kC1C2),
+               phi12(i, kC2C2)};
   };
   e->g1 = g(0);
   e->g2 = g(1);
@@ -226,19 +249,17 @@ bool eliminate(const LegRows& rows, Elimination* e, std::string* reason) {
   // T1 c1 + T2 c2), so expanding det N along it gives Φ3' = U1 c1 + U2 c2 (Eq. 24) with
   //   U1 = G1 K1 + G2 K2 + T1 K5,   U2 = G1 K3 + G2 K4 + T2 K5,
   // K_r the cofactors of that column (polynomials in c3 from the other four columns).
-  const std::array<UPoly, 5> K = first_column_cofactors(g1, g2, phi3.T3);
-  e->U1 = g1[0] * K[0] + g2[0] * K[1] + phi3.T1 * K[4];
-  e->U2 = g1[0] * K[2] + g2[0] * K[3] + phi3.T2 * K[4];
+  double k5;
+  const std::array<Poly<2>, 4> K = first_column_cofactors(g1, g2, phi3.T3, &k5);
+  e->U1 = g1.G * K[0] + g2.G * K[1] + phi3.T1 * k5;
+  e->U2 = g1.G * K[2] + g2.G * K[3] + phi3.T2 * k5;
 
   // Q (Eq. 26–28), rows [G1 g14 g15 g16], [G2 g24 g25 g26], [0 U1 U2 0], [0 0 U1 U2]:
   // expanded along its first column,
   //   det Q = G1 (g24 U2² − g25 U1U2 + g26 U1²) − G2 (g14 U2² − g15 U1U2 + g16 U1²).
-  const UPoly U11 = e->U1 * e->U1, U12 = e->U1 * e->U2, U22 = e->U2 * e->U2;
-  auto minor = [&](const std::array<UPoly, 4>& gi) {
-    return U22 * gi[1] - U12 * gi[2] + U11 * gi[3];
-  };
-  e->s = g1[0] * minor(g2) - g2[0] * minor(g1);
-  e->s.size = 9;
+  const Poly<7> U11 = e->U1 * e->U1, U12 = e->U1 * e->U2, U22 = e->U2 * e->U2;
+  auto minor = [&](const Phi& gi) { return U22 * gi.g4 - U12 * gi.g5 + U11 * gi.g6; };
+  e->s = g1.G * minor(g2) - g2.G * minor(g1);
   return true;
 }
 
@@ -249,22 +270,19 @@ void candidates_at_root(const Elimination& e, const LegRows& rows, double l1sq,
                         std::vector<Candidate>* out) {
   const auto& g1 = e.g1;
   const auto& g2 = e.g2;
-  double c3 = root.real();
-  for (int it = 0; it < 3; ++it) {  // Newton polish on Eq. 28
-    const double dv = e.s.derivative(c3);
-    if (dv == 0.0) break;
-    c3 -= e.s(c3) / dv;
-  }
+  // The root finder's last step is Newton's on all roots, so a real root is accurate to
+  // rounding; its rounding-size imaginary part is dropped.
+  const double c3 = root.real();
   // Eq. 29 with the first unknown set to 1: (c1², c1c2, c2²).
   Eigen::Matrix3d m29;
-  m29 << g1[1].a[0], g1[2].a[0], g1[3].a[0], g2[1].a[0], g2[2].a[0], g2[3].a[0], e.U1(c3), e.U2(c3),
-      0.0;
-  const Eigen::Vector3d rhs(-g1[0](c3), -g2[0](c3), 0.0);
+  m29 << g1.g4, g1.g5, g1.g6, g2.g4, g2.g5, g2.g6, e.U1(c3), e.U2(c3), 0.0;
+  const Eigen::Vector3d rhs(-g1.G(c3), -g2.G(c3), 0.0);
   // Cramer's rule by cross products of the rows; singular relative to Hadamard's bound.
   const Eigen::Vector3d r0 = m29.row(0), r1 = m29.row(1), r2 = m29.row(2);
   const Eigen::Vector3d x12 = r1.cross(r2), x20 = r2.cross(r0);
   const double det29 = r0.dot(x12);
-  if (!(std::abs(det29) > 1e-12 * r0.norm() * r1.norm() * r2.norm())) return;
+  // |det| > 1e-12 |r0| |r1| |r2|, squared (no square roots).
+  if (!(det29 * det29 > 1e-24 * r0.squaredNorm() * r1.squaredNorm() * r2.squaredNorm())) return;
   const Eigen::Vector3d sq = (rhs(0) * x12 + rhs(1) * x20) / det29;  // rhs(2) = 0
   const double scale = 1.0 + std::abs(sq(0)) + std::abs(sq(2));
   if (sq(0) < -1e-9 * scale || sq(2) < -1e-9 * scale) return;  // complex c1 or c2 (Sec. 3.5)
@@ -340,7 +358,11 @@ PaperSolution solve_once(const Data& in) {
   const double l1sq = L(0) * L(0);
   out.candidates.reserve(8);  // at most one per root
   for (const auto& root : out.roots) {
-    if (std::abs(root.imag()) > 1e-8 * (1.0 + std::abs(root))) continue;
+    // Real: |Im| <= 1e-8 (1 + |root|), with |root| bounded by |Re| + |Im| (std::abs of a
+    // complex goes through hypot, a tenth of the whole solve for eight roots).
+    if (std::abs(root.imag()) > 1e-8 * (1.0 + std::abs(root.real()) + std::abs(root.imag()))) {
+      continue;
+    }
     candidates_at_root(e, rows, l1sq, root, out.roots, &out.candidates);
   }
   if (out.candidates.empty()) {
@@ -366,7 +388,9 @@ PaperSolution solve_once(const Data& in) {
   return out;
 }
 
-std::vector<std::complex<double>> companion_roots(const std::array<double, 9>& s) {
+// Not inlined into polynomial_roots's flattened fast path.
+[[gnu::noinline]] std::vector<std::complex<double>> companion_roots(
+    const std::array<double, 9>& s) {
   const Eigen::Matrix<double, 9, 1> coeffs(s.data());
   Eigen::internal::companion<double, 8> companion(coeffs);
   companion.balance();
@@ -401,8 +425,9 @@ std::vector<std::complex<double>> companion_roots(const std::array<double, 9>& s
 
 }  // namespace
 
-std::vector<std::complex<double>> polynomial_roots(const std::array<double, 9>& s,
-                                                   bool force_companion) {
+// Flattened so that the Eigen array expressions of a sweep are inlined into packets.
+[[gnu::flatten]] std::vector<std::complex<double>> polynomial_roots(const std::array<double, 9>& s,
+                                                                    bool force_companion) {
   if (force_companion) return companion_roots(s);
   using C = std::complex<double>;
   // Starts (Bini 1996): the upper convex hull of the points (i, log|s_i|) splits the roots
@@ -455,93 +480,107 @@ std::vector<std::complex<double>> polynomial_roots(const std::array<double, 9>& 
       y = x * ts + y * tc, x = nx;
     }
   }
-  // A root whose last correction was below 1e-10 of its size is frozen (its error is then of
-  // the order of that correction cubed for a simple root); the others keep iterating against
-  // it. Real roots are polished by Newton's method on the polynomial afterwards (solve_once).
-  std::array<bool, 8> done{};
-  int remaining = 8;
-  // Real and imaginary parts held apart: std::complex's operators guard against overflow and
-  // NaN (and std::norm goes through hypot) which these dimensionless values never approach.
-  // Each sweep updates all roots from the previous sweep's values (Jacobi order), so that the
-  // eight Horner chains are independent and run side by side.
-  std::array<double, 8> re, im;
+  // Real and imaginary parts held apart, as Eigen arrays of the eight roots: every step below
+  // runs on all eight at once in SIMD packets (std::complex's operators would guard against
+  // overflow and NaN, which these dimensionless values never approach). Each sweep updates all
+  // roots from the previous sweep's values (Jacobi order), so the eight Horner chains are
+  // independent and run side by side. A converged root is frozen (the test below); the others
+  // keep iterating against it.
+  using A8 = Eigen::Array<double, 8, 1>;
+  A8 re, im;
   for (int k = 0; k < 8; ++k) re[k] = z[k].real(), im[k] = z[k].imag();
-  for (int sweep = 0; sweep < 100 && remaining > 0; ++sweep) {
-    // p(z_k) and p'(z_k) with real arithmetic only (the coefficients are real): divide p by
-    // the real quadratic D(t) = (t − z)(t − z̄) = t² − r t − q, r = 2x, q = −|z|² (Bairstow's
-    // recurrence b_i = s_i + r b_(i+1) + q b_(i+2)), p(t) = Q(t) D(t) + b_1 (t − r) + b_0, so
-    //   p(z) = b_1 (z − r) + b_0 = (b_0 − x b_1) + i y b_1,
-    //   p'(z) = Q(z) D'(z) + b_1 = 2iy Q(z) + b_1,
-    // and Q(z) the same way from Q's division by D (c_i = b_i + r c_(i+1) + q c_(i+2)):
-    //   Q(z) = (c_2 − x c_3) + i y c_3,  p'(z) = (b_1 − 2y² c_3) + 2iy (c_2 − x c_3).
-    // Half the operations of complex Horner for p and p'. At y = 0 this is two successive
-    // divisions by t − x, as stable as Horner's rule.
-    std::array<double, 8> pr, pi, dr, di;
-    {
-      std::array<double, 8> r, q, b1, b2, c1, c2;
-      for (int k = 0; k < 8; ++k) {
-        r[k] = 2.0 * re[k], q[k] = -(re[k] * re[k] + im[k] * im[k]);
-        b2[k] = s[8], b1[k] = s[7] + r[k] * s[8];     // b_8, b_7
-        c2[k] = b2[k], c1[k] = b1[k] + r[k] * b2[k];  // c_8, c_7
-      }
-      for (int i = 6; i >= 2; --i) {  // b_i and c_i; afterwards b1 = b_2, c1 = c_2, c2 = c_3
-        for (int k = 0; k < 8; ++k) {
-          const double b = s[i] + r[k] * b1[k] + q[k] * b2[k];
-          b2[k] = b1[k], b1[k] = b;
-          const double c = b + r[k] * c1[k] + q[k] * c2[k];
-          c2[k] = c1[k], c1[k] = c;
-        }
-      }
-      for (int k = 0; k < 8; ++k) {
-        const double bb1 = s[1] + r[k] * b1[k] + q[k] * b2[k];  // b_1
-        const double bb0 = s[0] + r[k] * bb1 + q[k] * b1[k];    // b_0
-        const double x = re[k], y = im[k];
-        pr[k] = bb0 - x * bb1, pi[k] = y * bb1;
-        const double qre = c1[k] - x * c2[k];
-        dr[k] = bb1 - 2.0 * y * y * c2[k], di[k] = 2.0 * y * qre;
-      }
+  // p(z_k) and p'(z_k) with real arithmetic only (the coefficients are real): divide p by the
+  // real quadratic D(t) = (t − z)(t − z̄) = t² − r t − q, r = 2x, q = −|z|² (Bairstow's
+  // recurrence b_i = s_i + r b_(i+1) + q b_(i+2)), p(t) = Q(t) D(t) + b_1 (t − r) + b_0, so
+  //   p(z) = b_1 (z − r) + b_0 = (b_0 − x b_1) + i y b_1,
+  //   p'(z) = Q(z) D'(z) + b_1 = 2iy Q(z) + b_1,
+  // and Q(z) the same way from Q's division by D (c_i = b_i + r c_(i+1) + q c_(i+2)):
+  //   Q(z) = (c_2 − x c_3) + i y c_3,  p'(z) = (b_1 − 2y² c_3) + 2iy (c_2 − x c_3).
+  // Half the operations of complex Horner for p and p'. At y = 0 this is two successive
+  // divisions by t − x, as stable as Horner's rule.
+  A8 pr, pi, dr, di;
+  auto evaluate = [&] {
+    const A8 r = 2.0 * re, q = -(re * re + im * im);
+    A8 b2 = A8::Constant(s[8]), b1 = s[7] + r * s[8];  // b_8, b_7
+    A8 c2 = b2, c1 = b1 + r * b2;                      // c_8, c_7
+    for (int i = 6; i >= 2; --i) {  // b_i and c_i; afterwards b1 = b_2, c1 = c_2, c2 = c_3
+      const A8 b = s[i] + r * b1 + q * b2;
+      b2 = b1, b1 = b;
+      const A8 c = b + r * c1 + q * c2;
+      c2 = c1, c1 = c;
     }
-    // Σ_j 1 / (z_k − z_j), one reciprocal per pair k < j (the 28 pairs listed, so that the
-    // divisions run two at a time), stored antisymmetrically in W and summed along rows
-    // (no chain of updates through memory).
+    const A8 bb1 = s[1] + r * b1 + q * b2;   // b_1
+    const A8 bb0 = s[0] + r * bb1 + q * b1;  // b_0
+    pr = bb0 - re * bb1, pi = im * bb1;
+    dr = bb1 - 2.0 * im * im * c2, di = 2.0 * im * (c1 - re * c2);
+  };
+  std::array<bool, 8> done{};
+  std::array<double, 8> previous_step2{};  // no history: the test below needs two steps
+  int remaining = 8;
+  for (int sweep = 0; sweep < 100 && remaining > 0; ++sweep) {
+    evaluate();
+    // Σ_j 1 / (z_k − z_j): one reciprocal per pair k < j, the 28 pairs' divisions in packets
+    // of their own (the division unit's throughput bounds the sweep), stored antisymmetrically
+    // in W and summed along rows.
     static constexpr std::array<int, 28> kPairK = {0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 2,
                                                    2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 5, 5, 6};
     static constexpr std::array<int, 28> kPairJ = {1, 2, 3, 4, 5, 6, 7, 2, 3, 4, 5, 6, 7, 3,
                                                    4, 5, 6, 7, 4, 5, 6, 7, 5, 6, 7, 6, 7, 7};
-    std::array<std::array<double, 8>, 8> wr, wi;  // wr[j][k] + i wi[j][k] = 1 / (z_k − z_j)
-    for (int k = 0; k < 8; ++k) wr[k][k] = 0.0, wi[k][k] = 0.0;
+    Eigen::Array<double, 28, 1> ur, ui;
+    for (int m = 0; m < 28; ++m) {
+      ur[m] = re[kPairK[m]] - re[kPairJ[m]], ui[m] = im[kPairK[m]] - im[kPairJ[m]];
+    }
+    const Eigen::Array<double, 28, 1> inv = (ur * ur + ui * ui).inverse();
+    const Eigen::Array<double, 28, 1> wr_pair = ur * inv, wi_pair = -ui * inv;
+    Eigen::Array<double, 8, 8> wr, wi;  // column j, row k: 1 / (z_k − z_j)
+    for (int k = 0; k < 8; ++k) wr(k, k) = 0.0, wi(k, k) = 0.0;
     for (int m = 0; m < 28; ++m) {
       const int k = kPairK[m], j = kPairJ[m];
-      const double ur = re[k] - re[j], ui = im[k] - im[j];
-      const double inv = 1.0 / (ur * ur + ui * ui);
-      wr[j][k] = ur * inv, wi[j][k] = -ui * inv;
-      wr[k][j] = -ur * inv, wi[k][j] = ui * inv;
+      wr(k, j) = wr_pair[m], wi(k, j) = wi_pair[m];
+      wr(j, k) = -wr_pair[m], wi(j, k) = -wi_pair[m];
     }
-    std::array<double, 8> sr{}, si{};
-    for (int j = 0; j < 8; ++j) {
-      for (int k = 0; k < 8; ++k) sr[k] += wr[j][k], si[k] += wi[j][k];
-    }
+    const A8 sr = wr.rowwise().sum(), si = wi.rowwise().sum();
+
+    // Aberth's correction (p/p') / (1 − (p/p') Σ) written as one division: p / (p' − p Σ).
+    const A8 er = dr - (pr * sr - pi * si), ei = di - (pr * si + pi * sr);
+    const A8 en = (er * er + ei * ei).inverse();
+    const A8 str = (pr * er + pi * ei) * en, sti = (pi * er - pr * ei) * en;
+    // Frozen when the step is below 1e-10 of the root, or when it is below 1e-4 and the last
+    // two steps show the cubic convergence of a simple root, h_n ≈ K h_(n−1)³ with K h_n³ =
+    // h_n⁴ / h_(n−1)³ below 1e-13 of the root (compared squared: h_n⁸ / h_(n−1)⁶). That saves
+    // the sweep that would only confirm convergence, but the error left is then h_n² times the
+    // other roots' errors rather than K h_n³ (Table 1: 2e-12 for −1.8996), so every root takes
+    // one Newton step after the last sweep (quadratic: that error squared). Linear convergence
+    // (a multiple root: h_n ≈ ρ h_(n−1)) gives ρ⁴ h_(n−1), not small, so such roots stop only
+    // at 1e-10. A NaN step (coinciding iterates) freezes too; the result is then not finite
+    // and the companion matrix answers instead (below).
+    // Frozen roots keep their value; an exact root (p = 0) takes no step and is frozen.
     for (int k = 0; k < 8; ++k) {
       if (done[k]) continue;
-      if (pr[k] == 0.0 && pi[k] == 0.0) {  // an exact root
+      const bool exact = pr[k] == 0.0 && pi[k] == 0.0;
+      const double h2 = exact ? 0.0 : str[k] * str[k] + sti[k] * sti[k];
+      if (!exact) re[k] -= str[k], im[k] -= sti[k];
+      const double z2 = 1.0 + re[k] * re[k] + im[k] * im[k], p2 = previous_step2[k];
+      const double h4 = h2 * h2;
+      if (!(h2 > 1e-20 * z2) ||
+          (h2 < 1e-8 * z2 && p2 < 1e-2 * z2 && h4 * h4 < 1e-26 * z2 * p2 * p2 * p2)) {
         done[k] = true, --remaining;
-        continue;
       }
-      // Aberth's correction (p/p') / (1 − (p/p') Σ) written as one division: p / (p' − p Σ).
-      const double er = dr[k] - (pr[k] * sr[k] - pi[k] * si[k]);
-      const double ei = di[k] - (pr[k] * si[k] + pi[k] * sr[k]);
-      const double en = 1.0 / (er * er + ei * ei);
-      const double str = (pr[k] * er + pi[k] * ei) * en, sti = (pi[k] * er - pr[k] * ei) * en;
-      re[k] -= str, im[k] -= sti;
-      const double step2 = str * str + sti * sti;
-      if (!(step2 > 1e-20 * (1.0 + re[k] * re[k] + im[k] * im[k]))) done[k] = true, --remaining;
+      previous_step2[k] = h2;
     }
   }
+  if (remaining > 0) return companion_roots(s);
+  // The Newton step z − p/p' on all eight (an exact root, p = 0, stays).
+  evaluate();
+  const A8 dn = (dr * dr + di * di).inverse();
+  const auto moves = pr != 0.0 || pi != 0.0;
+  re -= moves.select((pr * dr + pi * di) * dn, 0.0);
+  im -= moves.select((pi * dr - pr * di) * dn, 0.0);
+  if (!re.allFinite() || !im.allFinite()) return companion_roots(s);
+  // Conjugate pairs are exact conjugates in exact arithmetic; real roots keep a rounding-size
+  // imaginary part, which the caller's real test removes.
   for (int k = 0; k < 8; ++k) z[k] = C(re[k], im[k]);
-  // Converged: conjugate pairs are exact conjugates in exact arithmetic; real roots keep a
-  // rounding-size imaginary part, which the caller's real test removes.
-  if (remaining == 0) return std::vector<C>(z.begin(), z.end());
-  return companion_roots(s);
+  return std::vector<C>(z.begin(), z.end());
 }
 
 PaperSolution paper_solve(const Data& in) {
