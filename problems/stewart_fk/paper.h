@@ -13,11 +13,11 @@
 //
 // Roots: all eight, by the Aberth–Ehrlich iteration with the balanced companion matrix's
 // eigenvalues as the fallback (polynomial_roots below), finished by one Newton step on all
-// eight. For each real root: (c1², c1c2, c2²) from Eq. 29, (c1, c2) from Eq. 30 (two signs), (p_x, p_y) from Eq. 31,
-// p_z from Eq. 32; of each mirror pair (c, p) / (−c1, −c2, c3, p_x, p_y, −p_z) the one with
-// p_z > 0 (platform above the base); then the candidate that best satisfies Eq. 33,
-// |p|² = L_1². A root with c1 = c2 = 0 is taken only when it is a triple root (Sec. 3.5).
-// The selected pose is then refined by Newton's method on the same six equations, because the
+// eight. For each real root: (c1², c1c2, c2²) from Eq. 29, (c1, c2) from Eq. 30 (two signs),
+// (p_x, p_y) from Eq. 31, p_z from Eq. 32; of each mirror pair (c, p) / (−c1, −c2, c3, p_x, p_y,
+// −p_z) the one with p_z > 0 (platform above the base); then the candidate that best satisfies Eq.
+// 33, |p|² = L_1². A root with c1 = c2 = 0 is taken only when it is a triple root (Sec. 3.5). The
+// selected pose is then refined by Newton's method on the same six equations, because the
 // elimination's rounding is not backward stable for every geometry (paper.cc, polish).
 //
 // Misprints: Eq. 22 writes G_1 = g_1 + g_2 c_3 + g_3 c_3² for g_11 + g_12 c3 + g_13 c3²;
