@@ -445,9 +445,9 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
                                  std::string("exception: ") + e.what(), columns));
     }
     if (emit) emit(rows.back());
-    // An answer the problem judged (its solution fields are set) whose parameters are the
-    // guess formulation's: the solver's own x, passed on as it is.
-    const bool answered = have_outcome && !o.solution.is_null() && !o.result.x.empty();
+    // An answer the problem judged (its objective is set; NaN without an answer) whose
+    // parameters are the guess formulation's: the solver's own x, passed on as it is.
+    const bool answered = have_outcome && std::isfinite(o.objective) && !o.result.x.empty();
     previous = answered ? o.result.x : std::vector<double>{};
   }
   return rows;

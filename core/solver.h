@@ -84,10 +84,11 @@ struct SolveOptions {
   // kinbench's verdict target, not a backend option: an answer is `ok` when its objective gap
   // to the instance's reference is at most this (core/verdict.h).
   double target_gap = 1e-6;
-  // kinbench's, not a backend option: whether the judged outcome's solution carries the
-  // problem's large fields too (circle_fit's sampled arc path, ProblemInstance::
-  // solution_details). `kinbench solve` prints them; the harness, whose CSV has no solution,
-  // leaves them off.
+  // kinbench's, not a backend option: whether a backend's judged outcome carries the problem's
+  // solution fields (a circle's center and sampled arc path, a pose: ProblemInstance::
+  // solution_fields). `kinbench solve` prints them; the harness, whose CSV has no solution,
+  // leaves them off (they would be a tenth of a small Ceres solve). The verdict, objective and
+  // metrics do not depend on it. A direct solver's own fields are always there.
   bool solution_details = true;
   // The backend's native options, already checked and canonical (Solver::check_options).
   BackendOptions backend_options;
@@ -99,8 +100,8 @@ struct SolveResult {
   std::string raw_status;  // the backend's own termination code or message
   std::vector<double> x;   // final parameters (empty when the backend produced none)
   int iterations = 0;
-  int evaluations = 0;  // residual (and Jacobian) evaluations
-  double setup_time_s = 0.0;
+  int evaluations = 0;        // residual (and Jacobian) evaluations
+  double setup_time_s = 0.0;  // building the library's problem, and releasing it after the solve
   double solve_time_s = 0.0;
   // The backend's own final value of ½‖r‖² in the formulation's (normalised) units; the
   // problem's objective, in the user's units, is Outcome::objective.

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 
 #include "core/outcome.h"
 
@@ -238,9 +239,11 @@ void assess(const VerdictContext& c, Judgement j, Outcome* out) {
   for (auto& [key, value] : j.solution.items()) out->solution[key] = std::move(value);
   const double gap = objective_gap(j.objective, ref.objective, c.floor);
   const bool feasible = j.infeasible.empty();
+  out->metrics.reserve(out->metrics.size() + 2 + j.metrics.size());
   out->metrics.insert(out->metrics.begin(),
                       {{"objective_gap", gap}, {"feasible", feasible ? 1.0 : 0.0}});
-  out->metrics.insert(out->metrics.end(), j.metrics.begin(), j.metrics.end());
+  out->metrics.insert(out->metrics.end(), std::make_move_iterator(j.metrics.begin()),
+                      std::make_move_iterator(j.metrics.end()));
   SolveResult& r = out->result;
   if (r.status != Status::kOk) {
     // The solver stopped by a limit or gave up: that stays its status. Only a fact kinbench

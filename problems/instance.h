@@ -208,7 +208,9 @@ class ProblemInstance : public Instance {
   // A backend's parameters of `formulation` as an answer (nullopt when they are not one).
   virtual std::optional<Answer> decode(std::string_view formulation,
                                        const std::vector<double>& x) const = 0;
-  // Objective, feasibility, metrics and solution of an answer.
+  // Objective, feasibility and metrics of an answer: what the verdict needs. Fields for
+  // printing go in solution_fields (a Judgement's own `solution` is kept only when
+  // SolveOptions::solution_details is set).
   virtual Judgement judge(const Answer& answer) const = 0;
   // The reference from the data alone (called once; its method says how it was found).
   virtual Reference compute_reference() const = 0;
@@ -218,10 +220,10 @@ class ProblemInstance : public Instance {
   virtual std::unique_ptr<AnyProblem> polish_formulation() const = 0;
   // The data's size: the objective floor is kObjectiveFloor · scale()².
   virtual double scale() const = 0;
-  // Solution fields too large to build at every solve (circle_fit's sampled arc path), added
-  // to a judged answer's solution only when SolveOptions::solution_details is set. None by
-  // default.
-  virtual void solution_details(const Answer& /*answer*/, nlohmann::json* /*solution*/) const {}
+  // The answer's solution fields, which `kinbench solve` prints (a circle's center and sampled
+  // arc path, a pose): built only when SolveOptions::solution_details is set, so never at the
+  // harness's solves, whose CSV has none. None by default.
+  virtual void solution_fields(const Answer& /*answer*/, nlohmann::json* /*solution*/) const {}
 
  private:
   // The verdict on `answer` (none: a solver that claimed ok gave nothing to judge).
@@ -240,8 +242,10 @@ class ProblemInstance : public Instance {
     context.target_gap = options.target_gap;
     context.make_polish = [this] { return polish_formulation(); };
     context.objective_scale = scale() * scale();
-    assess(context, judge(*answer), out);
-    if (options.solution_details) solution_details(*answer, &out->solution);
+    Judgement j = judge(*answer);
+    if (!options.solution_details) j.solution = nullptr;
+    assess(context, std::move(j), out);
+    if (options.solution_details) solution_fields(*answer, &out->solution);
   }
 
   std::shared_ptr<const Reference> reference_ptr() const {

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <exception>
+#include <optional>
 
 #include "core/timer.h"
 #include "solvers/ceres_settings.h"
@@ -152,24 +153,31 @@ class CeresSolver final : public Solver {
     try {
       Stopwatch setup;
       result.x = starting_point(problem, options);
-      ceres::Problem ceres_problem;
-      ceres_problem.AddResidualBlock(problem.new_cost_function(), nullptr, result.x.data());
+      // Built here and released after the solve, both in setup_time_s (the library's own
+      // work around the solve, not kinbench's instance layer).
+      auto ceres_problem = std::make_optional<ceres::Problem>();
+      ceres_problem->AddResidualBlock(problem.new_cost_function(), nullptr, result.x.data());
       if (problem.has_bounds()) {
         const auto lo = problem.lower_bounds(), hi = problem.upper_bounds();
         for (int i = 0; i < problem.num_parameters(); ++i) {
-          if (std::isfinite(lo[i])) ceres_problem.SetParameterLowerBound(result.x.data(), i, lo[i]);
-          if (std::isfinite(hi[i])) ceres_problem.SetParameterUpperBound(result.x.data(), i, hi[i]);
+          if (std::isfinite(lo[i]))
+            ceres_problem->SetParameterLowerBound(result.x.data(), i, lo[i]);
+          if (std::isfinite(hi[i]))
+            ceres_problem->SetParameterUpperBound(result.x.data(), i, hi[i]);
         }
       }
       std::string why;
       const Options ceres_options = solver_options(options, dogleg_, &why);
+      ceres::Solver::Summary summary;
       result.setup_time_s = setup.seconds();
       if (!why.empty()) return invalid_options(why);
 
-      ceres::Solver::Summary summary;
       Stopwatch timer;
-      ceres::Solve(ceres_options, &ceres_problem, &summary);
+      ceres::Solve(ceres_options, &*ceres_problem, &summary);
       result.solve_time_s = timer.seconds();
+      Stopwatch teardown;
+      ceres_problem.reset();
+      result.setup_time_s += teardown.seconds();
 
       result.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
       result.evaluations = summary.num_residual_evaluations;

@@ -309,8 +309,8 @@ TEST(SolveTimed, JudgesTheLastOfTheRepeatsAsASingleSolveWould) {
   EXPECT_TRUE(times.empty());
 }
 
-// The harness leaves circle_fit's sampled arc path out of the solution (solution_details);
-// the verdict and the metrics do not depend on it.
+// The harness leaves the solution fields out (solution_details; circle_fit's circle and sampled
+// arc path); the verdict, the objective and the metrics do not depend on them.
 TEST(SolveTimed, SolutionDetailsAreOnlyWhatIsPrinted) {
   const ProblemEntry& entry = *find_problem("circle_fit");
   const auto instance =
@@ -319,11 +319,10 @@ TEST(SolveTimed, SolutionDetailsAreOnlyWhatIsPrinted) {
   harness.solution_details = false;
   const Outcome a = solve(*instance, "ceres", "reduced", printed);
   const Outcome b = solve(*instance, "ceres", "reduced", harness);
-  EXPECT_TRUE(a.solution.contains("path"));
-  EXPECT_TRUE(a.solution.contains("path_step"));
-  EXPECT_FALSE(b.solution.contains("path"));
-  EXPECT_FALSE(b.solution.contains("path_step"));
-  EXPECT_TRUE(b.solution.contains("radius"));
+  for (const char* field : {"center", "normal", "radius", "sweep_deg", "path", "path_step"}) {
+    EXPECT_TRUE(a.solution.contains(field)) << field;
+    EXPECT_FALSE(b.solution.contains(field)) << field;
+  }
   EXPECT_EQ(a.result.status, Status::kOk);
   EXPECT_EQ(b.result.status, a.result.status);
   EXPECT_EQ(b.metrics, a.metrics);

@@ -26,7 +26,10 @@ double distance_to_circle(const Circle& c, const Eigen::Vector3d& p) {
   const Eigen::Vector3d d = p - c.center;
   const double z = d.dot(c.normal);
   const double rho = (d - z * c.normal).norm();
-  return std::hypot(z, rho - c.radius);
+  // Not std::hypot (a tenth of circle_fit's judgement): its guard against overflow of the
+  // squares buys nothing where every caller squares the distance next.
+  const double w = rho - c.radius;
+  return std::sqrt(z * z + w * w);
 }
 
 Arc arc_for(const Circle& c, const Data& data) {
@@ -34,10 +37,21 @@ Arc arc_for(const Circle& c, const Data& data) {
   arc.circle = c;
   arc.e_start = in_plane_direction(c, data.start());
   const double end_angle = angle_of(c, arc.e_start, data.end());
+  // A point's angle is below the end's when, in the plane's coordinates (x, y) along e_start
+  // and normal × e_start, it lies in an earlier half-turn ([0, π) before [π, 2π)), or in the
+  // same one with a positive cross product: angle_of's comparison without an atan2 per point.
+  const Eigen::Vector3d e2 = c.normal.cross(arc.e_start);
+  const Eigen::Vector3d de = data.end() - c.center;
+  const double xe = arc.e_start.dot(de), ye = e2.dot(de);
+  auto second_half = [](double x, double y) { return y < 0.0 || (y == 0.0 && x < 0.0); };
+  const bool end_second = second_half(xe, ye);
   int inside = 0;
   const int between = data.num_points() - 2;
   for (int i = 1; i + 1 < data.num_points(); ++i) {
-    if (angle_of(c, arc.e_start, data.points.col(i)) < end_angle) ++inside;
+    const Eigen::Vector3d d = data.points.col(i) - c.center;
+    const double x = arc.e_start.dot(d), y = e2.dot(d);
+    const bool second = second_half(x, y);
+    if (second != end_second ? !second : x * ye - y * xe > 0.0) ++inside;
   }
   // A tie (as many points on each arc) takes the minor arc.
   const bool minor_is_ccw = end_angle <= M_PI;

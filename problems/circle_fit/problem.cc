@@ -177,10 +177,6 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
     const Metrics m = circle_metrics(data_, arc.circle);
     j.metrics = as_list(m);
     j.objective = m.sum_squared_distance;
-    j.solution["center"] = vector_json(arc.circle.center);
-    j.solution["normal"] = vector_json(arc.circle.normal);
-    j.solution["radius"] = arc.circle.radius;
-    j.solution["sweep_deg"] = arc.sweep * 180.0 / M_PI;
     if (!(m.endpoint_error <= endpoint_tolerance())) {
       j.infeasible = "the circle misses start or end by " +
                      short_number(m.endpoint_error / scale_) +
@@ -190,11 +186,16 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
     return j;
   }
 
-  // The arc path for circular interpolation (at least 8 segments, one a degree, or the
-  // instance's step): hundreds of points, so only where the solution is printed.
-  void solution_details(const CircleAnswer& answer, nlohmann::json* solution) const override {
+  // The circle, and the arc path for circular interpolation (at least 8 segments, one a
+  // degree, or the instance's step).
+  void solution_fields(const CircleAnswer& answer, nlohmann::json* solution) const override {
     if (!answer.circle) return;
-    const Path path = sample_path(arc_for(*answer.circle, data_), data_, data_.step);
+    const Arc arc = arc_for(*answer.circle, data_);
+    (*solution)["center"] = vector_json(arc.circle.center);
+    (*solution)["normal"] = vector_json(arc.circle.normal);
+    (*solution)["radius"] = arc.circle.radius;
+    (*solution)["sweep_deg"] = arc.sweep * 180.0 / M_PI;
+    const Path path = sample_path(arc, data_, data_.step);
     (*solution)["path"] = path_json(path.points);
     (*solution)["path_step"] = path.step;
   }

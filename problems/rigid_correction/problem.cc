@@ -177,12 +177,15 @@ class RigidInstance final : public ProblemInstance<Correction> {
     return c;
   }
 
+  void solution_fields(const Correction& c, nlohmann::json* solution) const override {
+    *solution = solution_json(c);
+  }
+
   Judgement judge(const Correction& c) const override {
     const Metrics m = compute_metrics(data_, c);
     Judgement j;
     j.objective = m.f0;
     j.metrics = as_list(m);
-    j.solution = solution_json(c);
     // Rigid: the best proper motion from its pose 1 to its pose 2 leaves nothing (O(n); the
     // pairwise distance mismatch is a metric).
     const RigidTransform fit = fit_rigid_transform(c.pose1, c.pose2);

@@ -148,18 +148,22 @@ class StewartInstance final : public ProblemInstance<Pose> {
     return Pose{p, rotation_matrix(r)};
   }
 
+  void solution_fields(const Pose& pose, nlohmann::json* solution) const override {
+    const Eigen::Matrix<double, 7, 1> legs = leg_lengths(data_, pose.p, pose.R) - data_.lengths;
+    const Eigen::Vector3d c = cayley_vector(pose.R);
+    const Eigen::Matrix3d& R = pose.R;
+    (*solution)["p"] = vector_json(pose.p);
+    (*solution)["c"] = c.allFinite() ? vector_json(c) : nlohmann::json(nullptr);
+    (*solution)["R"] = {
+        {R(0, 0), R(0, 1), R(0, 2)}, {R(1, 0), R(1, 1), R(1, 2)}, {R(2, 0), R(2, 1), R(2, 2)}};
+    (*solution)["leg_residuals"] = std::vector<double>(legs.data(), legs.data() + 7);
+  }
+
   Judgement judge(const Pose& pose) const override {
     Judgement j;
     const Eigen::Matrix<double, 7, 1> legs = leg_lengths(data_, pose.p, pose.R) - data_.lengths;
     const double leg_max = legs.cwiseAbs().maxCoeff();
     j.objective = legs.squaredNorm();
-    const Eigen::Vector3d c = cayley_vector(pose.R);
-    const Eigen::Matrix3d& R = pose.R;
-    j.solution["p"] = vector_json(pose.p);
-    j.solution["c"] = c.allFinite() ? vector_json(c) : nlohmann::json(nullptr);
-    j.solution["R"] = {
-        {R(0, 0), R(0, 1), R(0, 2)}, {R(1, 0), R(1, 1), R(1, 2)}, {R(2, 0), R(2, 1), R(2, 2)}};
-    j.solution["leg_residuals"] = std::vector<double>(legs.data(), legs.data() + 7);
     j.metrics = {{"leg_rms", std::sqrt(legs.squaredNorm() / 7.0)}, {"leg_max", leg_max}};
     double position_error = NAN, rotation_error = NAN;
     if (data_.truth) {
