@@ -8,19 +8,14 @@
 
 namespace kinbench {
 
-SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
-                        const SolveOptions& options) {
-  const SolverEntry* entry = find_solver(solver);
-  if (entry == nullptr) {
-    SolveResult result;
-    result.status = Status::kError;
-    result.reason = "no solver named '" + std::string(solver) + "'";
-    return result;
-  }
-  const auto backend = entry->make();
-  if (auto why = backend->unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
+namespace {
+
+// One solve by a backend made already: its exceptions are an `error` row, not a crash.
+SolveResult run_made_backend(const Solver& backend, const AnyProblem& problem,
+                             const SolveOptions& options) {
+  if (auto why = backend.unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
   try {
-    return backend->solve(problem, options);
+    return backend.solve(problem, options);
   } catch (const std::exception& e) {
     SolveResult result;
     result.status = Status::kError;
@@ -28,6 +23,22 @@ SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
     result.raw_status = "exception";
     return result;
   }
+}
+
+SolveResult no_such_solver(std::string_view solver) {
+  SolveResult result;
+  result.status = Status::kError;
+  result.reason = "no solver named '" + std::string(solver) + "'";
+  return result;
+}
+
+}  // namespace
+
+SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
+                        const SolveOptions& options) {
+  const SolverEntry* entry = find_solver(solver);
+  if (entry == nullptr) return no_such_solver(solver);
+  return run_made_backend(*entry->make(), problem, options);
 }
 
 std::string check_solver_options(const ProblemEntry& entry, std::string_view solver,
@@ -49,7 +60,7 @@ std::string check_solver_options(const ProblemEntry& entry, std::string_view sol
 
 namespace {
 
-// A backend on one formulation, built once: a solve, then `repeats` more (their times in
+// A backend on one formulation, both made once: a solve, then `repeats` more (their times in
 // `times`), the last judged. A first solve that is `skipped` is not repeated.
 Outcome backend_solves(const Instance& instance, std::string_view solver,
                        std::string_view formulation, const SolveOptions& options, int repeats,
@@ -65,9 +76,12 @@ Outcome backend_solves(const Instance& instance, std::string_view solver,
     out.result = skipped(e.what());
   }
   if (problem) {
-    out.result = run_backend(solver, *problem, options);
-    for (int r = 0; r < repeats && out.result.status != Status::kSkipped; ++r) {
-      out.result = run_backend(solver, *problem, options);
+    // The backend is made once a row, as the formulation is.
+    const SolverEntry* entry = find_solver(solver);
+    const std::unique_ptr<Solver> backend = entry ? entry->make() : nullptr;
+    out.result = backend ? run_made_backend(*backend, *problem, options) : no_such_solver(solver);
+    for (int r = 0; backend && r < repeats && out.result.status != Status::kSkipped; ++r) {
+      out.result = run_made_backend(*backend, *problem, options);
       times->push_back(out.result.solve_time_s);
     }
   }

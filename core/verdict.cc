@@ -283,6 +283,7 @@ void assess(const VerdictContext& c, Judgement j, Outcome* out) {
   // somewhere else? A local polish from the answer tells.
   double polished = kNaN, distance = kNaN;
   bool polish_converged = false;
+  if (j.polish_x.empty() && c.make_polish_x) j.polish_x = c.make_polish_x();
   const std::unique_ptr<AnyProblem> polish =
       c.make_polish && !j.polish_x.empty() ? c.make_polish() : nullptr;
   if (polish) {

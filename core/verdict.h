@@ -98,9 +98,13 @@ double objective_gap(double objective, double reference, double floor);
 // What a problem says of one answer.
 struct Judgement {
   double objective = std::numeric_limits<double>::quiet_NaN();
-  std::string infeasible;        // what makes the answer infeasible; empty when it is feasible
-  std::vector<double> polish_x;  // the answer as parameters of the polish formulation
-  nlohmann::json solution = nlohmann::json::object();  // merged into the outcome's solution
+  std::string infeasible;  // what makes the answer infeasible; empty when it is feasible
+  // The answer as parameters of the polish formulation; may be left empty when the context's
+  // make_polish_x gives them (computed only for the answers that need a polish).
+  std::vector<double> polish_x;
+  // Merged into the outcome's solution when it is printed (SolveOptions::solution_details).
+  // Null until a field is set (an empty object would be a heap allocation at every judgement).
+  nlohmann::json solution;
   std::vector<std::pair<std::string, double>> metrics;
   std::string note;  // appended to the reason of a feasible answer (a fact kinbench checked)
 };
@@ -132,6 +136,9 @@ struct VerdictContext {
   // The polish formulation (residuals with objective = objective_scale ‖r‖²), built only for
   // the answers that need a polish: most do not.
   std::function<std::unique_ptr<AnyProblem>()> make_polish;
+  // The answer's polish parameters when the judgement's polish_x is empty (ProblemInstance::
+  // polish_parameters), likewise only when needed.
+  std::function<std::vector<double>()> make_polish_x;
   double objective_scale = 1.0;
 };
 

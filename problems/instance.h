@@ -218,6 +218,9 @@ class ProblemInstance : public Instance {
   virtual std::optional<Answer> from_reference_x(const std::vector<double>& x) const = 0;
   // The unconstrained formulation an answer is polished on: objective = scale()² ‖r‖².
   virtual std::unique_ptr<AnyProblem> polish_formulation() const = 0;
+  // The answer as that formulation's parameters, asked only for an answer the verdict polishes
+  // (above the target gap), when judge() left Judgement::polish_x empty. None by default.
+  virtual std::vector<double> polish_parameters(const Answer& /*answer*/) const { return {}; }
   // The data's size: the objective floor is kObjectiveFloor · scale()².
   virtual double scale() const = 0;
   // The answer's solution fields, which `kinbench solve` prints (a circle's center and sampled
@@ -241,6 +244,7 @@ class ProblemInstance : public Instance {
     context.floor = objective_floor();
     context.target_gap = options.target_gap;
     context.make_polish = [this] { return polish_formulation(); };
+    context.make_polish_x = [this, &answer] { return polish_parameters(*answer); };
     context.objective_scale = scale() * scale();
     Judgement j = judge(*answer);
     if (!options.solution_details) j.solution = nullptr;

@@ -151,47 +151,49 @@ class CeresSolver final : public Solver {
     }
     SolveResult result;
     try {
-      Stopwatch setup;
+      Stopwatch clock;  // setup, solve, teardown back to back (Stopwatch::lap)
       result.x = starting_point(problem, options);
-      // Built here and released after the solve, both in setup_time_s (the library's own
-      // work around the solve, not kinbench's instance layer).
-      auto ceres_problem = std::make_optional<ceres::Problem>();
-      ceres_problem->AddResidualBlock(problem.new_cost_function(), nullptr, result.x.data());
+      // Ceres' problem, options and summary: built here and released after the solve, both in
+      // setup_time_s (the library's own work around the solve, not kinbench's instance layer).
+      struct Run {
+        ceres::Problem problem;
+        Options options;
+        ceres::Solver::Summary summary;
+      };
+      auto run = std::make_optional<Run>();
+      run->problem.AddResidualBlock(problem.new_cost_function(), nullptr, result.x.data());
       if (problem.has_bounds()) {
         const auto lo = problem.lower_bounds(), hi = problem.upper_bounds();
         for (int i = 0; i < problem.num_parameters(); ++i) {
-          if (std::isfinite(lo[i]))
-            ceres_problem->SetParameterLowerBound(result.x.data(), i, lo[i]);
-          if (std::isfinite(hi[i]))
-            ceres_problem->SetParameterUpperBound(result.x.data(), i, hi[i]);
+          if (std::isfinite(lo[i])) run->problem.SetParameterLowerBound(result.x.data(), i, lo[i]);
+          if (std::isfinite(hi[i])) run->problem.SetParameterUpperBound(result.x.data(), i, hi[i]);
         }
       }
       std::string why;
-      const Options ceres_options = solver_options(options, dogleg_, &why);
-      ceres::Solver::Summary summary;
-      result.setup_time_s = setup.seconds();
+      run->options = solver_options(options, dogleg_, &why);
+      result.setup_time_s = clock.lap();
       if (!why.empty()) return invalid_options(why);
 
-      Stopwatch timer;
-      ceres::Solve(ceres_options, &*ceres_problem, &summary);
-      result.solve_time_s = timer.seconds();
-      Stopwatch teardown;
-      ceres_problem.reset();
-      result.setup_time_s += teardown.seconds();
+      ceres::Solve(run->options, &run->problem, &run->summary);
+      result.solve_time_s = clock.lap();
 
-      result.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
-      result.evaluations = summary.num_residual_evaluations;
-      result.objective = summary.final_cost;
-      result.raw_status = std::string(ceres::TerminationTypeToString(summary.termination_type)) +
-                          ": " + summary.message;
-      switch (summary.termination_type) {
+      const ceres::TerminationType termination = run->summary.termination_type;
+      const std::string message = std::move(run->summary.message);
+      result.iterations = run->summary.num_successful_steps + run->summary.num_unsuccessful_steps;
+      result.evaluations = run->summary.num_residual_evaluations;
+      result.objective = run->summary.final_cost;
+      run.reset();
+      result.setup_time_s += clock.lap();
+
+      result.raw_status = std::string(ceres::TerminationTypeToString(termination)) + ": " + message;
+      switch (termination) {
         case ceres::CONVERGENCE:
         case ceres::USER_SUCCESS:
           result.status = Status::kOk;
           break;
         case ceres::NO_CONVERGENCE:
           // Ceres reports both caps as NO_CONVERGENCE; only its message tells them apart.
-          if (summary.message.find("time") != std::string::npos) {
+          if (message.find("time") != std::string::npos) {
             result.status = Status::kTimeout;
             result.reason = "Ceres reached the time limit";
           } else {
@@ -202,7 +204,7 @@ class CeresSolver final : public Solver {
         case ceres::FAILURE:
         case ceres::USER_FAILURE:
           result.status = Status::kFailed;
-          result.reason = summary.message;
+          result.reason = message;
           break;
       }
     } catch (const std::exception& e) {

@@ -182,8 +182,12 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
                      short_number(m.endpoint_error / scale_) +
                      " of the data's size (it must pass through both)";
     }
-    j.polish_x = reduced_parameters(arc.circle);
     return j;
+  }
+
+  std::vector<double> polish_parameters(const CircleAnswer& answer) const override {
+    if (!answer.circle) return {};  // the paper's projection is judged without a polish
+    return reduced_parameters(arc_for(*answer.circle, data_).circle);
   }
 
   // The circle, and the arc path for circular interpolation (at least 8 segments, one a
@@ -322,7 +326,7 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
     const Eigen::Vector3d n = std::cos(phi) * f.e1 + std::sin(phi) * f.e2;
     const Eigen::Vector3d v = f.u.cross(n);
     const double s = sigma * scale_;
-    return {f.mid + s * v, n, std::hypot(f.half_chord, s)};
+    return {f.mid + s * v, n, std::sqrt(f.half_chord * f.half_chord + s * s)};
   }
 
   // The inverse for a circle through start and end: its normal is ⊥ the chord and its centre

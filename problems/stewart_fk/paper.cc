@@ -270,8 +270,9 @@ void candidates_at_root(const Elimination& e, const LegRows& rows, double l1sq,
                         std::vector<Candidate>* out) {
   const auto& g1 = e.g1;
   const auto& g2 = e.g2;
-  // The root finder's last step is Newton's on all roots, so a real root is accurate to
-  // rounding; its rounding-size imaginary part is dropped.
+  // The root finder ends with two Newton steps on all roots (polynomial_roots), so a real
+  // root is accurate to rounding relative to itself; its rounding-size imaginary part is
+  // dropped.
   const double c3 = root.real();
   // Eq. 29 with the first unknown set to 1: (c1², c1c2, c2²).
   Eigen::Matrix3d m29;
@@ -550,7 +551,7 @@ PaperSolution solve_once(const Data& in) {
     // h_n⁴ / h_(n−1)³ below 1e-13 of the root (compared squared: h_n⁸ / h_(n−1)⁶). That saves
     // the sweep that would only confirm convergence, but the error left is then h_n² times the
     // other roots' errors rather than K h_n³ (Table 1: 2e-12 for −1.8996), so every root takes
-    // one Newton step after the last sweep (quadratic: that error squared). Linear convergence
+    // Newton steps after the last sweep (quadratic: that error squared, below). Linear convergence
     // (a multiple root: h_n ≈ ρ h_(n−1)) gives ρ⁴ h_(n−1), not small, so such roots stop only
     // at 1e-10. A NaN step (coinciding iterates) freezes too; the result is then not finite
     // and the companion matrix answers instead (below).
@@ -570,12 +571,18 @@ PaperSolution solve_once(const Data& in) {
     }
   }
   if (remaining > 0) return companion_roots(s);
-  // The Newton step z − p/p' on all eight (an exact root, p = 0, stays).
-  evaluate();
-  const A8 dn = (dr * dr + di * di).inverse();
-  const auto moves = pr != 0.0 || pi != 0.0;
-  re -= moves.select((pr * dr + pi * di) * dn, 0.0);
-  im -= moves.select((pi * dr - pr * di) * dn, 0.0);
+  // Two Newton steps z − p/p' on all eight (an exact root, p = 0, stays). The sweeps' tests
+  // are relative to 1 + |z|, so a root near 0 may be frozen with an error of 1e-8 that is large
+  // beside the root: one step leaves K e² (K ≈ 1/separation: 1.7e-14 for c3 = −4.6e-4 among
+  // roots 6e-3 apart, seed 3007 of the default suite), the second rounding relative to the
+  // root itself.
+  for (int pass = 0; pass < 2; ++pass) {
+    evaluate();
+    const A8 dn = (dr * dr + di * di).inverse();
+    const auto moves = pr != 0.0 || pi != 0.0;
+    re -= moves.select((pr * dr + pi * di) * dn, 0.0);
+    im -= moves.select((pi * dr - pr * di) * dn, 0.0);
+  }
   if (!re.allFinite() || !im.allFinite()) return companion_roots(s);
   // Conjugate pairs are exact conjugates in exact arithmetic; real roots keep a rounding-size
   // imaginary part, which the caller's real test removes.
@@ -629,7 +636,13 @@ CorrectedSolution paper_corrected(const Data& data, double epsilon, double tol, 
       out.solution.reason = "the secant step of Eq. 36 is undefined (D does not change with L7)";
       return out;
     }
-    l7 -= D * epsilon / (D_eps - D);  // Eq. 36
+    const double step = D * epsilon / (D_eps - D);  // Eq. 36
+    // A step below the resolution asked (tol of L7) means D is at its rounding floor: the
+    // elimination and polish give the pose to about cond · ε, 1e-12 L_1² on some geometries
+    // (seed 3007 of the default suite: exact lengths, D = 1.4e-12 L_1²), where further secant
+    // steps only alternate between two values 4e-14 apart. L7 is then converged.
+    if (std::abs(step) <= tol * std::abs(l7)) break;
+    l7 -= step;
     out.history.push_back(l7);
   }
   out.corrected_sensor_length = l7;

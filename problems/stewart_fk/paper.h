@@ -12,7 +12,7 @@
 // arithmetic on the matrix entries (polynomial.h).
 //
 // Roots: all eight, by the Aberth–Ehrlich iteration with the balanced companion matrix's
-// eigenvalues as the fallback (polynomial_roots below), finished by one Newton step on all
+// eigenvalues as the fallback (polynomial_roots below), finished by two Newton steps on all
 // eight. For each real root: (c1², c1c2, c2²) from Eq. 29, (c1, c2) from Eq. 30 (two signs),
 // (p_x, p_y) from Eq. 31, p_z from Eq. 32; of each mirror pair (c, p) / (−c1, −c2, c3, p_x, p_y,
 // −p_z) the one with p_z > 0 (platform above the base); then the candidate that best satisfies Eq.
@@ -81,7 +81,8 @@ struct CorrectedSolution {
   std::vector<double> history;  // L7 after each secant step
 };
 
-// Sec. 3.6: secant steps on L7 (Eq. 34–36) with perturbation epsilon until |D| <= tol·L1².
+// Sec. 3.6: secant steps on L7 (Eq. 34–36) with perturbation epsilon until |D| <= tol·L1², or
+// until a step would change L7 by at most tol·L7 (D at its rounding floor).
 CorrectedSolution paper_corrected(const Data& data, double epsilon = 1e-3, double tol = 1e-12,
                                   int max_steps = 50);
 
