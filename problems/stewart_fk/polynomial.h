@@ -15,18 +15,11 @@ namespace kinbench::stewart {
 template <int N>
 struct Poly {
   static_assert(N >= 1);
-  static constexpr int kSize = N;
   std::array<double, N> a{};
 
-  static constexpr int degree() { return N - 1; }
   double operator()(double x) const {
     double v = a[N - 1];
     for (int i = N - 2; i >= 0; --i) v = v * x + a[i];
-    return v;
-  }
-  double derivative(double x) const {
-    double v = 0.0;
-    for (int k = N - 1; k >= 1; --k) v = v * x + k * a[k];
     return v;
   }
 };
