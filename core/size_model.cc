@@ -28,9 +28,19 @@ double SizeModel::units(double n, double m, double p) const {
     case Work::kDerivativeFree:
       return (n + 2.0 * p) * n * n;
     case Work::kEvaluationOnly:
+    case Work::kSparse:  // needs the nonzeros: units(problem)
       return 0.0;
   }
   return 0.0;
+}
+
+double SizeModel::units(const AnyProblem& problem) const {
+  if (work == Work::kSparse) {
+    return static_cast<double>(problem.jacobian_nonzeros()) +
+           static_cast<double>(problem.equality_jacobian_nonzeros()) +
+           static_cast<double>(problem.hessian_nonzeros_bound());
+  }
+  return units(problem.num_parameters(), problem.num_residuals(), problem.num_equalities());
 }
 
 const char* SizeModel::describe() const {
@@ -45,11 +55,20 @@ const char* SizeModel::describe() const {
       return "(n + 2p)·n² for COBYLA's linear models";
     case Work::kEvaluationOnly:
       return "one evaluation of residuals and Jacobian";
+    case Work::kSparse:
+      return "nnz(J) + nnz(Jh) + nnz(H) for the sparse matrices";
   }
   return "";
 }
 
 double measure_evaluation_s(const AnyProblem& problem) {
+  if (problem.has_blocks()) {
+    const std::vector<double> x = problem.initial_guess();
+    std::vector<double> r(problem.num_residuals()), values(problem.jacobian_nonzeros());
+    const auto t0 = std::chrono::steady_clock::now();
+    problem.evaluate_sparse(x.data(), r.data(), values.data());
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
   const double n = problem.num_parameters(), m = problem.num_residuals();
   const bool whole = m * n <= kMaxProbeEntries;
   const std::vector<double> x = problem.initial_guess();
@@ -63,9 +82,7 @@ double measure_evaluation_s(const AnyProblem& problem) {
 
 double estimate_first_step_s(const SizeModel& model, const AnyProblem& problem,
                              double evaluation_s) {
-  const double dense =
-      model.seconds_per_unit *
-      model.units(problem.num_parameters(), problem.num_residuals(), problem.num_equalities());
+  const double dense = model.seconds_per_unit * model.units(problem);
   if (evaluation_s < 0.0) evaluation_s = measure_evaluation_s(problem);
   return dense + model.evaluations_per_step() * evaluation_s;
 }
@@ -77,9 +94,11 @@ std::string decline_by_size(std::string_view backend, const SizeModel& model,
   // limit, and not when even a generous bound of the evaluations (1 µs per residual and sweep
   // of 8 directions, 3× the slowest measured) leaves the step far within it (every small
   // problem: no probe, no cost).
-  const double bound = 1e-6 * problem.num_residuals() *
-                       (std::ceil(problem.num_parameters() / 8.0) + 1.0) *
-                       model.evaluations_per_step();
+  const double sweeps = problem.has_blocks() ? static_cast<double>(problem.jacobian_nonzeros()) /
+                                                   std::max(problem.num_residuals(), 1) / 8.0
+                                             : std::ceil(problem.num_parameters() / 8.0);
+  const double bound =
+      1e-6 * problem.num_residuals() * (sweeps + 1.0) * model.evaluations_per_step();
   const double limit = std::max(time_limit_s, kMinDeclinedStepS);
   double estimate = dense;
   if (dense <= limit && dense + bound > 0.1 * limit) {

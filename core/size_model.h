@@ -28,6 +28,9 @@ struct SizeModel {
     kHessianAndKkt,   // m·n² + (n + p)³: a dense Hessian from nested Jets, then the KKT
     kDerivativeFree,  // (n + 2p)·n²: COBYLA's linear models (each equality is two inequalities)
     kEvaluationOnly,  // nothing beyond the evaluation (L-BFGS: O(n) per step besides)
+    // nnz(J) + nnz(Jh) + nnz(H): a formulation with residual blocks (core/blocks.h), its
+    // sparse matrices assembled and factorised (a Schur complement, sparse Cholesky, MUMPS)
+    kSparse,
   };
   Work work;
   double seconds_per_unit = 0.0;  // measured: the largest ratio of the calibration
@@ -36,6 +39,8 @@ struct SizeModel {
   bool per_evaluation = false;
 
   double units(double n, double m, double p) const;
+  // The units of a formulation: its sizes, and for kSparse its nonzeros.
+  double units(const AnyProblem& problem) const;
   // Evaluations (residuals and Jacobian) in one step, measured with kinbench_size_model on
   // arcs of 10⁶ points, where the evaluations are all the cost: Ceres' first iteration took
   // 3.5 (the start, the step's residuals, the Jacobian at the accepted point), Ipopt's 3.3,
@@ -45,7 +50,8 @@ struct SizeModel {
 };
 
 // Seconds of one evaluation of residuals and Jacobian at the formulation's initial guess (the
-// dense backends allocate that Jacobian themselves). Beyond kMaxProbeEntries entries (400 MB)
+// dense backends allocate that Jacobian themselves; a formulation with residual blocks: its
+// sparse Jacobian, O(nonzeros)). Beyond kMaxProbeEntries entries (400 MB)
 // it times the residuals alone and counts 200·⌈n/8⌉ + 1 of them: a Jacobian cost up to 185
 // residual-only evaluations per sweep of 8 directions (circle_fit's constrained formulation
 // on 10⁶ points, the largest ratio measured).

@@ -1,6 +1,8 @@
 // Backend `ceres` / `ceres:dogleg`: Ceres Solver's trust-region minimiser on the model's own
-// AutoDiffCostFunction (AnyProblem::new_cost_function), dense QR, one thread; any
-// Solver::Options field by name as a native option.
+// AutoDiffCostFunction (AnyProblem::add_residual_blocks: one per declared residual block, or
+// one on all parameters), the linear solver chosen by the structure (ceres_structure: dense QR
+// for small or dense problems, a Schur complement or sparse Cholesky for large block-sparse
+// ones), one thread; any Solver::Options field by name as a native option.
 #include <ceres/ceres.h>
 
 #include <cmath>
@@ -103,8 +105,10 @@ const OptionTable<Options>& option_table() {
 
 // kinbench's settings for `options`, its native options applied over them; empty `why` when
 // they are valid together (Options::IsValid).
-Options solver_options(const SolveOptions& options, bool dogleg, std::string* why) {
+Options solver_options(const SolveOptions& options, bool dogleg, std::string* why,
+                       const CeresStructure* structure = nullptr) {
   Options o = ceres_backend_options(options, dogleg);
+  if (structure != nullptr) o.linear_solver_type = structure->linear_solver;
   BackendOptions native = options.backend_options;
   *why = option_table().apply(&native, &o);
   if (why->empty() && !o.IsValid(why)) *why = "Ceres rejects the options: " + *why;
@@ -114,6 +118,9 @@ Options solver_options(const SolveOptions& options, bool dogleg, std::string* wh
 // Seconds per m·n² of the first iteration (residual and Jacobian at the start, one dense QR
 // step), measured with kinbench_size_model (docs/benchmarking.md, "Size models").
 constexpr double kSecondsPerUnit = 1.7e-10;
+// Seconds per nonzero of the first iteration on a block-sparse formulation (ceres_structure's
+// Schur or sparse Cholesky solver), measured as above on rigid_correction `reduced`.
+constexpr double kSparseSecondsPerUnit = 1e-7;
 
 class CeresSolver final : public Solver {
  public:
@@ -126,7 +133,10 @@ class CeresSolver final : public Solver {
     return {};
   }
 
-  std::optional<SizeModel> size_model(const FormulationTraits&) const override {
+  std::optional<SizeModel> size_model(const FormulationTraits& traits) const override {
+    if (traits.has_blocks && traits.num_parameters > kCeresDenseParameters) {
+      return SizeModel{SizeModel::Work::kSparse, kSparseSecondsPerUnit};
+    }
     return SizeModel{SizeModel::Work::kJacobianQr, kSecondsPerUnit};
   }
 
@@ -161,16 +171,38 @@ class CeresSolver final : public Solver {
         ceres::Solver::Summary summary;
       };
       auto run = std::make_optional<Run>();
-      run->problem.AddResidualBlock(problem.new_cost_function(), nullptr, result.x.data());
+      double* x = result.x.data();
+      problem.add_residual_blocks(&run->problem, x);
+      const std::vector<int>& offsets = problem.parameter_block_offsets();
       if (problem.has_bounds()) {
         const auto lo = problem.lower_bounds(), hi = problem.upper_bounds();
-        for (int i = 0; i < problem.num_parameters(); ++i) {
-          if (std::isfinite(lo[i])) run->problem.SetParameterLowerBound(result.x.data(), i, lo[i]);
-          if (std::isfinite(hi[i])) run->problem.SetParameterUpperBound(result.x.data(), i, hi[i]);
+        for (int b = 0; b < problem.num_parameter_blocks(); ++b) {
+          for (int i = offsets[b]; i < offsets[b + 1]; ++i) {
+            if (std::isfinite(lo[i])) {
+              run->problem.SetParameterLowerBound(x + offsets[b], i - offsets[b], lo[i]);
+            }
+            if (std::isfinite(hi[i])) {
+              run->problem.SetParameterUpperBound(x + offsets[b], i - offsets[b], hi[i]);
+            }
+          }
         }
       }
       std::string why;
-      run->options = solver_options(options, dogleg_, &why);
+      const CeresStructure structure = ceres_structure(problem);
+      run->options = solver_options(options, dogleg_, &why, &structure);
+      const ceres::LinearSolverType type = run->options.linear_solver_type;
+      if (why.empty() && !structure.eliminate.empty() &&
+          (type == ceres::DENSE_SCHUR || type == ceres::SPARSE_SCHUR ||
+           type == ceres::ITERATIVE_SCHUR)) {
+        // The independent set first, the rest second: what Ceres would find itself, given.
+        auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+        std::vector<char> first(problem.num_parameter_blocks(), 0);
+        for (int b : structure.eliminate) first[b] = 1;
+        for (int b = 0; b < problem.num_parameter_blocks(); ++b) {
+          ordering->AddElementToGroup(x + offsets[b], first[b] ? 0 : 1);
+        }
+        run->options.linear_solver_ordering = std::move(ordering);
+      }
       result.setup_time_s = clock.lap();
       if (!why.empty()) return invalid_options(why);
 

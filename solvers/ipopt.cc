@@ -1,8 +1,10 @@
 // Backends `ipopt` and `ipopt:lbfgs`: Ipopt's interior-point method on
 //   min ½‖r(x)‖²  s.t.  h(x) = 0,
-// gradient and constraint Jacobian from the shared Jet evaluator; `ipopt` passes the exact
-// Hessian of the Lagrangian (nested Jets, AnyProblem::lagrangian_hessian), `ipopt:lbfgs`
-// lets Ipopt build its limited-memory quasi-Newton approximation instead.
+// gradient and constraint Jacobian from the shared Jet evaluator, as sparse triplets
+// (AnyProblem's sparse interface: per residual block, or dense for a formulation without);
+// `ipopt` passes the exact Hessian of the Lagrangian (nested Jets,
+// AnyProblem::lagrangian_hessian_sparse), `ipopt:lbfgs` lets Ipopt build its limited-memory
+// quasi-Newton approximation instead.
 #include <IpIpoptApplication.hpp>
 #include <IpRegOptions.hpp>
 #include <IpSolveStatistics.hpp>
@@ -25,9 +27,9 @@ using Ipopt::Number;
 
 // Ipopt treats |bound| >= 1e19 as infinite (its nlp_{lower,upper}_bound_inf options).
 constexpr double kIpoptInfinity = 1e19;
-// Dense lower-triangle Hessian entries beyond this (n ≈ 20000) overflow Ipopt's int indices
-// long before memory runs out.
-constexpr std::int64_t kMaxDenseEntries = 200'000'000;
+// Matrix entries beyond this (a dense Hessian of n ≈ 20000) overflow Ipopt's int indices long
+// before memory runs out.
+constexpr std::int64_t kMaxEntries = 200'000'000;
 
 // Seconds per unit of the first iteration (core/size_model.h), measured with
 // kinbench_size_model (docs/benchmarking.md, "Size models"): the exact Hessian from nested Jets
@@ -35,24 +37,32 @@ constexpr std::int64_t kMaxDenseEntries = 200'000'000;
 constexpr double kExactSecondsPerUnit = 1.25e-8;
 constexpr double kExactConstrainedSecondsPerUnit = 3.6e-9;
 constexpr double kLimitedMemoryConstrainedSecondsPerUnit = 2.1e-10;
+// Per nonzero (SizeModel::Work::kSparse) on a block-sparse formulation: the Hessian's blocks from
+// nested Jets and MUMPS' sparse factorisation, measured on rigid_correction `constrained`.
+constexpr double kSparseSecondsPerUnit = 1e-6;
+constexpr double kLimitedMemorySparseSecondsPerUnit = 1e-7;
 
+// The NLP through AnyProblem's sparse interface: the structures of the equality Jacobian and
+// of the Lagrangian Hessian's lower triangle as triplets (dense, row-major, for a formulation
+// without residual blocks), the gradient Jᵀr in O(nonzeros).
 class Nlp final : public Ipopt::TNLP {
  public:
-  Nlp(const AnyProblem& problem, std::vector<double> x0)
+  Nlp(const AnyProblem& problem, std::vector<double> x0, bool exact_hessian)
       : p_(problem),
         n_(problem.num_parameters()),
         m_(problem.num_equalities()),
+        exact_hessian_(exact_hessian),
         x0_(std::move(x0)),
         r_(problem.num_residuals()),
-        jacobian_(static_cast<size_t>(problem.num_residuals()) * n_),
-        hessian_(static_cast<size_t>(n_) * n_) {}
+        h_(problem.num_equalities()) {}
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
                     IndexStyleEnum& index_style) override {
     n = n_;
     m = m_;
-    nnz_jac_g = n_ * m_;            // dense
-    nnz_h_lag = n_ * (n_ + 1) / 2;  // dense lower triangle
+    nnz_jac_g = static_cast<Index>(p_.equality_jacobian_structure().size());
+    // Not built for Ipopt's quasi-Newton approximation, which never asks for it.
+    nnz_h_lag = exact_hessian_ ? static_cast<Index>(p_.hessian_structure().size()) : 0;
     index_style = C_STYLE;
     return true;
   }
@@ -75,54 +85,48 @@ class Nlp final : public Ipopt::TNLP {
     return true;
   }
 
+  // f and its gradient are cached for the x they were computed at. Ipopt's new_x flag says
+  // whether x changed since *any* callback, so eval_g may have consumed it: the cache compares
+  // x itself.
   bool eval_f(Index, const Number* x, bool, Number& f) override {
-    if (!update(x, false)) return false;
-    f = half_squared_norm(r_.data(), static_cast<int>(r_.size()));
-    return true;
+    if (!same_x(x, f_x_)) {
+      ++evaluations_;
+      f_x_.assign(x, x + n_);
+      f_ok_ = p_.evaluate_sparse(x, r_.data(), nullptr);
+      f_ = f_ok_ ? half_squared_norm(r_.data(), static_cast<int>(r_.size())) : 0.0;
+    }
+    f = f_;
+    return f_ok_;
   }
 
-  bool eval_grad_f(Index n, const Number* x, bool, Number* grad) override {
-    if (!update(x, true)) return false;
-    gradient_of_half_squared_norm(jacobian_.data(), r_.data(), static_cast<int>(r_.size()), n,
-                                  grad);
-    return true;
+  bool eval_grad_f(Index, const Number* x, bool, Number* grad) override {
+    if (!same_x(x, g_x_)) {
+      ++evaluations_;
+      g_x_.assign(x, x + n_);
+      gradient_.resize(n_);
+      double f = 0.0;
+      g_ok_ = p_.cost_and_gradient(x, &f, gradient_.data());
+      if (g_ok_) f_x_ = g_x_, f_ = f, f_ok_ = true;
+    }
+    std::copy(gradient_.begin(), gradient_.end(), grad);
+    return g_ok_;
   }
 
   bool eval_g(Index, const Number* x, bool, Index, Number* g) override {
-    return p_.equalities(x, g, nullptr);
+    return p_.equalities_sparse(x, g, nullptr);
   }
 
-  bool eval_jac_g(Index n, const Number* x, bool, Index m, Index, Index* rows, Index* cols,
+  bool eval_jac_g(Index, const Number* x, bool, Index, Index nele, Index* rows, Index* cols,
                   Number* values) override {
-    if (values == nullptr) {
-      for (Index i = 0, k = 0; i < m; ++i) {
-        for (Index j = 0; j < n; ++j, ++k) {
-          rows[k] = i;
-          cols[k] = j;
-        }
-      }
-      return true;
-    }
-    std::vector<double> h(m);
-    return p_.equalities(x, h.data(), values);
+    if (values == nullptr)
+      return copy_structure(p_.equality_jacobian_structure(), nele, rows, cols);
+    return p_.equalities_sparse(x, h_.data(), values);
   }
 
-  bool eval_h(Index n, const Number* x, bool, Number obj_factor, Index, const Number* lambda, bool,
-              Index, Index* rows, Index* cols, Number* values) override {
-    if (values == nullptr) {
-      for (Index i = 0, k = 0; i < n; ++i) {
-        for (Index j = 0; j <= i; ++j, ++k) {
-          rows[k] = i;
-          cols[k] = j;
-        }
-      }
-      return true;
-    }
-    if (!p_.lagrangian_hessian(x, obj_factor, lambda, hessian_.data())) return false;
-    for (Index i = 0, k = 0; i < n; ++i) {
-      for (Index j = 0; j <= i; ++j, ++k) values[k] = hessian_[i * n + j];
-    }
-    return true;
+  bool eval_h(Index, const Number* x, bool, Number obj_factor, Index, const Number* lambda, bool,
+              Index nele, Index* rows, Index* cols, Number* values) override {
+    if (values == nullptr) return copy_structure(p_.hessian_structure(), nele, rows, cols);
+    return p_.lagrangian_hessian_sparse(x, obj_factor, lambda, values);
   }
 
   void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number*,
@@ -137,24 +141,22 @@ class Nlp final : public Ipopt::TNLP {
   int evaluations() const { return evaluations_; }
 
  private:
-  // Residuals (and their Jacobian) are shared by eval_f and eval_grad_f at the same x. Ipopt's
-  // new_x flag says whether x changed since *any* callback, so eval_g may have consumed it:
-  // the cache compares x itself.
-  bool update(const Number* x, bool need_jacobian) {
-    const bool same_x = have_r_ && std::equal(cached_x_.begin(), cached_x_.end(), x);
-    if (!same_x || (need_jacobian && !have_jacobian_)) {
-      ++evaluations_;
-      cached_x_.assign(x, x + n_);
-      have_r_ = p_.evaluate(x, r_.data(), need_jacobian ? jacobian_.data() : nullptr);
-      have_jacobian_ = have_r_ && need_jacobian;
-    }
-    return have_r_;
+  bool same_x(const Number* x, const std::vector<double>& cached) const {
+    return !cached.empty() && std::equal(cached.begin(), cached.end(), x);
+  }
+  static bool copy_structure(const Triplets& t, Index nele, Index* rows, Index* cols) {
+    if (t.size() != nele) return false;
+    std::copy(t.rows.begin(), t.rows.end(), rows);
+    std::copy(t.cols.begin(), t.cols.end(), cols);
+    return true;
   }
 
   const AnyProblem& p_;
   const int n_, m_;
-  std::vector<double> x0_, r_, jacobian_, hessian_, x_final_, cached_x_;
-  bool have_r_ = false, have_jacobian_ = false;
+  const bool exact_hessian_;
+  std::vector<double> x0_, r_, h_, x_final_, f_x_, g_x_, gradient_;
+  double f_ = 0.0;
+  bool f_ok_ = false, g_ok_ = false;
   int evaluations_ = 0;
   double objective_ = std::numeric_limits<double>::quiet_NaN();
 };
@@ -327,6 +329,11 @@ class IpoptSolver final : public Solver {
   }
 
   std::optional<SizeModel> size_model(const FormulationTraits& traits) const override {
+    if (traits.has_blocks && (traits.has_equalities || !limited_memory_)) {
+      return SizeModel{SizeModel::Work::kSparse, limited_memory_
+                                                     ? kLimitedMemorySparseSecondsPerUnit
+                                                     : kSparseSecondsPerUnit};
+    }
     if (limited_memory_) {
       // Without equalities the quasi-Newton step is O(n): the evaluations are the cost.
       if (!traits.has_equalities) return SizeModel{SizeModel::Work::kEvaluationOnly, 0.0};
@@ -343,16 +350,18 @@ class IpoptSolver final : public Solver {
         !why.empty()) {
       return skipped(why);
     }
-    // Jacobian and Hessian are passed dense; their entry counts must fit Ipopt's int Index.
-    const std::int64_t n = problem.num_parameters(), m = problem.num_equalities();
-    if (n * (n + 1) / 2 > kMaxDenseEntries || n * m > kMaxDenseEntries) {
-      return skipped("Ipopt backend passes dense matrices; " + std::to_string(n) +
-                     " parameters is too many");
+    // The Jacobian's and the Hessian's entry counts must fit Ipopt's int Index.
+    if (problem.hessian_nonzeros_bound() > kMaxEntries ||
+        problem.equality_jacobian_nonzeros() > kMaxEntries) {
+      return skipped("Ipopt's matrices would have more entries than its int indices count (" +
+                     std::to_string(problem.hessian_nonzeros_bound()) + " in the Hessian, " +
+                     std::to_string(problem.equality_jacobian_nonzeros()) + " in the Jacobian): " +
+                     std::to_string(problem.num_parameters()) + " parameters is too many");
     }
     SolveResult result;
     try {
       Stopwatch setup;
-      auto* nlp_raw = new Nlp(problem, starting_point(problem, options));
+      auto* nlp_raw = new Nlp(problem, starting_point(problem, options), !limited_memory_);
       Ipopt::SmartPtr<Ipopt::TNLP> nlp = nlp_raw;
       const Ipopt::SmartPtr<Ipopt::IpoptApplication> app = application(limited_memory_);
       if (Ipopt::IsNull(app)) {

@@ -1,5 +1,6 @@
 // Backends `nlopt` (LD_SLSQP), `nlopt:lbfgs` (LD_LBFGS) and `nlopt:cobyla` (LN_COBYLA):
-// NLopt minimises f(x) = ½‖r(x)‖², gradient Jᵀr from the shared Jet evaluator, with the
+// NLopt minimises f(x) = ½‖r(x)‖², gradient Jᵀr from the shared Jet evaluator (O(nonzeros),
+// block by block where the formulation declares residual blocks), with the
 // formulation's equalities as one vector constraint (row-major Jacobian, NLopt's layout).
 #include <algorithm>
 #include <cmath>
@@ -17,24 +18,25 @@ namespace {
 
 struct Callback {
   const AnyProblem* problem;
-  std::vector<double> r, jacobian;
+  std::vector<double> r;
   int evaluations = 0;
   bool evaluation_failed = false;
 };
 
-double objective(unsigned n, const double* x, double* grad, void* data) {
+// f = ½‖r‖² and, when NLopt asks, ∇f = Jᵀr in O(nonzeros) (AnyProblem::cost_and_gradient).
+double objective(unsigned, const double* x, double* grad, void* data) {
   auto* cb = static_cast<Callback*>(data);
   const AnyProblem& p = *cb->problem;
-  const int m = p.num_residuals();
   ++cb->evaluations;
-  if (!p.evaluate(x, cb->r.data(), grad ? cb->jacobian.data() : nullptr)) {
+  double f = 0.0;
+  const bool ok = grad ? p.cost_and_gradient(x, &f, grad)
+                       : p.evaluate_sparse(x, cb->r.data(), nullptr) &&
+                             (f = half_squared_norm(cb->r.data(), p.num_residuals()), true);
+  if (!ok) {
     cb->evaluation_failed = true;
     throw nlopt::forced_stop();
   }
-  if (grad) {
-    gradient_of_half_squared_norm(cb->jacobian.data(), cb->r.data(), m, static_cast<int>(n), grad);
-  }
-  return half_squared_norm(cb->r.data(), m);
+  return f;
 }
 
 void equality_constraints(unsigned /*m*/, double* h, unsigned /*n*/, const double* x, double* grad,
@@ -179,8 +181,7 @@ class NloptSolver final : public Solver {
     }
     SolveResult result;
     const int n = problem.num_parameters(), m = problem.num_equalities();
-    Callback cb{&problem, std::vector<double>(problem.num_residuals()),
-                std::vector<double>(static_cast<size_t>(problem.num_residuals()) * n)};
+    Callback cb{&problem, std::vector<double>(problem.num_residuals())};
     nlopt::opt opt(algorithm_, n);
     try {
       Stopwatch setup;

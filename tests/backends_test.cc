@@ -176,13 +176,34 @@ TEST(Backends, DenseBackendsDeclineWhatTheyCouldNotStopWithinTheirLimit) {
       ++declined;
     }
   }
-  // ceres, ceres:dogleg, tiny, nlopt (both), nlopt:cobyla (both), ipopt (both), ipopt:lbfgs
-  // constrained: every dense method at 3006 parameters.
-  EXPECT_GE(declined, 9);
+  // tiny, nlopt (both formulations), nlopt:cobyla: the methods dense by nature at 3006
+  // parameters. Ceres and Ipopt use the formulations' residual blocks and take it (below).
+  EXPECT_GE(declined, 4);
   // The same backends take the instance when the limit allows their first iteration.
   const auto small = entry.from_json(generate_instance(entry, {{"points", 30}, {"noise", 0.01}}));
   for (const char* name : {"ceres", "nlopt", "ipopt", "tiny"}) {
     EXPECT_EQ(solve(*small, name, "reduced", SolveOptions{}).result.status, Status::kOk) << name;
+  }
+}
+
+// The backends that use residual blocks (core/blocks.h) solve what the dense ones decline: a
+// thousand markers, both formulations, to the reference (kabsch's optimum), within the limit
+// that made the dense ones decline. Before issue 16, ceres took 69 s on `reduced` and Ipopt
+// ran out of memory on `constrained`.
+TEST(Backends, SparseBackendsSolveAThousandMarkers) {
+  const ProblemEntry& entry = *find_problem("rigid_correction");
+  const auto instance =
+      entry.from_json(generate_instance(entry, {{"points", 1000}, {"noise", 0.01}}));
+  SolveOptions options;
+  options.time_limit_s = 2.0;
+  const std::pair<const char*, const char*> runs[] = {
+      {"ceres", "reduced"}, {"ceres:dogleg", "reduced"}, {"nlopt:lbfgs", "reduced"},
+      {"ipopt", "reduced"}, {"ipopt", "constrained"},    {"ipopt:lbfgs", "constrained"},
+  };
+  for (const auto& [solver, formulation] : runs) {
+    const Outcome o = solve(*instance, solver, formulation, options);
+    EXPECT_EQ(o.result.status, Status::kOk)
+        << solver << " / " << formulation << ": " << o.result.reason;
   }
 }
 

@@ -30,6 +30,7 @@
 #include <cmath>
 #include <vector>
 
+#include "core/blocks.h"
 #include "problems/geometry.h"
 #include "problems/rigid_correction/instances.h"
 
@@ -76,10 +77,10 @@ struct AnchorFrame {
   const T* a;
   T e1[3], e2[3], e3[3];
 
-  AnchorFrame(const T* y, const std::array<int, 3>& anchors) : a(y + 3 * anchors[0]) {
+  AnchorFrame(const T* y, const std::array<int, 3>& anchors)
+      : AnchorFrame(y + 3 * anchors[0], y + 3 * anchors[1], y + 3 * anchors[2]) {}
+  AnchorFrame(const T* a_, const T* b, const T* c) : a(a_) {
     using std::sqrt;
-    const T* b = y + 3 * anchors[1];
-    const T* c = y + 3 * anchors[2];
     T ab[3], ac[3], bc[3];
     for (int k = 0; k < 3; ++k) {
       ab[k] = b[k] - a[k];
@@ -124,6 +125,10 @@ void body_shape(const T* y, int n, const std::array<int, 3>& anchors, T* g) {
 }
 
 // Suh's formulation: all corrected points, subject to "pose 2 is pose 1 moved rigidly".
+// Declared as blocks (core/blocks.h): parameter block i is corrected point i of pose 1,
+// block n + i the same point in pose 2; one residual block per point and pose; the equalities
+// in one block for the anchor triangle and one per other point (its coordinates in both anchor
+// frames), so that the Jacobians and the Lagrangian Hessian have O(n) entries.
 struct ConstrainedFormulation {
   int n = 0;
   std::vector<double> x1, x2;  // normalised measured points
@@ -132,30 +137,62 @@ struct ConstrainedFormulation {
   int num_parameters() const { return 6 * n; }
   int num_residuals() const { return 6 * n; }
   int num_equalities() const { return 3 * n - 6; }
+  std::vector<int> parameter_block_sizes() const { return std::vector<int>(2 * n, 3); }
 
-  template <class T>
-  bool residuals(const T* y, T* r) const {
-    for (int i = 0; i < 3 * n; ++i) {
-      r[i] = y[i] - lift<T>(x1[i]);
-      r[3 * n + i] = y[3 * n + i] - lift<T>(x2[i]);
+  // Corrected − measured, for one point of one pose.
+  struct Offset : Block<3, 3> {
+    double measured[3];
+    template <class T>
+    bool operator()(const T* y, T* r) const {
+      for (int c = 0; c < 3; ++c) r[c] = y[c] - lift<T>(measured[c]);
+      return true;
     }
-    return true;
+  };
+  // The anchor triangles' squared sides equal in both poses (anchors a, b, c of pose 1, then
+  // of pose 2).
+  struct Sides : Block<3, 3, 3, 3, 3, 3, 3> {
+    template <class T>
+    bool operator()(const T* a1, const T* b1, const T* c1, const T* a2, const T* b2, const T* c2,
+                    T* h) const {
+      const AnchorFrame<T> f1(a1, b1, c1), f2(a2, b2, c2);
+      for (int k = 0; k < 3; ++k) h[k] = f1.sides[k] - f2.sides[k];
+      return true;
+    }
+  };
+  // One other point's coordinates equal in both anchor frames.
+  struct Coordinates : Block<3, 3, 3, 3, 3, 3, 3, 3, 3> {
+    template <class T>
+    bool operator()(const T* a1, const T* b1, const T* c1, const T* p1, const T* a2, const T* b2,
+                    const T* c2, const T* p2, T* h) const {
+      const AnchorFrame<T> f1(a1, b1, c1), f2(a2, b2, c2);
+      T q1[3], q2[3];
+      f1.coordinates(p1, q1);
+      f2.coordinates(p2, q2);
+      for (int k = 0; k < 3; ++k) h[k] = q1[k] - q2[k];
+      return true;
+    }
+  };
+
+  template <class Add>
+  void residual_blocks(Add&& add) const {
+    for (int pose = 0; pose < 2; ++pose) {
+      const std::vector<double>& x = pose == 0 ? x1 : x2;
+      for (int i = 0; i < n; ++i) {
+        Offset o;
+        for (int c = 0; c < 3; ++c) o.measured[c] = x[3 * i + c];
+        add(o, pose * n + i);
+      }
+    }
   }
-
-  // h = shape(Y1) − shape(Y2) = 0: the two corrected poses are one body.
-  template <class T>
-  bool equalities(const T* y, T* h) const {
-    const AnchorFrame<T> f1(y, anchors), f2(y + 3 * n, anchors);
-    for (int k = 0; k < 3; ++k) h[k] = f1.sides[k] - f2.sides[k];
-    int out = 3;
+  // h = shape(Y1) − shape(Y2) = 0 (body_shape's order): the two corrected poses are one body.
+  template <class Add>
+  void equality_blocks(Add&& add) const {
+    const auto [a, b, c] = anchors;
+    add(Sides{}, a, b, c, n + a, n + b, n + c);
     for (int i = 0; i < n; ++i) {
-      if (i == anchors[0] || i == anchors[1] || i == anchors[2]) continue;
-      T c1[3], c2[3];
-      f1.coordinates(y + 3 * i, c1);
-      f2.coordinates(y + 3 * n + 3 * i, c2);
-      for (int k = 0; k < 3; ++k) h[out++] = c1[k] - c2[k];
+      if (i == a || i == b || i == c) continue;
+      add(Coordinates{}, a, b, c, i, n + a, n + b, n + c, n + i);
     }
-    return true;
   }
 
   // The measured points: infeasible, but the closest point to start from.
@@ -199,21 +236,34 @@ struct ReducedFormulation {
   int num_parameters() const { return 6 + 3 * n; }
   int num_residuals() const { return 6 * n; }
 
-  // x = [w (3), t (3), y1 (3n)].
-  template <class T>
-  bool residuals(const T* x, T* r) const {
-    const T* w = x;
-    const T* t = x + 3;
-    const T* y1 = x + 6;
-    for (int i = 0; i < n; ++i) {
+  // x = [w (3), t (3), y1 (3n)]: parameter block 0 is the motion (w, t), block 1 + i the
+  // corrected pose-1 point i (core/blocks.h).
+  std::vector<int> parameter_block_sizes() const {
+    std::vector<int> sizes(1 + n, 3);
+    sizes[0] = 6;
+    return sizes;
+  }
+  // Marker i: y1_i − x1_i and R(w) y1_i + t − x2_i.
+  struct Marker : Block<6, 6, 3> {
+    double x1[3], x2[3];
+    template <class T>
+    bool operator()(const T* motion, const T* y, T* r) const {
       T moved[3];
-      rotate_by_rotation_vector(w, y1 + 3 * i, moved);
+      rotate_by_rotation_vector(motion, y, moved);
       for (int c = 0; c < 3; ++c) {
-        r[3 * i + c] = y1[3 * i + c] - lift<T>(x1[3 * i + c]);
-        r[3 * n + 3 * i + c] = moved[c] + t[c] - lift<T>(x2[3 * i + c]);
+        r[c] = y[c] - lift<T>(x1[c]);
+        r[3 + c] = moved[c] + motion[3 + c] - lift<T>(x2[c]);
       }
+      return true;
     }
-    return true;
+  };
+  template <class Add>
+  void residual_blocks(Add&& add) const {
+    for (int i = 0; i < n; ++i) {
+      Marker m;
+      for (int c = 0; c < 3; ++c) m.x1[c] = x1[3 * i + c], m.x2[c] = x2[3 * i + c];
+      add(m, 0, 1 + i);
+    }
   }
 
   // No rotation, the translation between the centroids, the measured pose-1 points.
