@@ -2,6 +2,7 @@
 // random points away from the data and at rotations where the rotation vector is special.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "problems/registry.h"
@@ -36,9 +37,10 @@ TEST(RigidCorrectionJacobian, BothFormulationsMatchCentralDifferences) {
 // The reduced formulation at zero rotation (the Taylor branch) and near a half turn.
 TEST(RigidCorrectionJacobian, ReducedAtZeroAndHalfTurnRotation) {
   const auto p = instance(4, 7)->formulation("reduced");
+  const double s = std::sqrt(4.0);  // ReducedFormulation::motion_scale(): x[0..2] = s w
   for (double angle : {0.0, 1e-3, 3.1}) {
     std::vector<double> x = p->initial_guess();
-    x[0] = angle * 0.48, x[1] = -angle * 0.6, x[2] = angle * 0.64;  // unit axis
+    x[0] = s * angle * 0.48, x[1] = -s * angle * 0.6, x[2] = s * angle * 0.64;  // unit axis
     EXPECT_TRUE(testing::derivatives_match(*p, x, {})) << "angle " << angle;
   }
 }

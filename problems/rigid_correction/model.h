@@ -26,6 +26,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <vector>
@@ -236,8 +237,12 @@ struct ReducedFormulation {
   int num_parameters() const { return 6 + 3 * n; }
   int num_residuals() const { return 6 * n; }
 
-  // x = [w (3), t (3), y1 (3n)]: parameter block 0 is the motion (w, t), block 1 + i the
-  // corrected pose-1 point i (core/blocks.h).
+  // x = [s w (3), s t (3), y1 (3n)] with s = motion_scale(): parameter block 0 is the motion
+  // (w, t), block 1 + i the corrected pose-1 point i (core/blocks.h). The motion moves all n
+  // points, so ½‖r‖²'s curvature in w and t grows like n against O(1) in each point; scaled by
+  // √n it is O(1) in every parameter, and a method that is not affine invariant (L-BFGS)
+  // needs as many iterations for 10⁵ markers as for 10³ (issue 16: 322 against 49 unscaled).
+  double motion_scale() const { return std::sqrt(static_cast<double>(std::max(n, 1))); }
   std::vector<int> parameter_block_sizes() const {
     std::vector<int> sizes(1 + n, 3);
     sizes[0] = 6;
@@ -246,21 +251,26 @@ struct ReducedFormulation {
   // Marker i: y1_i − x1_i and R(w) y1_i + t − x2_i.
   struct Marker : Block<6, 6, 3> {
     double x1[3], x2[3];
+    double inv_scale;  // 1 / motion_scale()
     template <class T>
     bool operator()(const T* motion, const T* y, T* r) const {
+      const T s = lift<T>(inv_scale);
+      const T w[3] = {motion[0] * s, motion[1] * s, motion[2] * s};
       T moved[3];
-      rotate_by_rotation_vector(motion, y, moved);
+      rotate_by_rotation_vector(w, y, moved);
       for (int c = 0; c < 3; ++c) {
         r[c] = y[c] - lift<T>(x1[c]);
-        r[3 + c] = moved[c] + motion[3 + c] - lift<T>(x2[c]);
+        r[3 + c] = moved[c] + motion[3 + c] * s - lift<T>(x2[c]);
       }
       return true;
     }
   };
   template <class Add>
   void residual_blocks(Add&& add) const {
+    const double inv_scale = 1.0 / motion_scale();
     for (int i = 0; i < n; ++i) {
       Marker m;
+      m.inv_scale = inv_scale;
       for (int c = 0; c < 3; ++c) m.x1[c] = x1[3 * i + c], m.x2[c] = x2[3 * i + c];
       add(m, 0, 1 + i);
     }
@@ -272,6 +282,7 @@ struct ReducedFormulation {
     for (int i = 0; i < n; ++i) {
       for (int c = 0; c < 3; ++c) x[3 + c] += (x2[3 * i + c] - x1[3 * i + c]) / n;
     }
+    for (int c = 3; c < 6; ++c) x[c] *= motion_scale();
     std::copy(x1.begin(), x1.end(), x + 6);
   }
 };

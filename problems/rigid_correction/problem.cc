@@ -166,8 +166,9 @@ class RigidInstance final : public ProblemInstance<Correction> {
       c.pose2 = norm_.unflatten(x.data() + 3 * n, n, norm_.center2);
       c.motion = fit_rigid_transform(c.pose1, c.pose2);
     } else {
-      const Eigen::Matrix3d R = rotation_matrix(Eigen::Vector3d(x[0], x[1], x[2]));
-      const Eigen::Vector3d t(x[3], x[4], x[5]);
+      const double s = ReducedFormulation{n, {}, {}}.motion_scale();
+      const Eigen::Matrix3d R = rotation_matrix(Eigen::Vector3d(x[0], x[1], x[2]) / s);
+      const Eigen::Vector3d t = Eigen::Vector3d(x[3], x[4], x[5]) / s;
       c.pose1 = norm_.unflatten(x.data() + 6, n, norm_.center1);
       // Y2 = c2 + L (R y1 + t')  and  Y1 = c1 + L y1  give  Y2 = R Y1 + (c2 + L t' − R c1).
       c.motion.R = R;
