@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """kinbench report: RESULTS_DIR (results.csv, meta.json, reproduction.csv) -> REPORT.md + PNGs.
 
-    python3 analysis/report.py results --out results
+    python3 analysis/report.py results --out results [--scale results/scale]
 
 Reads only the CSVs and meta.json. Sections: the machine; which method to use per problem
 (derived from this run's numbers); the verdicts and the references they are judged against;
@@ -9,7 +9,9 @@ the reproduction of every printed figure; per problem a solver table (share of e
 charged times, objective gap to the best known value), a COCO-style runtime ECDF over the
 targets 1e-1 ... 1e-8, a Dolan–Moré performance profile, estimation accuracy against the
 truth (a different question from solver success), solve-time distributions and the problem's
-own figures where its rows are there.
+own figures where its rows are there. With --scale DIR, the results of a separate scale run:
+per problem and configuration, cost (setup + solve) against the instance size (the param_
+column with the most distinct values), its fitted log-log exponent and a figure.
 
 What is particular to a problem (its quality and truth metrics, its own figures, how its rows
 split into regimes for the recommendation) comes from its analysis plug-in,
@@ -351,10 +353,250 @@ def problem_section(problem: str, g: pd.DataFrame, limit: float, figs: Path) -> 
     return "\n".join(s)
 
 
+# ------------------------------------------------------------------------------------------
+# Scale: cost against size, from a separate run whose generated instances grow
+
+# The sizes the fitted exponent is asked about (inclusive); a second fit takes every size.
+SCALE_FIT_RANGE = (1e3, 1e5)
+# Line styles and markers that tell apart the configurations of one solver (one colour).
+SCALE_STYLES = ["-", "--", ":", "-."]
+SCALE_MARKERS = ["o", "s", "^", "D", "v", "P"]
+
+
+def read_scale(scale_dir: Path) -> tuple[pd.DataFrame, dict] | None:
+    """The rows and meta.json of the scale run in scale_dir; None without its results.csv.
+    Raises UnusableInput for what the section cannot use."""
+    if scale_dir.exists() and not scale_dir.is_dir():
+        raise kb.UnusableInput(f"--scale {scale_dir}: not a directory")
+    if not (scale_dir / "results.csv").exists():
+        return None
+    frame, meta = kb.read_results(scale_dir)
+    limit = meta.get("time_limit_s")
+    if limit is not None and not isinstance(limit, (int, float)):
+        raise kb.UnusableInput(f"{scale_dir / 'meta.json'}: time_limit_s is not a number")
+    return frame, meta
+
+
+def size_column(g: pd.DataFrame) -> str | None:
+    """The generator parameter that is the size: the param_ column with the most distinct
+    values in these rows (the first in column order on a tie); None without one."""
+    best, most = None, 0
+    for c in g.columns:
+        if c.startswith("param_"):
+            n = pd.to_numeric(g[c], errors="coerce").dropna().nunique()
+            if n > most:
+                best, most = c, n
+    return best
+
+
+def fmt_size(v: float) -> str:
+    """A size as the tables print it: whole numbers in full (100000, not 1e+05)."""
+    return f"{v:.0f}" if float(v).is_integer() and abs(v) < 1e15 else f"{v:g}"
+
+
+def scale_labels(g: pd.DataFrame) -> pd.Series:
+    """Each row's configuration (kb.config_name), with its solver_options where one
+    configuration ran under several."""
+    several = g.groupby("config")["solver_options"].transform("nunique") > 1
+    options = g["solver_options"].replace("", "default options")
+    return g["config"].where(~several, g["config"] + " [" + options + "]")
+
+
+def row_cost(g: pd.DataFrame) -> pd.Series:
+    """A row's cost: setup_time_s + solve_time_s (the median of its timed solves)."""
+    setup = g["setup_time_s"].fillna(0.0) if "setup_time_s" in g else 0.0
+    return g["solve_time_s"] + setup
+
+
+def fit_exponent(sizes, times) -> float:
+    """Least-squares slope of log10(time) against log10(size)."""
+    x = np.log10(np.asarray(sizes, dtype=float))
+    y = np.log10(np.asarray(times, dtype=float))
+    dx = x - x.mean()
+    return float(np.sum(dx * (y - y.mean())) / np.sum(dx * dx))
+
+
+def scale_exponent(x: pd.DataFrame, size: str, lo: float = -math.inf,
+                   hi: float = math.inf) -> tuple[float, list[float], str]:
+    """The fitted exponent of these rows' ok rows with lo <= size <= hi, the sizes it used, and
+    the reason it is NaN (fewer than two distinct sizes qualify)."""
+    cost = row_cost(x)
+    use = (x["ok"] & x[size].between(lo, hi) & (x[size] > 0) & np.isfinite(cost)
+           & (cost > 0))
+    sizes = sorted(x.loc[use, size].unique())
+    if len(sizes) >= 2:
+        return fit_exponent(x.loc[use, size], cost[use]), sizes, ""
+    reason = (f"ok rows at one size only ({fmt_size(sizes[0])})" if sizes
+              else "no ok row with a positive time")
+    return math.nan, sizes, reason
+
+
+def fmt_exponent(e: tuple[float, list[float], str]) -> str:
+    """An exponent with the sizes it used, or n/a with the reason."""
+    slope, sizes, reason = e
+    if not np.isfinite(slope):
+        return f"n/a: {reason}"
+    return f"{slope:.2f} ({', '.join(fmt_size(s) for s in sizes)})"
+
+
+def scale_cell(x: pd.DataFrame) -> str:
+    """Median cost (median iterations) over the ok rows of one configuration and size, with the
+    share ok where not all are; the most frequent status where none is; – without rows."""
+    if x.empty:
+        return "–"
+    ok = x[x["ok"]]
+    if ok.empty:
+        counts = x["status"].value_counts()
+        return max(counts.index, key=lambda s: (counts[s], -kb.STATUSES.index(s)))
+    cell = fmt_time(float(row_cost(ok).median()))
+    iterations = ok["iterations"].median() if "iterations" in ok else math.nan
+    if np.isfinite(iterations):
+        cell += f" ({iterations:g})"
+    if len(ok) < len(x):
+        cell += f", {len(ok)}/{len(x)} ok"
+    return cell
+
+
+def ok_medians(g: pd.DataFrame, size: str) -> pd.DataFrame:
+    """Median cost of the ok rows (finite, positive), configuration × size; NaN where none."""
+    cost = row_cost(g)
+    use = g["ok"] & np.isfinite(cost) & (cost > 0)
+    h = g[use].assign(cost=cost[use])
+    if h.empty:
+        return pd.DataFrame(index=pd.Index([], name="label"))
+    return h.groupby(["label", size])["cost"].median().unstack()
+
+
+def legend_label(label: str, fitted: tuple, overall: tuple) -> str:
+    """`configuration (slope s)`: the exponent over SCALE_FIT_RANGE, else over all sizes."""
+    if np.isfinite(fitted[0]):
+        return f"{label} (slope {fitted[0]:.2f})"
+    if np.isfinite(overall[0]):
+        return f"{label} (slope {overall[0]:.2f}, all sizes)"
+    return f"{label} (no slope)"
+
+
+def plot_scale(g: pd.DataFrame, size: str, exps: dict, path: Path, title: str) -> bool:
+    """Log–log median ok cost against size, one line per configuration, one colour per solver;
+    False (nothing drawn) when no configuration has an ok row."""
+    med = ok_medians(g, size)
+    if med.empty:
+        return False
+    solvers = list(dict.fromkeys(g["solver"]))
+    solver_of = g.groupby("label")["solver"].first()
+    colours = plt.get_cmap("tab10").colors
+    seen: dict[str, int] = {}
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    for label in dict.fromkeys(g["label"]):
+        if label not in med.index:
+            continue
+        row = med.loc[label].dropna()
+        solver = solver_of[label]
+        k = seen.get(solver, 0)
+        seen[solver] = k + 1
+        ax.plot(row.index, row.values, color=colours[solvers.index(solver) % len(colours)],
+                linestyle=SCALE_STYLES[k % len(SCALE_STYLES)],
+                marker=SCALE_MARKERS[k % len(SCALE_MARKERS)], markersize=4, linewidth=1.3,
+                label=legend_label(label, *exps[label]))
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(f"size: {size}")
+    ax.set_ylabel("median cost, s (setup + solve; ok rows)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    kbplot.save(fig, path)
+    return True
+
+
+def scale_sentence(problem: str, size: str, exps: dict, med: pd.DataFrame) -> str:
+    """Which configuration grows slowest, and which is fastest at the largest size with an ok
+    row; in words where either is missing."""
+    lo, hi = (fmt_size(v) for v in SCALE_FIT_RANGE)
+    fitted = {c: e[0][0] for c, e in exps.items() if np.isfinite(e[0][0])}
+    if fitted:
+        best = min(fitted, key=lambda c: (fitted[c], c))
+        first = (f"the smallest exponent over `{size}` {lo} to {hi} is that of `{best}`, "
+                 f"{fitted[best]:.2f}")
+    else:
+        first = (f"no configuration has an exponent over `{size}` {lo} to {hi} (none has ok "
+                 f"rows at two sizes in that range)")
+    sizes = [s for s in med.columns if med[s].notna().any()]
+    if not sizes:
+        second = "no configuration has an ok row at any size"
+    else:
+        top = max(sizes)
+        there = med[top].dropna()
+        fastest = min(there.index, key=lambda c: (there[c], c))
+        others = (f", of the {len(there)} configurations with an ok row there" if len(there) > 1
+                  else ", the only configuration with an ok row there")
+        second = (f"at the largest size with an ok row (`{size}` = {fmt_size(top)}) the fastest "
+                  f"is `{fastest}`, {fmt_time(there[fastest])} (median){others}")
+    return f"**{problem}:** {first}; {second}."
+
+
+def scale_problem(problem: str, g: pd.DataFrame, figs: Path) -> str:
+    """One problem of the scale run: the cost table, the exponents, the figure, the sentence."""
+    s = [f"### {problem}", ""]
+    size = size_column(g)
+    if size is None:
+        return "\n".join(s + [f"_{problem}: no generator parameter in these rows (instance "
+                              f"files only): no size to plot against._"])
+    unsized = int(g[size].isna().sum())
+    g = g[g[size].notna()].assign(label=lambda h: scale_labels(h))
+    sizes = sorted(g[size].unique())
+    labels = list(dict.fromkeys(g["label"]))
+    s += [f"Size: `{size}`, the generator parameter with the most distinct values in these rows "
+          f"({len(sizes)} values)" + (f"; {unsized} rows without it left out." if unsized else "."), ""]
+    rows = [[c] + [scale_cell(g[(g["label"] == c) & (g[size] == v)]) for v in sizes]
+            for c in labels]
+    s += [md_table(["configuration"] + [fmt_size(v) for v in sizes], rows), ""]
+    lo, hi = SCALE_FIT_RANGE
+    exps = {c: (scale_exponent(g[g["label"] == c], size, lo, hi),
+                scale_exponent(g[g["label"] == c], size)) for c in labels}
+    s += [md_table(["configuration", f"exponent, sizes {fmt_size(lo)} to {fmt_size(hi)}",
+                    "exponent, all sizes with ok rows"],
+                   [[c, fmt_exponent(a), fmt_exponent(b)] for c, (a, b) in exps.items()]), ""]
+    stem = f"scale_{problem}"
+    if plot_scale(g, size, exps, figs / f"{stem}.png", f"{problem}: cost against size"):
+        s += [f"![cost against size](figures/{stem}.png)", ""]
+    else:
+        s += [f"_No figure: no configuration of {problem} has an ok row._", ""]
+    s.append(scale_sentence(problem, size, exps, ok_medians(g, size)))
+    return "\n".join(s)
+
+
+def scale_section(scale: tuple[pd.DataFrame, dict] | None, where: Path, figs: Path) -> str:
+    """## Scale: per problem of the scale run, cost against size; one line without the run."""
+    s = ["## Scale: cost against size", ""]
+    if scale is None:
+        return "\n".join(s + [f"_No {where / 'results.csv'}: no scale run to report._"])
+    frame, meta = scale
+    if frame.empty:
+        return "\n".join(s + [f"_{where / 'results.csv'} holds no rows._"])
+    limit = meta.get("time_limit_s")
+    lo, hi = (fmt_size(v) for v in SCALE_FIT_RANGE)
+    s += [f"From the separate run in `{where}` (suite `{meta.get('suite', {}).get('name', '?')}`, "
+          f"{len(frame)} rows, time limit {fmt(limit, 3) if limit is not None else '?'} s per "
+          f"solve), each row one solve of one generated instance. Per problem, the size is the "
+          f"generator parameter with the most distinct values. A cell is the median cost "
+          f"(setup_time_s + solve_time_s, the latter the median of the row's timed solves) over "
+          f"the ok rows of that configuration and size, the median iterations in parentheses, "
+          f"and the share of ok rows where not all are; where no row is ok, the status that "
+          f"occurred most; –: no row at that size. The exponent is the least-squares slope of "
+          f"log10(cost) against log10(size) over the ok rows, first those with sizes {lo} to "
+          f"{hi} (inclusive), then all; the sizes it used follow it.", ""]
+    for p in dict.fromkeys(frame["problem"]):
+        s += [scale_problem(p, frame[frame["problem"] == p], figs), ""]
+    return "\n".join(s).rstrip("\n")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("results", help="directory with results.csv and meta.json")
     ap.add_argument("--out", required=True, help="directory for REPORT.md and figures/")
+    ap.add_argument("--scale", metavar="DIR",
+                    help="results directory of a scale run: adds the section Scale")
     args = ap.parse_args(argv)
     results = Path(args.results)
     if not (results / "results.csv").exists():
@@ -365,17 +607,28 @@ def main(argv=None) -> int:
     except kb.UnusableInput as e:
         print(f"report.py: {e}", file=sys.stderr)
         return 2
+    scale = None
+    if args.scale is not None:
+        try:
+            scale = read_scale(Path(args.scale))
+        except kb.UnusableInput as e:
+            print(f"report.py: {e}", file=sys.stderr)
+            return 2
+        if scale is None:
+            print(f"report.py: {Path(args.scale) / 'results.csv'}: no such file; the Scale "
+                  f"section says so", file=sys.stderr)
     limit = float(meta.get("time_limit_s", 10.0))
     out = Path(args.out)
     figs = out / "figures"
     figs.mkdir(parents=True, exist_ok=True)
+    scaling = [scale_section(scale, Path(args.scale), figs), ""] if args.scale else []
     if frame.empty:
         # A CSV kinbench writes can hold no rows (a run interrupted before its first): a report
         # that says so, not a refusal.
         (out / "REPORT.md").write_text("\n".join([
             "# kinbench report", "", machine_section(meta), "",
             "_The results CSV holds no rows (a run interrupted or stopped before its first row;"
-            " `kinbench run --resume` continues it)._", ""]))
+            " `kinbench run --resume` continues it)._", ""] + scaling))
         print(f"report.py: wrote {out / 'REPORT.md'} (no rows)", file=sys.stderr)
         return 0
 
@@ -403,6 +656,8 @@ def main(argv=None) -> int:
               "## Reproduction of the papers' printed figures", "",
               reproduction_section(kb.read_reproduction(results)), "",
               "## Framework overhead", "", overhead_section(anchors), ""] + sections
+    if scaling:
+        report += [""] + scaling
     (out / "REPORT.md").write_text("\n".join(report) + "\n")
     print(f"report.py: wrote {out / 'REPORT.md'} and {len(list(figs.glob('*.png')))} figures",
           file=sys.stderr)

@@ -17,12 +17,14 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 import compare  # noqa: E402
 import kbanalysis as kb  # noqa: E402
+import report  # noqa: E402
 
 FIXTURE = HERE / "fixture"
 REPO = HERE.parent.parent
@@ -460,3 +462,97 @@ def test_report_has_the_framework_overhead_table_from_the_anchors(tmp_path):
     r = subprocess.run([sys.executable, str(HERE.parent / "report.py"), str(data), "--out",
                         str(tmp_path / "out")], capture_output=True, text=True)
     assert r.returncode == 2 and "micro.json" in r.stderr and r.stderr.count("\n") == 1
+
+
+# ------------------------------------------------------------------------------------------
+# The Scale section: cost against size from a separate run
+
+
+def scale_dir(tmp_path, configs, sizes=(1e3, 1e4, 1e5), skip=()):
+    """A scale run's directory: one ok row per (configuration, size), cost c · n^e split into
+    setup and solve time, written from pandas in the fixture's column layout; (solver, size)
+    in skip is a skipped row instead. param_size is constant: param_points is the size."""
+    columns = (FIXTURE / "results.csv").read_text().splitlines()[0].split(",")
+    rows = []
+    for solver, formulation, c, e in configs:
+        for n in sizes:
+            t = c * n ** e
+            row = dict.fromkeys(columns, "")
+            row.update(suite="scale", problem="toy_problem", instance=f"synthetic:points={n:g}",
+                       formulation=formulation, solver=solver, trial=0, seed=1, noise=0.0,
+                       init="none", status="ok", iterations=7, evaluations=9,
+                       setup_time_s=0.25 * t, solve_time_s=0.75 * t, solve_time_min_s=0.75 * t,
+                       repeats=3, param_points=n, param_size=1.0)
+            if (solver, n) in skip:
+                row.update(status="skipped", reason="too large", iterations=0, evaluations=0,
+                           setup_time_s="", solve_time_s="", solve_time_min_s="", repeats=0)
+            rows.append(row)
+    d = tmp_path / "scale"
+    d.mkdir()
+    pd.DataFrame(rows, columns=columns).to_csv(d / "results.csv", index=False)
+    (d / "meta.json").write_text(json.dumps({"time_limit_s": 10.0, "suite": {"name": "scale"}}))
+    return d
+
+
+def test_scale_exponent_is_recovered(tmp_path):
+    d = scale_dir(tmp_path, [("alpha", "closed_form", 3e-7, 1.5)], sizes=(1e3, 1e4, 1e5))
+    f, _ = kb.read_results(d)
+    assert report.size_column(f) == "param_points"  # param_size has one value only
+    slope, sizes, reason = report.scale_exponent(f, "param_points", *report.SCALE_FIT_RANGE)
+    assert slope == pytest.approx(1.5, abs=1e-9) and sizes == [1e3, 1e4, 1e5] and not reason
+    assert report.fit_exponent([10, 100], [2.0, 2.0]) == pytest.approx(0.0, abs=1e-12)
+    slope, sizes, reason = report.scale_exponent(f, "param_points", 1e5, 1e6)
+    assert math.isnan(slope) and sizes == [1e5] and "one size only (100000)" in reason
+
+
+def test_scale_skipped_cell_and_exponent_without_it(tmp_path):
+    d = scale_dir(tmp_path, [("alpha", "closed_form", 1e-6, 1.0), ("beta", "reduced", 1e-7, 2.0)],
+                  sizes=(10, 1e3, 1e4, 1e5), skip={("beta", 1e5)})
+    f, _ = kb.read_results(d)
+    text = report.scale_problem("toy_problem", f, tmp_path)
+    costs, exponents = [{line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
+                         for line in block.splitlines() if "---" not in line}
+                        for block in text.split("\n\n") if block.startswith("| configuration")]
+    assert costs["configuration"] == ["10", "1000", "10000", "100000"]
+    assert costs["beta reduced"] == ["10 µs (7)", "100 ms (7)", "10 s (7)", "skipped"]
+    assert costs["alpha"][3] == "100 ms (7)"  # setup + solve, median iterations
+    beta = f[f["solver"] == "beta"]
+    slope, sizes, _ = report.scale_exponent(beta, "param_points", *report.SCALE_FIT_RANGE)
+    assert slope == pytest.approx(2.0, abs=1e-9) and sizes == [1e3, 1e4]
+    assert exponents["beta reduced"] == ["2.00 (1000, 10000)", "2.00 (10, 1000, 10000)"]
+    # Fastest at 1e5, the largest size with an ok row, is alpha, the only one ok there; the
+    # sentence says so in words, with no placeholder dash.
+    sentence = text.splitlines()[-1]
+    assert "`alpha`" in sentence and "the only configuration with an ok row there" in sentence
+    assert "smallest exponent" in sentence and "–" not in sentence
+    assert (tmp_path / "scale_toy_problem.png").stat().st_size > 1000
+
+
+def test_report_writes_the_scale_section(tmp_path, capsys):
+    d = scale_dir(tmp_path, [("alpha", "closed_form", 1e-6, 1.0), ("beta", "reduced", 1e-7, 1.5)])
+    assert report.main([str(FIXTURE), "--out", str(tmp_path / "out"), "--scale", str(d)]) == 0
+    text = (tmp_path / "out" / "REPORT.md").read_text()
+    section = text[text.index("## Scale: cost against size"):]
+    assert text.index("## rigid_correction") < text.index("## Scale")
+    assert "Size: `param_points`" in section and "![cost against size]" in section
+    assert "–" not in section.strip().splitlines()[-1]  # the generated sentence
+    assert "| alpha | 1 ms (7) | 10 ms (7) | 100 ms (7) |" in section
+    assert (tmp_path / "out" / "figures" / "scale_toy_problem.png").stat().st_size > 1000
+
+
+def test_scale_refuses_garbage_and_reports_a_missing_run(tmp_path, capsys):
+    d = tmp_path / "garbage"
+    d.mkdir()
+    (d / "results.csv").write_text("\x00\x01 this is not, a results file\n\"unterminated\n")
+    assert report.main([str(FIXTURE), "--out", str(tmp_path / "out"), "--scale", str(d)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+    # No results.csv there: the section says so in one line and the report is written (the
+    # main run here is header only, so nothing else is drawn).
+    empty = fixture_with(tmp_path, "empty", lambda h, rows: [h])
+    assert report.main([str(empty), "--out", str(tmp_path / "out2"), "--scale",
+                        str(tmp_path / "nowhere")]) == 0
+    text = (tmp_path / "out2" / "REPORT.md").read_text()
+    section = text[text.index("## Scale: cost against size"):].strip().splitlines()
+    assert len(section) == 3 and "nowhere/results.csv" in section[2]
