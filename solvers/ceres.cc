@@ -118,9 +118,10 @@ Options solver_options(const SolveOptions& options, bool dogleg, std::string* wh
 // Seconds per m·n² of the first iteration (residual and Jacobian at the start, one dense QR
 // step), measured with kinbench_size_model (docs/benchmarking.md, "Size models").
 constexpr double kSecondsPerUnit = 1.7e-10;
-// Seconds per nonzero of the first iteration on a block-sparse formulation (ceres_structure's
-// Schur or sparse Cholesky solver), measured as above on rigid_correction `reduced`.
-constexpr double kSparseSecondsPerUnit = 1e-7;
+// Seconds per unit (nonzeros of the Jacobian and of the Hessian's blocks) of an iteration on a
+// block-sparse formulation (ceres_structure's Schur solver): 3e-8 on rigid_correction `reduced`
+// at 10⁵ markers (2.4 s for 7 iterations, 1e7 units); rounded up.
+constexpr double kSparseSecondsPerUnit = 5e-8;
 
 class CeresSolver final : public Solver {
  public:

@@ -37,10 +37,13 @@ constexpr std::int64_t kMaxEntries = 200'000'000;
 constexpr double kExactSecondsPerUnit = 1.25e-8;
 constexpr double kExactConstrainedSecondsPerUnit = 3.6e-9;
 constexpr double kLimitedMemoryConstrainedSecondsPerUnit = 2.1e-10;
-// Per nonzero (SizeModel::Work::kSparse) on a block-sparse formulation: the Hessian's blocks from
-// nested Jets and MUMPS' sparse factorisation, measured on rigid_correction `constrained`.
+// Per unit (SizeModel::Work::kSparse: nonzeros of both Jacobians and of the Hessian's blocks)
+// of an iteration on a block-sparse formulation, the Hessian's blocks from nested Jets and
+// MUMPS' sparse factorisation: on rigid_correction `constrained` at 10⁴ markers (3.9e6 units)
+// 7.4e-7 s (11.5 s, 4 iterations), with the limited-memory Hessian 2.3e-7 (6.3 s, 7);
+// `reduced` 2.8e-7. Rounded up.
 constexpr double kSparseSecondsPerUnit = 1e-6;
-constexpr double kLimitedMemorySparseSecondsPerUnit = 1e-7;
+constexpr double kLimitedMemorySparseSecondsPerUnit = 3e-7;
 
 // The NLP through AnyProblem's sparse interface: the structures of the equality Jacobian and
 // of the Lagrangian Hessian's lower triangle as triplets (dense, row-major, for a formulation
@@ -222,7 +225,7 @@ constexpr const char* kOutputOptions[] = {"print_level",
                                           "sb"};
 
 // kinbench's settings, on top of Ipopt's defaults (docs/backend-options.md).
-BackendOptions base_options(const SolveOptions& options, bool limited_memory) {
+BackendOptions base_options(const SolveOptions& options, bool limited_memory, bool blocks = false) {
   BackendOptions o = {
       {"sb", "yes"},  // no banner on stdout
       {"print_level", "0"},
@@ -233,12 +236,19 @@ BackendOptions base_options(const SolveOptions& options, bool limited_memory) {
       {"max_cpu_time", shortest_text(options.time_limit_s)},
   };
   if (limited_memory) o.emplace("hessian_approximation", "limited-memory");
+  // A formulation with residual blocks: MUMPS orders its KKT matrix by AMD. Its automatic
+  // choice (7, Ipopt's default) failed on rigid_correction's arrow-shaped systems, every point
+  // coupled to the motion or the anchors: Error_In_Step_Computation at iteration 0 on
+  // `reduced` with 10⁵ markers, Restoration_Failed after one on `constrained` with 2·10⁴
+  // (METIS, 5, ran past 80 s there); AMD solved both in the iterations of the smaller sizes
+  // (5 in 19.8 s; 4 in 19.9 s; AMF, 2, alike). Issue 16.
+  if (blocks) o.emplace("mumps_pivot_order", "0");
   return o;
 }
 
 // What a solve runs with: kinbench's settings, the native options over them.
-BackendOptions run_options(const SolveOptions& options, bool limited_memory) {
-  BackendOptions all = base_options(options, limited_memory);
+BackendOptions run_options(const SolveOptions& options, bool limited_memory, bool blocks = false) {
+  BackendOptions all = base_options(options, limited_memory, blocks);
   for (const auto& [key, value] : options.backend_options) all[key] = value;
   return all;
 }
@@ -279,8 +289,8 @@ std::string check_ipopt_option(Ipopt::IpoptApplication& app, const std::string& 
 // Clears the application's options and sets kinbench's, then the user's native ones; empty or
 // why an option was refused.
 std::string set_options(Ipopt::IpoptApplication& app, const SolveOptions& options,
-                        bool limited_memory) {
-  BackendOptions all = run_options(options, limited_memory);
+                        bool limited_memory, bool blocks) {
+  BackendOptions all = run_options(options, limited_memory, blocks);
   auto list = app.Options();
   list->clear();
   for (auto& [key, value] : all) {
@@ -370,7 +380,8 @@ class IpoptSolver final : public Solver {
         result.raw_status = "Initialize";
         return result;
       }
-      if (auto why = set_options(*app, options, limited_memory_); !why.empty()) {
+      if (auto why = set_options(*app, options, limited_memory_, problem.has_blocks());
+          !why.empty()) {
         return invalid_options(why);
       }
       result.setup_time_s = setup.seconds();

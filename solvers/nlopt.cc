@@ -57,8 +57,12 @@ constexpr int kCobylaMaxConstrainedParameters = 100;
 
 // Seconds per unit of each algorithm's first iteration (core/size_model.h), measured with
 // kinbench_size_model (docs/benchmarking.md, "Size models"). SLSQP's dense least-squares
-// subproblem is far slower per flop with equalities than without.
-constexpr double kSlsqpSecondsPerUnit = 2.2e-10;
+// subproblem is far slower per flop with equalities than without. Without equalities the
+// calibration (≤ 400 markers, 2.2e-10) was 8× low beyond the cache: on rigid_correction
+// `reduced` the first evaluation step took 0.9 s at n = 906, 10.8 s at 1806 and 50 s at 3006
+// (1.2e-9, 1.8e-9, 1.85e-9 per n³; issue 16's scale suite, where nlopt ran past its 30 s limit
+// into the watchdog).
+constexpr double kSlsqpSecondsPerUnit = 2e-9;
 constexpr double kSlsqpConstrainedSecondsPerUnit = 1e-9;
 constexpr double kCobylaSecondsPerUnit = 5e-10;
 

@@ -1,6 +1,7 @@
 // rigid_correction's own micro benchmarks (part of kinbench_micro;
 // problems/rigid_correction/CMakeLists.txt).
 #include <benchmark/benchmark.h>
+#include <ceres/ceres.h>
 
 #include <Eigen/Geometry>
 #include <memory>
@@ -10,6 +11,9 @@
 #include "problems/instance.h"
 #include "problems/registry.h"
 #include "problems/rigid_correction/kabsch.h"
+#include "problems/rigid_correction/model.h"
+#include "solvers/ceres_settings.h"
+#include "solvers/registry.h"
 
 namespace kb = kinbench;
 
@@ -71,6 +75,61 @@ void register_anchors() {
   }
 }
 
-[[maybe_unused]] const bool registered = (register_anchors(), true);
+// Anchor (issue 16) of the sparse path: the `ceres` backend on `reduced` for 2000 markers
+// (one AutoDiffCostFunction per marker block, DENSE_SCHUR with the points eliminated, chosen
+// by ceres_structure) against the same solve wired by hand: the same block functor
+// (ReducedFormulation::Marker) in AutoDiffCostFunction<Marker, 6, 6, 3>, the points in the
+// first elimination group, the backend's options and linear solver.
+void register_sparse_anchor() {
+  const kb::ProblemEntry& entry = *kb::find_problem("rigid_correction");
+  const std::shared_ptr<const kb::Instance> instance = entry.from_json(
+      kb::generate_instance(entry, {{"points", 2000}, {"noise", 0.01}, {"seed", 7}}));
+  const std::shared_ptr<const kb::AnyProblem> problem = instance->formulation("reduced");
+  benchmark::RegisterBenchmark("anchor/ceres_rigid_n2000/kinbench", [problem](benchmark::State& s) {
+    const auto backend = kb::find_solver("ceres")->make();
+    const kb::SolveOptions options;
+    kb::SolveResult r;
+    for (auto _ : s) {
+      r = backend->solve(*problem, options);
+      benchmark::DoNotOptimize(r.x);
+    }
+    s.counters["iterations"] = r.iterations;
+    if (r.status != kb::Status::kOk) s.SkipWithError(r.reason.c_str());
+  });
+  benchmark::RegisterBenchmark(
+      "anchor/ceres_rigid_n2000/reference", [problem](benchmark::State& s) {
+        using Model = kb::rigid::ReducedFormulation;
+        const Model& model = dynamic_cast<const kb::ModelProblem<Model>&>(*problem).model();
+        ceres::Solver::Options options = kb::ceres_backend_options(kb::SolveOptions{}, false);
+        options.linear_solver_type = ceres::DENSE_SCHUR;
+        int iterations = 0;
+        for (auto _ : s) {
+          std::vector<double> x = problem->initial_guess();
+          ceres::Problem p;
+          auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+          const double inv_scale = 1.0 / model.motion_scale();
+          for (int i = 0; i < model.n; ++i) {
+            auto* marker = new Model::Marker;
+            marker->inv_scale = inv_scale;
+            for (int c = 0; c < 3; ++c) {
+              marker->x1[c] = model.x1[3 * i + c];
+              marker->x2[c] = model.x2[3 * i + c];
+            }
+            p.AddResidualBlock(new ceres::AutoDiffCostFunction<Model::Marker, 6, 6, 3>(marker),
+                               nullptr, x.data(), x.data() + 6 + 3 * i);
+            ordering->AddElementToGroup(x.data() + 6 + 3 * i, 0);
+          }
+          ordering->AddElementToGroup(x.data(), 1);
+          options.linear_solver_ordering = ordering;
+          ceres::Solver::Summary summary;
+          ceres::Solve(options, &p, &summary);
+          iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
+          benchmark::DoNotOptimize(x);
+        }
+        s.counters["iterations"] = iterations;
+      });
+}
+
+[[maybe_unused]] const bool registered = (register_anchors(), register_sparse_anchor(), true);
 
 }  // namespace
