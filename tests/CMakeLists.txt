@@ -12,6 +12,7 @@ function(kinbench_test name)
 endfunction()
 
 kinbench_test(problem_test)
+kinbench_test(blocks_test)
 kinbench_test(rigid_correction_paper_test)
 kinbench_test(rigid_correction_kabsch_test)
 kinbench_test(rigid_correction_jacobian_test)
