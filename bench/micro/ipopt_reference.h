@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/micro/anchor.h"
 #include "core/problem.h"
 #include "core/solver.h"
 #include "solvers/ipopt_settings.h"
@@ -102,18 +103,7 @@ class MinimalNlp final : public Ipopt::TNLP {
 // application reused, the backend's options) on `problem` from its default start.
 inline void register_ipopt_anchor(const std::string& name,
                                   std::shared_ptr<const AnyProblem> problem) {
-  benchmark::RegisterBenchmark(("anchor/" + name + "/kinbench").c_str(),
-                               [problem](benchmark::State& state) {
-                                 const auto backend = find_solver("ipopt")->make();
-                                 const SolveOptions options;
-                                 SolveResult r;
-                                 for (auto _ : state) {
-                                   r = backend->solve(*problem, options);
-                                   benchmark::DoNotOptimize(r.x);
-                                 }
-                                 state.counters["iterations"] = r.iterations;
-                                 if (r.status != Status::kOk) state.SkipWithError(r.reason.c_str());
-                               });
+  register_backend_anchor(name, "ipopt", problem);
   benchmark::RegisterBenchmark(
       ("anchor/" + name + "/reference").c_str(), [problem](benchmark::State& state) {
         const SolveOptions defaults;

@@ -50,17 +50,7 @@ void register_anchors() {
       kb::find_problem("circle_fit")->from_json(nlohmann::json::parse(in));
   const std::shared_ptr<const kb::AnyProblem> problem = instance->formulation("reduced");
   kb::micro::register_ipopt_anchor("ipopt_circle", problem);
-  benchmark::RegisterBenchmark("anchor/ceres_circle/kinbench", [problem](benchmark::State& s) {
-    const auto backend = kb::find_solver("ceres")->make();
-    const kb::SolveOptions options;
-    kb::SolveResult r;
-    for (auto _ : s) {
-      r = backend->solve(*problem, options);
-      benchmark::DoNotOptimize(r.x);
-    }
-    s.counters["iterations"] = r.iterations;
-    if (r.status != kb::Status::kOk) s.SkipWithError(r.reason.c_str());
-  });
+  kb::micro::register_backend_anchor("ceres_circle", "ceres", problem);
   benchmark::RegisterBenchmark("anchor/ceres_circle/reference", [problem](benchmark::State& s) {
     const Model& model = dynamic_cast<const kb::ModelProblem<Model>&>(*problem).model();
     const ceres::Solver::Options options = kb::ceres_backend_options(kb::SolveOptions{}, false);

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "bench/micro/anchor.h"
 #include "problems/instance.h"
 #include "problems/registry.h"
 #include "problems/rigid_correction/kabsch.h"
@@ -85,17 +86,7 @@ void register_sparse_anchor() {
   const std::shared_ptr<const kb::Instance> instance = entry.from_json(
       kb::generate_instance(entry, {{"points", 2000}, {"noise", 0.01}, {"seed", 7}}));
   const std::shared_ptr<const kb::AnyProblem> problem = instance->formulation("reduced");
-  benchmark::RegisterBenchmark("anchor/ceres_rigid_n2000/kinbench", [problem](benchmark::State& s) {
-    const auto backend = kb::find_solver("ceres")->make();
-    const kb::SolveOptions options;
-    kb::SolveResult r;
-    for (auto _ : s) {
-      r = backend->solve(*problem, options);
-      benchmark::DoNotOptimize(r.x);
-    }
-    s.counters["iterations"] = r.iterations;
-    if (r.status != kb::Status::kOk) s.SkipWithError(r.reason.c_str());
-  });
+  kb::micro::register_backend_anchor("ceres_rigid_n2000", "ceres", problem);
   benchmark::RegisterBenchmark(
       "anchor/ceres_rigid_n2000/reference", [problem](benchmark::State& s) {
         using Model = kb::rigid::ReducedFormulation;

@@ -108,17 +108,7 @@ void register_anchors() {
   const kb::ProblemEntry& entry = *kb::find_problem("stewart_fk");
   const std::shared_ptr<const kb::Instance> instance = entry.from_json(nlohmann::json::parse(in));
   const std::shared_ptr<const kb::AnyProblem> problem = instance->formulation("rotvec");
-  benchmark::RegisterBenchmark("anchor/ceres_stewart/kinbench", [problem](benchmark::State& s) {
-    const auto backend = kb::find_solver("ceres")->make();
-    const kb::SolveOptions options;
-    kb::SolveResult r;
-    for (auto _ : s) {
-      r = backend->solve(*problem, options);
-      benchmark::DoNotOptimize(r.x);
-    }
-    s.counters["iterations"] = r.iterations;
-    if (r.status != kb::Status::kOk) s.SkipWithError(r.reason.c_str());
-  });
+  kb::micro::register_backend_anchor("ceres_stewart", "ceres", problem);
   benchmark::RegisterBenchmark("anchor/ceres_stewart/reference", hand_wired<true>, problem);
   benchmark::RegisterBenchmark("anchor/ceres_stewart/reference_dynamic", hand_wired<false>,
                                problem);
