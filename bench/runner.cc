@@ -23,6 +23,13 @@
 #include "solvers/registry.h"
 
 namespace kinbench {
+
+double default_memory_limit_bytes(int workers) {
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+  if (pages <= 0 || page <= 0) return 0.0;
+  return 0.8 * static_cast<double>(pages) * static_cast<double>(page) / std::max(workers, 1);
+}
+
 namespace fs = std::filesystem;
 namespace {
 
@@ -192,7 +199,8 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
   meta["shard"] = {{"k", options.shard}, {"n", options.shards}};
   meta["jobs"] = {{"workers", options.jobs},
                   {"total", summary.jobs_total},
-                  {"already_present", summary.jobs_resumed}};
+                  {"already_present", summary.jobs_resumed},
+                  {"memory_limit_bytes", options.memory_limit_bytes}};
   meta["repeats"] = suite.repeats;
   meta["time_limit_s"] = suite.time_limit_s;
   meta["target_gap"] = suite.target_gap;
@@ -342,7 +350,8 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   events.stop = [&] { return g_interrupted != 0 || !csv.failed().empty(); };
   events.tick = [&] { progress.report(false); };
   run_workers(all, queue,
-              {suite.name, columns, options.jobs, options.grace_s, options.jobs_per_worker},
+              {suite.name, columns, options.jobs, options.grace_s, options.jobs_per_worker,
+               options.memory_limit_bytes},
               events);
   summary.interrupted = g_interrupted != 0;
   progress.report(true);
@@ -358,7 +367,8 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   meta["references"] = references.json();
   meta["jobs"] = {{"workers", options.jobs},
                   {"total", summary.jobs_total},
-                  {"already_present", summary.jobs_resumed}};
+                  {"already_present", summary.jobs_resumed},
+                  {"memory_limit_bytes", options.memory_limit_bytes}};
   if (!csv.failed().empty()) {
     meta["write_error"] = utf8_escaped(csv.failed());
     try {

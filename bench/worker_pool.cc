@@ -4,6 +4,7 @@
 #include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -199,6 +200,11 @@ void Pool::launch() {
     // no solver running on. The check after the call covers a parent that died before it.
     prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (::getppid() != parent) _exit(5);
+    if (settings_.memory_limit_bytes > 0.0) {
+      const auto bytes = static_cast<rlim_t>(settings_.memory_limit_bytes);
+      const struct rlimit limit = {bytes, bytes};
+      if (setrlimit(RLIMIT_AS, &limit) != 0) _exit(6);
+    }
     // The other workers' channels are not this one's: a copy of their job socket here would
     // keep them from seeing the parent close it.
     for (const auto& other : running_) {

@@ -40,6 +40,7 @@ struct WorkerSettings {
   // behind in a process (heap growth, a library's caches) stays bounded, and so does what a
   // corrupted process could blame on later jobs.
   int jobs_per_worker = 1000;
+  double memory_limit_bytes = 0.0;  // RLIMIT_AS of each worker; 0: none (RunOptions)
 };
 
 struct WorkerEvents {

@@ -311,6 +311,7 @@ struct RunArgs {
   std::string suite, out = "results", shard;  // no --shard: one whole run, results.csv
   bool resume = false, no_progress = false;
   int jobs = 1;
+  double memory_limit_gb = -1.0;  // < 0: default_memory_limit_bytes
   // Ad hoc: a one-group suite from the command line.
   std::string problem;
   std::vector<std::string> inputs, solvers;
@@ -377,6 +378,8 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
     options.sharded = true;
   }
   options.jobs = a.jobs;
+  options.memory_limit_bytes = a.memory_limit_gb < 0.0 ? kb::default_memory_limit_bytes(a.jobs)
+                                                       : a.memory_limit_gb * 1073741824.0;
   options.command_line = command_line;
   options.progress = !a.no_progress;
   kb::RunSummary s;
@@ -636,6 +639,12 @@ void define_run(Commands& c) {
   run_cmd->add_option("--shard", run.shard, "K/N: run the K-th of N deterministic parts");
   run_cmd->add_option("--jobs", run.jobs, "concurrent worker processes (default 1)")
       ->check(kPositive);
+  run_cmd
+      ->add_option("--memory-limit", run.memory_limit_gb,
+                   "address space of each worker, GiB; a solve beyond it fails to allocate (an "
+                   "error or crash row); 0: none (default: 80 % of the physical memory, shared "
+                   "among --jobs)")
+      ->check(CLI::Range(0.0, 1e6));
   run_cmd->add_flag("--no-progress", run.no_progress, "no progress on stderr");
   run_cmd
       ->add_option("--max-jobs", run.max_jobs,

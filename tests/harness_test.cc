@@ -853,3 +853,53 @@ TEST_F(Harness, MetaCountsReferencesReadFromInstanceFiles) {
 
 }  // namespace
 }  // namespace kinbench
+
+namespace kinbench {
+namespace {
+
+// This process's address space (VmSize), bytes: what a forked worker starts with.
+double address_space_bytes() {
+  std::ifstream statm("/proc/self/statm");
+  double pages = 0.0;
+  statm >> pages;
+  return pages * static_cast<double>(sysconf(_SC_PAGESIZE));
+}
+
+// RunOptions::memory_limit_bytes (kinbench run --memory-limit): a solve that needs more memory
+// than its worker may have becomes an `error` row naming the failed allocation, and the run
+// goes on with the next job. Here Ceres is told to use dense QR on 2000 markers: a 12000 × 6006
+// Jacobian, 577 MB, against 300 MB beyond what the worker starts with.
+TEST_F(Harness, AWorkerBeyondItsMemoryLimitIsARowNotASwapStorm) {
+  const Suite s = suite(R"(
+repeats = 1
+[[group]]
+problem = "rigid_correction"
+solvers = [{ name = "ceres", label = "ceres:dense", options = { linear_solver_type = "DENSE_QR" } },
+           "kabsch"]
+[group.generate]
+points = [2000, 6]
+noise = 0.01
+)");
+  RunOptions o = options("out");
+  o.memory_limit_bytes = address_space_bytes() + 300e6;
+  const RunSummary summary = run_suite(s, o);
+  ASSERT_EQ(summary.rows_written, 4);
+  const auto records = csv_parse(slurp(summary.csv_path), nullptr);
+  const size_t solver = column_of(records[0], "solver"), status = column_of(records[0], "status"),
+               points = column_of(records[0], "param_points"),
+               reason = column_of(records[0], "reason");
+  for (size_t i = 1; i < records.size(); ++i) {
+    const auto& r = records[i];
+    SCOPED_TRACE(r[solver] + " on " + r[points] + " markers: " + r[reason]);
+    if (r[solver] == "ceres:dense" && r[points] == "2000") {
+      EXPECT_EQ(r[status], "error");
+      EXPECT_NE(r[reason].find("bad_alloc"), std::string::npos);
+    } else {
+      EXPECT_EQ(r[status], "ok");
+    }
+  }
+  EXPECT_GT(nlohmann::json::parse(slurp(summary.meta_path))["jobs"]["memory_limit_bytes"], 0.0);
+}
+
+}  // namespace
+}  // namespace kinbench
