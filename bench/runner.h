@@ -29,9 +29,9 @@ struct RunOptions {
   double grace_s = 5.0;
   // Jobs a worker process runs before a fresh one takes over (bench/worker_pool.h).
   int jobs_per_worker = 1000;
-  // Address space each worker may use (RLIMIT_AS), bytes; 0: none. A solve that needs more
-  // fails to allocate (an `error` row, or `crash` where a library cannot recover) instead of
-  // pushing the machine into swap or the kernel's out-of-memory killer.
+  // Address space each worker may add to what it starts with (RLIMIT_AS), bytes; 0: none. A
+  // solve that needs more fails to allocate (an `error` row, or `crash` where a library cannot
+  // recover) instead of pushing the machine into swap or the kernel's out-of-memory killer.
   double memory_limit_bytes = 0.0;
 };
 

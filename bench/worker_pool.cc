@@ -201,7 +201,15 @@ void Pool::launch() {
     prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (::getppid() != parent) _exit(5);
     if (settings_.memory_limit_bytes > 0.0) {
-      const auto bytes = static_cast<rlim_t>(settings_.memory_limit_bytes);
+      // Beyond the address space the worker starts with: the parent's mappings (and, under
+      // AddressSanitizer, its terabytes of reserved shadow) are not the solve's to pay for.
+      double pages = 0.0;
+      if (FILE* statm = std::fopen("/proc/self/statm", "r")) {
+        if (std::fscanf(statm, "%lf", &pages) != 1) pages = 0.0;
+        std::fclose(statm);
+      }
+      const auto bytes = static_cast<rlim_t>(pages * static_cast<double>(sysconf(_SC_PAGESIZE)) +
+                                             settings_.memory_limit_bytes);
       const struct rlimit limit = {bytes, bytes};
       if (setrlimit(RLIMIT_AS, &limit) != 0) _exit(6);
     }

@@ -641,9 +641,9 @@ void define_run(Commands& c) {
       ->check(kPositive);
   run_cmd
       ->add_option("--memory-limit", run.memory_limit_gb,
-                   "address space of each worker, GiB; a solve beyond it fails to allocate (an "
-                   "error or crash row); 0: none (default: 80 % of the physical memory, shared "
-                   "among --jobs)")
+                   "address space each worker may add to what it starts with, GiB; a solve "
+                   "beyond it fails to allocate (an error or crash row); 0: none (default: 80 % "
+                   "of the physical memory, shared among --jobs)")
       ->check(CLI::Range(0.0, 1e6));
   run_cmd->add_flag("--no-progress", run.no_progress, "no progress on stderr");
   run_cmd

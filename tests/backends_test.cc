@@ -186,16 +186,17 @@ TEST(Backends, DenseBackendsDeclineWhatTheyCouldNotStopWithinTheirLimit) {
   }
 }
 
-// The backends that use residual blocks (core/blocks.h) solve what the dense ones decline: a
-// thousand markers, both formulations, to the reference (kabsch's optimum), within the limit
-// that made the dense ones decline. Before issue 16, ceres took 69 s on `reduced` and Ipopt
-// ran out of memory on `constrained`.
+// The backends that use residual blocks (core/blocks.h) solve what the dense ones decline
+// (above, at 2 s): a thousand markers, both formulations, to the reference (kabsch's optimum),
+// in 0.02–1.2 s each here. The limit is generous so that a sanitizer build's slowdown does not
+// make a timeout of it. Before issue 16, ceres took 69 s on `reduced` and Ipopt ran out of
+// memory on `constrained`.
 TEST(Backends, SparseBackendsSolveAThousandMarkers) {
   const ProblemEntry& entry = *find_problem("rigid_correction");
   const auto instance =
       entry.from_json(generate_instance(entry, {{"points", 1000}, {"noise", 0.01}}));
   SolveOptions options;
-  options.time_limit_s = 2.0;
+  options.time_limit_s = 60.0;
   const std::pair<const char*, const char*> runs[] = {
       {"ceres", "reduced"}, {"ceres:dogleg", "reduced"}, {"nlopt:lbfgs", "reduced"},
       {"ipopt", "reduced"}, {"ipopt", "constrained"},    {"ipopt:lbfgs", "constrained"},

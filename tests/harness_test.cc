@@ -857,18 +857,10 @@ TEST_F(Harness, MetaCountsReferencesReadFromInstanceFiles) {
 namespace kinbench {
 namespace {
 
-// This process's address space (VmSize), bytes: what a forked worker starts with.
-double address_space_bytes() {
-  std::ifstream statm("/proc/self/statm");
-  double pages = 0.0;
-  statm >> pages;
-  return pages * static_cast<double>(sysconf(_SC_PAGESIZE));
-}
-
 // RunOptions::memory_limit_bytes (kinbench run --memory-limit): a solve that needs more memory
 // than its worker may have becomes an `error` row naming the failed allocation, and the run
 // goes on with the next job. Here Ceres is told to use dense QR on 2000 markers: a 12000 × 6006
-// Jacobian, 577 MB, against 300 MB beyond what the worker starts with.
+// Jacobian, 577 MB, against 300 MB allowed beyond what the worker starts with.
 TEST_F(Harness, AWorkerBeyondItsMemoryLimitIsARowNotASwapStorm) {
   const Suite s = suite(R"(
 repeats = 1
@@ -880,8 +872,12 @@ solvers = [{ name = "ceres", label = "ceres:dense", options = { linear_solver_ty
 points = [2000, 6]
 noise = 0.01
 )");
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer's allocator aborts where malloc would return null: the "
+                  "limit is tested in the release build";
+#endif
   RunOptions o = options("out");
-  o.memory_limit_bytes = address_space_bytes() + 300e6;
+  o.memory_limit_bytes = 300e6;
   const RunSummary summary = run_suite(s, o);
   ASSERT_EQ(summary.rows_written, 4);
   const auto records = csv_parse(slurp(summary.csv_path), nullptr);
