@@ -189,8 +189,8 @@ TEST(Backends, DenseBackendsDeclineWhatTheyCouldNotStopWithinTheirLimit) {
 // The backends that use residual blocks (core/blocks.h) solve what the dense ones decline
 // (above, at 2 s): a thousand markers, both formulations, to the reference (kabsch's optimum),
 // in 0.02–1.2 s each here. The limit is generous so that a sanitizer build's slowdown does not
-// make a timeout of it. Before issue 16, ceres took 69 s on `reduced` and Ipopt ran out of
-// memory on `constrained`.
+// make a timeout of it. Before issue 16, ceres took 69 s on `reduced` and Ipopt on
+// `constrained` was killed at 120 s and 2.6 GB.
 TEST(Backends, SparseBackendsSolveAThousandMarkers) {
   const ProblemEntry& entry = *find_problem("rigid_correction");
   const auto instance =
