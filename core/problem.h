@@ -571,10 +571,10 @@ class ModelProblem final : public AnyProblem {
   }
 
   auto residual_fn() const {
-    return [this](const auto* x, auto* r) { return dense_residuals(x, r); };
+    return [self = this](const auto* x, auto* r) { return self->dense_residuals(x, r); };
   }
   auto equality_fn() const {
-    return [this](const auto* x, auto* h) { return dense_equalities(x, h); };
+    return [self = this](const auto* x, auto* h) { return self->dense_equalities(x, h); };
   }
   std::pair<std::vector<double>, std::vector<double>> bounds() const {
     constexpr double kInf = std::numeric_limits<double>::infinity();
