@@ -531,16 +531,6 @@ class ModelProblem final : public AnyProblem {
       return problem->dense_residuals(parameters[0], residuals);
     }
   };
-  // A Ceres cost functor that refers to a stored block functor, taking ownership of it.
-  template <class F>
-  struct OwnedBlock {
-    std::unique_ptr<const F> f;
-    template <class... A>
-    bool operator()(A... args) const {
-      return (*f)(args...);
-    }
-  };
-
   // r(x) of the whole model, for any scalar: its residuals(), or its blocks in order.
   template <class T>
   bool dense_residuals(const T* x, T* r) const {
@@ -588,31 +578,28 @@ class ModelProblem final : public AnyProblem {
   // the model's order.
   template <class Visit>
   void for_residual_blocks(Visit&& visit) const {
+    visit_blocks([&](auto&& add) { model_.residual_blocks(add); }, visit);
+  }
+  template <class Visit>
+  void for_equality_blocks(Visit&& visit) const {
+    if constexpr (HasEqualityBlocks<Model>) {
+      visit_blocks([&](auto&& add) { model_.equality_blocks(add); }, visit);
+    } else {
+      (void)visit;
+    }
+  }
+  // The model's `add` calls of one enumeration, as visit(functor, ids, first row).
+  template <class Enumerate, class Visit>
+  static void visit_blocks(Enumerate&& enumerate, Visit& visit) {
     int row = 0;
-    model_.residual_blocks([&](const auto& f, auto... ids) {
+    enumerate([&](const auto& f, auto... ids) {
       using F = std::decay_t<decltype(f)>;
-      static_assert(BlockFunctor<F>, "a residual block's functor derives from kinbench::Block");
+      static_assert(BlockFunctor<F>, "a block's functor derives from kinbench::Block");
       static_assert(sizeof...(ids) == F::kNumBlocks, "one parameter block id per block size");
       const int b[] = {static_cast<int>(ids)...};
       visit(f, b, row);
       row += F::kNumResiduals;
     });
-  }
-  template <class Visit>
-  void for_equality_blocks(Visit&& visit) const {
-    if constexpr (HasEqualityBlocks<Model>) {
-      int row = 0;
-      model_.equality_blocks([&](const auto& f, auto... ids) {
-        using F = std::decay_t<decltype(f)>;
-        static_assert(BlockFunctor<F>, "an equality block's functor derives from kinbench::Block");
-        static_assert(sizeof...(ids) == F::kNumBlocks, "one parameter block id per block size");
-        const int b[] = {static_cast<int>(ids)...};
-        visit(f, b, row);
-        row += F::kNumResiduals;
-      });
-    } else {
-      (void)visit;
-    }
   }
 
   template <class F, class T, std::size_t... I>
@@ -626,10 +613,8 @@ class ModelProblem final : public AnyProblem {
   template <class F, std::size_t... I>
   void add_ceres_block(ceres::Problem* problem, F* f, double* x, const int* ids,
                        std::index_sequence<I...>) const {
-    using Owned = OwnedBlock<F>;
-    problem->AddResidualBlock(
-        new typename F::template CostFunction<Owned>(new Owned{std::unique_ptr<const F>(f)}),
-        nullptr, (x + offsets_[ids[I]])...);
+    problem->AddResidualBlock(new typename F::template CostFunction<F>(f), nullptr,
+                              (x + offsets_[ids[I]])...);
   }
 
   // Values (and Jacobian entries, block by block in structure order) of residual or equality
