@@ -5,6 +5,7 @@
 #include "cli/cli.h"
 
 #include <glog/logging.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -21,6 +22,7 @@
 #include <sstream>
 #include <tuple>
 
+#include "bench/conformance.h"
 #include "bench/csv.h"
 #include "bench/io.h"
 #include "bench/runner.h"
@@ -42,11 +44,29 @@ namespace kb = kinbench;
 
 namespace {
 
-// Where the shipped suites and instances are: the source tree this binary was built from, or
-// (an installed binary whose source tree is gone) the install's data directory.
+// CliConfig::data_dir for this run of cli_main (set once before any command runs).
+std::string g_data_dir;
+
+bool has_suites(const std::string& dir) {
+  return !dir.empty() && std::filesystem::is_directory(dir + "/bench/suites");
+}
+
+// Where the shipped suites and instances are (cli.h, CliConfig::data_dir): the caller's
+// directory, $KINBENCH_DATA_DIR, the source tree this binary was built from, the data
+// directory beside an installed program (<prefix>/bin/kinbench -> <prefix>/share/kinbench, so
+// an install that was moved still finds its own), the install directory it was built for.
 std::string data_dir() {
-  const std::string source = KINBENCH_SOURCE_DIR;
-  if (std::filesystem::is_directory(source + "/bench/suites")) return source;
+  if (!g_data_dir.empty()) return g_data_dir;
+  if (const char* env = std::getenv("KINBENCH_DATA_DIR"); env != nullptr && *env != '\0') {
+    return env;
+  }
+  if (has_suites(KINBENCH_SOURCE_DIR)) return KINBENCH_SOURCE_DIR;
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const std::string beside = (exe.parent_path().parent_path() / "share/kinbench").string();
+    if (has_suites(beside)) return beside;
+  }
   return KINBENCH_DATA_DIR;
 }
 
@@ -216,6 +236,33 @@ int cmd_list(const std::string& problem_filter) {
   }
   kb::write_stdout(out.str());
   return 0;
+}
+
+// `kinbench check-backend NAME`: the conformance table (bench/conformance.h), printed one
+// check at a time; exit 1 when a check failed.
+int cmd_check_backend(const std::string& solver, const std::string& problem, double time_limit) {
+  if (kb::find_solver(solver) == nullptr) {
+    std::string known;
+    for (const auto& s : kb::solver_registry()) known += (known.empty() ? "" : ", ") + s.name;
+    throw UsageError{"check-backend", "no backend named '" + solver + "' (known: " + known + ")"};
+  }
+  if (!problem.empty()) problem_or_die(problem);
+  kb::ConformanceOptions options;
+  options.problem = problem;
+  options.time_limit_s = time_limit;
+  std::ostringstream header;
+  kb::print_check_header(header);
+  kb::write_stdout(header.str());
+  options.on_check = [](const kb::ConformanceCheck& c) {
+    std::ostringstream line;
+    kb::print_check(c, line);
+    kb::write_stdout(line.str());
+  };
+  const auto checks = kb::check_backend(solver, options);
+  std::ostringstream summary;
+  kb::print_check_summary(checks, solver, summary);
+  kb::write_stdout(summary.str());
+  return kb::all_passed(checks) ? 0 : 1;
 }
 
 struct SolveArgs {
@@ -582,7 +629,21 @@ struct Commands {
   CLI::App* reproduce_cmd = nullptr;
   GenerateArgs gen{};
   CLI::App* gen_cmd = nullptr;
+  std::string check_solver{}, check_problem{};
+  double check_time_limit = 20.0;
+  CLI::App* check_cmd = nullptr;
 };
+
+void define_check_backend(Commands& c) {
+  auto* cmd = c.check_cmd = c.app.add_subcommand(
+      "check-backend",
+      "the conformance checks of a backend (docs/adding-a-backend.md): a table; exit 1 when "
+      "one fails");
+  cmd->add_option("solver", c.check_solver, "backend name (kinbench list)")->required();
+  cmd->add_option("--problem", c.check_problem, "only this problem's checks (and the models')");
+  cmd->add_option("--time-limit", c.check_time_limit, "time limit per solve, seconds (default 20)")
+      ->check(kPositive);
+}
 
 void define_list(Commands& c) {
   auto& list_problem = c.list_problem;
@@ -760,6 +821,10 @@ int dispatch(Commands& c, int argc, char** argv) {
     if (*c.reproduce_cmd) return cmd_reproduce(c.reproduce_out);
     if (*c.submit_cmd) return cmd_submit(c.submit_args);
     if (*c.gen_cmd) return cmd_generate(c.gen);
+    if (*c.check_cmd) {
+      require_finite("--time-limit", c.check_time_limit);
+      return cmd_check_backend(c.check_solver, c.check_problem, c.check_time_limit);
+    }
   } catch (const UsageError& e) {
     std::cerr << "kinbench: " << one_line(e.where + ": " + e.what) << "\n";
     return 2;
@@ -781,15 +846,19 @@ int dispatch(Commands& c, int argc, char** argv) {
 
 namespace kinbench {
 
-int cli_main(int argc, char** argv) {
+int cli_main(int argc, char** argv) { return cli_main(argc, argv, CliConfig{}); }
+
+int cli_main(int argc, char** argv, const CliConfig& config) {
   // Ceres logs a solver's failure through glog as well as in its summary; the summary is
-  // already in the result, and stderr is kept for input errors.
-  google::InitGoogleLogging(argv[0]);
+  // already in the result, and stderr is kept for input errors. A caller may have started
+  // glog already (starting it twice aborts).
+  if (!google::IsGoogleLoggingInitialized()) google::InitGoogleLogging(argv[0]);
   FLAGS_minloglevel = google::GLOG_FATAL;
+  g_data_dir = config.data_dir;
   Commands c;
   c.app.require_subcommand(1);
   for (auto* define : {define_list, define_solve, define_run, define_merge, define_submit,
-                       define_reproduce, define_generate}) {
+                       define_reproduce, define_generate, define_check_backend}) {
     define(c);
   }
   if (!known_command(c, argc, argv)) return 2;

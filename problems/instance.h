@@ -300,7 +300,7 @@ struct GeneratorParam {
   std::string meaning = {};  // one line for docs and messages
 };
 
-// The conformance probe of a problem (tests/backends_test.cc, EveryBackendEveryProblem): a
+// The conformance probe of a problem (bench/conformance.h, `kinbench check-backend`): a
 // generated instance on which every backend must reach the reference on some formulation, and
 // the metric that must then be below `tolerance` (in the instance's units).
 struct ConformanceProbe {

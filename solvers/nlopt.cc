@@ -21,10 +21,11 @@ struct Callback {
   std::vector<double> r;
   int evaluations = 0;
   bool evaluation_failed = false;
+  bool non_finite = false;  // the model returned NaN or Inf
 };
 
 // f = ½‖r‖² and, when NLopt asks, ∇f = Jᵀr in O(nonzeros) (AnyProblem::cost_and_gradient).
-double objective(unsigned, const double* x, double* grad, void* data) {
+double objective(unsigned n, const double* x, double* grad, void* data) {
   auto* cb = static_cast<Callback*>(data);
   const AnyProblem& p = *cb->problem;
   ++cb->evaluations;
@@ -36,15 +37,29 @@ double objective(unsigned, const double* x, double* grad, void* data) {
     cb->evaluation_failed = true;
     throw nlopt::forced_stop();
   }
+  // NLopt's algorithms do not test what they are given: on NaN residuals COBYLA ran on past its
+  // time limit (kinbench check-backend, model:non-finite). A non-finite value stops the solve.
+  bool finite = std::isfinite(f);
+  for (unsigned i = 0; grad != nullptr && finite && i < n; ++i) finite = std::isfinite(grad[i]);
+  if (!finite) {
+    cb->evaluation_failed = cb->non_finite = true;
+    throw nlopt::forced_stop();
+  }
   return f;
 }
 
-void equality_constraints(unsigned /*m*/, double* h, unsigned /*n*/, const double* x, double* grad,
+void equality_constraints(unsigned m, double* h, unsigned /*n*/, const double* x, double* grad,
                           void* data) {
   auto* cb = static_cast<Callback*>(data);
   if (!cb->problem->equalities(x, h, grad)) {
     cb->evaluation_failed = true;
     throw nlopt::forced_stop();
+  }
+  for (unsigned i = 0; i < m; ++i) {
+    if (!std::isfinite(h[i])) {
+      cb->evaluation_failed = cb->non_finite = true;
+      throw nlopt::forced_stop();
+    }
   }
 }
 
@@ -270,8 +285,9 @@ class NloptSolver final : public Solver {
         return;
       case nlopt::FORCED_STOP:
         result->status = Status::kFailed;
-        result->reason =
-            cb.evaluation_failed ? "the model could not be evaluated" : "NLopt was stopped";
+        result->reason = cb.non_finite ? "the model returned a non-finite value (NaN or Inf)"
+                         : cb.evaluation_failed ? "the model could not be evaluated"
+                                                : "NLopt was stopped";
         return;
       case nlopt::INVALID_ARGS:
       case nlopt::OUT_OF_MEMORY:

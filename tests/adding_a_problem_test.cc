@@ -135,7 +135,7 @@ TEST(AddingAProblem, TheGeneratorIsSeededAndTheProbePasses) {
   const auto exact = instance(generate_instance(e, {{"seed", 7}, {"radius", 1e3}}));
   EXPECT_LE(metric(solve(*exact, "algebraic", "", {}), "radius_error"), 1e-9);
 
-  // The conformance probe, as tests/backends_test.cc (EveryBackendEveryProblem) runs it on a
+  // The conformance probe, as the conformance suite (bench/conformance.h, reaches-reference) runs it on a
   // registered problem: every backend reaches ok on some formulation, the metric below the
   // tolerance; anything else says why.
   ASSERT_FALSE(e.probe.error_metric.empty());

@@ -1,7 +1,6 @@
-// Conformance: every registered backend on every rigid_correction formulation reaches the
-// exact optimum (kabsch's F0) or says why it cannot; on every problem, ok means right and
-// anything else says why; and each backend's native terminations map onto the shared
-// statuses.
+// Every registered backend on every rigid_correction formulation reaches the exact optimum
+// (kabsch's F0) or says why it cannot, and facts of each library's terminations. The
+// conformance suite every backend passes on every problem is tests/conformance_test.cc.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -84,42 +83,6 @@ TEST_P(EveryBackend, ReachesTheExactOptimumOrSkipsWithAReason) {
 
 INSTANTIATE_TEST_SUITE_P(Registry, EveryBackend, ::testing::ValuesIn(testing::backend_names()),
                          testing::backend_test_name);
-
-// The conformance contract on every problem: for every registered backend and every
-// formulation it takes, on a generated instance with ground truth, the outcome is a status;
-// `ok` means the problem's validation accepted it and the answer is the truth (to the
-// tolerances below); anything else carries a reason and the backend's raw status. A new
-// backend is covered here with no new test code.
-class EveryBackendEveryProblem : public ::testing::TestWithParam<std::string> {};
-
-TEST_P(EveryBackendEveryProblem, OkMeansRightAndEverythingElseSaysWhy) {
-  // Each problem's conformance probe (ProblemEntry::probe): a generated instance, started
-  // where the problem says a start near the truth is (or from its default).
-  for (const ProblemEntry& entry : problem_registry()) {
-    const ConformanceProbe& probe = entry.probe;
-    ASSERT_FALSE(probe.error_metric.empty()) << entry.name << " declares no conformance probe";
-    const std::string init = entry.near_truth_init.empty() ? "default" : entry.near_truth_init;
-    int ok = 0;  // per problem: a backend must solve at least one formulation
-    const auto instance = entry.from_json(generate_instance(entry, probe.params));
-    for (const auto& f : entry.formulations) {
-      SCOPED_TRACE(entry.name + " / " + f.name + " / " + GetParam());
-      SolveOptions options;
-      options.initial_guess = instance->initial_guess(f.name, init);
-      const Outcome o = solve(*instance, GetParam(), f.name, options);
-      if (o.result.status == Status::kOk) {
-        ++ok;
-        EXPECT_LT(metric(o, probe.error_metric), probe.tolerance);
-        EXPECT_FALSE(o.result.raw_status.empty());
-      } else {
-        EXPECT_FALSE(o.result.reason.empty()) << to_string(o.result.status);
-      }
-    }
-    EXPECT_GT(ok, 0) << GetParam() << " solves no formulation of " << entry.name;
-  }
-}
-
-INSTANTIATE_TEST_SUITE_P(Registry, EveryBackendEveryProblem,
-                         ::testing::ValuesIn(testing::backend_names()), testing::backend_test_name);
 
 // A fact of the library, recorded so it is not mistaken for ours: NLopt's L-BFGS (Luksan's
 // PLIS, nlopt src/algs/luksan/plis.c) ends with SUCCESS once the largest partial derivative is
@@ -229,34 +192,10 @@ TEST(Backends, ConstrainedFormulationIsSkippedByUnconstrainedBackends) {
   }
 }
 
-// One iteration from the default start cannot converge: every backend must say
-// max_iterations (not ok, not a crash).
-TEST(Backends, IterationCapMapsToMaxIterations) {
-  const auto instance =
-      find_problem("rigid_correction")
-          ->from_json(rigid::to_json(rigid::generate({.num_points = 6, .rotation_deg = 120})));
-  SolveOptions options;
-  options.max_iterations = 1;
-  for (const auto& s : solver_registry()) {
-    const Outcome o = solve(*instance, s.name, "reduced", options);
-    EXPECT_EQ(o.result.status, Status::kMaxIterations) << s.name << ": " << o.result.raw_status;
-  }
-}
+// The conformance checks every backend passes on every problem (the status mapping of an
+// iteration cap, a time limit, an unevaluable model, a wrong-size guess; ok means right) are
+// bench/conformance.h's, run on every registered backend by tests/conformance_test.cc.
 
-// A time limit far below one iteration: every backend must say timeout.
-TEST(Backends, TimeLimitMapsToTimeout) {
-  const auto instance =
-      find_problem("rigid_correction")
-          ->from_json(rigid::to_json(rigid::generate({.num_points = 20, .rotation_deg = 120})));
-  SolveOptions options;
-  options.time_limit_s = 1e-9;
-  for (const auto& s : solver_registry()) {
-    const Outcome o = solve(*instance, s.name, "reduced", options);
-    EXPECT_EQ(o.result.status, Status::kTimeout) << s.name << ": " << o.result.raw_status;
-  }
-}
-
-// A model that cannot be evaluated is a failed result with a reason, never a crash.
 struct Unevaluable {
   int num_parameters() const { return 2; }
   int num_residuals() const { return 2; }
@@ -266,29 +205,9 @@ struct Unevaluable {
   }
 };
 
-TEST(Backends, EvaluationFailureIsAResult) {
-  const auto p = make_problem("unevaluable", Unevaluable{});
-  for (const auto& s : solver_registry()) {
-    const SolveResult r = run_backend(s.name, *p, SolveOptions{});
-    EXPECT_TRUE(r.status == Status::kFailed || r.status == Status::kError) << s.name;
-    EXPECT_FALSE(r.reason.empty()) << s.name;
-  }
-}
-
 TEST(Backends, UnknownSolverIsAnError) {
   const auto p = make_problem("unevaluable", Unevaluable{});
   EXPECT_EQ(run_backend("no-such-solver", *p, SolveOptions{}).status, Status::kError);
-}
-
-TEST(Backends, WrongSizedInitialGuessIsAnError) {
-  const auto instance =
-      find_problem("rigid_correction")->from_json(rigid::to_json(rigid::generate({})));
-  SolveOptions options;
-  options.initial_guess = {1.0, 2.0};
-  for (const auto& s : solver_registry()) {
-    const Outcome o = solve(*instance, s.name, "reduced", options);
-    EXPECT_EQ(o.result.status, Status::kError) << s.name;
-  }
 }
 
 TEST(Status, NamesRoundTrip) {

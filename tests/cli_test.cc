@@ -184,6 +184,10 @@ TEST_F(Cli, CommandLineFaultsAreOneLineAndExitTwo) {
         std::string("list --problem nosuch"),
         std::string("generate --problem rigid_correction --set points=2"),
         std::string("generate --problem rigid_correction --set rotation_deg=inf"),
+        std::string("check-backend no-such-backend"),
+        std::string("check-backend ceres --problem nosuch"),
+        std::string("check-backend ceres --time-limit 0"),
+        std::string("check-backend"),
         std::string("")}) {
     const CliRun r = run(args);
     EXPECT_EQ(r.code, 2) << args;
@@ -191,6 +195,22 @@ TEST_F(Cli, CommandLineFaultsAreOneLineAndExitTwo) {
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << ": " << r.err;
     EXPECT_EQ(r.err.rfind("kinbench: ", 0), 0u) << args << ": " << r.err;
   }
+}
+
+// `kinbench check-backend`: the conformance table (bench/conformance.h), one line per check,
+// then the counts; exit 0 when none failed.
+TEST_F(Cli, CheckBackendPrintsATableOfChecks) {
+  const CliRun r = run("check-backend ceres --problem rigid_correction");
+  EXPECT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_EQ(r.out.rfind("verdict ", 0), 0u) << r.out;
+  for (const char* check : {"reaches-reference", "optimal-start", "iteration-cap", "time-limit",
+                            "wrong-size-guess", "declines", "model:throws"}) {
+    EXPECT_NE(r.out.find(check), std::string::npos) << check;
+  }
+  EXPECT_NE(r.out.find("rigid_correction/reduced"), std::string::npos);
+  EXPECT_EQ(r.out.find("circle_fit/"), std::string::npos) << "--problem filters";
+  EXPECT_NE(r.out.find("ceres: "), std::string::npos);
+  EXPECT_NE(r.out.find(" 0 failed"), std::string::npos) << r.out;
 }
 
 TEST_F(Cli, RunRejectsAnOutputThatIsAFile) {

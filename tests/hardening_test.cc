@@ -428,7 +428,7 @@ TEST_F(Hardening, CommandLineAndInputFaultsSayWhatIsWrongInOneLine) {
        "not a regular file (a directory)"},
       {"merge " + (dir_ / "a_dir").string(), "not a regular file (a directory)"},
       // "A subcommand is required" before.
-      {"bogus", "unknown command 'bogus' (list, solve, run, merge, submit, reproduce, generate)"},
+      {"bogus", "unknown command 'bogus' (list, solve, run, merge, submit, reproduce, generate, check-backend)"},
       // CLI11 printed the 309-digit upper bound of a double.
       {"solve --problem rigid_correction --input " + kCase1 + " --time-limit -1",
        "--time-limit: must be a positive number, not '-1'"},

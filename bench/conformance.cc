@@ -1,0 +1,473 @@
+#include "bench/conformance.h"
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+
+#include "bench/solve.h"
+#include "core/timer.h"
+#include "problems/registry.h"
+#include "solvers/registry.h"
+
+namespace kinbench {
+namespace {
+
+using Verdict = ConformanceCheck::Verdict;
+
+// A 1 ns time limit: every backend's first look at its clock is past it.
+constexpr double kTinyTimeLimit = 1e-9;
+
+double metric_of(const Outcome& o, const std::string& name) {
+  for (const auto& [k, v] : o.metrics) {
+    if (k == name) return v;
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+// The models of the model checks: small, with known answers, built with the same contract as a
+// problem's formulations (core/problem.h).
+struct Rosenbrock {
+  int num_parameters() const { return 2; }
+  int num_residuals() const { return 2; }
+  void initial_guess(double* x) const {
+    x[0] = -1.2;
+    x[1] = 1.0;
+  }
+  template <class T>
+  bool residuals(const T* x, T* r) const {
+    r[0] = lift<T>(10.0) * (x[1] - x[0] * x[0]);
+    r[1] = lift<T>(1.0) - x[0];
+    return true;
+  }
+};
+
+struct Unevaluable : Rosenbrock {
+  template <class T>
+  bool residuals(const T*, T*) const {
+    return false;
+  }
+};
+
+struct NonFinite : Rosenbrock {
+  template <class T>
+  bool residuals(const T* x, T* r) const {
+    r[0] = x[0] * lift<T>(std::numeric_limits<double>::quiet_NaN());
+    r[1] = x[1] * lift<T>(std::numeric_limits<double>::quiet_NaN());
+    return true;
+  }
+};
+
+struct Throws : Rosenbrock {
+  template <class T>
+  bool residuals(const T*, T*) const {
+    throw std::runtime_error("conformance model: the residuals throw");
+  }
+};
+
+class Checker {
+ public:
+  Checker(std::string_view solver, const ConformanceOptions& options)
+      : solver_(solver), options_(options) {
+    const SolverEntry* entry = find_solver(solver);
+    if (entry == nullptr) {
+      std::string known;
+      for (const auto& s : solver_registry()) known += (known.empty() ? "" : ", ") + s.name;
+      throw std::invalid_argument("no backend named '" + solver_ + "' (known: " + known + ")");
+    }
+    backend_ = entry->make();
+  }
+
+  std::vector<ConformanceCheck> run() {
+    bool any = false;
+    for (const ProblemEntry& entry : problem_registry()) {
+      if (!options_.problem.empty() && entry.name != options_.problem) continue;
+      any = true;
+      check_problem(entry);
+    }
+    if (!any) {
+      throw std::invalid_argument("no problem named '" + options_.problem + "'");
+    }
+    check_models();
+    return std::move(checks_);
+  }
+
+ private:
+  SolveOptions base_options() const {
+    SolveOptions o;
+    o.time_limit_s = options_.time_limit_s;
+    o.solution_details = false;
+    return o;
+  }
+
+  ConformanceCheck& add(ConformanceCheck c) {
+    checks_.push_back(std::move(c));
+    return checks_.back();
+  }
+  void done(ConformanceCheck& c) {
+    if (options_.on_check) options_.on_check(c);
+  }
+
+  // One solve on the instance as a check: the status after kinbench's verdict.
+  Outcome solve_as(ConformanceCheck* c, const Instance& instance, const SolveOptions& options) {
+    Stopwatch timer;
+    Outcome o = solve(instance, solver_, c->formulation, options);
+    c->seconds = timer.seconds();
+    c->ran = true;
+    c->status = o.result.status;
+    c->reason = o.result.reason;
+    c->raw_status = o.result.raw_status;
+    c->iterations = o.result.iterations;
+    return o;
+  }
+
+  static void expect_status(ConformanceCheck* c, Status want) {
+    if (c->status == want) {
+      c->verdict = Verdict::kPassed;
+    } else {
+      c->verdict = Verdict::kFailed;
+      c->why = "expected " + std::string(to_string(want)) + ", got " +
+               std::string(to_string(c->status)) + (c->reason.empty() ? "" : ": " + c->reason);
+    }
+  }
+
+  void check_problem(const ProblemEntry& entry) {
+    const ConformanceProbe& probe = entry.probe;
+    std::unique_ptr<Instance> instance;
+    try {
+      instance = entry.from_json(generate_instance(entry, probe.params));
+    } catch (const std::exception& e) {
+      ConformanceCheck& c = add({.name = "probe", .problem = entry.name});
+      c.expected = "a probe instance";
+      c.why = std::string("the problem's conformance probe cannot be made: ") + e.what();
+      done(c);
+      return;
+    }
+    (void)instance->reference();  // outside every check's time
+    const std::string near = entry.near_truth_init.empty() ? "default" : entry.near_truth_init;
+    int taken = 0;
+    solved_ = 0;
+    for (const FormulationInfo& f : entry.formulations) {
+      const ConformanceCheck base{.problem = entry.name, .formulation = f.name};
+      std::unique_ptr<AnyProblem> problem;
+      try {
+        problem = instance->formulation(f.name);
+      } catch (const FormulationUnavailable&) {
+        continue;  // the probe has no such formulation: nothing a backend could be asked
+      }
+      if (std::string why = backend_->unsupported_reason(problem->traits()); !why.empty()) {
+        ConformanceCheck& c = add(base);
+        c.name = "declines";
+        c.expected = "skipped, with a reason";
+        solve_as(&c, *instance, base_options());
+        expect_status(&c, Status::kSkipped);
+        if (c.verdict == Verdict::kPassed && c.reason.empty()) {
+          c.verdict = Verdict::kFailed;
+          c.why = "skipped without a reason";
+        }
+        done(c);
+        continue;
+      }
+      ++taken;
+      check_formulation(entry, *instance, *problem, base, near);
+    }
+    // A backend that declines or misses every formulation of a problem solves nothing of it.
+    ConformanceCheck& c = add({.name = "solves-the-problem", .problem = entry.name});
+    c.formulation = "*";
+    c.expected = "ok on some formulation";
+    if (solved_ > 0) {
+      c.verdict = Verdict::kPassed;
+    } else {
+      c.why = taken == 0 ? "the backend declines every formulation of " + entry.name
+                         : "reaches-reference is not ok on any formulation";
+    }
+    done(c);
+  }
+
+  void check_formulation(const ProblemEntry& entry, const Instance& instance,
+                         const AnyProblem& problem, const ConformanceCheck& base,
+                         const std::string& near) {
+    const ConformanceProbe& probe = entry.probe;
+    const std::string& formulation = base.formulation;
+    const auto right = [&](const Outcome& o, ConformanceCheck* c) {
+      const double error = metric_of(o, probe.error_metric);
+      if (!(error < probe.tolerance)) {
+        c->verdict = Verdict::kFailed;
+        c->why = "ok, but " + probe.error_metric + " is " + shortest_text(error) + " (tolerance " +
+                 shortest_text(probe.tolerance) + ")";
+      }
+    };
+
+    // reaches-reference, then optimal-start from its answer.
+    std::vector<double> found;
+    {
+      ConformanceCheck& c = add(base);
+      c.name = "reaches-reference";
+      c.expected = "ok from init " + near;
+      SolveOptions options = base_options();
+      options.initial_guess = instance.initial_guess(formulation, near);
+      const Outcome o = solve_as(&c, instance, options);
+      expect_status(&c, Status::kOk);
+      if (c.verdict == Verdict::kPassed) {
+        right(o, &c);
+        if (c.verdict == Verdict::kPassed && c.raw_status.empty()) {
+          c.verdict = Verdict::kFailed;
+          c.why = "ok without the backend's raw status";
+        }
+      }
+      if (c.verdict == Verdict::kPassed) {
+        found = o.result.x;
+        ++solved_;
+      } else if (c.status == Status::kInaccurate) {
+        // In the reference's basin, short of the target (the verdict checked both): a library
+        // that stops at its own tolerance (NLopt's L-BFGS, tests/backends_test.cc) is not
+        // breaking the contract, but its author should know.
+        c.verdict = Verdict::kWarning;
+      }
+      done(c);
+    }
+    {
+      ConformanceCheck& c = add(base);
+      c.name = "optimal-start";
+      c.expected = "ok from its own answer";
+      if (found.empty()) {
+        c.verdict = Verdict::kNotApplicable;
+        c.why = "reaches-reference failed";
+      } else {
+        SolveOptions options = base_options();
+        options.initial_guess = found;
+        solve_as(&c, instance, options);
+        expect_status(&c, Status::kOk);
+      }
+      done(c);
+    }
+
+    // default-start: whatever it says, ok is right and anything else says why.
+    {
+      ConformanceCheck& c = add(base);
+      c.name = "default-start";
+      c.expected = "ok and right, or a reason";
+      const Outcome o = solve_as(&c, instance, base_options());
+      c.verdict = Verdict::kPassed;
+      if (c.status == Status::kOk) {
+        right(o, &c);
+      } else if (c.reason.empty() || c.raw_status.empty()) {
+        c.verdict = Verdict::kFailed;
+        c.why = std::string(to_string(c.status)) + " without " +
+                (c.reason.empty() ? "a reason" : "the backend's raw status");
+      }
+      done(c);
+    }
+
+    // A cap the backend did not need (it reached the reference within it, as kinbench
+    // checked) says nothing about how it maps the cap: n/a. The model checks below hold every
+    // backend to both on Rosenbrock, where no method converges in one iteration.
+    const auto capped = [&](const char* name, const char* expected, Status want,
+                            const std::function<void(SolveOptions*)>& set) {
+      ConformanceCheck& c = add(base);
+      c.name = name;
+      c.expected = expected;
+      SolveOptions options = base_options();
+      set(&options);
+      solve_as(&c, instance, options);
+      expect_status(&c, want);
+      if (c.status == Status::kOk) {
+        c.verdict = Verdict::kNotApplicable;
+        c.why =
+            "reached the reference within it (" + std::to_string(c.iterations) + " iteration(s))";
+      }
+      done(c);
+    };
+    capped("iteration-cap", "max_iterations at max_iterations = 1", Status::kMaxIterations,
+           [](SolveOptions* o) { o->max_iterations = 1; });
+    capped("time-limit", "timeout at a 1 ns limit", Status::kTimeout,
+           [](SolveOptions* o) { o->time_limit_s = kTinyTimeLimit; });
+
+    {
+      ConformanceCheck& c = add(base);
+      c.name = "wrong-size-guess";
+      c.expected = "error";
+      SolveOptions options = base_options();
+      options.initial_guess.assign(problem.num_parameters() + 1, 0.5);
+      solve_as(&c, instance, options);
+      expect_status(&c, Status::kError);
+      done(c);
+    }
+  }
+
+  // A model check: the backend's own result (no instance, no verdict).
+  template <class Model>
+  ConformanceCheck& model_check(const char* name, const char* expected, Model model,
+                                const SolveOptions& options) {
+    ConformanceCheck& c = add({.name = name, .expected = expected});
+    const auto problem = make_problem(name, std::move(model));
+    Stopwatch timer;
+    SolveResult r = run_backend(solver_, *problem, options);
+    c.seconds = timer.seconds();
+    c.ran = true;
+    c.status = r.status;
+    c.reason = r.reason;
+    c.raw_status = r.raw_status;
+    c.iterations = r.iterations;
+    if (r.status == Status::kSkipped) {
+      c.verdict = r.reason.empty() ? Verdict::kFailed : Verdict::kNotApplicable;
+      c.why = r.reason.empty() ? "skipped without a reason" : "declined: " + r.reason;
+    }
+    last_x_ = std::move(r.x);
+    return c;
+  }
+
+  void check_models() {
+    const auto decided = [](const ConformanceCheck& c) {
+      return c.verdict == Verdict::kNotApplicable || !c.why.empty();
+    };
+    {
+      // Ok means right (x = (1, 1)); a method that does not get there says why.
+      ConformanceCheck& c = model_check("model:rosenbrock", "ok at x = (1, 1), or a reason",
+                                        Rosenbrock{}, base_options());
+      if (!decided(c)) {
+        c.verdict = Verdict::kPassed;
+        if (c.status == Status::kOk && !(last_x_.size() == 2 && std::abs(last_x_[0] - 1.0) < 1e-6 &&
+                                         std::abs(last_x_[1] - 1.0) < 1e-6)) {
+          c.verdict = Verdict::kFailed;
+          c.why = "ok, but x is not (1, 1) to 1e-6";
+        } else if (c.status != Status::kOk && c.reason.empty()) {
+          c.verdict = Verdict::kFailed;
+          c.why = std::string(to_string(c.status)) + " without a reason";
+        }
+      }
+      done(c);
+    }
+    {
+      SolveOptions options = base_options();
+      options.max_iterations = 1;
+      ConformanceCheck& c =
+          model_check("model:rosenbrock-iteration-cap", "max_iterations at max_iterations = 1",
+                      Rosenbrock{}, options);
+      if (!decided(c)) expect_status(&c, Status::kMaxIterations);
+      done(c);
+    }
+    {
+      SolveOptions options = base_options();
+      options.time_limit_s = kTinyTimeLimit;
+      ConformanceCheck& c = model_check("model:rosenbrock-time-limit", "timeout at a 1 ns limit",
+                                        Rosenbrock{}, options);
+      if (!decided(c)) expect_status(&c, Status::kTimeout);
+      done(c);
+    }
+    const auto failure = [&](ConformanceCheck& c, bool error_only) {
+      if (!decided(c)) {
+        const bool good = error_only ? c.status == Status::kError
+                                     : c.status == Status::kFailed || c.status == Status::kError;
+        if (!good) {
+          c.verdict = Verdict::kFailed;
+          c.why = "got " + std::string(to_string(c.status));
+        } else if (c.reason.empty()) {
+          c.verdict = Verdict::kFailed;
+          c.why = std::string(to_string(c.status)) + " without a reason";
+        } else {
+          c.verdict = Verdict::kPassed;
+        }
+      }
+      done(c);
+    };
+    failure(model_check("model:unevaluable", "failed or error, with a reason", Unevaluable{},
+                        base_options()),
+            false);
+    {
+      ConformanceCheck& c =
+          model_check("model:non-finite", "not ok, with a reason", NonFinite{}, base_options());
+      if (!decided(c)) {
+        if (c.status == Status::kOk) {
+          c.verdict = Verdict::kFailed;
+          c.why = "ok on residuals that are NaN";
+        } else if (c.reason.empty()) {
+          c.verdict = Verdict::kFailed;
+          c.why = std::string(to_string(c.status)) + " without a reason";
+        } else {
+          c.verdict = Verdict::kPassed;
+        }
+      }
+      done(c);
+    }
+    failure(model_check("model:throws", "error, with a reason", Throws{}, base_options()), true);
+  }
+
+  std::string solver_;
+  ConformanceOptions options_;
+  std::unique_ptr<Solver> backend_;
+  std::vector<ConformanceCheck> checks_;
+  std::vector<double> last_x_;
+  int solved_ = 0;  // formulations of the current problem that passed reaches-reference
+};
+
+std::string fit(std::string text, size_t width) {
+  if (text.size() > width) text = text.substr(0, width - 1) + "~";
+  return text + std::string(width - text.size() + 1, ' ');
+}
+
+}  // namespace
+
+std::string_view to_string(ConformanceCheck::Verdict verdict) {
+  switch (verdict) {
+    case Verdict::kPassed:
+      return "passed";
+    case Verdict::kFailed:
+      return "FAILED";
+    case Verdict::kNotApplicable:
+      return "n/a";
+    case Verdict::kWarning:
+      return "warning";
+  }
+  return "?";
+}
+
+std::vector<ConformanceCheck> check_backend(std::string_view solver,
+                                            const ConformanceOptions& options) {
+  return Checker(solver, options).run();
+}
+
+bool all_passed(const std::vector<ConformanceCheck>& checks) {
+  for (const auto& c : checks) {
+    if (c.verdict == Verdict::kFailed) return false;
+  }
+  return true;
+}
+
+void print_check_header(std::ostream& out) {
+  out << fit("verdict", 7) << fit("check", 30) << fit("problem/formulation", 30)
+      << fit("expected", 36) << fit("got", 14) << "why\n";
+}
+
+void print_check(const ConformanceCheck& c, std::ostream& out) {
+  const std::string where = c.problem.empty() ? "-" : c.problem + "/" + c.formulation;
+  const std::string got = c.ran ? std::string(to_string(c.status)) : "-";
+  out << fit(std::string(to_string(c.verdict)), 7) << fit(c.name, 30) << fit(where, 30)
+      << fit(c.expected, 36) << fit(got, 14) << c.why;
+  if (c.verdict == Verdict::kFailed && !c.raw_status.empty()) {
+    out << " (the backend's raw status: " << c.raw_status << ")";
+  }
+  out << "\n";
+}
+
+void print_check_summary(const std::vector<ConformanceCheck>& checks, std::string_view solver,
+                         std::ostream& out) {
+  int passed = 0, failed = 0, na = 0, warned = 0;
+  for (const auto& c : checks) {
+    passed += c.verdict == Verdict::kPassed;
+    failed += c.verdict == Verdict::kFailed;
+    na += c.verdict == Verdict::kNotApplicable;
+    warned += c.verdict == Verdict::kWarning;
+  }
+  out << solver << ": " << passed << " passed, " << failed << " failed, " << warned << " warnings, "
+      << na << " not applicable\n";
+  for (const auto& c : checks) {
+    if (c.verdict != Verdict::kFailed) continue;
+    out << "FAILED " << c.name;
+    if (!c.problem.empty()) out << " (" << c.problem << "/" << c.formulation << ")";
+    out << ": " << c.why << "\n";
+  }
+}
+
+}  // namespace kinbench

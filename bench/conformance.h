@@ -1,0 +1,91 @@
+// The backend conformance suite (`kinbench check-backend NAME`, docs/adding-a-backend.md): what
+// every backend must do, checked on every registered problem and on small models kinbench
+// builds itself. It ships with the install, so a backend written outside kinbench gets the
+// same checks as the in-tree ones (tests/backends_test.cc runs it on every registered backend).
+//
+//   const auto checks = check_backend("gsl", {});
+//   print_checks(checks, std::cout);
+//   return all_passed(checks) ? 0 : 1;
+//
+// The checks, per problem and formulation the backend takes (on the problem's conformance
+// probe, ProblemEntry::probe, a generated instance with ground truth):
+//   reaches-reference  from the near-truth start: ok, and the probe's error metric below its
+//                      tolerance (the problem is well posed there); `inaccurate` (in the
+//                      reference's basin, short of the target) is a warning
+//   solves-the-problem (per problem) reaches-reference is ok on some formulation
+//   optimal-start      from the answer it just found: still ok (no "no progress" failure)
+//   default-start      from the formulation's default start: ok means the metric is below
+//                      tolerance; any other status carries a reason and a raw status
+//   iteration-cap      max_iterations = 1 from the default start: max_iterations (n/a where
+//                      the backend reached the reference within the cap, kinbench checked)
+//   time-limit         a 1 ns time limit from the default start: timeout (the same n/a)
+//   wrong-size-guess   an initial guess of the wrong size: error
+//   declines           a formulation the backend does not take: skipped, with a reason
+// and once per backend on models kinbench constructs (core/problem.h), with known optima:
+//   model:rosenbrock                   Rosenbrock from (-1.2, 1): reaches x = (1, 1)
+//   model:rosenbrock-iteration-cap     the same with max_iterations = 1: max_iterations
+//   model:rosenbrock-time-limit        the same with a 1 ns limit: timeout
+//   model:unevaluable                  residuals that cannot be evaluated: failed or error
+//   model:non-finite                   residuals that are NaN: not ok, with a reason
+//   model:throws                       residuals that throw: error (the exception is caught)
+// A model check is n/a when the backend declines the model (skipped with a reason).
+#pragma once
+
+#include <functional>
+#include <ostream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/solver.h"
+
+namespace kinbench {
+
+struct ConformanceCheck {
+  std::string name = {};         // "reaches-reference", "model:throws", ...
+  std::string problem = {};      // "" for a model check
+  std::string formulation = {};  // "" for a model check
+  std::string expected = {};     // what the check requires, in words
+  // The outcome: the status after kinbench's verdict (for a problem) or the backend's own (for
+  // a model), its reason and the backend's raw status. `ran` is false for a check that did not
+  // apply and so was not run.
+  bool ran = false;
+  Status status = Status::kError;
+  std::string reason = {}, raw_status = {};
+  int iterations = 0;
+  double seconds = 0.0;  // wall time of the check's solve
+  // kWarning: short of the check but within the contract (an `inaccurate` answer: in the
+  // reference's basin, above the target gap); it does not fail the suite.
+  enum class Verdict { kPassed, kFailed, kNotApplicable, kWarning };
+  Verdict verdict = Verdict::kFailed;
+  std::string why = {};  // why it failed, or why it does not apply; empty when passed
+};
+
+std::string_view to_string(ConformanceCheck::Verdict verdict);
+
+struct ConformanceOptions {
+  std::string problem;  // only this problem's checks ("" every registered problem)
+  // Time limit of each solve (the probes are small: every in-tree backend needs well under
+  // 1 s); a solve that reaches it fails its check as a timeout.
+  double time_limit_s = 20.0;
+  // Called after each check, as soon as it is made (the CLI prints it then, so that a backend
+  // that crashes the process shows which check it was in).
+  std::function<void(const ConformanceCheck&)> on_check;
+};
+
+// Runs the checks on the registered backend `solver`. Throws std::invalid_argument when no
+// backend has that name or `options.problem` names no registered problem.
+std::vector<ConformanceCheck> check_backend(std::string_view solver,
+                                            const ConformanceOptions& options);
+
+// True when no check failed (n/a and warnings are not failures).
+bool all_passed(const std::vector<ConformanceCheck>& checks);
+
+// The table: a header line, one line per check (verdict, check, problem/formulation, expected,
+// what it got, why it failed or does not apply), then the counts and each failed check again.
+void print_check(const ConformanceCheck& check, std::ostream& out);
+void print_check_header(std::ostream& out);
+void print_check_summary(const std::vector<ConformanceCheck>& checks, std::string_view solver,
+                         std::ostream& out);
+
+}  // namespace kinbench

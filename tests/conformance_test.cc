@@ -1,0 +1,165 @@
+// The backend conformance suite (bench/conformance.h, `kinbench check-backend`) on every
+// registered backend, and on deliberately broken ones, which it must fail by name.
+#include "bench/conformance.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <set>
+#include <sstream>
+
+#include "solvers/registry.h"
+#include "tests/testing/outcomes.h"
+
+namespace kinbench {
+namespace {
+
+std::string failures(const std::vector<ConformanceCheck>& checks, const std::string& solver) {
+  std::ostringstream out;
+  print_check_summary(checks, solver, out);
+  return out.str();
+}
+
+std::set<std::string> failed_names(const std::vector<ConformanceCheck>& checks) {
+  std::set<std::string> names;
+  for (const auto& c : checks) {
+    if (c.verdict == ConformanceCheck::Verdict::kFailed) names.insert(c.name);
+  }
+  return names;
+}
+
+class Conformance : public ::testing::TestWithParam<std::string> {};
+
+// Every in-tree backend (and any registered beside them) passes every check: reaches the
+// reference from the probes' near-truth starts, keeps ok from its own answer, maps the
+// iteration cap, the time limit, an unevaluable, a NaN and a throwing model and a wrong-size
+// guess onto the shared statuses, and declines with a reason.
+TEST_P(Conformance, EveryCheckPasses) {
+  const auto checks = check_backend(GetParam(), {});
+  EXPECT_TRUE(all_passed(checks)) << failures(checks, GetParam());
+  // The checks ran: per problem at least the reference and the model checks.
+  int ran = 0;
+  for (const auto& c : checks) ran += c.ran;
+  EXPECT_GE(ran, 10);
+}
+
+INSTANTIATE_TEST_SUITE_P(Registry, Conformance, ::testing::ValuesIn(testing::backend_names()),
+                         testing::backend_test_name);
+
+// A backend wrapping ceres with one fault each: the suite must fail it, naming the checks.
+class Broken final : public Solver {
+ public:
+  enum class Fault {
+    kOkAtTheCap,         // reports ok when it stopped at the iteration cap
+    kFailsAtTheOptimum,  // "no progress on the first iteration" from an optimal start: failed
+    kIgnoresTimeLimit,   // the time limit never reaches the library
+    kNoReason,           // every non-ok status without a reason
+  };
+  explicit Broken(Fault fault) : fault_(fault), inner_(find_solver("ceres")->make()) {}
+  std::string unsupported_reason(const FormulationTraits& traits) const override {
+    return inner_->unsupported_reason(traits);
+  }
+  SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
+    SolveOptions o = options;
+    if (fault_ == Fault::kIgnoresTimeLimit) o.time_limit_s = 60.0;
+    SolveResult r = inner_->solve(problem, o);
+    switch (fault_) {
+      case Fault::kOkAtTheCap:
+        if (r.status == Status::kMaxIterations) r.status = Status::kOk;
+        break;
+      case Fault::kFailsAtTheOptimum:
+        if (r.iterations <= 1 && r.status == Status::kOk) {
+          const std::vector<double> x0 = starting_point(problem, options);
+          if (problem.cost(x0.data()) <= 1e-20) r.status = Status::kFailed;
+        }
+        break;
+      case Fault::kIgnoresTimeLimit:
+        break;
+      case Fault::kNoReason:
+        r.reason.clear();
+        break;
+    }
+    return r;
+  }
+
+ private:
+  Fault fault_;
+  std::unique_ptr<Solver> inner_;
+};
+
+void register_broken() {
+  if (find_solver("broken:ok-at-cap") != nullptr) return;
+  using F = Broken::Fault;
+  const std::pair<const char*, F> faults[] = {{"broken:ok-at-cap", F::kOkAtTheCap},
+                                              {"broken:fails-at-optimum", F::kFailsAtTheOptimum},
+                                              {"broken:ignores-time-limit", F::kIgnoresTimeLimit},
+                                              {"broken:no-reason", F::kNoReason}};
+  for (const auto& [name, fault] : faults) {
+    register_solver({name, "test only: ceres with a fault",
+                     [fault = fault] { return std::make_unique<Broken>(fault); }});
+  }
+}
+
+TEST(ConformanceOfBrokenBackends, OkAtTheIterationCapFailsTheCapChecks) {
+  register_broken();
+  const auto checks = check_backend("broken:ok-at-cap", {});
+  EXPECT_FALSE(all_passed(checks));
+  const auto failed = failed_names(checks);
+  EXPECT_TRUE(failed.count("iteration-cap")) << failures(checks, "broken:ok-at-cap");
+  EXPECT_TRUE(failed.count("model:rosenbrock-iteration-cap"));
+  // The verdict saw through the claim: the capped answer is not the reference.
+  for (const auto& c : checks) {
+    if (c.name == "iteration-cap" && c.verdict == ConformanceCheck::Verdict::kFailed) {
+      EXPECT_NE(c.status, Status::kOk);
+    }
+  }
+}
+
+TEST(ConformanceOfBrokenBackends, FailingFromAnOptimalStartFailsOptimalStart) {
+  register_broken();
+  // The probes of circle_fit and stewart_fk are noise-free: their optimum is a zero residual.
+  const auto checks = check_backend("broken:fails-at-optimum", {});
+  EXPECT_TRUE(failed_names(checks).count("optimal-start"))
+      << failures(checks, "broken:fails-at-optimum");
+}
+
+TEST(ConformanceOfBrokenBackends, IgnoringTheTimeLimitFailsTheTimeLimitChecks) {
+  register_broken();
+  const auto checks = check_backend("broken:ignores-time-limit", {});
+  const auto failed = failed_names(checks);
+  EXPECT_TRUE(failed.count("model:rosenbrock-time-limit"))
+      << failures(checks, "broken:ignores-time-limit");
+  EXPECT_FALSE(failed.count("iteration-cap"));
+  // On the probes it then reaches the reference: kinbench checked, so those say n/a.
+  for (const auto& c : checks) {
+    if (c.name == "time-limit") {
+      EXPECT_EQ(c.verdict, ConformanceCheck::Verdict::kNotApplicable) << c.problem;
+      EXPECT_EQ(c.status, Status::kOk);
+    }
+  }
+}
+
+TEST(ConformanceOfBrokenBackends, StatusesWithoutReasonsFail) {
+  register_broken();
+  ConformanceOptions options;
+  options.problem = "rigid_correction";
+  const auto checks = check_backend("broken:no-reason", options);
+  const auto failed = failed_names(checks);
+  EXPECT_TRUE(failed.count("model:unevaluable")) << failures(checks, "broken:no-reason");
+  EXPECT_TRUE(failed.count("model:non-finite"));
+  EXPECT_TRUE(failed.count("model:throws"));
+  // Only rigid_correction's checks (and the model checks) ran.
+  for (const auto& c : checks) {
+    EXPECT_TRUE(c.problem.empty() || c.problem == "rigid_correction") << c.problem;
+  }
+}
+
+TEST(ConformanceOfBrokenBackends, UnknownNamesAreRefused) {
+  EXPECT_THROW(check_backend("no-such-backend", {}), std::invalid_argument);
+  ConformanceOptions options;
+  options.problem = "no-such-problem";
+  EXPECT_THROW(check_backend("ceres", options), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace kinbench
