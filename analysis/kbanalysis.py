@@ -36,7 +36,12 @@ TARGETS = [10.0 ** -k for k in range(1, 9)]
 DEFAULT_SHIFT_S = 1e-6
 
 STRING_COLUMNS = ["suite", "problem", "instance", "formulation", "solver", "solver_options",
-                  "seed", "noise", "init", "status", "reason"]
+                  "seed", "noise", "init", "status", "reason", "raw_status"]
+# The columns that must hold numbers (an empty field is NaN); so must every param_<key> and
+# metric_<name>. A column the analysis does not know (a newer kinbench's) is read as numbers
+# where every field is one, else kept as text: columns are read by name, extra ones tolerated.
+NUMBER_COLUMNS = ["trial", "iterations", "evaluations", "setup_time_s", "solve_time_s",
+                  "solve_time_min_s", "repeats", "objective", "reference_objective"]
 
 
 class UnusableInput(Exception):
@@ -53,7 +58,8 @@ def read_results(results_dir: str | Path) -> tuple[pd.DataFrame, dict]:
     return read_csv(results_dir / "results.csv", target=float(target)), meta
 
 
-REQUIRED_COLUMNS = STRING_COLUMNS + ["trial", "solve_time_s"]
+# raw_status (the backend's own status words) is newer than most results: text when there.
+REQUIRED_COLUMNS = [c for c in STRING_COLUMNS if c != "raw_status"] + ["trial", "solve_time_s"]
 
 
 def read_csv(path: str | Path, target: float = 1e-6) -> pd.DataFrame:
@@ -74,6 +80,9 @@ def read_csv(path: str | Path, target: float = 1e-6) -> pd.DataFrame:
         if c not in STRING_COLUMNS:
             numbers = pd.to_numeric(frame[c], errors="coerce")
             bad = numbers.isna() & (frame[c] != "")
+            strict = c in NUMBER_COLUMNS or c.startswith(("param_", "metric_"))
+            if bad.any() and not strict:
+                continue  # an unknown text column: kept as text
             if bad.any():
                 row = int(bad.idxmax()) + 2  # the header is line 1
                 raise UnusableInput(f"{path}: line {row}: column {c!r} holds "
@@ -119,6 +128,51 @@ def config_name(row) -> str:
     if row["init"] not in ("none", "default", ""):
         name += " from " + row["init"]
     return name
+
+
+# What a configuration of one solver is, besides the solver: the rows of one solver that agree
+# in these columns.
+CONFIG_KEYS = ("formulation", "init", "solver_options")
+
+
+def configuration_label(solver: str, values: dict, several_options: bool = False) -> str:
+    """`solver [formulation] [from init] [[options]]`, as config_name writes it; the options
+    only where the solver ran under several (several_options)."""
+    name = solver
+    if values.get("formulation", "closed_form") != "closed_form":
+        name += " " + values["formulation"]
+    if values.get("init", "none") not in ("none", "default", ""):
+        name += " from " + values["init"]
+    if several_options:
+        name += " [" + (values.get("solver_options") or "default options") + "]"
+    return name
+
+
+def best_per_solver(rows: pd.DataFrame, keys=CONFIG_KEYS) -> pd.DataFrame:
+    """Per solver of these rows, the rows of its best configuration (a configuration: the
+    solver's rows that agree in `keys`; a figure that puts one of them on its x-axis leaves it
+    out), with a column `label` naming it. The rule, over the rows given (what the figure
+    draws): the most `ok` rows; then the lowest median solve_time_s of its ok rows; then the
+    most rows; then the label in name order. Every solver of the rows keeps one configuration,
+    also one without an ok row: the data decide what is drawn, not a list of names."""
+    if rows.empty:
+        return rows.assign(label=pd.Series(dtype=str))
+    keys = [k for k in keys if k in rows]
+    picked = []
+    for solver, g in rows.groupby("solver", sort=True):
+        several = "solver_options" in keys and g["solver_options"].nunique() > 1
+        scored = []
+        groups = (g.groupby(keys if len(keys) > 1 else keys[0], sort=True) if keys
+                  else [((), g)])
+        for values, x in groups:
+            values = dict(zip(keys, values if isinstance(values, tuple) else (values,)))
+            label = configuration_label(solver, values, several)
+            ok_times = x.loc[x["ok"], "solve_time_s"].dropna()
+            median = float(ok_times.median()) if len(ok_times) else math.inf
+            scored.append(((-int(x["ok"].sum()), median, -len(x), label), label, x))
+        _, label, x = min(scored, key=lambda t: t[0])
+        picked.append(x.assign(label=label))
+    return pd.concat(picked)
 
 
 def best_known(frame: pd.DataFrame, target: float = 1e-6) -> pd.Series:
@@ -233,7 +287,7 @@ def summary_table(frame: pd.DataFrame, time_limit_s: float,
             "median_time_s": float(np.median(charged)),
             "sgm_time_s": shifted_geometric_mean(charged, shift),
         }
-        row["other"] = 1.0 - row["success"] - row["inaccurate"] - row["wrong"]
+        row["other"] = max(0.0, 1.0 - row["success"] - row["inaccurate"] - row["wrong"])
         for m in main_metrics(problem):
             col = "gap_best" if m == "objective_gap" else "metric_" + m
             values = g[col].dropna() if col in g else pd.Series(dtype=float)

@@ -9,7 +9,10 @@ the reproduction of every printed figure; per problem a solver table (share of e
 charged times, objective gap to the best known value), a COCO-style runtime ECDF over the
 targets 1e-1 ... 1e-8, a Dolan–Moré performance profile, estimation accuracy against the
 truth (a different question from solver success), solve-time distributions and the problem's
-own figures where its rows are there. With --scale DIR, the results of a separate scale run:
+own figures where its rows are there. No solver is named here: per solver, a figure's line
+is chosen from the data (kbanalysis.best_per_solver), every figure gives a solver the same
+colour (kbplot.set_palette, from the sorted solver names of the run and the scale run), and a
+figure with nothing to draw is not written but one line saying why. With --scale DIR, the results of a separate scale run:
 per problem and configuration, cost (setup + solve) against the instance size (the param_
 column with the most distinct values), its fitted log-log exponent and a figure.
 
@@ -54,8 +57,8 @@ def machine_section(meta: dict) -> str:
         f"* commit `{str(git.get('commit'))[:12]}`{' (dirty tree)' if git.get('dirty') else ''}, "
         f"{meta.get('compiler', '?')}, `{str(meta.get('flags', '')).strip()}`, "
         f"{meta.get('build_type', '?')}",
-        f"* Eigen {v.get('eigen', '?')}, Ceres {v.get('ceres', '?')}, NLopt {v.get('nlopt', '?')}, "
-        f"Ipopt {v.get('ipopt', '?')}",
+        "* " + (", ".join(f"{k} {v[k]}" for k in sorted(v)) if isinstance(v, dict) and v
+                else "library versions not recorded"),
         f"* {cpu.get('model', '?')}, {cpu.get('cores', '?')} cores, governor "
         f"{cpu.get('governor') or 'not exposed'}, {meta.get('os', '?')}; "
         f"{meta.get('jobs', {}).get('workers', '?')} worker(s), "
@@ -90,7 +93,8 @@ def verdict_section(frame: pd.DataFrame, meta: dict) -> str:
                              fmt_time(r.get("max_time_s", math.nan)),
                              fmt_time(r.get("total_time_s", math.nan)), str(improved)])
         else:
-            ref_rows.append([p, str(cases["case"].nunique()), "?", "–", "–", "–", str(improved)])
+            ref_rows.append([p, str(cases["case"].nunique()), "?", kbplot.MISSING, kbplot.MISSING,
+                             kbplot.MISSING, str(improved)])
     out = [
         "A row is `ok` when kinbench found its answer feasible and within the target of the "
         "instance's reference optimum (objective gap = (objective − reference) / max(reference, "
@@ -169,9 +173,42 @@ def candidates(table: pd.DataFrame, g: pd.DataFrame) -> pd.DataFrame:
     return table[table["config"].isin(keep)]
 
 
+def gap_words(r) -> str:
+    """`median objective gap X`, or in words why there is none."""
+    gap = r["objective_gap_median"]
+    return (f"median objective gap {fmt(gap)}" if np.isfinite(gap)
+            else "no row with an answer, so no objective gap")
+
+
+def direct_solvers_sentence(table: pd.DataFrame, rows: pd.DataFrame, skip: set) -> str:
+    """The direct solvers of these rows (formulation closed_form) other than those in `skip`
+    (already named), each in its best configuration (kb.best_per_solver): their verdicts; ""
+    without any."""
+    direct = rows[(rows["formulation"] == "closed_form") & ~rows["solver"].isin(skip)]
+    if direct.empty:
+        return ""
+    best = kb.best_per_solver(direct, keys=("init",))
+    t = table.set_index("config")
+    parts = []
+    for config in dict.fromkeys(best["config"]):
+        if config not in t.index:
+            continue
+        r = t.loc[config]
+        parts.append(f"`{config}` ok {pct(r['success'])}, inaccurate {pct(r['inaccurate'])}, "
+                     f"wrong {pct(r['wrong'])}, other {pct(r['other'])}, {gap_words(r)}")
+    if not parts:
+        return ""
+    what = "The direct solver" if len(parts) == 1 else "The direct solvers"
+    return (f" {what} (formulation closed_form; of one with several starts, the start with "
+            f"the most ok rows): " + "; ".join(parts) + ".")
+
+
 def recommendation(problem: str, g: pd.DataFrame, limit: float) -> str:
     lines = []
     for label, rows in kb.regimes(problem, g):
+        if rows.empty:
+            lines.append(f"* **{problem}, {label}:** no rows.")
+            continue
         table = kb.summary_table(rows, limit)
         best = kb.recommend(candidates(table, rows))
         if best is None:
@@ -181,23 +218,19 @@ def recommendation(problem: str, g: pd.DataFrame, limit: float) -> str:
         text = (f"* **{problem}, {label}: use `{best['config']}`.** It reached the reference "
                 f"(`ok`) on {pct(best['success'])} of its {int(best['rows'])} rows "
                 f"(inaccurate {pct(best['inaccurate'])}, wrong {pct(best['wrong'])}) in a median "
-                f"{fmt_time(best['median_time_s'])}; median objective gap "
-                f"{fmt(best['objective_gap_median'])}.")
+                f"{fmt_time(best['median_time_s'])}; {gap_words(best)}.")
         others = candidates(table, rows)
         others = others[others["config"] != best["config"]]
+        named = {best["config"]}
         if len(others):
             second = kb.recommend(others)
             if second is not None:
+                named.add(second["config"])
                 text += (f" Next: `{second['config']}`, ok on {pct(second['success'])}, at "
                          f"{fmt(second['sgm_time_s'] / best['sgm_time_s'], 3)}× its time "
                          f"(shifted geometric means, failures charged the time limit).")
-        paper = table[table["config"] == "paper"]
-        if len(paper) and best["config"] != "paper":
-            p = paper.iloc[0]
-            text += (f" The paper's method (`paper`): ok {pct(p['success'])}, inaccurate "
-                     f"{pct(p['inaccurate'])}, wrong {pct(p['wrong'])}, other (failed, "
-                     f"skipped, ...) {pct(p['other'])}; median objective gap "
-                     f"{fmt(p['objective_gap_median'])}.")
+        text += direct_solvers_sentence(
+            table, rows, set(rows.loc[rows["config"].isin(named), "solver"]))
         lines.append(text)
     return "\n".join(lines)
 
@@ -238,24 +271,46 @@ def common_cases(g: pd.DataFrame) -> pd.DataFrame:
     return h[h["case"].isin(common)]
 
 
-def plot_profile(g: pd.DataFrame, path: Path, title: str) -> int:
+def solvers_of(g: pd.DataFrame) -> dict:
+    """Each configuration's solver (its colour in every figure)."""
+    return g.groupby("config")["solver"].first().to_dict()
+
+
+def plot_profile(g: pd.DataFrame, path: Path, title: str) -> tuple[int, str]:
+    """The performance profile over the common cases: (their number, "" or why nothing was
+    drawn)."""
     h = common_cases(g)
+    n = h["case"].nunique()
+    if not h["ok"].any():
+        return n, f"no ok row on the {n} instances the configurations with the most rows all ran"
     taus, prof = kb.performance_profile(h)
     step_plot(taus, prof, path, "τ: within this factor of the fastest on the instance",
-              "fraction of instances solved (status ok)", title)
-    return h["case"].nunique()
+              "fraction of instances solved (status ok)", title, solvers_of(h))
+    return n, ""
 
 
-def plot_ecdf(g: pd.DataFrame, path: Path, title: str) -> int:
+def plot_ecdf(g: pd.DataFrame, path: Path, title: str) -> tuple[int, str]:
+    """The runtime ECDF over the common cases: (their number, "" or why nothing was drawn)."""
     h = common_cases(g)
+    n = h["case"].nunique()
+    hit = (h["solve_time_s"].notna() & kb.reached(h, max(kb.TARGETS))) if len(h) else h["ok"]
+    if not hit.any():
+        return n, (f"no row with a solve time reached even the loosest target "
+                   f"({max(kb.TARGETS):g}) on the {n} instances the configurations with the "
+                   f"most rows all ran")
     times = h["solve_time_s"].replace([np.inf, -np.inf], np.nan).dropna()
     times = times[times > 0]
     lo = times.min() / 2 if len(times) else 1e-7
     hi = times.max() * 2 if len(times) else 1.0
     budgets = np.logspace(math.log10(lo), math.log10(hi), 200)
     step_plot(budgets, kb.ecdf(h, budgets), path, "time budget, s (each row's solve time)",
-              "fraction of (instance, target) pairs reached", title)
-    return h["case"].nunique()
+              "fraction of (instance, target) pairs reached", title, solvers_of(h))
+    return n, ""
+
+
+def skipped_line(what: str, stem: str, reason: str) -> str:
+    """The one line that stands for a figure with nothing to draw."""
+    return f"_Figure {what} (`figures/{stem}.png`) not drawn: {reason}._"
 
 
 def accuracy_section(g: pd.DataFrame, problem: str, figs: Path) -> list[str]:
@@ -275,29 +330,46 @@ def accuracy_section(g: pd.DataFrame, problem: str, figs: Path) -> list[str]:
            f"(whatever its verdict: how close the estimate is to the truth is not whether the "
            f"solver reached the optimum), by noise σ:", "",
            md_table(["solver"] + [f"σ = {n:g}" for n in noises], rows), ""]
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
-    for config, x in h.groupby("config"):
-        med = x.groupby("noise_value")["metric_" + m].median()
-        ax.plot(med.index, np.maximum(med.values, 1e-17), marker="o", label=config)
+    stem = f"{problem}_accuracy_vs_noise"
+    medians = {config: x.groupby("noise_value")["metric_" + m].median().dropna()
+               for config, x in h.groupby("config")}
+    medians = {c: med for c, med in medians.items() if len(med)}
+    if not medians:
+        return out + [skipped_line("accuracy vs noise", stem, f"no row with an answer has a "
+                                   f"{m} value")]
+    solver_of = solvers_of(h)
+    styles = kbplot.style((c, solver_of[c]) for c in medians)
+    columns = 1 + (len(medians) - 1) // 22  # legend columns, beside the axes
+    fig, ax = plt.subplots(figsize=(6.5 + 2.6 * columns, 4.8))
+    for config, med in medians.items():
+        ax.plot(med.index, np.maximum(med.values, 1e-17), label=config, markersize=4,
+                linewidth=1.2, **styles[config])
     ax.set_xscale("symlog", linthresh=1e-4)
     ax.set_yscale("log")
     ax.set_xlabel("noise σ")
     ax.set_ylabel(f"median {m} (rows with an answer)")
-    ax.set_title(f"{problem}: estimation accuracy against the truth")
+    ax.set_title(f"{problem}: estimation accuracy against the truth", loc="left")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
-    kbplot.save(fig, figs / f"{problem}_accuracy_vs_noise.png")
-    return out + [f"![accuracy vs noise](figures/{problem}_accuracy_vs_noise.png)"]
+    ax.legend(fontsize=6, ncol=columns, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    kbplot.save(fig, figs / f"{stem}.png")
+    return out + [f"![accuracy vs noise](figures/{stem}.png)"]
 
 
 def plot_time_distribution(g: pd.DataFrame, path: Path, title: str) -> bool:
+    """Box plots of the ok rows' solve times per configuration, coloured by solver; why not
+    without such rows."""
     h = g[g["ok"] & g["solve_time_s"].notna()]
     if h.empty:
-        return False
+        return kbplot.skip("no ok row with a solve time")
     order = h.groupby("config")["solve_time_s"].median().sort_values().index
+    solver_of = solvers_of(h)
     fig, ax = plt.subplots(figsize=(7.5, max(3.0, 0.28 * len(order) + 1)))
-    ax.boxplot([h.loc[h["config"] == c, "solve_time_s"] for c in order], vert=False,
-               labels=list(order), showfliers=True, flierprops={"markersize": 2})
+    boxes = ax.boxplot([h.loc[h["config"] == c, "solve_time_s"] for c in order], vert=False,
+                       labels=list(order), showfliers=True, flierprops={"markersize": 2},
+                       patch_artist=True, medianprops={"color": "k"})
+    for config, box in zip(order, boxes["boxes"]):
+        box.set_facecolor(kbplot.colour(solver_of[config]))
+        box.set_gid(solver_of[config])
     ax.set_xscale("log")
     ax.set_xlabel("solve time per solve, s (median of the row's timed solves; ok rows)")
     ax.set_title(title)
@@ -321,6 +393,8 @@ def problem_section(problem: str, g: pd.DataFrame, limit: float, figs: Path) -> 
     plugin = kb.plugin(problem)
     table_md, _ = problem_table(g, limit)
     s = [f"## {problem}", ""]
+    for stem in ("ecdf", "profile", "accuracy_vs_noise", "times"):
+        (figs / f"{problem}_{stem}.png").unlink(missing_ok=True)  # not this run's
     if plugin is None:
         s += [f"_{problem}: {no_plugin_note(problem)}._", ""]
     s += [f"Every solver configuration (solver, formulation, start) over the rows it ran. *ok*, "
@@ -332,25 +406,45 @@ def problem_section(problem: str, g: pd.DataFrame, limit: float, figs: Path) -> 
          f"(shift {kb.DEFAULT_SHIFT_S * 1e6:g} µs). Quality metrics over the rows with an "
          f"answer (docs/csv-schema.md); objective_gap is to the best known value.", "",
          table_md, ""]
-    n = plot_ecdf(g, figs / f"{problem}_ecdf.png", f"{problem}: runtime ECDF, targets 1e-1…1e-8")
-    s += [f"![ECDF](figures/{problem}_ecdf.png)", "",
-          f"Runtime ECDF over the {n} instances that the configurations with the most rows all "
-          f"ran: the fraction of (instance, target) pairs reached within each time budget.", ""]
-    n = plot_profile(g, figs / f"{problem}_profile.png", f"{problem}: performance profile")
-    s += [f"![performance profile](figures/{problem}_profile.png)", "",
-          f"Performance profile over the same {n} instances: the fraction solved (ok) within τ "
-          f"times the fastest; failures never count.", "", "### Estimation accuracy", ""]
+    n, why = plot_ecdf(g, figs / f"{problem}_ecdf.png",
+                       f"{problem}: runtime ECDF, targets 1e-1…1e-8")
+    s += ([skipped_line("ECDF", f"{problem}_ecdf", why), ""] if why else
+          [f"![ECDF](figures/{problem}_ecdf.png)", "",
+           f"Runtime ECDF over the {n} instances that the configurations with the most rows "
+           f"all ran: the fraction of (instance, target) pairs reached within each time "
+           f"budget.", ""])
+    n, why = plot_profile(g, figs / f"{problem}_profile.png", f"{problem}: performance profile")
+    s += ([skipped_line("performance profile", f"{problem}_profile", why), ""] if why else
+          [f"![performance profile](figures/{problem}_profile.png)", "",
+           f"Performance profile over the {n} instances that the configurations with the most "
+           f"rows all ran: the fraction solved (ok) within τ times the fastest; failures never "
+           f"count.", ""])
+    s += ["### Estimation accuracy", ""]
     s += accuracy_section(g, problem, figs) + [""]
-    if plot_time_distribution(g, figs / f"{problem}_times.png", f"{problem}: solve times"):
-        s += [f"![solve times](figures/{problem}_times.png)", ""]
-    # The problem's own figures: one that finds none of its rows draws nothing and the report
-    # says so.
+    drawn = plot_time_distribution(g, figs / f"{problem}_times.png", f"{problem}: solve times")
+    s += [figure_line("solve times", f"{problem}_times", drawn), ""]
+    # The problem's own figures: one that finds nothing to draw writes no file, and the report
+    # says which and why in one line.
     for stem, plot, caption in plugin.figures if plugin else []:
-        if plot(g, figs / f"{stem}.png"):
-            s += [f"![{caption}](figures/{stem}.png)", ""]
-        else:
-            s += [f"_No rows for the {caption} figure in this run._", ""]
+        path = figs / f"{stem}.png"
+        path.unlink(missing_ok=True)  # a previous report's figure is not this run's
+        drawn = plot(g, path)
+        if isinstance(drawn, str) or not drawn:
+            path.unlink(missing_ok=True)  # not drawn: no file, whatever the function left
+        elif not path.exists():
+            drawn = kbplot.skip("the plug-in wrote no file")
+        s += [figure_line(caption, stem, drawn), ""]
     return "\n".join(s)
+
+
+def figure_line(caption: str, stem: str, drawn) -> str:
+    """The report's line for a figure function's answer: True (drawn) is the image; a string
+    says why nothing was drawn; False (or None) that no rows were there for it."""
+    if isinstance(drawn, str):
+        return skipped_line(caption, stem, str(drawn) or "nothing to draw")
+    if drawn:
+        return f"![{caption}](figures/{stem}.png)"
+    return skipped_line(caption, stem, "no rows for it in this run")
 
 
 # ------------------------------------------------------------------------------------------
@@ -358,9 +452,6 @@ def problem_section(problem: str, g: pd.DataFrame, limit: float, figs: Path) -> 
 
 # The sizes the fitted exponent is asked about (inclusive); a second fit takes every size.
 SCALE_FIT_RANGE = (1e3, 1e5)
-# Line styles and markers that tell apart the configurations of one solver (one colour).
-SCALE_STYLES = ["-", "--", ":", "-."]
-SCALE_MARKERS = ["o", "s", "^", "D", "v", "P"]
 
 
 def read_scale(scale_dir: Path) -> tuple[pd.DataFrame, dict] | None:
@@ -441,9 +532,9 @@ def fmt_exponent(e: tuple[float, list[float], str]) -> str:
 
 def scale_cell(x: pd.DataFrame) -> str:
     """Median cost (median iterations) over the ok rows of one configuration and size, with the
-    share ok where not all are; the most frequent status where none is; – without rows."""
+    share ok where not all are; the most frequent status where none is; n/a without rows."""
     if x.empty:
-        return "–"
+        return kbplot.MISSING
     ok = x[x["ok"]]
     if ok.empty:
         counts = x["status"].value_counts()
@@ -482,22 +573,14 @@ def plot_scale(g: pd.DataFrame, size: str, exps: dict, path: Path, title: str) -
     med = ok_medians(g, size)
     if med.empty:
         return False
-    solvers = list(dict.fromkeys(g["solver"]))
     solver_of = g.groupby("label")["solver"].first()
-    colours = plt.get_cmap("tab10").colors
-    seen: dict[str, int] = {}
+    labels = [c for c in dict.fromkeys(g["label"]) if c in med.index]
+    styles = kbplot.style((c, solver_of[c]) for c in labels)
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
-    for label in dict.fromkeys(g["label"]):
-        if label not in med.index:
-            continue
+    for label in labels:
         row = med.loc[label].dropna()
-        solver = solver_of[label]
-        k = seen.get(solver, 0)
-        seen[solver] = k + 1
-        ax.plot(row.index, row.values, color=colours[solvers.index(solver) % len(colours)],
-                linestyle=SCALE_STYLES[k % len(SCALE_STYLES)],
-                marker=SCALE_MARKERS[k % len(SCALE_MARKERS)], markersize=4, linewidth=1.3,
-                label=legend_label(label, *exps[label]))
+        ax.plot(row.index, row.values, markersize=4, linewidth=1.3,
+                label=legend_label(label, *exps[label]), **styles[label])
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel(f"size: {size}")
@@ -558,10 +641,12 @@ def scale_problem(problem: str, g: pd.DataFrame, figs: Path) -> str:
                     "exponent, all sizes with ok rows"],
                    [[c, fmt_exponent(a), fmt_exponent(b)] for c, (a, b) in exps.items()]), ""]
     stem = f"scale_{problem}"
+    (figs / f"{stem}.png").unlink(missing_ok=True)  # not this run's
     if plot_scale(g, size, exps, figs / f"{stem}.png", f"{problem}: cost against size"):
         s += [f"![cost against size](figures/{stem}.png)", ""]
     else:
-        s += [f"_No figure: no configuration of {problem} has an ok row._", ""]
+        s += [skipped_line("cost against size", stem, f"no configuration of {problem} has an "
+                           f"ok row"), ""]
     s.append(scale_sentence(problem, size, exps, ok_medians(g, size)))
     return "\n".join(s)
 
@@ -583,9 +668,11 @@ def scale_section(scale: tuple[pd.DataFrame, dict] | None, where: Path, figs: Pa
           f"(setup_time_s + solve_time_s, the latter the median of the row's timed solves) over "
           f"the ok rows of that configuration and size, the median iterations in parentheses, "
           f"and the share of ok rows where not all are; where no row is ok, the status that "
-          f"occurred most; –: no row at that size. The exponent is the least-squares slope of "
-          f"log10(cost) against log10(size) over the ok rows, first those with sizes {lo} to "
-          f"{hi} (inclusive), then all; the sizes it used follow it.", ""]
+          f"occurred most; {kbplot.MISSING}: no row at that size. The exponent is the "
+          f"least-squares slope of log10(cost) against log10(size) over the ok rows, first those "
+          f"with sizes {lo} to {hi} (inclusive), then all; the sizes it used follow it. Colours "
+          f"are the solvers', as in every figure of this report; the line style tells one "
+          f"solver's configurations apart.", ""]
     for p in dict.fromkeys(frame["problem"]):
         s += [scale_problem(p, frame[frame["problem"] == p], figs), ""]
     return "\n".join(s).rstrip("\n")
@@ -621,6 +708,8 @@ def main(argv=None) -> int:
     out = Path(args.out)
     figs = out / "figures"
     figs.mkdir(parents=True, exist_ok=True)
+    # One colour per solver in every figure of the report, the scale run's included.
+    kbplot.set_palette(set(frame["solver"]) | (set(scale[0]["solver"]) if scale else set()))
     scaling = [scale_section(scale, Path(args.scale), figs), ""] if args.scale else []
     if frame.empty:
         # A CSV kinbench writes can hold no rows (a run interrupted before its first): a report

@@ -332,7 +332,9 @@ def test_params_come_from_the_param_columns_not_the_names(tmp_path):
     r = run_report(d, d / "out")
     assert r.returncode == 0, r.stderr
     text = (d / "out" / "REPORT.md").read_text()
-    assert f"_No rows for the {caption} figure in this run._" in text
+    assert (f"_Figure {caption} (`figures/{stem}.png`) not drawn: no rows with param_points = 3._"
+            in text)
+    assert not (d / "out" / "figures" / f"{stem}.png").exists()
     r = run_report(FIXTURE, tmp_path / "out3")
     assert f"![{caption}](figures/{stem}.png)" in (tmp_path / "out3" / "REPORT.md").read_text()
     # Without the columns there are no parameters at all: nothing is parsed from a name.
@@ -556,3 +558,301 @@ def test_scale_refuses_garbage_and_reports_a_missing_run(tmp_path, capsys):
     text = (tmp_path / "out2" / "REPORT.md").read_text()
     section = text[text.index("## Scale: cost against size"):].strip().splitlines()
     assert len(section) == 3 and "nowhere/results.csv" in section[2]
+
+
+# ------------------------------------------------------------------------------------------
+# Generic over solvers (issue 17, item 5): no solver named in the analysis, the best
+# configuration per solver from the data, one colour per solver, figures with nothing to draw
+# skipped in one line, no placeholder dash.
+
+import kbplot  # noqa: E402
+from matplotlib.colors import to_rgb  # noqa: E402
+
+# The columns of a run with all three problems, in kinbench's order, plus two columns this
+# analysis does not know (a newer kinbench's): it reads columns by name and keeps the others.
+SYNTH_PARAMS = ["points", "size", "rotation_deg", "translation", "radius", "sweep_deg",
+                "noise_all"]
+SYNTH_METRICS = ["objective_gap", "feasible", "sum_delta", "f0", "max_distance_mismatch",
+                 "point_error", "rotation_error_deg", "rms_distance", "max_distance",
+                 "endpoint_error", "condition", "center_error", "radius_error",
+                 "normal_error_deg", "leg_rms", "leg_max", "num_real_candidates",
+                 "position_error"]
+SYNTH_COLUMNS = (["suite", "problem", "instance", "formulation", "solver", "solver_options",
+                  "trial", "seed", "noise", "init", "status", "reason", "raw_status",
+                  "iterations", "evaluations", "jacobian_evaluations", "setup_time_s",
+                  "solve_time_s", "solve_time_min_s", "repeats", "objective",
+                  "reference_objective"] + ["param_" + p for p in SYNTH_PARAMS]
+                 + ["metric_" + m for m in SYNTH_METRICS])
+TRUTH = {"rigid_correction": ["point_error", "rotation_error_deg"],
+         "circle_fit": ["center_error", "radius_error", "normal_error_deg"],
+         "stewart_fk": ["position_error", "rotation_error_deg"]}
+OWN = {"rigid_correction": ["max_distance_mismatch"],
+       "circle_fit": ["rms_distance", "endpoint_error"], "stewart_fk": ["leg_max"]}
+PERTURBED = ["truth-perturbed:1", "truth-perturbed:4"]
+# Per problem: (solver, formulation, inits, time in s). None of them is a real backend:
+# `acme:lm` (two formulations, the second failing on trial 0, so the first is its best),
+# `zeta`, the direct solver `oracle`, and `brittle`, a direct solver that fails on every
+# exact instance (no answer there).
+SYNTH_SOLVERS = {
+    "rigid_correction": [("oracle", "closed_form", ["none"], 1e-6),
+                         ("acme:lm", "reduced", ["default"], 3e-5),
+                         ("acme:lm", "constrained", ["default"], 2e-5),
+                         ("zeta", "reduced", ["default"], 5e-5)],
+    "circle_fit": [("oracle", "closed_form", ["none"], 1e-6),
+                   ("brittle", "closed_form", ["none"], 2e-6),
+                   ("acme:lm", "reduced", ["default"], 3e-5),
+                   ("acme:lm", "constrained", ["default"], 2e-5),
+                   ("zeta", "reduced", ["default"], 5e-5)],
+    "stewart_fk": [("oracle", "closed_form", ["none"], 3e-6),
+                   ("acme:lm", "rotvec", ["home"] + PERTURBED, 4e-5),
+                   ("acme:lm", "cayley", ["home"] + PERTURBED, 2e-5),
+                   ("zeta", "rotvec", ["home"] + PERTURBED, 6e-5)],
+}
+
+
+def synthetic_rows(perturbed=True, trials=4):
+    """Rows of the three problems, exact and noisy, in the CSV's terms (a dict per row)."""
+    rows = []
+    for problem, solvers in SYNTH_SOLVERS.items():
+        for trial in range(trials):
+            for noise in (0.0, 0.01):
+                params = {"rigid_correction": {"points": 3},
+                          "circle_fit": {"sweep_deg": 60 if trial % 2 else 180, "radius": 1},
+                          "stewart_fk": {"rotation_deg": 10}}[problem]
+                instance = "synthetic:" + ":".join(f"{k}={v}" for k, v in sorted(params.items()))
+                reference = 0.01 * (trial + 1) + noise
+                for k, (solver, formulation, inits, t) in enumerate(solvers):
+                    for init in inits:
+                        if init.startswith("truth-perturbed:") and not perturbed:
+                            continue
+                        fails = ((formulation in ("constrained", "cayley") and trial == 0)
+                                 or (solver == "brittle" and noise == 0)
+                                 or (init == "truth-perturbed:4" and solver == "zeta"))
+                        gap = 1e-13 * (k + 1) * (1 + 100 * noise)
+                        row = dict.fromkeys(SYNTH_COLUMNS, "")
+                        row.update(suite="synthetic", problem=problem, instance=instance,
+                                   formulation=formulation, solver=solver, trial=trial,
+                                   seed=trial + 1, noise=noise, init=init, iterations=3,
+                                   evaluations=4, jacobian_evaluations=4, setup_time_s=0,
+                                   solve_time_s=t * (1 + trial / 10), solve_time_min_s=t,
+                                   repeats=3, reference_objective=reference,
+                                   **{"param_" + p: v for p, v in params.items()})
+                        if fails:
+                            row.update(status="failed", reason="no luck",
+                                       raw_status="GAVE UP: singular, twice")
+                        else:
+                            row.update(status="ok", raw_status="CONVERGENCE",
+                                       objective=reference * (1 + gap),
+                                       metric_objective_gap=gap, metric_feasible=1)
+                            for j, m in enumerate(TRUTH[problem] + OWN[problem]):
+                                row["metric_" + m] = 1e-9 * (k + 1) * (j + 1) * (1 + 1e3 * noise)
+                        rows.append(row)
+    return rows
+
+
+def write_run(d: Path, rows, columns=SYNTH_COLUMNS, meta=None) -> Path:
+    d.mkdir(parents=True, exist_ok=True)
+    pd.DataFrame(rows, columns=columns).to_csv(d / "results.csv", index=False)
+    (d / "meta.json").write_text(json.dumps(meta or {"time_limit_s": 10.0,
+                                                     "suite": {"name": "synthetic"}}))
+    return d
+
+
+def synthetic_scale(d: Path) -> Path:
+    """A scale run of rigid_correction: acme:lm and zeta at three sizes, zeta skipped at the
+    largest (a cell without an ok row), and a solver only the scale run has."""
+    rows = []
+    for solver, formulation, e in [("acme:lm", "reduced", 1.0), ("zeta", "reduced", 2.0),
+                                   ("scaler", "closed_form", 1.0)]:
+        for n in (1e3, 1e4, 1e5):
+            t = 1e-7 * n ** e
+            row = dict.fromkeys(SYNTH_COLUMNS, "")
+            row.update(suite="scale", problem="rigid_correction", instance=f"synthetic:points={n:g}",
+                       formulation=formulation, solver=solver, trial=0, seed=1, noise=0,
+                       init="none" if formulation == "closed_form" else "default",
+                       status="ok", iterations=5, evaluations=6, setup_time_s=0.1 * t,
+                       solve_time_s=t, solve_time_min_s=t, repeats=3, objective=1.0,
+                       reference_objective=1.0, metric_objective_gap=0, metric_feasible=1,
+                       param_points=n)
+            if solver == "zeta" and n == 1e5:
+                row.update(status="skipped", reason="too large", solve_time_s="",
+                           solve_time_min_s="", objective="", metric_objective_gap="",
+                           metric_feasible="", repeats=0)
+            rows.append(row)
+    return write_run(d, rows, meta={"time_limit_s": 30.0, "suite": {"name": "scale"}})
+
+
+def artists_by_solver(fig) -> dict[str, set]:
+    """The colours (RGB) of a figure's lines and patches, per solver (their gid)."""
+    out: dict[str, set] = {}
+    for ax in fig.axes:
+        for a in list(ax.lines) + list(ax.patches):
+            gid = a.get_gid()
+            if gid is None:
+                continue
+            c = a.get_color() if hasattr(a, "get_xdata") else a.get_facecolor()
+            out.setdefault(gid, set()).add(tuple(round(v, 6) for v in to_rgb(c)))
+    return out
+
+
+def run_capturing(monkeypatch, argv) -> dict:
+    """report.main(argv) in this process, with every figure it saves: {file name: (solver
+    colours, legend labels)}."""
+    seen = {}
+    real = kbplot.save
+
+    def save(fig, path):
+        labels = [t.get_text() for ax in fig.axes if ax.get_legend()
+                  for t in ax.get_legend().get_texts()]
+        seen[Path(path).name] = (artists_by_solver(fig), labels)
+        real(fig, path)
+
+    monkeypatch.setattr(kbplot, "save", save)
+    assert report.main(argv) == 0
+    return seen
+
+
+def test_best_per_solver_rule():
+    def row(solver, formulation, status, t):
+        return {"solver": solver, "formulation": formulation, "init": "default",
+                "solver_options": "", "ok": status == "ok", "solve_time_s": t}
+    rows = pd.DataFrame([
+        # acme:lm: reduced has 2 ok rows, constrained 1 (but faster): reduced.
+        row("acme:lm", "reduced", "ok", 2.0), row("acme:lm", "reduced", "ok", 2.0),
+        row("acme:lm", "constrained", "ok", 1.0), row("acme:lm", "constrained", "failed", 1.0),
+        # zeta: one ok each; the lower median ok time wins.
+        row("zeta", "reduced", "ok", 3.0), row("zeta", "constrained", "ok", 2.0),
+        # omega: no ok row anywhere; still drawn, in its configuration with the most rows.
+        row("omega", "reduced", "failed", 1.0), row("omega", "constrained", "failed", 1.0),
+        row("omega", "constrained", "failed", 1.0)])
+    best = kb.best_per_solver(rows)
+    labels = best.groupby("solver")["label"].first().to_dict()
+    assert labels == {"acme:lm": "acme:lm reduced", "zeta": "zeta constrained",
+                      "omega": "omega constrained"}
+    assert len(best[best["solver"] == "acme:lm"]) == 2
+    # Several options of one solver: the label says which ran.
+    opts = rows.assign(solver_options=["a=1", "a=1", "a=2", "a=2"] + [""] * 5)
+    assert kb.best_per_solver(opts).groupby("solver")["label"].first()["acme:lm"] == \
+        "acme:lm reduced [a=1]"
+    assert kb.best_per_solver(rows.iloc[0:0]).empty
+
+
+def test_solver_palette_is_one_mapping_from_the_names():
+    names = ["zeta", "acme:lm", "oracle", "acme"]
+    pal = kbplot.solver_palette(names)
+    assert pal == kbplot.solver_palette(list(reversed(names)) + ["zeta"])  # a set, sorted
+    assert list(pal) == sorted(set(names))
+    assert len(set(pal.values())) == len(pal)  # distinguishable
+    many = kbplot.solver_palette([f"s{k:02d}" for k in range(30)])
+    assert len(set(many.values())) == 30
+    assert kbplot.set_palette(names) == pal and kbplot.palette() == pal
+    assert kbplot.colour("acme:lm") == pal["acme:lm"]
+    styles = kbplot.style([("acme:lm reduced", "acme:lm"), ("acme:lm constrained", "acme:lm"),
+                           ("zeta", "zeta")])
+    assert styles["acme:lm reduced"]["color"] == styles["acme:lm constrained"]["color"]
+    assert styles["acme:lm reduced"]["linestyle"] != styles["acme:lm constrained"]["linestyle"]
+    assert styles["zeta"]["gid"] == "zeta"
+
+
+def test_a_new_solver_is_in_every_figure_in_its_one_colour(tmp_path, monkeypatch):
+    run = write_run(tmp_path / "run", synthetic_rows())
+    scale = synthetic_scale(tmp_path / "scale")
+    f = kb.read_csv(run / "results.csv")
+    # The columns this analysis does not know are kept: text as text, numbers as numbers.
+    assert f["raw_status"].iloc[0] in ("CONVERGENCE", "GAVE UP: singular, twice")
+    assert f["jacobian_evaluations"].dtype.kind in "if"
+    out = tmp_path / "out"
+    seen = run_capturing(monkeypatch, [str(run), "--out", str(out), "--scale", str(scale)])
+    text = (out / "REPORT.md").read_text()
+    solvers = {"acme:lm", "zeta", "oracle", "brittle", "scaler"}
+    palette = kbplot.palette()
+    assert palette == kbplot.solver_palette(solvers)  # built once, from both runs' names
+    figures = {p.name for p in (out / "figures").glob("*.png")}
+    expected = {f"{p}_{s}.png" for p in PROBLEMS
+                for s in ("ecdf", "profile", "accuracy_vs_noise", "times")}
+    expected |= {"circle_fit_sweep.png", "rigid_correction_gap.png",
+                 "stewart_fk_init_distance.png", "scale_rigid_correction.png"}
+    assert figures == expected == set(seen)
+    for name, (colours, labels) in seen.items():
+        # The made-up backend is in every figure (every figure draws solvers) ...
+        assert "acme:lm" in colours, name
+        assert any(label.startswith("acme:lm") for label in labels) or name.endswith(
+            "_times.png"), name
+        # ... and every solver has the palette's colour, the same in every figure.
+        for solver, cs in colours.items():
+            assert cs == {tuple(round(v, 6) for v in to_rgb(palette[solver]))}, (name, solver)
+        assert f"figures/{name}" in text
+    # The problem figures draw each solver once, in its best configuration: acme:lm's
+    # reduced (cayley in stewart_fk) fails on trial 0, so the other formulation is drawn.
+    for name, best in [("circle_fit_sweep.png", "acme:lm reduced"),
+                       ("rigid_correction_gap.png", "acme:lm reduced"),
+                       ("stewart_fk_init_distance.png", "acme:lm rotvec")]:
+        labels = seen[name][1]
+        assert best in labels and sum(lab.startswith("acme:lm") for lab in labels) == 1, name
+        assert any(lab.startswith("zeta") for lab in labels), name
+    assert "oracle (needs no start)" in seen["stewart_fk_init_distance.png"][1]
+    # The tables list it too.
+    for p in PROBLEMS:
+        section = text[text.index(f"## {p}"):]
+        assert "| acme:lm " in section.split("### Estimation accuracy")[0], p
+    assert "| acme:lm reduced |" in text[text.index("## Scale"):]
+
+
+def test_a_figure_with_nothing_to_draw_is_one_line(tmp_path, monkeypatch):
+    run = write_run(tmp_path / "run", synthetic_rows(perturbed=False))
+    out = tmp_path / "out"
+    (out / "figures").mkdir(parents=True)
+    stale = out / "figures" / "stewart_fk_init_distance.png"
+    stale.write_bytes(b"a previous report's figure")
+    seen = run_capturing(monkeypatch, [str(run), "--out", str(out)])
+    text = (out / "REPORT.md").read_text()
+    assert not stale.exists() and "stewart_fk_init_distance.png" not in seen
+    lines = [line for line in text.splitlines() if "not drawn" in line]
+    assert lines == ["_Figure init distance (`figures/stewart_fk_init_distance.png`) not drawn: "
+                     "no rows with init truth-perturbed:F (a start F times the default distance "
+                     "from the truth)._"]
+    # Every figure the report shows is there, and every file there is shown.
+    shown = {line.split("](figures/")[1].rstrip(")") for line in text.splitlines()
+             if "](figures/" in line}
+    assert shown == {p.name for p in (out / "figures").glob("*.png")} == set(seen)
+    # The generic figures say so too when nothing reaches anything.
+    failed = [dict(r, status="failed", objective="", metric_objective_gap="",
+                   metric_feasible="") for r in synthetic_rows() if r["problem"] == "circle_fit"]
+    run2 = write_run(tmp_path / "failed", failed)
+    seen = run_capturing(monkeypatch, [str(run2), "--out", str(tmp_path / "out2")])
+    text = (tmp_path / "out2" / "REPORT.md").read_text()
+    for stem in ("ecdf", "profile", "times", "sweep"):
+        assert f"(`figures/circle_fit_{stem}.png`) not drawn: " in text, stem
+        assert not (tmp_path / "out2" / "figures" / f"circle_fit_{stem}.png").exists()
+    assert set(seen) == {p.name for p in (tmp_path / "out2" / "figures").glob("*.png")}
+
+
+def test_no_placeholder_dash_in_the_report(tmp_path, monkeypatch):
+    # brittle has no answer on exact data (no objective gap), zeta has no ok row at the
+    # scale run's largest size, stewart_fk has a regime a solver never ran in: the sentences
+    # say so in words, the table cells say n/a, and no "–" is left anywhere.
+    rows = [r for r in synthetic_rows()
+            if not (r["problem"] == "stewart_fk" and r["solver"] == "zeta" and r["noise"] == 0)]
+    run = write_run(tmp_path / "run", rows)
+    scale = synthetic_scale(tmp_path / "scale")
+    run_capturing(monkeypatch, [str(run), "--out", str(tmp_path / "out"), "--scale", str(scale)])
+    text = (tmp_path / "out" / "REPORT.md").read_text()
+    assert "–" not in text
+    advice = text[text.index("## Which method to use"):text.index("## Verdicts")]
+    exact = next(line for line in advice.splitlines()
+                 if line.startswith("* **circle_fit, exact data"))
+    assert "`brittle` ok 0 %" in exact and "no row with an answer, so no objective gap" in exact
+    assert "n/a" in text[text.index("## Scale"):]
+
+
+def test_analysis_code_names_no_solver():
+    """What a figure or a sentence draws comes from the data: no solver (backend or direct
+    solver) is named as a string in analysis/*.py or a problem's analysis.py."""
+    import re
+    names = ["ceres", "nlopt", "ipopt", "tiny", "kabsch", "paper", "direct", "newton"]
+    quoted = re.compile(r"[\"'](" + "|".join(names) + r")([\"': ]|$)")
+    files = list(HERE.parent.glob("*.py")) + list((REPO / "problems").glob("*/analysis.py"))
+    assert len(files) >= 7
+    for path in files:
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            assert not quoted.search(line), f"{path.name}:{n}: {line.strip()}"
