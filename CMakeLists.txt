@@ -18,9 +18,9 @@ option(KINBENCH_BUILD_FUZZERS "Build the libFuzzer targets (clang; the fuzz pres
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
-find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(Ceres REQUIRED)
-find_package(NLopt REQUIRED)
+# Every dependency, in one list shared with the package config (cmake/kinbenchDependencies.cmake).
+include(${PROJECT_SOURCE_DIR}/cmake/kinbenchDependencies.cmake)
+kinbench_find_dependencies(find_package)
 # libnlopt-cxx-dev and libnlopt-dev both ship an NLoptConfig.cmake; nlopt.hpp needs only the C
 # API, so either library will do.
 if(TARGET NLopt::nlopt_cxx)
@@ -28,11 +28,6 @@ if(TARGET NLopt::nlopt_cxx)
 else()
   set(KINBENCH_NLOPT NLopt::nlopt)
 endif()
-find_package(CLI11 REQUIRED)
-find_package(nlohmann_json 3.10 REQUIRED)
-find_package(tomlplusplus 3 REQUIRED)
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 
 set(KINBENCH_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
 if(KINBENCH_WERROR)
@@ -101,5 +96,5 @@ configure_package_config_file(cmake/kinbenchConfig.cmake.in
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/kinbenchConfigVersion.cmake
   COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/kinbenchConfig.cmake
-  ${CMAKE_CURRENT_BINARY_DIR}/kinbenchConfigVersion.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/kinbenchConfigVersion.cmake cmake/kinbenchDependencies.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/kinbench)

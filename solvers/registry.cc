@@ -11,6 +11,7 @@ std::unique_ptr<Solver> make_ceres_solver(bool dogleg);
 std::unique_ptr<Solver> make_nlopt_solver(std::string_view algorithm);  // slsqp, lbfgs, cobyla
 std::unique_ptr<Solver> make_ipopt_solver(bool limited_memory);
 std::unique_ptr<Solver> make_tiny_solver();
+std::unique_ptr<Solver> make_gsl_solver(bool dogleg);
 
 namespace {
 
@@ -32,6 +33,10 @@ std::vector<SolverEntry>& registry() {
        [] { return make_ipopt_solver(true); }},
       {"tiny", "Ceres TinySolver: small dense Levenberg-Marquardt (unconstrained only)",
        [] { return make_tiny_solver(); }},
+      {"gsl", "GSL multifit_nlinear trust region, Levenberg-Marquardt (unconstrained only)",
+       [] { return make_gsl_solver(false); }},
+      {"gsl:dogleg", "GSL multifit_nlinear trust region, Powell's dogleg (unconstrained only)",
+       [] { return make_gsl_solver(true); }},
   };
   return entries;
 }
