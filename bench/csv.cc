@@ -19,26 +19,14 @@ std::string number(double v) { return std::isfinite(v) ? shortest_text(v) : std:
 }  // namespace
 
 const std::vector<std::string>& csv_fixed_columns() {
-  static const std::vector<std::string> columns = {"suite",
-                                                   "problem",
-                                                   "instance",
-                                                   "formulation",
-                                                   "solver",
-                                                   "solver_options",
-                                                   "trial",
-                                                   "seed",
-                                                   "noise",
-                                                   "init",
-                                                   "status",
-                                                   "reason",
-                                                   "iterations",
-                                                   "evaluations",
-                                                   "setup_time_s",
-                                                   "solve_time_s",
-                                                   "solve_time_min_s",
-                                                   "repeats",
-                                                   "objective",
-                                                   "reference_objective"};
+  static const std::vector<std::string> columns = {
+      "suite",        "problem",      "instance",
+      "formulation",  "solver",       "solver_options",
+      "trial",        "seed",         "noise",
+      "init",         "status",       "reason",
+      "raw_status",   "iterations",   "evaluations",
+      "setup_time_s", "solve_time_s", "solve_time_min_s",
+      "repeats",      "objective",    "reference_objective"};
   return columns;
 }
 
@@ -84,6 +72,7 @@ std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& 
                                            id.init,
                                            std::string(to_string(r.status)),
                                            r.reason,
+                                           r.raw_status,
                                            std::to_string(r.iterations),
                                            std::to_string(r.evaluations),
                                            number(r.setup_time_s),

@@ -452,7 +452,7 @@ TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
   std::getline(lines, header);
   EXPECT_EQ(header,
             "suite,problem,instance,formulation,solver,solver_options,trial,seed,noise,init,status,"
-            "reason,"
+            "reason,raw_status,"
             "iterations,evaluations,setup_time_s,solve_time_s,solve_time_min_s,repeats,objective,"
             "reference_objective,param_points,param_size,param_rotation_deg,param_translation,"
             "metric_objective_gap,metric_feasible,metric_sum_delta,metric_f0,"

@@ -550,6 +550,65 @@ files = [")") + instance.string() +
   }
 }
 
+// A CSV written before a column was added (issue 17: raw_status) has another header: --resume
+// refuses it as it refuses any other schema, and merge refuses to mix it with a new one.
+TEST_F(Harness, ResumeAndMergeRefuseACsvOfAnEarlierSchema) {
+  const Suite s = suite(std::string(R"(
+repeats = 1
+[[group]]
+problem = "rigid_correction"
+solvers = ["kabsch", "ceres"]
+files = [")") + kCase1 + "\"]\n");
+  const RunSummary full = run_suite(s, options("full"));
+  const auto records = csv_parse(slurp(full.csv_path), nullptr);
+  ASSERT_EQ(records.size(), 3u);
+  const size_t raw = column_of(records[0], "raw_status");
+  ASSERT_LT(raw, records[0].size());
+  std::string old;  // the same rows without raw_status
+  for (auto record : records) {
+    record.erase(record.begin() + static_cast<std::ptrdiff_t>(raw));
+    old += csv_line(record) + "\n";
+  }
+  fs::create_directories(dir_ / "old");
+  std::ofstream(dir_ / "old" / "results.csv", std::ios::binary) << old;
+  fs::copy_file(full.meta_path, dir_ / "old" / "meta.json");
+  RunOptions o = options("old");
+  o.resume = true;
+  try {
+    run_suite(s, o);
+    ADD_FAILURE() << "resumed a CSV of another schema";
+  } catch (const SuiteError& e) {
+    EXPECT_NE(std::string(e.what()).find("another kinbench version"), std::string::npos)
+        << e.what();
+  }
+  int duplicates = 0;
+  EXPECT_THROW(merge_csv({full.csv_path, (dir_ / "old" / "results.csv").string()}, &duplicates),
+               SuiteError);
+}
+
+// reason and raw_status hold any text (a library's message with commas, quotes, line breaks):
+// quoted, they read back as written and the row keeps the header's width.
+TEST(Csv, ReasonAndRawStatusHoldAnyText) {
+  Outcome o;
+  o.solver = "ceres";
+  o.formulation = "reduced";
+  o.result.status = Status::kFailed;
+  o.result.reason = "a, \"quoted\" reason\nover two lines";
+  o.result.raw_status = "FAILURE: \"x\", y\r\nz,";
+  const RowId id{"rigid_correction", "case", "reduced", "ceres", "", 0, "", "", "default"};
+  const CsvColumns columns{{}, {"objective_gap"}};
+  const std::string text =
+      csv_header(columns) + "\n" + csv_row("t", id, RowTiming{1, 0.0}, o, nullptr, columns) + "\n";
+  size_t complete = 0;
+  const auto records = csv_parse(text, &complete);
+  EXPECT_EQ(complete, text.size());
+  ASSERT_EQ(records.size(), 2u);
+  ASSERT_EQ(records[1].size(), records[0].size());
+  EXPECT_EQ(records[1][column_of(records[0], "reason")], o.result.reason);
+  EXPECT_EQ(records[1][column_of(records[0], "raw_status")], o.result.raw_status);
+  EXPECT_EQ(records[1][column_of(records[0], "status")], "failed");
+}
+
 TEST_F(Harness, ShardsMergeToTheFullRun) {
   const Suite s = suite(kSmall);
   const std::string reference_csv = run_suite(s, options("full")).csv_path;
