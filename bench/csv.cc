@@ -19,14 +19,28 @@ std::string number(double v) { return std::isfinite(v) ? shortest_text(v) : std:
 }  // namespace
 
 const std::vector<std::string>& csv_fixed_columns() {
-  static const std::vector<std::string> columns = {
-      "suite",        "problem",      "instance",
-      "formulation",  "solver",       "solver_options",
-      "trial",        "seed",         "noise",
-      "init",         "status",       "reason",
-      "raw_status",   "iterations",   "evaluations",
-      "setup_time_s", "solve_time_s", "solve_time_min_s",
-      "repeats",      "objective",    "reference_objective"};
+  static const std::vector<std::string> columns = {"suite",
+                                                   "problem",
+                                                   "instance",
+                                                   "formulation",
+                                                   "solver",
+                                                   "solver_options",
+                                                   "trial",
+                                                   "seed",
+                                                   "noise",
+                                                   "init",
+                                                   "status",
+                                                   "reason",
+                                                   "raw_status",
+                                                   "iterations",
+                                                   "evaluations",
+                                                   "jacobian_evaluations",
+                                                   "setup_time_s",
+                                                   "solve_time_s",
+                                                   "solve_time_min_s",
+                                                   "repeats",
+                                                   "objective",
+                                                   "reference_objective"};
   return columns;
 }
 
@@ -75,6 +89,7 @@ std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& 
                                            r.raw_status,
                                            std::to_string(r.iterations),
                                            std::to_string(r.evaluations),
+                                           std::to_string(r.jacobian_evaluations),
                                            number(r.setup_time_s),
                                            number(r.solve_time_s),
                                            number(timing.solve_time_min_s),

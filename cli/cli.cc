@@ -187,6 +187,7 @@ nlohmann::json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& i
           {"reference", o.reference ? o.reference->to_json() : nlohmann::json(nullptr)},
           {"iterations", o.result.iterations},
           {"evaluations", o.result.evaluations},
+          {"jacobian_evaluations", o.result.jacobian_evaluations},
           {"setup_time_s", o.result.setup_time_s},
           {"time_s", o.result.solve_time_s}};
 }

@@ -100,11 +100,25 @@ struct SolveResult {
   std::string raw_status;  // the backend's own termination code or message
   std::vector<double> x;   // final parameters (empty when the backend produced none)
   int iterations = 0;
-  int evaluations = 0;        // residual (and Jacobian) evaluations
+  // The model's evaluations (docs/design.md, "Solvers"): `evaluations` counts the points x at
+  // which the backend had the residual vector r(x) (or ½‖r(x)‖²) computed, alone or together
+  // with derivatives, once per computation (a value the backend reuses from its own cache is
+  // not counted again; the same x evaluated twice counts twice). `jacobian_evaluations` counts
+  // those of them that also computed derivatives: the Jacobian, or the gradient Jᵀr. So
+  // 0 <= jacobian_evaluations <= evaluations, and a derivative-free method has none.
+  // Evaluations of the equalities h(x) and of the Lagrangian Hessian are not counted.
+  int evaluations = 0;
+  int jacobian_evaluations = 0;
   double setup_time_s = 0.0;  // building the library's problem, and releasing it after the solve
   double solve_time_s = 0.0;
-  // The backend's own final value of ½‖r‖² in the formulation's (normalised) units; the
-  // problem's objective, in the user's units, is Outcome::objective.
+  // Filled by the backend alone: its library's own final ½‖r‖² at `x`, in the formulation's
+  // normalised units (Ceres' Summary::final_cost, Ipopt's final objective; NLopt and
+  // TinySolver AnyProblem::cost(x)); NaN without one (direct solvers leave it NaN). Nothing
+  // downstream reads or overwrites it, and it is written nowhere: the verdict (assess(),
+  // core/verdict.h) takes the problem's objective from the decoded answer (the problem's
+  // judge()) into Outcome::objective, Σ r² in the user's units without the ½, which is what the
+  // CSV's `objective` and `kinbench solve`'s "objective" hold. It is for callers of
+  // Solver::solve itself.
   double objective = std::numeric_limits<double>::quiet_NaN();
 };
 

@@ -213,7 +213,11 @@ class CeresSolver final : public Solver {
       const ceres::TerminationType termination = run->summary.termination_type;
       const std::string message = std::move(run->summary.message);
       result.iterations = run->summary.num_successful_steps + run->summary.num_unsuccessful_steps;
-      result.evaluations = run->summary.num_residual_evaluations;
+      // Ceres counts residual-only evaluations (the cost at a trial step) and evaluations of
+      // the Jacobian with the residuals (at an accepted point) apart: both computed r(x).
+      result.evaluations =
+          run->summary.num_residual_evaluations + run->summary.num_jacobian_evaluations;
+      result.jacobian_evaluations = run->summary.num_jacobian_evaluations;
       result.objective = run->summary.final_cost;
       run.reset();
       result.setup_time_s += clock.lap();
@@ -241,7 +245,10 @@ class CeresSolver final : public Solver {
           break;
       }
     } catch (const std::exception& e) {
+      // From the model (Ceres passes a cost function's exception on at num_threads = 1) or
+      // from Ceres itself: no answer.
       record_exception(e, &result);
+      result.x.clear();
     }
     return result;
   }

@@ -90,46 +90,59 @@ class Nlp final : public Ipopt::TNLP {
 
   // f and its gradient are cached for the x they were computed at. Ipopt's new_x flag says
   // whether x changed since *any* callback, so eval_g may have consumed it: the cache compares
-  // x itself.
+  // x itself. Each computation of r(x) counts one evaluation (SolveResult::evaluations), the
+  // gradient's (cost_and_gradient, r and Jᵀr) also one Jacobian evaluation; a cache hit counts
+  // nothing, and f after ∇f at the same x is the gradient's.
   bool eval_f(Index, const Number* x, bool, Number& f) override {
-    if (!same_x(x, f_x_)) {
-      ++evaluations_;
-      f_x_.assign(x, x + n_);
-      f_ok_ = p_.evaluate_sparse(x, r_.data(), nullptr);
-      f_ = f_ok_ ? half_squared_norm(r_.data(), static_cast<int>(r_.size())) : 0.0;
-    }
-    f = f_;
-    return f_ok_;
+    return guarded([&] {
+      if (!same_x(x, f_x_)) {
+        f_x_.clear();  // no cached value while the model runs (it may throw)
+        ++evaluations_;
+        f_ok_ = p_.evaluate_sparse(x, r_.data(), nullptr);
+        f_ = f_ok_ ? half_squared_norm(r_.data(), static_cast<int>(r_.size())) : 0.0;
+        f_x_.assign(x, x + n_);
+      }
+      f = f_;
+      return f_ok_;
+    });
   }
 
   bool eval_grad_f(Index, const Number* x, bool, Number* grad) override {
-    if (!same_x(x, g_x_)) {
-      ++evaluations_;
-      g_x_.assign(x, x + n_);
-      gradient_.resize(n_);
-      double f = 0.0;
-      g_ok_ = p_.cost_and_gradient(x, &f, gradient_.data());
-      if (g_ok_) f_x_ = g_x_, f_ = f, f_ok_ = true;
-    }
-    std::copy(gradient_.begin(), gradient_.end(), grad);
-    return g_ok_;
+    return guarded([&] {
+      if (!same_x(x, g_x_)) {
+        g_x_.clear();
+        ++evaluations_;
+        ++jacobian_evaluations_;
+        gradient_.resize(n_);
+        double f = 0.0;
+        g_ok_ = p_.cost_and_gradient(x, &f, gradient_.data());
+        g_x_.assign(x, x + n_);
+        if (g_ok_) f_x_ = g_x_, f_ = f, f_ok_ = true;
+      }
+      std::copy(gradient_.begin(), gradient_.end(), grad);
+      return g_ok_;
+    });
   }
 
   bool eval_g(Index, const Number* x, bool, Index, Number* g) override {
-    return p_.equalities_sparse(x, g, nullptr);
+    return guarded([&] { return p_.equalities_sparse(x, g, nullptr); });
   }
 
   bool eval_jac_g(Index, const Number* x, bool, Index, Index nele, Index* rows, Index* cols,
                   Number* values) override {
-    if (values == nullptr)
-      return copy_structure(p_.equality_jacobian_structure(), nele, rows, cols);
-    return p_.equalities_sparse(x, h_.data(), values);
+    return guarded([&] {
+      if (values == nullptr)
+        return copy_structure(p_.equality_jacobian_structure(), nele, rows, cols);
+      return p_.equalities_sparse(x, h_.data(), values);
+    });
   }
 
   bool eval_h(Index, const Number* x, bool, Number obj_factor, Index, const Number* lambda, bool,
               Index nele, Index* rows, Index* cols, Number* values) override {
-    if (values == nullptr) return copy_structure(p_.hessian_structure(), nele, rows, cols);
-    return p_.lagrangian_hessian_sparse(x, obj_factor, lambda, values);
+    return guarded([&] {
+      if (values == nullptr) return copy_structure(p_.hessian_structure(), nele, rows, cols);
+      return p_.lagrangian_hessian_sparse(x, obj_factor, lambda, values);
+    });
   }
 
   void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number*,
@@ -142,8 +155,22 @@ class Nlp final : public Ipopt::TNLP {
   const std::vector<double>& x_final() const { return x_final_; }
   double objective() const { return objective_; }
   int evaluations() const { return evaluations_; }
+  int jacobian_evaluations() const { return jacobian_evaluations_; }
+  // The first exception the model threw in a callback; null when none did.
+  const std::exception_ptr& exception() const { return exception_; }
 
  private:
+  // A callback's body. An exception from the model is kept (solve() reports it as an `error`
+  // with its message) and passed on: Ipopt then ends its run (NonIpopt_Exception_Thrown).
+  template <class F>
+  bool guarded(F&& body) {
+    try {
+      return body();
+    } catch (const std::exception&) {
+      if (!exception_) exception_ = std::current_exception();
+      throw;
+    }
+  }
   bool same_x(const Number* x, const std::vector<double>& cached) const {
     return !cached.empty() && std::equal(cached.begin(), cached.end(), x);
   }
@@ -160,7 +187,8 @@ class Nlp final : public Ipopt::TNLP {
   std::vector<double> x0_, r_, h_, x_final_, f_x_, g_x_, gradient_;
   double f_ = 0.0;
   bool f_ok_ = false, g_ok_ = false;
-  int evaluations_ = 0;
+  int evaluations_ = 0, jacobian_evaluations_ = 0;
+  std::exception_ptr exception_;
   double objective_ = std::numeric_limits<double>::quiet_NaN();
 };
 
@@ -404,7 +432,12 @@ class IpoptSolver final : public Solver {
       }
       result.x = nlp_raw->x_final();
       result.evaluations = nlp_raw->evaluations();
+      result.jacobian_evaluations = nlp_raw->jacobian_evaluations();
       result.objective = nlp_raw->objective();
+      if (nlp_raw->exception()) {
+        result.x.clear();
+        std::rethrow_exception(nlp_raw->exception());  // its message, below
+      }
     } catch (const std::exception& e) {
       record_exception(e, &result);
     }

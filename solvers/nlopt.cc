@@ -19,19 +19,41 @@ namespace {
 struct Callback {
   const AnyProblem* problem;
   std::vector<double> r;
-  int evaluations = 0;
+  int evaluations = 0;           // of f, with or without the gradient
+  int gradient_evaluations = 0;  // of those, with the gradient (NLopt asked for it)
   bool evaluation_failed = false;
+  // What the model threw (the first), which ends the run as an `error` result. NLopt's C++
+  // wrapper would map it to a code (std::invalid_argument to INVALID_ARGS, anything else to
+  // FAILURE) and lose its message.
+  std::exception_ptr exception = nullptr;
 };
+
+// Runs `evaluate` for a callback: an exception from the model is kept and NLopt stopped.
+template <class F>
+void guarded(Callback* cb, F&& evaluate) {
+  try {
+    evaluate();
+  } catch (const nlopt::forced_stop&) {
+    throw;
+  } catch (const std::exception&) {
+    if (!cb->exception) cb->exception = std::current_exception();
+    throw nlopt::forced_stop();
+  }
+}
 
 // f = ½‖r‖² and, when NLopt asks, ∇f = Jᵀr in O(nonzeros) (AnyProblem::cost_and_gradient).
 double objective(unsigned, const double* x, double* grad, void* data) {
   auto* cb = static_cast<Callback*>(data);
   const AnyProblem& p = *cb->problem;
   ++cb->evaluations;
+  if (grad) ++cb->gradient_evaluations;
   double f = 0.0;
-  const bool ok = grad ? p.cost_and_gradient(x, &f, grad)
-                       : p.evaluate_sparse(x, cb->r.data(), nullptr) &&
-                             (f = half_squared_norm(cb->r.data(), p.num_residuals()), true);
+  bool ok = false;
+  guarded(cb, [&] {
+    ok = grad ? p.cost_and_gradient(x, &f, grad)
+              : p.evaluate_sparse(x, cb->r.data(), nullptr) &&
+                    (f = half_squared_norm(cb->r.data(), p.num_residuals()), true);
+  });
   if (!ok) {
     cb->evaluation_failed = true;
     throw nlopt::forced_stop();
@@ -42,7 +64,9 @@ double objective(unsigned, const double* x, double* grad, void* data) {
 void equality_constraints(unsigned /*m*/, double* h, unsigned /*n*/, const double* x, double* grad,
                           void* data) {
   auto* cb = static_cast<Callback*>(data);
-  if (!cb->problem->equalities(x, h, grad)) {
+  bool ok = false;
+  guarded(cb, [&] { ok = cb->problem->equalities(x, h, grad); });
+  if (!ok) {
     cb->evaluation_failed = true;
     throw nlopt::forced_stop();
   }
@@ -238,8 +262,10 @@ class NloptSolver final : public Solver {
       map_result(opt.last_optimize_result(), cb, &result);
     } catch (const std::exception& e) {
       record_exception(e, &result);
+      result.x.clear();
     }
     result.evaluations = cb.evaluations;
+    result.jacobian_evaluations = cb.gradient_evaluations;
     // NLopt has no notion of an iteration: report its evaluation count.
     result.iterations = opt.get_numevals();
     if (!result.x.empty()) result.objective = problem.cost(result.x.data());
@@ -248,6 +274,15 @@ class NloptSolver final : public Solver {
 
  private:
   static void map_result(nlopt::result code, const Callback& cb, SolveResult* result) {
+    if (cb.exception) {
+      try {
+        std::rethrow_exception(cb.exception);
+      } catch (const std::exception& e) {
+        record_exception(e, result);
+        result->x.clear();  // no answer, and the model would throw again at it
+        return;
+      }
+    }
     result->raw_status = nlopt_result_to_string(static_cast<nlopt_result>(code));
     switch (code) {
       case nlopt::SUCCESS:

@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <vector>
 
 #include "core/timer.h"
@@ -26,13 +27,15 @@ struct TinyFunction {
 
   const AnyProblem* problem;
   mutable std::vector<double> row_major;  // AnyProblem's Jacobian layout
-  mutable int evaluations = 0;
+  mutable int evaluations = 0;            // calls: each computes r(x)
+  mutable int jacobian_evaluations = 0;   // of those, with the Jacobian (TinySolver asked)
 
   int NumResiduals() const { return problem->num_residuals(); }
   int NumParameters() const { return problem->num_parameters(); }
   bool operator()(const double* x, double* residuals, double* jacobian) const {
     ++evaluations;
     if (jacobian == nullptr) return problem->evaluate(x, residuals, nullptr);
+    ++jacobian_evaluations;
     const int m = NumResiduals(), n = NumParameters();
     row_major.resize(static_cast<size_t>(m) * n);
     if (!problem->evaluate(x, residuals, row_major.data())) return false;
@@ -139,9 +142,29 @@ class TinyBackend final : public Solver {
                      std::to_string(static_cast<long long>(entries)) + " entries (limit 4e6)");
     }
     SolveResult result;
+    TinyFunction function{&problem, {}, 0, 0};
+    try {
+      solve_with(problem, options, settings, &function, &result);
+    } catch (const std::exception& e) {
+      // From the model (TinySolver catches nothing) or an allocation: an `error` result, with
+      // the evaluations made until then.
+      record_exception(e, &result);
+      result.x.clear();
+    }
+    result.evaluations = function.evaluations;
+    result.jacobian_evaluations = function.jacobian_evaluations;
+    return result;
+  }
+
+ private:
+  // The chunked solve; throws what the model throws.
+  void solve_with(const AnyProblem& problem, const SolveOptions& options,
+                  const Tiny::Options& settings, TinyFunction* function_ptr,
+                  SolveResult* result_ptr) const {
+    TinyFunction& function = *function_ptr;
+    SolveResult& result = *result_ptr;
     Stopwatch setup;
     const std::vector<double> start = starting_point(problem, options);
-    TinyFunction function{&problem, {}, 0};
     Tiny solver;
     solver.options = settings;
     const int max_iterations = settings.max_num_iterations;
@@ -172,7 +195,6 @@ class TinyBackend final : public Solver {
       }
     }
     result.solve_time_s = timer.seconds();
-    result.evaluations = function.evaluations;
     result.raw_status = status_name(last);
     result.x.assign(x.data(), x.data() + x.size());
     result.objective = problem.cost(result.x.data());
@@ -189,7 +211,6 @@ class TinyBackend final : public Solver {
       result.status = Status::kMaxIterations;
       result.reason = "TinySolver reached the iteration limit";
     }
-    return result;
   }
 };
 

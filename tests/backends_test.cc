@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <stdexcept>
 
 #include "bench/solve.h"
 #include "core/verdict.h"
@@ -256,6 +257,35 @@ TEST(Backends, TimeLimitMapsToTimeout) {
   }
 }
 
+// `evaluations` and `jacobian_evaluations` mean the same for every backend (core/solver.h,
+// SolveResult): points where r(x) was computed, and those of them with derivatives. A
+// derivative-based backend computes some Jacobians and never more of them than evaluations;
+// the derivative-free one computes none.
+TEST(Backends, EvaluationsCountResidualsAndJacobiansAlike) {
+  const std::set<std::string> derivative_free = {"nlopt:cobyla"};
+  const auto instance =
+      find_problem("rigid_correction")
+          ->from_json(rigid::to_json(rigid::generate({.num_points = 4, .rotation_deg = 40})));
+  for (const auto& s : solver_registry()) {
+    int solved = 0;
+    for (const char* formulation : {"reduced", "constrained"}) {
+      SCOPED_TRACE(s.name + " / " + formulation);
+      const Outcome o = solve(*instance, s.name, formulation, SolveOptions{});
+      if (o.result.status == Status::kSkipped) continue;
+      ++solved;
+      EXPECT_EQ(o.result.status, Status::kOk) << o.result.reason;
+      EXPECT_GT(o.result.evaluations, 0);
+      EXPECT_LE(o.result.jacobian_evaluations, o.result.evaluations);
+      if (derivative_free.count(s.name)) {
+        EXPECT_EQ(o.result.jacobian_evaluations, 0);
+      } else {
+        EXPECT_GT(o.result.jacobian_evaluations, 0);
+      }
+    }
+    EXPECT_GT(solved, 0) << s.name;
+  }
+}
+
 // A model that cannot be evaluated is a failed result with a reason, never a crash.
 struct Unevaluable {
   int num_parameters() const { return 2; }
@@ -272,6 +302,30 @@ TEST(Backends, EvaluationFailureIsAResult) {
     const SolveResult r = run_backend(s.name, *p, SolveOptions{});
     EXPECT_TRUE(r.status == Status::kFailed || r.status == Status::kError) << s.name;
     EXPECT_FALSE(r.reason.empty()) << s.name;
+  }
+}
+
+// A model that throws: every backend catches it itself (core/solver.h, record_exception) and
+// returns `error` with the exception's message; nothing escapes Solver::solve.
+struct Throwing {
+  int num_parameters() const { return 2; }
+  int num_residuals() const { return 3; }
+  template <class T>
+  bool residuals(const T*, T*) const {
+    throw std::runtime_error("the model threw on purpose");
+  }
+};
+
+TEST(Backends, ModelExceptionIsAnErrorResult) {
+  const auto p = make_problem("throwing", Throwing{});
+  for (const auto& s : solver_registry()) {
+    SolveResult r;
+    EXPECT_NO_THROW(r = s.make()->solve(*p, SolveOptions{})) << s.name;
+    EXPECT_EQ(r.status, Status::kError) << s.name << ": " << r.reason;
+    EXPECT_NE(r.reason.find("the model threw on purpose"), std::string::npos)
+        << s.name << ": " << r.reason;
+    EXPECT_EQ(r.raw_status, "exception") << s.name;
+    EXPECT_TRUE(r.x.empty()) << s.name;
   }
 }
 

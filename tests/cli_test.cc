@@ -453,7 +453,8 @@ TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
   EXPECT_EQ(header,
             "suite,problem,instance,formulation,solver,solver_options,trial,seed,noise,init,status,"
             "reason,raw_status,"
-            "iterations,evaluations,setup_time_s,solve_time_s,solve_time_min_s,repeats,objective,"
+            "iterations,evaluations,jacobian_evaluations,setup_time_s,solve_time_s,solve_time_min_"
+            "s,repeats,objective,"
             "reference_objective,param_points,param_size,param_rotation_deg,param_translation,"
             "metric_objective_gap,metric_feasible,metric_sum_delta,metric_f0,"
             "metric_max_distance_mismatch,metric_point_error,metric_rotation_error_deg");

@@ -332,7 +332,8 @@ class StewartInstance final : public ProblemInstance<Pose> {
     result->status = Status::kMaxIterations;
     result->reason = "Newton-Raphson reached the iteration limit";
     for (int it = 0; it < options.max_iterations; ++it) {
-      ++result->evaluations;
+      ++result->evaluations;  // residuals and Jacobian, from one Jet pass
+      ++result->jacobian_evaluations;
       for (int k = 0; k < 6; ++k) xj[k] = Jet(x(k), k);
       if (!model.residuals(xj.data(), rj.data())) {
         result->status = Status::kFailed;
