@@ -4,7 +4,7 @@
 add_library(kinbench_harness solve.cc csv.cc suite.cc runner.cc meta.cc io.cc submit.cc
   worker_pool.cc resume.cc progress.cc)
 target_sources(kinbench_harness PUBLIC FILE_SET HEADERS BASE_DIRS ${PROJECT_SOURCE_DIR}
-  FILES solve.h suite.h csv.h runner.h worker_pool.h io.h)
+  FILES solve.h suite.h csv.h runner.h worker_pool.h io.h meta.h)
 kinbench_layer(kinbench_harness)
 target_link_libraries(kinbench_harness PUBLIC kinbench_problems kinbench_solvers
   PRIVATE tomlplusplus::tomlplusplus PkgConfig::IPOPT)

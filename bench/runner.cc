@@ -226,8 +226,13 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
     for (const auto& [key, value] : entry.make()->effective_options(suite_options)) {
       defaults[key] = utf8_escaped(value);
     }
+    nlohmann::json libraries = nlohmann::json::object();
+    for (const auto& library : entry.libraries) {
+      libraries[utf8_escaped(library.name)] = utf8_escaped(library.version);
+    }
     backends[entry.name] = {{"description", utf8_escaped(entry.description)},
-                            {"defaults", defaults}};
+                            {"defaults", defaults},
+                            {"libraries", libraries}};
   }
   meta["backends"] = backends;
   nlohmann::json configurations = nlohmann::json::array();

@@ -23,6 +23,7 @@
 
 #include "bench/csv.h"
 #include "bench/io.h"
+#include "bench/meta.h"
 #include "bench/runner.h"
 #include "bench/solve.h"
 #include "bench/submit.h"
@@ -787,6 +788,8 @@ int cli_main(int argc, char** argv) {
   // already in the result, and stderr is kept for input errors.
   google::InitGoogleLogging(argv[0]);
   FLAGS_minloglevel = google::GLOG_FATAL;
+  // CLI11 is this layer's: meta.json records its version beside the harness's libraries.
+  kb::register_library_version({"cli11", CLI11_VERSION});
   Commands c;
   c.app.require_subcommand(1);
   for (auto* define : {define_list, define_solve, define_run, define_merge, define_submit,

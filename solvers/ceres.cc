@@ -4,6 +4,7 @@
 // for small or dense problems, a Schur complement or sparse Cholesky for large block-sparse
 // ones), one thread; any Solver::Options field by name as a native option.
 #include <ceres/ceres.h>
+#include <ceres/version.h>
 
 #include <cmath>
 #include <exception>
@@ -13,6 +14,15 @@
 #include "solvers/ceres_settings.h"
 #include "solvers/option_table.h"
 #include "solvers/registry.h"
+
+// SuiteSparse, for Ceres' sparse linear solvers (SPARSE_NORMAL_CHOLESKY, SPARSE_SCHUR): the
+// version of the headers Ceres' own are beside.
+#if !defined(CERES_NO_SUITESPARSE) && __has_include(<suitesparse/SuiteSparse_config.h>)
+#include <suitesparse/SuiteSparse_config.h>
+#define KINBENCH_SUITESPARSE_VERSION                                                               \
+  std::to_string(SUITESPARSE_MAIN_VERSION) + "." + std::to_string(SUITESPARSE_SUB_VERSION) + "." + \
+      std::to_string(SUITESPARSE_SUBSUB_VERSION)
+#endif
 
 namespace kinbench {
 namespace {
@@ -261,6 +271,17 @@ class CeresSolver final : public Solver {
 
 std::unique_ptr<Solver> make_ceres_solver(bool dogleg) {
   return std::make_unique<CeresSolver>(dogleg);
+}
+
+std::vector<LibraryVersion> ceres_libraries() {
+  std::vector<LibraryVersion> libraries = {
+      {"ceres", CERES_VERSION_STRING},
+      {"eigen", std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) +
+                    "." + std::to_string(EIGEN_MINOR_VERSION)}};
+#ifdef KINBENCH_SUITESPARSE_VERSION
+  libraries.push_back({"suitesparse", KINBENCH_SUITESPARSE_VERSION});
+#endif
+  return libraries;
 }
 
 }  // namespace kinbench

@@ -5,6 +5,8 @@
 // `ipopt` passes the exact Hessian of the Lagrangian (nested Jets,
 // AnyProblem::lagrangian_hessian_sparse), `ipopt:lbfgs` lets Ipopt build its limited-memory
 // quasi-Newton approximation instead.
+#include <IpoptConfig.h>
+
 #include <IpIpoptApplication.hpp>
 #include <IpRegOptions.hpp>
 #include <IpSolveStatistics.hpp>
@@ -453,5 +455,9 @@ class IpoptSolver final : public Solver {
 std::unique_ptr<Solver> make_ipopt_solver(bool limited_memory) {
   return std::make_unique<IpoptSolver>(limited_memory);
 }
+
+// Ipopt's headers' version (IpoptConfig.h). MUMPS, its linear solver, is recorded by the
+// harness from the library the process loaded (bench/meta.cc): Ipopt does not expose it.
+std::vector<LibraryVersion> ipopt_libraries() { return {{"ipopt", IPOPT_VERSION}}; }
 
 }  // namespace kinbench

@@ -331,4 +331,12 @@ std::unique_ptr<Solver> make_nlopt_solver(std::string_view algorithm) {
   return std::make_unique<NloptSolver>(algorithm);
 }
 
+// The version of the NLopt library loaded (nlopt_version), not of its headers.
+std::vector<LibraryVersion> nlopt_libraries() {
+  int major = 0, minor = 0, bugfix = 0;
+  nlopt_version(&major, &minor, &bugfix);
+  return {{"nlopt",
+           std::to_string(major) + "." + std::to_string(minor) + "." + std::to_string(bugfix)}};
+}
+
 }  // namespace kinbench

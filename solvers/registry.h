@@ -10,10 +10,21 @@
 
 namespace kinbench {
 
+// A library and its version, as meta.json records it ("versions": name -> version).
+struct LibraryVersion {
+  std::string name;     // lower-case: "ceres", "nlopt", "gsl"
+  std::string version;  // the library's own version text: "2.1.0"
+};
+
 struct SolverEntry {
   std::string name;         // stable, lower-case: "ceres", "ceres:dogleg", ...
   std::string description;  // one line for `kinbench list`
   std::function<std::unique_ptr<Solver>()> make;
+  // The libraries the backend uses, with their versions: meta.json records them in
+  // "versions" and in "backends".<name>."libraries" (docs/benchmarking.md). An external
+  // backend on GSL lists {"gsl", "2.7.1"}. Empty by default, so that an entry
+  // {"name", "description", make} needs none.
+  std::vector<LibraryVersion> libraries = {};
 };
 
 const std::vector<SolverEntry>& solver_registry();

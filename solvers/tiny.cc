@@ -6,6 +6,7 @@
 // This file and its line in solvers/registry.cc are the whole backend: the worked example of
 // docs/adding-a-backend.md.
 #include <ceres/tiny_solver.h>
+#include <ceres/version.h>
 
 #include <Eigen/Core>
 #include <algorithm>
@@ -217,5 +218,13 @@ class TinyBackend final : public Solver {
 }  // namespace
 
 std::unique_ptr<Solver> make_tiny_solver() { return std::make_unique<TinyBackend>(); }
+
+// TinySolver is a header of Ceres' on Eigen.
+std::vector<LibraryVersion> tiny_libraries() {
+  return {
+      {"ceres", CERES_VERSION_STRING},
+      {"eigen", std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) +
+                    "." + std::to_string(EIGEN_MINOR_VERSION)}};
+}
 
 }  // namespace kinbench

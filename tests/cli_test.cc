@@ -462,6 +462,10 @@ TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
   while (std::getline(lines, row)) ++rows;
   EXPECT_EQ(rows, 2);  // kabsch; ceres on reduced (it takes no equalities: no constrained row)
   EXPECT_TRUE(fs::exists(dir_ / "out" / "meta.json"));
+  // The CLI records its own library (CLI11) beside the harness's; no caller set.
+  const auto meta = nlohmann::json::parse(slurp(dir_ / "out" / "meta.json"));
+  EXPECT_FALSE(meta["versions"].value("cli11", "").empty()) << meta["versions"];
+  EXPECT_TRUE(meta["caller"].is_null());
   // A second run into the same directory does not clobber it.
   const CliRun again = run(
       "run --problem rigid_correction --solver kabsch --no-progress --input " KINBENCH_SOURCE_DIR

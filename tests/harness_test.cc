@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "bench/csv.h"
+#include "bench/meta.h"
 #include "bench/runner.h"
 #include "bench/solve.h"
 #include "bench/suite.h"
@@ -584,6 +585,62 @@ files = [")") + kCase1 + "\"]\n");
   int duplicates = 0;
   EXPECT_THROW(merge_csv({full.csv_path, (dir_ / "old" / "results.csv").string()}, &duplicates),
                SuiteError);
+}
+
+// meta.json records the versions of the libraries kinbench links, each backend's own
+// (SolverEntry::libraries, an external GSL backend's gsl among them), what a layer above
+// registered, and the caller (issue 17); the existing keys stay.
+class DeclinesEverything final : public Solver {
+ public:
+  std::string unsupported_reason(const FormulationTraits&) const override { return "test only"; }
+  SolveResult solve(const AnyProblem&, const SolveOptions&) const override {
+    return skipped("test only");
+  }
+};
+
+TEST_F(Harness, MetaRecordsLibraryVersionsAndTheCaller) {
+  const nlohmann::json before = build_and_machine_info();
+  EXPECT_TRUE(before["caller"].is_null());
+  for (const char* key :
+       {"eigen", "ceres", "nlopt", "ipopt", "nlohmann_json", "tomlplusplus", "suitesparse"}) {
+    EXPECT_TRUE(before["versions"].contains(key)) << key;
+  }
+  EXPECT_FALSE(before["versions"].contains("cli11"));  // the CLI's: cli_main registers it
+  for (const auto& [name, file] : before["library_files"].items()) {
+    EXPECT_TRUE(before["versions"].contains(name)) << name;
+    EXPECT_TRUE(fs::exists(file.get<std::string>())) << file;
+  }
+  if (find_solver("test:gsl") == nullptr) {
+    register_solver({"test:gsl",
+                     "test only: a backend on GSL that declines everything",
+                     [] { return std::make_unique<DeclinesEverything>(); },
+                     {{"gsl", "2.7.1"}, {"eigen", "0.0.1"}}});
+  }
+  register_library_version({"mytoolkit", "1.2.3"});
+  set_caller_info({"mytool", "0.9", "abc123"});
+  const Suite s = suite(std::string(R"(
+repeats = 1
+[[group]]
+problem = "rigid_correction"
+solvers = ["kabsch"]
+files = [")") + kCase1 + "\"]\n");
+  const RunSummary summary = run_suite(s, options("out"));
+  set_caller_info({});
+  const auto meta = nlohmann::json::parse(slurp(summary.meta_path));
+  const nlohmann::json& v = meta["versions"];
+  EXPECT_EQ(v["gsl"], "2.7.1");
+  EXPECT_EQ(v["mytoolkit"], "1.2.3");
+  EXPECT_EQ(v["ceres"], before["versions"]["ceres"]);
+  // Another version of a library already recorded stands beside it, named by its backend.
+  EXPECT_EQ(v["eigen"], before["versions"]["eigen"].get<std::string>() + " | test:gsl: 0.0.1");
+  EXPECT_EQ(meta["backends"]["test:gsl"]["libraries"]["gsl"], "2.7.1");
+  EXPECT_EQ(meta["backends"]["ceres"]["libraries"]["ceres"], before["versions"]["ceres"]);
+  EXPECT_EQ(meta["caller"],
+            (nlohmann::json{{"name", "mytool"}, {"version", "0.9"}, {"commit", "abc123"}}));
+  EXPECT_TRUE(build_and_machine_info()["caller"].is_null());  // cleared
+  for (const char* key : {"git", "compiler", "flags", "build_type", "cpu", "os", "host"}) {
+    EXPECT_TRUE(meta.contains(key)) << key;
+  }
 }
 
 // reason and raw_status hold any text (a library's message with commas, quotes, line breaks):
