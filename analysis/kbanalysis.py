@@ -37,6 +37,8 @@ DEFAULT_SHIFT_S = 1e-6
 
 STRING_COLUMNS = ["suite", "problem", "instance", "formulation", "solver", "solver_options",
                   "seed", "noise", "init", "status", "reason"]
+# Text columns that CSVs written before them lack (raw_status: issue 17).
+OPTIONAL_STRING_COLUMNS = ["raw_status"]
 
 
 class UnusableInput(Exception):
@@ -71,7 +73,7 @@ def read_csv(path: str | Path, target: float = 1e-6) -> pd.DataFrame:
     if unknown:
         raise UnusableInput(f"{path}: unknown status {unknown[0]!r}")
     for c in frame.columns:
-        if c not in STRING_COLUMNS:
+        if c not in STRING_COLUMNS and c not in OPTIONAL_STRING_COLUMNS:
             numbers = pd.to_numeric(frame[c], errors="coerce")
             bad = numbers.isna() & (frame[c] != "")
             if bad.any():

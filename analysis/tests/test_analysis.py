@@ -280,6 +280,26 @@ def fixture_with(tmp_path, name, edit):
     return d
 
 
+def test_raw_status_is_text_and_jacobian_evaluations_a_number(tmp_path):
+    # Issue 17's columns: raw_status (after reason) holds the backend's words, any text;
+    # jacobian_evaluations (after evaluations) a count. The fixture predates both.
+    def with_new_columns(header, rows):
+        cols = header.split(",")
+        r, e = cols.index("reason") + 1, cols.index("evaluations") + 1
+        out = []
+        for line in [header] + rows:
+            f = line.split(",")
+            f.insert(e, "jacobian_evaluations" if line is header else "3")
+            f.insert(r, "raw_status" if line is header else '"CONVERGENCE: a, b"')
+            out.append(",".join(f))
+        return out
+
+    d = fixture_with(tmp_path, "new_columns", with_new_columns)
+    frame = kb.read_csv(d / "results.csv")
+    assert (frame["raw_status"] == "CONVERGENCE: a, b").all()
+    assert (frame["jacobian_evaluations"] == 3).all()
+
+
 def test_every_problem_has_an_analysis_plugin():
     for problem in PROBLEMS:
         plugin = kb.plugin(problem)
