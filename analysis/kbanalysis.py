@@ -37,11 +37,14 @@ DEFAULT_SHIFT_S = 1e-6
 
 STRING_COLUMNS = ["suite", "problem", "instance", "formulation", "solver", "solver_options",
                   "seed", "noise", "init", "status", "reason", "raw_status"]
+# Text columns that CSVs written before them lack (raw_status: issue 17).
+OPTIONAL_STRING_COLUMNS = ["raw_status"]
 # The columns that must hold numbers (an empty field is NaN); so must every param_<key> and
 # metric_<name>. A column the analysis does not know (a newer kinbench's) is read as numbers
 # where every field is one, else kept as text: columns are read by name, extra ones tolerated.
-NUMBER_COLUMNS = ["trial", "iterations", "evaluations", "setup_time_s", "solve_time_s",
-                  "solve_time_min_s", "repeats", "objective", "reference_objective"]
+NUMBER_COLUMNS = ["trial", "iterations", "evaluations", "jacobian_evaluations", "setup_time_s",
+                  "solve_time_s", "solve_time_min_s", "repeats", "objective",
+                  "reference_objective"]
 
 
 class UnusableInput(Exception):
@@ -77,7 +80,7 @@ def read_csv(path: str | Path, target: float = 1e-6) -> pd.DataFrame:
     if unknown:
         raise UnusableInput(f"{path}: unknown status {unknown[0]!r}")
     for c in frame.columns:
-        if c not in STRING_COLUMNS:
+        if c not in STRING_COLUMNS and c not in OPTIONAL_STRING_COLUMNS:
             numbers = pd.to_numeric(frame[c], errors="coerce")
             bad = numbers.isna() & (frame[c] != "")
             strict = c in NUMBER_COLUMNS or c.startswith(("param_", "metric_"))

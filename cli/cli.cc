@@ -25,6 +25,7 @@
 #include "bench/conformance.h"
 #include "bench/csv.h"
 #include "bench/io.h"
+#include "bench/meta.h"
 #include "bench/runner.h"
 #include "bench/solve.h"
 #include "bench/submit.h"
@@ -207,6 +208,7 @@ nlohmann::json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& i
           {"reference", o.reference ? o.reference->to_json() : nlohmann::json(nullptr)},
           {"iterations", o.result.iterations},
           {"evaluations", o.result.evaluations},
+          {"jacobian_evaluations", o.result.jacobian_evaluations},
           {"setup_time_s", o.result.setup_time_s},
           {"time_s", o.result.solve_time_s}};
 }
@@ -855,6 +857,8 @@ int cli_main(int argc, char** argv, const CliConfig& config) {
   if (!google::IsGoogleLoggingInitialized()) google::InitGoogleLogging(argv[0]);
   FLAGS_minloglevel = google::GLOG_FATAL;
   g_data_dir = config.data_dir;
+  // CLI11 is this layer's: meta.json records its version beside the harness's libraries.
+  kb::register_library_version({"cli11", CLI11_VERSION});
   Commands c;
   c.app.require_subcommand(1);
   for (auto* define : {define_list, define_solve, define_run, define_merge, define_submit,

@@ -298,19 +298,25 @@ class GslBackend final : public Solver {
       }
     }
     result->solve_time_s = timer.seconds();
+    // GSL evaluates r and J in separate calls, J only where r was evaluated already.
     result->evaluations = static_cast<int>(fdf.nevalf);
+    result->jacobian_evaluations = static_cast<int>(fdf.nevaldf);
+    if (cb.exception) std::rethrow_exception(cb.exception);  // -> record_exception: error
     const gsl_vector* x = gsl_multifit_nlinear_position(w.get());
     result->x.resize(n);
     for (size_t i = 0; i < n; ++i) result->x[i] = gsl_vector_get(x, i);
     result->objective = problem.cost(result->x.data());
 
-    result->raw_status = std::string(gsl_strerror(code));
-    if (converged) {
-      result->raw_status += info == 1   ? "; small step (xtol)"
-                            : info == 2 ? "; small gradient (gtol)"
-                                        : "";
+    if (code == GSL_ENOPROG) {
+      result->raw_status = "GSL_ENOPROG: no step reduces the cost";
+    } else if (converged) {
+      result->raw_status =
+          info == 1 ? "GSL_SUCCESS: small step (xtol)" : "GSL_SUCCESS: small gradient (gtol)";
+    } else if (code == GSL_SUCCESS) {
+      result->raw_status = "GSL_CONTINUE: neither test met";
+    } else {
+      result->raw_status = "GSL error " + std::to_string(code) + ": " + gsl_strerror(code);
     }
-    if (cb.exception) std::rethrow_exception(cb.exception);  // -> record_exception: error
     if (cb.failed) {
       result->status = Status::kFailed;
       result->reason = "the model could not be evaluated, or was not finite";
@@ -337,6 +343,6 @@ std::unique_ptr<Solver> make_gsl_solver(bool dogleg) {
   return std::make_unique<GslBackend>(dogleg);
 }
 
-std::string gsl_version() { return GSL_VERSION; }
+std::vector<LibraryVersion> gsl_libraries() { return {{"gsl", GSL_VERSION}}; }
 
 }  // namespace kinbench

@@ -50,13 +50,15 @@ TEST_P(EveryBackendOptions, EffectiveOptionsAreAcceptedBackUnchanged) {
   EXPECT_EQ(backend->check_options(&again), "");
   EXPECT_EQ(again, effective);
   // SolveOptions' iteration cap and time limit are among them, in the backend's own names
-  // (COBYLA's evaluation cap depends on the size; TinySolver has no clock).
+  // (COBYLA's evaluation cap depends on the size; TinySolver and GSL have no clock: kinbench
+  // checks the time between their iterations).
+  const std::set<std::string> no_clock = {"tiny", "gsl", "gsl:dogleg"};
   SolveOptions other = options;
   other.max_iterations = 78;
   EXPECT_EQ(backend->effective_options(other) != effective, GetParam() != "nlopt:cobyla");
   other = options;
   other.time_limit_s = 4.5;
-  EXPECT_EQ(backend->effective_options(other) != effective, GetParam() != "tiny");
+  EXPECT_EQ(backend->effective_options(other) != effective, !no_clock.count(GetParam()));
 }
 
 // Each backend's own iteration cap, given as a native option, ends a solve that needs more
@@ -71,6 +73,8 @@ TEST_P(EveryBackendOptions, TheNativeIterationCapTakesEffect) {
       {"ipopt", {{"max_iter", "1"}}},
       {"ipopt:lbfgs", {{"max_iter", "1"}}},
       {"tiny", {{"max_num_iterations", "1"}}},
+      {"gsl", {{"max_iterations", "1"}}},
+      {"gsl:dogleg", {{"max_iterations", "1"}}},
   };
   ASSERT_TRUE(caps.count(GetParam())) << "add the backend's iteration cap to this table";
   const auto instance = stewart_table1();

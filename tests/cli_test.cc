@@ -472,8 +472,9 @@ TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
   std::getline(lines, header);
   EXPECT_EQ(header,
             "suite,problem,instance,formulation,solver,solver_options,trial,seed,noise,init,status,"
-            "reason,"
-            "iterations,evaluations,setup_time_s,solve_time_s,solve_time_min_s,repeats,objective,"
+            "reason,raw_status,"
+            "iterations,evaluations,jacobian_evaluations,setup_time_s,solve_time_s,solve_time_min_"
+            "s,repeats,objective,"
             "reference_objective,param_points,param_size,param_rotation_deg,param_translation,"
             "metric_objective_gap,metric_feasible,metric_sum_delta,metric_f0,"
             "metric_max_distance_mismatch,metric_point_error,metric_rotation_error_deg");
@@ -481,6 +482,10 @@ TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
   while (std::getline(lines, row)) ++rows;
   EXPECT_EQ(rows, 2);  // kabsch; ceres on reduced (it takes no equalities: no constrained row)
   EXPECT_TRUE(fs::exists(dir_ / "out" / "meta.json"));
+  // The CLI records its own library (CLI11) beside the harness's; no caller set.
+  const auto meta = nlohmann::json::parse(slurp(dir_ / "out" / "meta.json"));
+  EXPECT_FALSE(meta["versions"].value("cli11", "").empty()) << meta["versions"];
+  EXPECT_TRUE(meta["caller"].is_null());
   // A second run into the same directory does not clobber it.
   const CliRun again = run(
       "run --problem rigid_correction --solver kabsch --no-progress --input " KINBENCH_SOURCE_DIR

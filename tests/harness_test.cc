@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "bench/csv.h"
+#include "bench/meta.h"
 #include "bench/runner.h"
 #include "bench/solve.h"
 #include "bench/suite.h"
@@ -548,6 +549,121 @@ files = [")") + instance.string() +
   } catch (const SuiteError& e) {
     EXPECT_NE(std::string(e.what()).find("the suite changed"), std::string::npos) << e.what();
   }
+}
+
+// A CSV written before a column was added (issue 17: raw_status) has another header: --resume
+// refuses it as it refuses any other schema, and merge refuses to mix it with a new one.
+TEST_F(Harness, ResumeAndMergeRefuseACsvOfAnEarlierSchema) {
+  const Suite s = suite(std::string(R"(
+repeats = 1
+[[group]]
+problem = "rigid_correction"
+solvers = ["kabsch", "ceres"]
+files = [")") + kCase1 + "\"]\n");
+  const RunSummary full = run_suite(s, options("full"));
+  const auto records = csv_parse(slurp(full.csv_path), nullptr);
+  ASSERT_EQ(records.size(), 3u);
+  const size_t raw = column_of(records[0], "raw_status");
+  ASSERT_LT(raw, records[0].size());
+  std::string old;  // the same rows without raw_status
+  for (auto record : records) {
+    record.erase(record.begin() + static_cast<std::ptrdiff_t>(raw));
+    old += csv_line(record) + "\n";
+  }
+  fs::create_directories(dir_ / "old");
+  std::ofstream(dir_ / "old" / "results.csv", std::ios::binary) << old;
+  fs::copy_file(full.meta_path, dir_ / "old" / "meta.json");
+  RunOptions o = options("old");
+  o.resume = true;
+  try {
+    run_suite(s, o);
+    ADD_FAILURE() << "resumed a CSV of another schema";
+  } catch (const SuiteError& e) {
+    EXPECT_NE(std::string(e.what()).find("another kinbench version"), std::string::npos)
+        << e.what();
+  }
+  int duplicates = 0;
+  EXPECT_THROW(merge_csv({full.csv_path, (dir_ / "old" / "results.csv").string()}, &duplicates),
+               SuiteError);
+}
+
+// meta.json records the versions of the libraries kinbench links, each backend's own
+// (SolverEntry::libraries, an external GSL backend's gsl among them), what a layer above
+// registered, and the caller (issue 17); the existing keys stay.
+class DeclinesEverything final : public Solver {
+ public:
+  std::string unsupported_reason(const FormulationTraits&) const override { return "test only"; }
+  SolveResult solve(const AnyProblem&, const SolveOptions&) const override {
+    return skipped("test only");
+  }
+};
+
+TEST_F(Harness, MetaRecordsLibraryVersionsAndTheCaller) {
+  const nlohmann::json before = build_and_machine_info();
+  EXPECT_TRUE(before["caller"].is_null());
+  for (const char* key :
+       {"eigen", "ceres", "nlopt", "ipopt", "nlohmann_json", "tomlplusplus", "suitesparse"}) {
+    EXPECT_TRUE(before["versions"].contains(key)) << key;
+  }
+  EXPECT_FALSE(before["versions"].contains("cli11"));  // the CLI's: cli_main registers it
+  for (const auto& [name, file] : before["library_files"].items()) {
+    EXPECT_TRUE(before["versions"].contains(name)) << name;
+    EXPECT_TRUE(fs::exists(file.get<std::string>())) << file;
+  }
+  if (find_solver("test:gsl") == nullptr) {
+    register_solver({"test:gsl",
+                     "test only: a backend on GSL that declines everything",
+                     [] { return std::make_unique<DeclinesEverything>(); },
+                     {{"gsl", "2.7.1"}, {"eigen", "0.0.1"}}});
+  }
+  register_library_version({"mytoolkit", "1.2.3"});
+  set_caller_info({"mytool", "0.9", "abc123"});
+  const Suite s = suite(std::string(R"(
+repeats = 1
+[[group]]
+problem = "rigid_correction"
+solvers = ["kabsch"]
+files = [")") + kCase1 + "\"]\n");
+  const RunSummary summary = run_suite(s, options("out"));
+  set_caller_info({});
+  const auto meta = nlohmann::json::parse(slurp(summary.meta_path));
+  const nlohmann::json& v = meta["versions"];
+  EXPECT_EQ(v["gsl"], "2.7.1");
+  EXPECT_EQ(v["mytoolkit"], "1.2.3");
+  EXPECT_EQ(v["ceres"], before["versions"]["ceres"]);
+  // Another version of a library already recorded stands beside it, named by its backend.
+  EXPECT_EQ(v["eigen"], before["versions"]["eigen"].get<std::string>() + " | test:gsl: 0.0.1");
+  EXPECT_EQ(meta["backends"]["test:gsl"]["libraries"]["gsl"], "2.7.1");
+  EXPECT_EQ(meta["backends"]["ceres"]["libraries"]["ceres"], before["versions"]["ceres"]);
+  EXPECT_EQ(meta["caller"],
+            (nlohmann::json{{"name", "mytool"}, {"version", "0.9"}, {"commit", "abc123"}}));
+  EXPECT_TRUE(build_and_machine_info()["caller"].is_null());  // cleared
+  for (const char* key : {"git", "compiler", "flags", "build_type", "cpu", "os", "host"}) {
+    EXPECT_TRUE(meta.contains(key)) << key;
+  }
+}
+
+// reason and raw_status hold any text (a library's message with commas, quotes, line breaks):
+// quoted, they read back as written and the row keeps the header's width.
+TEST(Csv, ReasonAndRawStatusHoldAnyText) {
+  Outcome o;
+  o.solver = "ceres";
+  o.formulation = "reduced";
+  o.result.status = Status::kFailed;
+  o.result.reason = "a, \"quoted\" reason\nover two lines";
+  o.result.raw_status = "FAILURE: \"x\", y\r\nz,";
+  const RowId id{"rigid_correction", "case", "reduced", "ceres", "", 0, "", "", "default"};
+  const CsvColumns columns{{}, {"objective_gap"}};
+  const std::string text =
+      csv_header(columns) + "\n" + csv_row("t", id, RowTiming{1, 0.0}, o, nullptr, columns) + "\n";
+  size_t complete = 0;
+  const auto records = csv_parse(text, &complete);
+  EXPECT_EQ(complete, text.size());
+  ASSERT_EQ(records.size(), 2u);
+  ASSERT_EQ(records[1].size(), records[0].size());
+  EXPECT_EQ(records[1][column_of(records[0], "reason")], o.result.reason);
+  EXPECT_EQ(records[1][column_of(records[0], "raw_status")], o.result.raw_status);
+  EXPECT_EQ(records[1][column_of(records[0], "status")], "failed");
 }
 
 TEST_F(Harness, ShardsMergeToTheFullRun) {
