@@ -857,6 +857,7 @@ int cli_main(int argc, char** argv, const CliConfig& config) {
   if (!google::IsGoogleLoggingInitialized()) google::InitGoogleLogging(argv[0]);
   FLAGS_minloglevel = google::GLOG_FATAL;
   g_data_dir = config.data_dir;
+  set_caller_info(config.caller);
   // CLI11 is this layer's: meta.json records its version beside the harness's libraries.
   kb::register_library_version({"cli11", CLI11_VERSION});
   Commands c;

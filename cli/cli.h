@@ -3,7 +3,8 @@
 //
 //   int main(int argc, char** argv) {
 //     mylib::register_backends();  // kinbench::register_solver(...)
-//     return kinbench::cli_main(argc, argv, {.data_dir = KINBENCH_DATA_DIR});
+//     return kinbench::cli_main(argc, argv, {.data_dir = KINBENCH_DATA_DIR,
+//                                            .caller = {"mytool", "1.2", "<git commit>"}});
 //   }
 //
 // gives that program every command of `kinbench` (list, solve, run with --shard, --resume and
@@ -12,6 +13,8 @@
 #pragma once
 
 #include <string>
+
+#include "bench/meta.h"  // CallerInfo
 
 namespace kinbench {
 
@@ -22,6 +25,9 @@ struct CliConfig {
   // from, else <dir of the program>/../share/kinbench, else the install prefix kinbench was
   // configured with.
   std::string data_dir = {};
+  // The calling program (name, version, commit), recorded in meta.json's "caller" by `run`;
+  // empty: null there.
+  CallerInfo caller = {};
 };
 
 // Parses argv and runs the command (docs/design.md, "The CLI"). Returns the exit code: 0 a

@@ -43,6 +43,16 @@ add_test(NAME slurm COMMAND ${PROJECT_SOURCE_DIR}/scripts/slurm-test
 set_tests_properties(slurm PROPERTIES LABELS slurm RUN_SERIAL TRUE SKIP_RETURN_CODE 77
                                       TIMEOUT 400)
 
+# The install check (scripts/check-install, about 30 s): a fresh install of this build, the
+# external example built against it with find_package(kinbench), its backend through
+# check-backend and the installed paper suite in two shards. Not in sanitizer builds: the
+# example is built without the sanitizer runtime they would need.
+if(NOT CMAKE_CXX_FLAGS MATCHES "sanitize")
+  add_test(NAME install_check COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-install
+                                      ${CMAKE_BINARY_DIR})
+  set_tests_properties(install_check PROPERTIES LABELS install RUN_SERIAL TRUE TIMEOUT 600)
+endif()
+
 # The layers see only downward (scripts/check-layers; docs/design.md, "Layout").
 add_test(NAME layers COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layers ${PROJECT_SOURCE_DIR})
 include(docs_examples.cmake)
