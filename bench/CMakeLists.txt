@@ -23,7 +23,7 @@ if(KINBENCH_BUILD_BENCHMARKS)
   add_executable(kinbench_micro micro/micro_bench.cc ${_micro})
   target_compile_options(kinbench_micro PRIVATE ${KINBENCH_WARNINGS})
   target_link_libraries(kinbench_micro PRIVATE kinbench_harness benchmark::benchmark
-    PkgConfig::IPOPT)
+    PkgConfig::IPOPT GSL::gsl)
   target_include_directories(kinbench_micro SYSTEM PRIVATE ${_ipopt_inc})
   target_compile_definitions(kinbench_micro PRIVATE KINBENCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   # The calibration of the backends' size models (run by hand; docs/benchmarking.md).

@@ -1,6 +1,8 @@
 // stewart_fk's own micro benchmarks (part of kinbench_micro; problems/stewart_fk/CMakeLists.txt).
 #include <benchmark/benchmark.h>
 #include <ceres/ceres.h>
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_multifit_nlinear.h>
 
 #include <Eigen/Dense>
 #include <array>
@@ -101,6 +103,56 @@ void hand_wired(benchmark::State& state, std::shared_ptr<const kb::AnyProblem> p
   state.counters["iterations"] = iterations;
 }
 
+// The `gsl` anchor's reference: GSL's own driver (gsl_multifit_nlinear_driver, what its manual
+// shows) on the same model, r in doubles and J from Jet<double, 6>, with the backend's method
+// (trust region, Levenberg–Marquardt, Moré scaling, QR) and tolerances (xtol = gtol = 1e-12).
+int gsl_f(const gsl_vector* x, void* data, gsl_vector* f) {
+  const Model& model = *static_cast<const Model*>(data);
+  model.residuals(gsl_vector_const_ptr(x, 0), gsl_vector_ptr(f, 0));
+  return GSL_SUCCESS;
+}
+
+int gsl_df(const gsl_vector* x, void* data, gsl_matrix* jac) {
+  const Model& model = *static_cast<const Model*>(data);
+  using Jet = ceres::Jet<double, 6>;
+  std::array<Jet, 6> xj;
+  std::array<Jet, 7> rj;
+  for (int k = 0; k < 6; ++k) xj[k] = Jet(gsl_vector_get(x, k), k);
+  model.residuals(xj.data(), rj.data());
+  for (int i = 0; i < 7; ++i) {
+    for (int k = 0; k < 6; ++k) gsl_matrix_set(jac, i, k, rj[i].v[k]);
+  }
+  return GSL_SUCCESS;
+}
+
+void gsl_hand_wired(benchmark::State& state, std::shared_ptr<const kb::AnyProblem> problem) {
+  const Model& model = dynamic_cast<const kb::ModelProblem<Model>&>(*problem).model();
+  gsl_error_handler_t* previous = gsl_set_error_handler_off();
+  size_t iterations = 0;
+  int info = 0;
+  for (auto _ : state) {
+    gsl_multifit_nlinear_fdf fdf{};
+    fdf.f = gsl_f;
+    fdf.df = gsl_df;
+    fdf.n = 7;
+    fdf.p = 6;
+    fdf.params = const_cast<Model*>(&model);
+    const gsl_multifit_nlinear_parameters params = gsl_multifit_nlinear_default_parameters();
+    gsl_multifit_nlinear_workspace* w =
+        gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &params, 7, 6);
+    gsl_vector_const_view x0 = gsl_vector_const_view_array(model.x0.data(), 6);
+    gsl_multifit_nlinear_init(&x0.vector, &fdf, w);
+    const int status =
+        gsl_multifit_nlinear_driver(1000, 1e-12, 1e-12, 0.0, nullptr, nullptr, &info, w);
+    iterations = gsl_multifit_nlinear_niter(w);
+    benchmark::DoNotOptimize(gsl_multifit_nlinear_position(w)->data[0]);
+    gsl_multifit_nlinear_free(w);
+    if (status != GSL_SUCCESS && status != GSL_ENOPROG) state.SkipWithError(gsl_strerror(status));
+  }
+  gsl_set_error_handler(previous);
+  state.counters["iterations"] = static_cast<double>(iterations);
+}
+
 void register_anchors() {
   const std::filesystem::path file = std::filesystem::path(KINBENCH_SOURCE_DIR) /
                                      "problems/stewart_fk/instances/lee_shim2001_table1.json";
@@ -113,6 +165,8 @@ void register_anchors() {
   benchmark::RegisterBenchmark("anchor/ceres_stewart/reference_dynamic", hand_wired<false>,
                                problem);
   kb::micro::register_ipopt_anchor("ipopt_stewart", problem);
+  kb::micro::register_backend_anchor("gsl_stewart", "gsl", problem);
+  benchmark::RegisterBenchmark("anchor/gsl_stewart/reference", gsl_hand_wired, problem);
 
   // newton from 0.1 % of the mean length and 0.1° away (truth-perturbed:0.02). kinbench: the
   // direct method through the instance, timed as its row is (the method's own solve_time_s,
