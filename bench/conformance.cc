@@ -318,80 +318,61 @@ class Checker {
     return c;
   }
 
+  // A model check's verdict, unless model_check decided it (declined): passed when `accept`
+  // takes the status and a status other than ok carries a reason.
+  static void judge_model(ConformanceCheck* c, const std::function<bool(Status)>& accept) {
+    if (c->verdict == Verdict::kNotApplicable || !c->why.empty()) return;
+    c->verdict = Verdict::kFailed;
+    if (!accept(c->status)) {
+      c->why = "got " + std::string(to_string(c->status));
+    } else if (c->status != Status::kOk && c->reason.empty()) {
+      c->why = std::string(to_string(c->status)) + " without a reason";
+    } else {
+      c->verdict = Verdict::kPassed;
+    }
+  }
+
   void check_models() {
-    const auto decided = [](const ConformanceCheck& c) {
-      return c.verdict == Verdict::kNotApplicable || !c.why.empty();
-    };
+    const auto is = [](Status want) { return [want](Status s) { return s == want; }; };
+    const SolveOptions options = base_options();
+    SolveOptions capped = options, hurried = options;
+    capped.max_iterations = 1;
+    hurried.time_limit_s = kTinyTimeLimit;
     {
       // Ok means right (x = (1, 1)); a method that does not get there says why.
-      ConformanceCheck& c = model_check("model:rosenbrock", "ok at x = (1, 1), or a reason",
-                                        Rosenbrock{}, base_options());
-      if (!decided(c)) {
-        c.verdict = Verdict::kPassed;
-        if (c.status == Status::kOk && !(last_x_.size() == 2 && std::abs(last_x_[0] - 1.0) < 1e-6 &&
-                                         std::abs(last_x_[1] - 1.0) < 1e-6)) {
-          c.verdict = Verdict::kFailed;
-          c.why = "ok, but x is not (1, 1) to 1e-6";
-        } else if (c.status != Status::kOk && c.reason.empty()) {
-          c.verdict = Verdict::kFailed;
-          c.why = std::string(to_string(c.status)) + " without a reason";
-        }
-      }
-      done(c);
-    }
-    {
-      SolveOptions options = base_options();
-      options.max_iterations = 1;
       ConformanceCheck& c =
-          model_check("model:rosenbrock-iteration-cap", "max_iterations at max_iterations = 1",
-                      Rosenbrock{}, options);
-      if (!decided(c)) expect_status(&c, Status::kMaxIterations);
-      done(c);
-    }
-    {
-      SolveOptions options = base_options();
-      options.time_limit_s = kTinyTimeLimit;
-      ConformanceCheck& c = model_check("model:rosenbrock-time-limit", "timeout at a 1 ns limit",
-                                        Rosenbrock{}, options);
-      if (!decided(c)) expect_status(&c, Status::kTimeout);
-      done(c);
-    }
-    const auto failure = [&](ConformanceCheck& c, bool error_only) {
-      if (!decided(c)) {
-        const bool good = error_only ? c.status == Status::kError
-                                     : c.status == Status::kFailed || c.status == Status::kError;
-        if (!good) {
-          c.verdict = Verdict::kFailed;
-          c.why = "got " + std::string(to_string(c.status));
-        } else if (c.reason.empty()) {
-          c.verdict = Verdict::kFailed;
-          c.why = std::string(to_string(c.status)) + " without a reason";
-        } else {
-          c.verdict = Verdict::kPassed;
-        }
+          model_check("model:rosenbrock", "ok at x = (1, 1), or a reason", Rosenbrock{}, options);
+      judge_model(&c, [](Status) { return true; });
+      if (c.verdict == Verdict::kPassed && c.status == Status::kOk &&
+          !(last_x_.size() == 2 && std::abs(last_x_[0] - 1.0) < 1e-6 &&
+            std::abs(last_x_[1] - 1.0) < 1e-6)) {
+        c.verdict = Verdict::kFailed;
+        c.why = "ok, but x is not (1, 1) to 1e-6";
       }
+      done(c);
+    }
+    struct Case {
+      const char* name;
+      const char* expected;
+      std::function<bool(Status)> accept;
+    };
+    const auto run_case = [&](const Case& k, auto model, const SolveOptions& o) {
+      ConformanceCheck& c = model_check(k.name, k.expected, std::move(model), o);
+      judge_model(&c, k.accept);
       done(c);
     };
-    failure(model_check("model:unevaluable", "failed or error, with a reason", Unevaluable{},
-                        base_options()),
-            false);
-    {
-      ConformanceCheck& c =
-          model_check("model:non-finite", "not ok, with a reason", NonFinite{}, base_options());
-      if (!decided(c)) {
-        if (c.status == Status::kOk) {
-          c.verdict = Verdict::kFailed;
-          c.why = "ok on residuals that are NaN";
-        } else if (c.reason.empty()) {
-          c.verdict = Verdict::kFailed;
-          c.why = std::string(to_string(c.status)) + " without a reason";
-        } else {
-          c.verdict = Verdict::kPassed;
-        }
-      }
-      done(c);
-    }
-    failure(model_check("model:throws", "error, with a reason", Throws{}, base_options()), true);
+    run_case({"model:rosenbrock-iteration-cap", "max_iterations at max_iterations = 1",
+              is(Status::kMaxIterations)},
+             Rosenbrock{}, capped);
+    run_case({"model:rosenbrock-time-limit", "timeout at a 1 ns limit", is(Status::kTimeout)},
+             Rosenbrock{}, hurried);
+    run_case({"model:unevaluable", "failed or error, with a reason",
+              [](Status s) { return s == Status::kFailed || s == Status::kError; }},
+             Unevaluable{}, options);
+    run_case(
+        {"model:non-finite", "not ok, with a reason", [](Status s) { return s != Status::kOk; }},
+        NonFinite{}, options);
+    run_case({"model:throws", "error, with a reason", is(Status::kError)}, Throws{}, options);
   }
 
   std::string solver_;

@@ -116,4 +116,13 @@ std::string decline_by_size(std::string_view backend, const SizeModel& model,
          short_text(time_limit_s) + " s, within which it could not stop";
 }
 
+std::string decline_dense(std::string_view backend, const SizeModel& model,
+                          const AnyProblem& problem, double time_limit_s, double max_entries) {
+  if (auto why = decline_by_size(backend, model, problem, time_limit_s); !why.empty()) return why;
+  const double entries = static_cast<double>(problem.num_residuals()) * problem.num_parameters();
+  if (!(entries > max_entries)) return {};
+  return "the dense Jacobian would have " + std::to_string(static_cast<long long>(entries)) +
+         " entries (limit " + short_text(max_entries) + ")";
+}
+
 }  // namespace kinbench

@@ -72,4 +72,10 @@ inline constexpr double kMinDeclinedStepS = 0.5;
 std::string decline_by_size(std::string_view backend, const SizeModel& model,
                             const AnyProblem& problem, double time_limit_s);
 
+// A backend that builds the whole m×n Jacobian as one dense matrix (TinySolver, GSL): its skip
+// reason when that matrix would have more than `max_entries` entries, else decline_by_size's.
+// Empty when it can take the problem.
+std::string decline_dense(std::string_view backend, const SizeModel& model,
+                          const AnyProblem& problem, double time_limit_s, double max_entries);
+
 }  // namespace kinbench

@@ -232,15 +232,10 @@ class GslBackend final : public Solver {
       return invalid_options(why);
     }
     const char* name = dogleg_ ? "gsl:dogleg" : "gsl";
-    if (auto why =
-            decline_by_size(name, *size_model(problem.traits()), problem, options.time_limit_s);
+    if (auto why = decline_dense(name, *size_model(problem.traits()), problem, options.time_limit_s,
+                                 kMaxJacobianEntries);
         !why.empty()) {
       return skipped(why);
-    }
-    const double entries = static_cast<double>(problem.num_residuals()) * problem.num_parameters();
-    if (entries > kMaxJacobianEntries) {
-      return skipped("the dense Jacobian would have " +
-                     std::to_string(static_cast<long long>(entries)) + " entries (limit 4e6)");
     }
     SolveResult result;
     try {

@@ -132,15 +132,10 @@ class TinyBackend final : public Solver {
     if (auto why = option_table().apply(&native, &settings); !why.empty()) {
       return invalid_options(why);
     }
-    if (auto why =
-            decline_by_size("tiny", *size_model(problem.traits()), problem, options.time_limit_s);
+    if (auto why = decline_dense("tiny", *size_model(problem.traits()), problem,
+                                 options.time_limit_s, kMaxJacobianEntries);
         !why.empty()) {
       return skipped(why);
-    }
-    const double entries = static_cast<double>(problem.num_residuals()) * problem.num_parameters();
-    if (entries > kMaxJacobianEntries) {
-      return skipped("the dense Jacobian would have " +
-                     std::to_string(static_cast<long long>(entries)) + " entries (limit 4e6)");
     }
     SolveResult result;
     TinyFunction function{&problem, {}, 0, 0};
