@@ -1,9 +1,18 @@
 #include "bench/conformance.h"
 
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <limits>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 
 #include "bench/solve.h"
@@ -111,6 +120,7 @@ class Checker {
 
   // One solve on the instance as a check: the status after kinbench's verdict.
   Outcome solve_as(ConformanceCheck* c, const Instance& instance, const SolveOptions& options) {
+    if (options_.on_start) options_.on_start(*c);
     Stopwatch timer;
     Outcome o = solve(instance, solver_, c->formulation, options);
     c->seconds = timer.seconds();
@@ -302,6 +312,7 @@ class Checker {
                                 const SolveOptions& options) {
     ConformanceCheck& c = add({.name = name, .expected = expected});
     const auto problem = make_problem(name, std::move(model));
+    if (options_.on_start) options_.on_start(c);
     Stopwatch timer;
     SolveResult r = run_backend(solver_, *problem, options);
     c.seconds = timer.seconds();
@@ -388,7 +399,159 @@ std::string fit(std::string text, size_t width) {
   return text + std::string(width - text.size() + 1, ' ');
 }
 
+// A check as one JSON line, and back (check_backend_isolated's child to its parent).
+nlohmann::json check_json(const ConformanceCheck& c) {
+  return {{"name", c.name},
+          {"problem", c.problem},
+          {"formulation", c.formulation},
+          {"expected", c.expected},
+          {"ran", c.ran},
+          {"status", std::string(to_string(c.status))},
+          {"reason", c.reason},
+          {"raw_status", c.raw_status},
+          {"iterations", c.iterations},
+          {"seconds", c.seconds},
+          {"verdict", static_cast<int>(c.verdict)},
+          {"why", c.why}};
+}
+
+ConformanceCheck check_from_json(const nlohmann::json& j) {
+  ConformanceCheck c;
+  c.name = j.at("name").get<std::string>();
+  c.problem = j.at("problem").get<std::string>();
+  c.formulation = j.at("formulation").get<std::string>();
+  c.expected = j.at("expected").get<std::string>();
+  c.ran = j.at("ran").get<bool>();
+  c.status = status_from_string(j.at("status").get<std::string>()).value_or(Status::kError);
+  c.reason = j.at("reason").get<std::string>();
+  c.raw_status = j.at("raw_status").get<std::string>();
+  c.iterations = j.at("iterations").get<int>();
+  c.seconds = j.at("seconds").get<double>();
+  c.verdict = static_cast<Verdict>(j.at("verdict").get<int>());
+  c.why = j.at("why").get<std::string>();
+  return c;
+}
+
+// Writes all of `text` to `fd`; false when the pipe is gone.
+bool write_all(int fd, const std::string& text) {
+  size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    done += static_cast<size_t>(n);
+  }
+  return true;
+}
+
 }  // namespace
+
+std::vector<ConformanceCheck> check_backend_isolated(std::string_view solver,
+                                                     const ConformanceOptions& options,
+                                                     double grace_s) {
+  // Names are checked here, so that a typo is the caller's exception, not a dead child.
+  (void)Checker(solver, options);  // throws for an unknown backend
+  if (!options.problem.empty() && find_problem(options.problem) == nullptr) {
+    throw std::invalid_argument("no problem named '" + options.problem + "'");
+  }
+  int fds[2];
+  if (::pipe(fds) != 0) throw std::runtime_error(std::string("pipe: ") + std::strerror(errno));
+  std::fflush(nullptr);  // nothing buffered is written twice
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
+  }
+  if (pid == 0) {
+    // The child: the checks, each start and each result one JSON line on the pipe.
+    ::close(fds[0]);
+    ConformanceOptions child = options;
+    const auto send = [fd = fds[1]](const char* type, const ConformanceCheck& c) {
+      nlohmann::json j = check_json(c);
+      j["type"] = type;
+      if (!write_all(fd, j.dump() + "\n")) ::_exit(3);
+    };
+    child.on_start = [&](const ConformanceCheck& c) { send("start", c); };
+    child.on_check = [&](const ConformanceCheck& c) { send("check", c); };
+    try {
+      (void)check_backend(solver, child);
+    } catch (const std::exception& e) {
+      ConformanceCheck c;
+      c.name = "conformance";
+      c.why = std::string("the suite stopped: ") + e.what();
+      send("check", c);
+    }
+    send("end", ConformanceCheck{});
+    ::_exit(0);
+  }
+  ::close(fds[1]);
+  std::vector<ConformanceCheck> checks;
+  ConformanceCheck current;  // the check the child last started
+  bool started = false;
+  std::string buffer;
+  Stopwatch since_start;
+  const double budget_s = options.time_limit_s + grace_s;
+  bool killed = false, ended = false;
+  while (true) {
+    pollfd p{fds[0], POLLIN, 0};
+    const int ready = ::poll(&p, 1, 200);
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready > 0) {
+      char chunk[4096];
+      const ssize_t n = ::read(fds[0], chunk, sizeof chunk);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;  // the child closed the pipe: it ended
+      buffer.append(chunk, static_cast<size_t>(n));
+      for (size_t eol; (eol = buffer.find('\n')) != std::string::npos;) {
+        const nlohmann::json j = nlohmann::json::parse(buffer.substr(0, eol));
+        buffer.erase(0, eol + 1);
+        ConformanceCheck c = check_from_json(j);
+        if (j.at("type") == "end") {
+          ended = true;
+        } else if (j.at("type") == "start") {
+          current = std::move(c);
+          started = true;
+          since_start = Stopwatch();
+        } else {
+          started = false;
+          if (options.on_check) options.on_check(c);
+          checks.push_back(std::move(c));
+        }
+      }
+    } else if (started && since_start.seconds() > budget_s) {
+      ::kill(pid, SIGKILL);
+      killed = true;
+      break;
+    }
+  }
+  ::close(fds[0]);
+  int wstatus = 0;
+  while (::waitpid(pid, &wstatus, 0) < 0 && errno == EINTR) {
+  }
+  if (!ended) {
+    ConformanceCheck c = started ? current : ConformanceCheck{.name = "conformance"};
+    c.ran = true;
+    c.verdict = Verdict::kFailed;
+    if (killed) {
+      c.status = Status::kTimeout;
+      c.why = "the solve ran past its time limit of " + shortest_text(options.time_limit_s) +
+              " s by " + shortest_text(grace_s) +
+              " s and was killed; the checks after it did not run";
+    } else {
+      c.status = Status::kCrash;
+      c.why = WIFSIGNALED(wstatus)
+                  ? "the process died of signal " + std::to_string(WTERMSIG(wstatus)) + " (" +
+                        strsignal(WTERMSIG(wstatus)) +
+                        ") in this check; the checks after it did not run"
+                  : "the process exited with code " + std::to_string(WEXITSTATUS(wstatus)) +
+                        " in this check";
+    }
+    if (options.on_check) options.on_check(c);
+    checks.push_back(std::move(c));
+  }
+  return checks;
+}
 
 std::string_view to_string(ConformanceCheck::Verdict verdict) {
   switch (verdict) {

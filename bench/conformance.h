@@ -68,15 +68,25 @@ struct ConformanceOptions {
   // Time limit of each solve (the probes are small: every in-tree backend needs well under
   // 1 s); a solve that reaches it fails its check as a timeout.
   double time_limit_s = 20.0;
-  // Called after each check, as soon as it is made (the CLI prints it then, so that a backend
-  // that crashes the process shows which check it was in).
-  std::function<void(const ConformanceCheck&)> on_check;
+  // Called after each check, as soon as it is made (the CLI prints it then).
+  std::function<void(const ConformanceCheck&)> on_check = {};
+  // Called before each check's solve, with its name, problem and formulation set.
+  std::function<void(const ConformanceCheck&)> on_start = {};
 };
 
 // Runs the checks on the registered backend `solver`. Throws std::invalid_argument when no
 // backend has that name or `options.problem` names no registered problem.
 std::vector<ConformanceCheck> check_backend(std::string_view solver,
                                             const ConformanceOptions& options);
+
+// The same in a forked process, so that a backend that crashes or hangs is a failed check, not
+// the end of the caller: a child dying of a signal is the check it was in, failed with status
+// crash; a solve that runs past options.time_limit_s + grace_s is killed, its check failed
+// with status timeout. Either way the checks after it do not run. `on_check` is called in this
+// process as each check arrives (`on_start` is the child's). `kinbench check-backend` uses it.
+std::vector<ConformanceCheck> check_backend_isolated(std::string_view solver,
+                                                     const ConformanceOptions& options,
+                                                     double grace_s = 10.0);
 
 // True when no check failed (n/a and warnings are not failures).
 bool all_passed(const std::vector<ConformanceCheck>& checks);

@@ -241,7 +241,7 @@ int cmd_list(const std::string& problem_filter) {
 }
 
 // `kinbench check-backend NAME`: the conformance table (bench/conformance.h), printed one
-// check at a time; exit 1 when a check failed.
+// check at a time, the checks run in a child process; exit 1 when a check failed.
 int cmd_check_backend(const std::string& solver, const std::string& problem, double time_limit) {
   if (kb::find_solver(solver) == nullptr) {
     std::string known;
@@ -260,7 +260,8 @@ int cmd_check_backend(const std::string& solver, const std::string& problem, dou
     kb::print_check(c, line);
     kb::write_stdout(line.str());
   };
-  const auto checks = kb::check_backend(solver, options);
+  // In a child process: a backend that crashes or hangs is a failed check in the table.
+  const auto checks = kb::check_backend_isolated(solver, options);
   std::ostringstream summary;
   kb::print_check_summary(checks, solver, summary);
   kb::write_stdout(summary.str());

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "solvers/registry.h"
+#include "tests/testing/faulty_solvers.h"
 #include "tests/testing/outcomes.h"
 
 namespace kinbench {
@@ -159,6 +160,56 @@ TEST(ConformanceOfBrokenBackends, UnknownNamesAreRefused) {
   ConformanceOptions options;
   options.problem = "no-such-problem";
   EXPECT_THROW(check_backend("ceres", options), std::invalid_argument);
+}
+
+// check_backend_isolated (what `kinbench check-backend` runs): the same checks in a child
+// process, so that a backend that kills its process or never returns is a failed check.
+TEST(ConformanceIsolated, GivesTheSameChecksAsInProcess) {
+  ConformanceOptions options;
+  options.problem = "rigid_correction";
+  const auto here = check_backend("ceres", options);
+  std::vector<std::string> streamed;
+  options.on_check = [&](const ConformanceCheck& c) { streamed.push_back(c.name); };
+  const auto there = check_backend_isolated("ceres", options);
+  ASSERT_EQ(here.size(), there.size());
+  for (size_t i = 0; i < here.size(); ++i) {
+    EXPECT_EQ(here[i].name, there[i].name);
+    EXPECT_EQ(here[i].formulation, there[i].formulation);
+    EXPECT_EQ(here[i].verdict, there[i].verdict) << here[i].name;
+    EXPECT_EQ(here[i].status, there[i].status) << here[i].name;
+    EXPECT_EQ(here[i].raw_status, there[i].raw_status) << here[i].name;
+  }
+  EXPECT_EQ(streamed.size(), there.size());
+}
+
+TEST(ConformanceIsolated, ABackendThatCrashesFailsTheCheckItWasIn) {
+  testing::register_faulty_solvers();
+  ConformanceOptions options;
+  options.problem = "rigid_correction";
+  options.time_limit_s = 2.0;
+  const auto checks = check_backend_isolated("test:crash", options, 2.0);
+  ASSERT_FALSE(checks.empty());
+  const ConformanceCheck& last = checks.back();
+  EXPECT_EQ(last.verdict, ConformanceCheck::Verdict::kFailed);
+  EXPECT_EQ(last.status, Status::kCrash) << last.why;
+  EXPECT_EQ(last.name, "reaches-reference");
+  EXPECT_EQ(last.problem + "/" + last.formulation, "rigid_correction/reduced");
+  EXPECT_NE(last.why.find("signal"), std::string::npos) << last.why;
+  EXPECT_FALSE(all_passed(checks));
+}
+
+TEST(ConformanceIsolated, ABackendThatNeverReturnsIsKilledAfterItsLimit) {
+  testing::register_faulty_solvers();
+  ConformanceOptions options;
+  options.problem = "rigid_correction";
+  options.time_limit_s = 0.5;
+  const auto checks = check_backend_isolated("test:hang", options, 1.0);
+  ASSERT_FALSE(checks.empty());
+  const ConformanceCheck& last = checks.back();
+  EXPECT_EQ(last.verdict, ConformanceCheck::Verdict::kFailed);
+  EXPECT_EQ(last.status, Status::kTimeout) << last.why;
+  EXPECT_EQ(last.name, "reaches-reference");
+  EXPECT_NE(last.why.find("killed"), std::string::npos) << last.why;
 }
 
 }  // namespace
