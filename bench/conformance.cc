@@ -157,7 +157,7 @@ class Checker {
     (void)instance->reference();  // outside every check's time
     const std::string near = entry.near_truth_init.empty() ? "default" : entry.near_truth_init;
     int taken = 0;
-    solved_ = 0;
+    solved_ = near_misses_ = 0;
     for (const FormulationInfo& f : entry.formulations) {
       const ConformanceCheck base{.problem = entry.name, .formulation = f.name};
       std::unique_ptr<AnyProblem> problem;
@@ -170,8 +170,7 @@ class Checker {
         ConformanceCheck& c = add(base);
         c.name = "declines";
         c.expected = "skipped, with a reason";
-        solve_as(&c, *instance, base_options());
-        expect_status(&c, Status::kSkipped);
+        if (direct_solve(&c, *problem, base_options())) expect_status(&c, Status::kSkipped);
         if (c.verdict == Verdict::kPassed && c.reason.empty()) {
           c.verdict = Verdict::kFailed;
           c.why = "skipped without a reason";
@@ -188,9 +187,14 @@ class Checker {
     c.expected = "ok on some formulation";
     if (solved_ > 0) {
       c.verdict = Verdict::kPassed;
+    } else if (taken == 0) {
+      c.verdict = Verdict::kNotApplicable;  // declining a problem, with reasons, is allowed
+      c.why = "the backend declines every formulation of " + entry.name;
+    } else if (near_misses_ > 0) {
+      c.verdict = Verdict::kWarning;
+      c.why = "reaches-reference is only inaccurate on every formulation it takes";
     } else {
-      c.why = taken == 0 ? "the backend declines every formulation of " + entry.name
-                         : "reaches-reference is not ok on any formulation";
+      c.why = "reaches-reference is not ok on any formulation";
     }
     done(c);
   }
@@ -234,6 +238,7 @@ class Checker {
         // that stops at its own tolerance (NLopt's L-BFGS, tests/backends_test.cc) is not
         // breaking the contract, but its author should know.
         c.verdict = Verdict::kWarning;
+        ++near_misses_;
       }
       done(c);
     }
@@ -300,10 +305,39 @@ class Checker {
       c.expected = "error";
       SolveOptions options = base_options();
       options.initial_guess.assign(problem.num_parameters() + 1, 0.5);
-      solve_as(&c, instance, options);
-      expect_status(&c, Status::kError);
+      if (direct_solve(&c, problem, options)) expect_status(&c, Status::kError);
       done(c);
     }
+  }
+
+  // The backend's own solve, called directly (not through the harness's solve(), which would
+  // catch what escapes it): the result in `c`, or `c` failed when an exception escaped.
+  std::optional<SolveResult> direct_solve(ConformanceCheck* c, const AnyProblem& problem,
+                                          const SolveOptions& options) {
+    if (options_.on_start) options_.on_start(*c);
+    Stopwatch timer;
+    std::optional<SolveResult> r;
+    std::string escaped;
+    try {
+      r = backend_->solve(problem, options);
+    } catch (const std::exception& e) {
+      escaped = e.what();
+    } catch (...) {
+      escaped = "not a std::exception";
+    }
+    c->seconds = timer.seconds();
+    c->ran = true;
+    if (!r) {
+      c->status = Status::kError;
+      c->verdict = Verdict::kFailed;
+      c->why = "an exception escaped solve(): " + escaped;
+      return std::nullopt;
+    }
+    c->status = r->status;
+    c->reason = r->reason;
+    c->raw_status = r->raw_status;
+    c->iterations = r->iterations;
+    return r;
   }
 
   // A model check: the backend's own result (no instance, no verdict).
@@ -312,20 +346,14 @@ class Checker {
                                 const SolveOptions& options) {
     ConformanceCheck& c = add({.name = name, .expected = expected});
     const auto problem = make_problem(name, std::move(model));
-    if (options_.on_start) options_.on_start(c);
-    Stopwatch timer;
-    SolveResult r = run_backend(solver_, *problem, options);
-    c.seconds = timer.seconds();
-    c.ran = true;
-    c.status = r.status;
-    c.reason = r.reason;
-    c.raw_status = r.raw_status;
-    c.iterations = r.iterations;
-    if (r.status == Status::kSkipped) {
-      c.verdict = r.reason.empty() ? Verdict::kFailed : Verdict::kNotApplicable;
-      c.why = r.reason.empty() ? "skipped without a reason" : "declined: " + r.reason;
+    std::optional<SolveResult> r = direct_solve(&c, *problem, options);
+    last_x_.clear();
+    if (!r) return c;
+    if (r->status == Status::kSkipped) {
+      c.verdict = r->reason.empty() ? Verdict::kFailed : Verdict::kNotApplicable;
+      c.why = r->reason.empty() ? "skipped without a reason" : "declined: " + r->reason;
     }
-    last_x_ = std::move(r.x);
+    last_x_ = std::move(r->x);
     return c;
   }
 
@@ -383,7 +411,17 @@ class Checker {
     run_case(
         {"model:non-finite", "not ok, with a reason", [](Status s) { return s != Status::kOk; }},
         NonFinite{}, options);
-    run_case({"model:throws", "error, with a reason", is(Status::kError)}, Throws{}, options);
+    {
+      // The exception is caught inside solve() (record_exception): error, and no answer.
+      ConformanceCheck& c =
+          model_check("model:throws", "error, with a reason, no x", Throws{}, options);
+      judge_model(&c, is(Status::kError));
+      if (c.verdict == Verdict::kPassed && !last_x_.empty()) {
+        c.verdict = Verdict::kFailed;
+        c.why = "error, but with an x (a model that threw gave no answer)";
+      }
+      done(c);
+    }
   }
 
   std::string solver_;
@@ -392,6 +430,7 @@ class Checker {
   std::vector<ConformanceCheck> checks_;
   std::vector<double> last_x_;
   int solved_ = 0;  // formulations of the current problem that passed reaches-reference
+  int near_misses_ = 0;  // ... and those where it was inaccurate (a warning)
 };
 
 std::string fit(std::string text, size_t width) {
@@ -470,7 +509,9 @@ std::vector<ConformanceCheck> check_backend_isolated(std::string_view solver,
     const auto send = [fd = fds[1]](const char* type, const ConformanceCheck& c) {
       nlohmann::json j = check_json(c);
       j["type"] = type;
-      if (!write_all(fd, j.dump() + "\n")) ::_exit(3);
+      // A library's message may not be UTF-8: replaced, never an exception here.
+      const std::string line = j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+      if (!write_all(fd, line + "\n")) ::_exit(3);
     };
     child.on_start = [&](const ConformanceCheck& c) { send("start", c); };
     child.on_check = [&](const ConformanceCheck& c) { send("check", c); };
@@ -486,6 +527,27 @@ std::vector<ConformanceCheck> check_backend_isolated(std::string_view solver,
     ::_exit(0);
   }
   ::close(fds[1]);
+  // Whatever happens here (a garbled line, an on_check that throws), the child is not left
+  // running and the pipe not open.
+  struct Child {
+    pid_t pid;
+    int fd;
+    bool reaped = false;
+    int wait() {
+      int status = 0;
+      while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+      }
+      reaped = true;
+      return status;
+    }
+    ~Child() {
+      ::close(fd);
+      if (!reaped) {
+        ::kill(pid, SIGKILL);
+        wait();
+      }
+    }
+  } child{pid, fds[0]};
   std::vector<ConformanceCheck> checks;
   ConformanceCheck current;  // the check the child last started
   bool started = false;
@@ -509,6 +571,7 @@ std::vector<ConformanceCheck> check_backend_isolated(std::string_view solver,
         ConformanceCheck c = check_from_json(j);
         if (j.at("type") == "end") {
           ended = true;
+          break;
         } else if (j.at("type") == "start") {
           current = std::move(c);
           started = true;
@@ -519,16 +582,14 @@ std::vector<ConformanceCheck> check_backend_isolated(std::string_view solver,
           checks.push_back(std::move(c));
         }
       }
+      if (ended) break;
     } else if (started && since_start.seconds() > budget_s) {
       ::kill(pid, SIGKILL);
       killed = true;
       break;
     }
   }
-  ::close(fds[0]);
-  int wstatus = 0;
-  while (::waitpid(pid, &wstatus, 0) < 0 && errno == EINTR) {
-  }
+  const int wstatus = child.wait();
   if (!ended) {
     ConformanceCheck c = started ? current : ConformanceCheck{.name = "conformance"};
     c.ran = true;

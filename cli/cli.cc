@@ -52,15 +52,16 @@ bool has_suites(const std::string& dir) {
   return !dir.empty() && std::filesystem::is_directory(dir + "/bench/suites");
 }
 
-// Where the shipped suites and instances are (cli.h, CliConfig::data_dir): the caller's
-// directory, $KINBENCH_DATA_DIR, the source tree this binary was built from, the data
-// directory beside an installed program (<prefix>/bin/kinbench -> <prefix>/share/kinbench, so
-// an install that was moved still finds its own), the install directory it was built for.
+// Where the shipped suites and instances are (cli.h, CliConfig::data_dir): $KINBENCH_DATA_DIR
+// (the user's override), the caller's directory when it holds the suites, the source tree
+// this binary was built from, the data directory beside an installed program
+// (<prefix>/bin/kinbench -> <prefix>/share/kinbench, so an install that was moved still finds
+// its own), the install directory it was built for.
 std::string data_dir() {
-  if (!g_data_dir.empty()) return g_data_dir;
   if (const char* env = std::getenv("KINBENCH_DATA_DIR"); env != nullptr && *env != '\0') {
     return env;
   }
+  if (has_suites(g_data_dir)) return g_data_dir;
   if (has_suites(KINBENCH_SOURCE_DIR)) return KINBENCH_SOURCE_DIR;
   std::error_code ec;
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);

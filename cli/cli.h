@@ -21,9 +21,9 @@ namespace kinbench {
 struct CliConfig {
   // The directory of the shipped suites and instances (bench/suites/, problems/): an
   // installed kinbench's is <prefix>/share/kinbench, which find_package(kinbench) gives as
-  // ${KINBENCH_DATA_DIR}. Empty: $KINBENCH_DATA_DIR, else the source tree kinbench was built
-  // from, else <dir of the program>/../share/kinbench, else the install prefix kinbench was
-  // configured with.
+  // ${KINBENCH_DATA_DIR}. $KINBENCH_DATA_DIR overrides it; where it is empty or holds no
+  // suites (an install that moved): the source tree kinbench was built from, else <dir of the
+  // program>/../share/kinbench, else the install prefix kinbench was configured with.
   std::string data_dir = {};
   // The calling program (name, version, commit), recorded in meta.json's "caller" by `run`;
   // empty: null there.

@@ -138,6 +138,8 @@ struct Callback {
   const AnyProblem* problem;
   std::exception_ptr exception;
   bool failed = false;  // the model could not be evaluated or was not finite
+  // After the start: a trial point where the model fails is a step to reject, not the end.
+  bool started = false;
 };
 
 bool all_finite(const double* v, size_t n) {
@@ -151,8 +153,16 @@ int residuals(const gsl_vector* x, void* data, gsl_vector* f) {
     std::vector<double> xs(x->size), fs(f->size);
     for (size_t i = 0; i < x->size; ++i) xs[i] = gsl_vector_get(x, i);
     if (!cb->problem->evaluate(xs.data(), fs.data(), nullptr) || !all_finite(fs.data(), f->size)) {
-      cb->failed = true;
-      return GSL_EBADFUNC;
+      if (!cb->started) {
+        cb->failed = true;
+        return GSL_EBADFUNC;
+      }
+      // GSL's trust_iterate returns a trial point's callback status as its own, ending the
+      // solve where Ceres and TinySolver reject the step. A huge finite residual (‖f‖² =
+      // 1e300) makes GSL reject it and shrink its trust region (NaN would not shrink it).
+      const double huge = 1e150 / std::sqrt(static_cast<double>(f->size));
+      for (size_t i = 0; i < f->size; ++i) gsl_vector_set(f, i, huge);
+      return GSL_SUCCESS;
     }
     for (size_t i = 0; i < f->size; ++i) gsl_vector_set(f, i, fs[i]);
     return GSL_SUCCESS;
@@ -181,7 +191,8 @@ int jacobian(const gsl_vector* x, void* data, gsl_matrix* jac) {
 }
 
 // GSL's error handler, switched off for one solve (its default aborts the process) and the
-// caller's restored after it.
+// caller's restored after it. The handler is process-global: two GSL solves on two threads at
+// once would race (kinbench solves on one thread per process; its workers are forked).
 class ErrorHandlerOff {
  public:
   ErrorHandlerOff() : previous_(gsl_set_error_handler_off()) {}
@@ -242,6 +253,7 @@ class GslBackend final : public Solver {
       run(problem, options, settings, &result);
     } catch (const std::exception& e) {
       record_exception(e, &result);
+      result.x.clear();  // no answer from a solve that threw
     }
     return result;
   }
@@ -267,10 +279,12 @@ class GslBackend final : public Solver {
         gsl_multifit_nlinear_free);
     if (!w) throw std::bad_alloc();
     gsl_vector_const_view x0 = gsl_vector_const_view_array(start.data(), n);
-    int code = gsl_multifit_nlinear_init(&x0.vector, &fdf, w.get());
     result->setup_time_s = setup.seconds();
 
+    // The start's r and J (gsl_multifit_nlinear_init) are part of the solve, as in every backend.
     Stopwatch timer;
+    int code = gsl_multifit_nlinear_init(&x0.vector, &fdf, w.get());
+    cb.started = true;
     bool converged = false, out_of_time = false;
     int info = 0;
     while (code == GSL_SUCCESS && result->iterations < settings.max_iterations) {
@@ -293,8 +307,11 @@ class GslBackend final : public Solver {
       }
     }
     result->solve_time_s = timer.seconds();
-    // GSL evaluates r and J in separate calls, J only where r was evaluated already.
-    result->evaluations = static_cast<int>(fdf.nevalf);
+    // GSL asks for r and J in separate calls; the Jacobian callback computes r again with J
+    // (AnyProblem::evaluate), so each counts as an evaluation too (core/solver.h). With
+    // trs=lmaccel GSL's finite-difference second directional derivative evaluates r more
+    // often than nevalf says.
+    result->evaluations = static_cast<int>(fdf.nevalf + fdf.nevaldf);
     result->jacobian_evaluations = static_cast<int>(fdf.nevaldf);
     if (cb.exception) std::rethrow_exception(cb.exception);  // -> record_exception: error
     const gsl_vector* x = gsl_multifit_nlinear_position(w.get());
