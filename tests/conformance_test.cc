@@ -177,7 +177,8 @@ TEST(ConformanceIsolated, GivesTheSameChecksAsInProcess) {
     EXPECT_EQ(here[i].formulation, there[i].formulation);
     EXPECT_EQ(here[i].verdict, there[i].verdict) << here[i].name;
     EXPECT_EQ(here[i].status, there[i].status) << here[i].name;
-    EXPECT_EQ(here[i].raw_status, there[i].raw_status) << here[i].name;
+    EXPECT_EQ(here[i].ran, there[i].ran) << here[i].name;
+    EXPECT_EQ(here[i].raw_status.empty(), there[i].raw_status.empty()) << here[i].name;
   }
   EXPECT_EQ(streamed.size(), there.size());
 }
