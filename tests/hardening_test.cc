@@ -229,6 +229,24 @@ TEST_F(Hardening, RepeatedSignalsAlwaysEndInAnInterruptedRun) {
   }
 }
 
+// Waits (up to `timeout_s`) until process `pid` catches signal `sig` (the SigCgt mask of
+// /proc/<pid>/status): a fixed sleep before the signal raced the program's start-up under
+// AddressSanitizer on a loaded machine (killed by the signal's default action, issue 17's CI).
+bool wait_until_caught(pid_t pid, int sig, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.rfind("SigCgt:", 0) != 0) continue;
+      const unsigned long long mask = std::stoull(line.substr(7), nullptr, 16);
+      if ((mask >> (sig - 1)) & 1ULL) return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
 // A signal while the suite is still being expanded (here 30000 generated instances): the run
 // ends at once with exit 130 and meta.json "interrupted", no row run. Before (issue #12): exit
 // 143 and no meta.json.
@@ -241,7 +259,9 @@ TEST_F(Hardening, ASignalDuringExpansionIsAnInterruptedRun) {
                                  "trials = 30000\n")
                                .string(),
                            "--no-progress", "--out", out});
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  // Its handlers are installed just before the expansion starts (bench/runner.cc).
+  ASSERT_TRUE(wait_until_caught(pid, SIGTERM, 60.0));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
   ASSERT_EQ(::kill(-pid, SIGTERM), 0);
   int status = 0;
   ASSERT_EQ(::waitpid(pid, &status, 0), pid);
@@ -428,7 +448,9 @@ TEST_F(Hardening, CommandLineAndInputFaultsSayWhatIsWrongInOneLine) {
        "not a regular file (a directory)"},
       {"merge " + (dir_ / "a_dir").string(), "not a regular file (a directory)"},
       // "A subcommand is required" before.
-      {"bogus", "unknown command 'bogus' (list, solve, run, merge, submit, reproduce, generate, check-backend)"},
+      {"bogus",
+       "unknown command 'bogus' (list, solve, run, merge, submit, reproduce, generate, "
+       "check-backend)"},
       // CLI11 printed the 309-digit upper bound of a double.
       {"solve --problem rigid_correction --input " + kCase1 + " --time-limit -1",
        "--time-limit: must be a positive number, not '-1'"},
