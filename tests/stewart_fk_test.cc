@@ -5,10 +5,12 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
+#include <random>
 
 #include "bench/solve.h"
 #include "core/verdict.h"
 #include "problems/registry.h"
+#include "problems/rotation.h"
 #include "problems/stewart_fk/paper.h"
 #include "solvers/registry.h"
 #include "tests/testing/derivative_check.h"
@@ -295,6 +297,100 @@ TEST(StewartRandom, PaperRecoversRandomPosesOrReportsWhy) {
   std::cout << "paper on 1000 random geometries: " << ok << " ok, " << failed << " not ok, "
             << polished << " polished\n";
   EXPECT_GE(ok, 950);  // measured: see the printed line
+}
+
+// Lee & Shim Sec. 3.5: "if c1 = c2 = 0 is a real solution, c3 is a triple root; take it, and p_z
+// from Eq. 33". A pure rotation about z, constructed on 20 seeded geometries at 37 yaw angles
+// from −178° to 178° and three positions: every pose recovered to 1e-10 of the mean length by
+// that branch. Before it (issue 27, item 12) rounding split the triple root, no candidate had
+// c1 = c2 = 0, and `paper` selected a wrong pose on all but yaw 0 (10 of 100 in a first probe).
+TEST(LeeShimSec35, PureRotationAboutZIsTheTripleRootBranch) {
+  int triple = 0, total = 0;
+  for (int seed = 1; seed <= 20; ++seed) {
+    Data d = generate(nlohmann::json{{"seed", seed}});
+    for (int k = 0; k < 37; ++k) {
+      const double yaw = -178.0 + k * (356.0 / 36.0);
+      for (const Eigen::Vector3d& p : {Eigen::Vector3d(0.1, -0.2, 1.2), Eigen::Vector3d(0, 0, 0.8),
+                                       Eigen::Vector3d(-0.3, 0.25, 1.45)}) {
+        const Eigen::Matrix3d R =
+            Eigen::AngleAxisd(yaw * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+        d.truth = Truth{p, cayley_vector(R)};
+        d.lengths = leg_lengths(d, p, R);
+        const PaperSolution s = paper_solve(d);
+        SCOPED_TRACE("seed " + std::to_string(seed) + " yaw " + std::to_string(yaw));
+        ASSERT_TRUE(s.ok) << s.reason;
+        EXPECT_LT((s.p - p).norm(), 1e-10 * length_scale(d));
+        EXPECT_LT((s.R - R).norm(), 1e-10);
+        triple += s.triple_root;
+        ++total;
+      }
+    }
+  }
+  // Yaw 0 gives c3 = 0 exactly, a triple root that rounding need not split; every other angle
+  // goes through the branch.
+  EXPECT_GE(triple, total - 20 * 3);
+}
+
+// The same through the instance (verdicts) and Sec. 3.6: the sensor correction has nothing to
+// correct (D = |p|² − L_1² is zero by construction of p_z, and the paper excludes c1 = c2 = 0
+// from Sec. 3.6), so paper:corrected returns the Sec. 3.5 pose at once. At c1 = c2 = 0 that pose
+// uses legs 1..6 only (c3 from G1, p from legs 1..5): an error of 1e-4 of the mean length in the
+// sensor reading leaves it exact.
+TEST(LeeShimSec35, VerdictsAndSensorCorrectionAtPureYaw) {
+  Data d = generate(nlohmann::json{{"seed", 4}});
+  const Eigen::Vector3d p(0.15, 0.05, 1.1);
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(63.0 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  d.truth = Truth{p, cayley_vector(R)};
+  d.lengths = leg_lengths(d, p, R);
+  for (const char* solver : {"paper", "paper:corrected"}) {
+    const Outcome o = solve(*instance_of(d), solver, "", {});
+    EXPECT_EQ(o.result.status, Status::kOk) << solver << ": " << o.result.reason;
+    EXPECT_LT(metric(o, "position_error"), 1e-10 * length_scale(d)) << solver;
+  }
+  const CorrectedSolution exact = paper_corrected(d);
+  EXPECT_EQ(exact.steps, 0);
+  EXPECT_TRUE(exact.solution.triple_root);
+
+  d.lengths(6) += 1e-4 * length_scale(d);
+  const PaperSolution s = paper_solve(d);
+  ASSERT_TRUE(s.ok) << s.reason;
+  EXPECT_TRUE(s.triple_root);
+  EXPECT_LT((s.p - p).norm(), 1e-10 * length_scale(d));
+  EXPECT_LT((s.R - R).norm(), 1e-10);
+}
+
+// Near a pure rotation about z (tilts of 1e-10 to 3e-2 rad about a horizontal axis, exact
+// lengths, 50 geometries × 20 poses each) the triple root splits by more than rounding, and Eq.
+// 30–32 divide by a c1 or c2 of the tilt's size. The Sec. 3.5 candidate, refined by Newton's
+// method on legs 1..6 (paper.cc, polish_six_legs), and the regular candidates compete by the
+// seven legs; a regular candidate whose polish on the six differenced equations does not
+// converge is finished on legs 1..6. Measured: every pose to 1e-8 of the mean length (worst
+// 9.2e-9, tilt 1e-3); asserted at twice that, for other builds' rounding. Before (issue 27, item
+// 12) `paper` failed or selected a wrong pose on 995 to 1000 of 1000 at tilts up to 1e-5.
+TEST(LeeShimSec35, NearPureYawTiltsAreRecovered) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (double tilt : {1e-10, 1e-8, 1e-6, 1e-5, 1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2}) {
+    for (int seed = 1; seed <= 50; ++seed) {
+      Data d = generate(nlohmann::json{{"seed", seed}});
+      d.truth.reset();
+      for (int k = 0; k < 20; ++k) {
+        const double yaw = 179.0 * u(rng);
+        const Eigen::Vector3d p(0.3 * u(rng), 0.3 * u(rng), 1.0 + 0.4 * u(rng));
+        const Eigen::Vector3d axis = Eigen::Vector3d(u(rng), u(rng), 0).normalized();
+        const Eigen::Matrix3d R = (Eigen::AngleAxisd(yaw * M_PI / 180, Eigen::Vector3d::UnitZ()) *
+                                   Eigen::AngleAxisd(tilt, axis))
+                                      .toRotationMatrix();
+        d.lengths = leg_lengths(d, p, R);
+        const PaperSolution s = paper_solve(d);
+        SCOPED_TRACE("tilt " + std::to_string(tilt) + " seed " + std::to_string(seed));
+        ASSERT_TRUE(s.ok) << s.reason;
+        EXPECT_LT((s.p - p).norm(), 2e-8 * length_scale(d));
+        EXPECT_LT((s.R - R).norm(), 2e-8);
+      }
+    }
+  }
 }
 
 // The fast root finder (Aberth–Ehrlich) against the balanced companion matrix's eigenvalues on

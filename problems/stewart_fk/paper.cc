@@ -1,6 +1,8 @@
 #include "problems/stewart_fk/paper.h"
 
 #include <Eigen/Dense>
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <unsupported/Eigen/Polynomials>
@@ -37,8 +39,10 @@ Quadric delta_f(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double k) {
 // converges to the same root, so the method's answer is unchanged, only computed to rounding:
 // it stops as soon as |r| is at rounding level (most instances: no step at all).
 int polish(const Eigen::Matrix<double, 3, 7>& a, const Eigen::Matrix<double, 3, 7>& b,
-           const Eigen::Matrix<double, 7, 1>& L, Eigen::Vector3d& p, Eigen::Matrix3d& R) {
+           const Eigen::Matrix<double, 7, 1>& L, Eigen::Vector3d& p, Eigen::Matrix3d& R,
+           bool* converged) {
   const double scale = L.mean();
+  *converged = false;
   for (int steps = 0;; ++steps) {
     Eigen::Matrix<double, 6, 1> r;
     std::array<Eigen::Vector3d, 6> rb;
@@ -48,7 +52,8 @@ int polish(const Eigen::Matrix<double, 3, 7>& a, const Eigen::Matrix<double, 3, 
       r(i - 1) = 2.0 * p.dot(v) + v.squaredNorm() - L(i) * L(i) + L(0) * L(0);
     }
     // Rounding level of r: a few ulps of its terms (lengths² ~ scale²).
-    if (steps == kMaxPolishSteps || r.cwiseAbs().maxCoeff() <= 1e-14 * scale * scale) return steps;
+    *converged = r.cwiseAbs().maxCoeff() <= 1e-14 * scale * scale;
+    if (steps == kMaxPolishSteps || *converged) return steps;
     Eigen::Matrix<double, 6, 6> J;
     for (int i = 1; i < 7; ++i) {
       J.row(i - 1) << 2.0 * (rb[i - 1] - a.col(i)).transpose(),
@@ -263,11 +268,70 @@ std::array<Poly<2>, 4> first_column_cofactors(const Phi& g1, const Phi& g2,
   return true;
 }
 
+// The largest |‖p + R b_i − a_i‖² − L_i²| over the seven legs (normalised frame). For a candidate
+// of the back-substitution, legs 2..7 hold relative to leg 1 (Eq. 8), so every leg's value is
+// | |p|² − L_1² |, Eq. 33's residual; for the c1 = c2 = 0 candidate of Sec. 3.5, whose p_z comes
+// from Eq. 33, it measures how well legs 2..7 fit instead: one score for both.
+double seven_leg_residual(const Geometry& d, const Eigen::Vector3d& p, const Eigen::Matrix3d& R) {
+  double worst = 0.0;
+  for (int i = 0; i < 7; ++i) {
+    const double sq = (p + R * d.platform.col(i) - d.base.col(i)).squaredNorm();
+    worst = std::max(worst, std::abs(sq - d.lengths(i) * d.lengths(i)));
+  }
+  return worst;
+}
+
+// Newton's method on legs 1..6, r_i = |p + R b_i − a_i|² − L_i² (a square system; ∂r_i/∂p =
+// 2 v_iᵀ, ∂r_i/∂ω = 2 ((R b_i) × (p − a_i))ᵀ for R ← exp(ω×) R): the equations Sec. 3.5's pose
+// is built from (c3 from G1, legs 1..6; p_x, p_y from legs 2..5, p_z from leg 1), which, unlike
+// the six of `polish`, contain p_z at c1 = c2 = 0. At a pure rotation about z it computes that
+// pose to rounding; near one, where the three roots are still within the tolerance but Eq. 30–32
+// divide by a c1 or c2 of the tilt's size and lose the pose, it reaches the pose that the exact
+// arithmetic of Sec. 3 would give. Measured on exact lengths, tilts of 1e-10 to 3e-2 rad about a
+// horizontal axis, 1000 poses each (tests/stewart_fk_test.cc, NearPureYawTiltsAreRecovered):
+// every pose to 1e-8 of the mean length (worst 9.2e-9). Returns whether the six legs are met to
+// rounding; only then are p and R replaced.
+bool polish_six_legs(const Geometry& d, Eigen::Vector3d& p, Eigen::Matrix3d& R) {
+  const auto& a = d.base;
+  const auto& b = d.platform;
+  const auto& L = d.lengths;
+  Eigen::Vector3d p1 = p;
+  Eigen::Matrix3d R1 = R;
+  for (int steps = 0;; ++steps) {
+    Eigen::Matrix<double, 6, 1> r;
+    Eigen::Matrix<double, 6, 6> J;
+    for (int i = 0; i < 6; ++i) {
+      const Eigen::Vector3d rb = R1 * b.col(i), v = p1 + rb - a.col(i);
+      r(i) = v.squaredNorm() - L(i) * L(i);
+      J.row(i) << 2.0 * v.transpose(), 2.0 * rb.cross(p1 - a.col(i)).transpose();
+    }
+    // Lengths are in units of their mean here: rounding of r is a few ulps.
+    if (r.cwiseAbs().maxCoeff() <= 1e-14) {
+      p = p1, R = R1;
+      return true;
+    }
+    if (steps == 8) return false;
+    const Eigen::Matrix<double, 6, 1> step = J.partialPivLu().solve(-r);
+    if (!step.allFinite()) return false;
+    p1 += step.head<3>();
+    R1 = rotation_matrix(Eigen::Vector3d(step.tail<3>())) * R1;
+  }
+}
+
+// Eq. 31: (p_x, p_y, q_x, q_y) from legs 2..5 with F at c.
+Eigen::Vector4d eq31(const Elimination& e, const LegRows& rows, const Eigen::Vector3d& c) {
+  const double delta = 1.0 + c.squaredNorm();
+  const Quadric monomials(1.0, c(2), c(2) * c(2), c(0) * c(0), c(0) * c(1), c(1) * c(1));
+  const Eigen::Vector4d F = rows.f.topRows<4>() * monomials / delta;
+  return -e.B_inv * F;
+}
+
 // Eq. 29–33 at one real root c3 of Eq. 28: (c1², c1c2, c2²), then c and the position; the
-// candidates (mirror member above the base) are appended to `out`.
-void candidates_at_root(const Elimination& e, const LegRows& rows, double l1sq,
-                        std::complex<double> root, const std::vector<std::complex<double>>& roots,
-                        std::vector<Candidate>* out) {
+// candidate (mirror member above the base) is appended to `out`. A root that gives c1 = c2 = 0
+// is left to triple_root_candidates (Sec. 3.5).
+[[gnu::always_inline]] inline void candidates_at_root(const Elimination& e, const LegRows& rows,
+                                                      double l1sq, std::complex<double> root,
+                                                      std::vector<Candidate>* out) {
   const auto& g1 = e.g1;
   const auto& g2 = e.g2;
   // The root finder ends with two Newton steps on all roots (polynomial_roots), so a real
@@ -287,48 +351,148 @@ void candidates_at_root(const Elimination& e, const LegRows& rows, double l1sq,
   const Eigen::Vector3d sq = (rhs(0) * x12 + rhs(1) * x20) / det29;  // rhs(2) = 0
   const double scale = 1.0 + std::abs(sq(0)) + std::abs(sq(2));
   if (sq(0) < -1e-9 * scale || sq(2) < -1e-9 * scale) return;  // complex c1 or c2 (Sec. 3.5)
+  // c1 = c2 = 0: Eq. 32 cannot give p_z; Sec. 3.5's branch (triple_root_candidates) does.
+  if (std::abs(sq(0)) <= 1e-12 * scale && std::abs(sq(2)) <= 1e-12 * scale) return;
   Eigen::Vector3d c;
-  const bool c12_zero = std::abs(sq(0)) <= 1e-12 * scale && std::abs(sq(2)) <= 1e-12 * scale;
-  if (c12_zero) {
-    // Sec. 3.5: a real solution with c1 = c2 = 0 makes c3 a triple root.
-    int multiplicity = 0;
-    for (const auto& other : roots) {
-      if (std::abs(other - root) <= 1e-5 * (1.0 + std::abs(root))) ++multiplicity;
-    }
-    if (multiplicity < 3) return;
-    c = {0.0, 0.0, c3};
-  } else if (sq(0) > 1e-12 * scale) {  // Eq. 30
+  if (sq(0) > 1e-12 * scale) {  // Eq. 30
     const double c1 = std::sqrt(sq(0));
     c = {c1, sq(1) / c1, c3};
   } else {
     c = {0.0, std::sqrt(std::max(0.0, sq(2))), c3};
   }
-  {
-    // Eq. 31: (p_x, p_y, q_x, q_y) from legs 2..5 with F at c.
-    const double delta = 1.0 + c.squaredNorm();
-    const Quadric monomials(1.0, c(2), c(2) * c(2), c(0) * c(0), c(0) * c(1), c(1) * c(1));
-    const Eigen::Vector4d F = rows.f.topRows<4>() * monomials / delta;
-    const Eigen::Vector4d u = -e.B_inv * F;
-    const double px = u(0), py = u(1), qx = u(2), qy = u(3);
-    double pz;
-    if (c12_zero) {
-      pz = std::sqrt(std::max(0.0, l1sq - px * px - py * py));  // Sec. 3.5 via Eq. 33
-    } else if (c(0) != 0.0) {                                   // Eq. 32 with Eq. 11 and 12
-      const double sum = (c(2) * px - py + c(2) * qx + qy) / c(0);
-      const double diff = -c(1) * px + c(0) * py - c(1) * qx + c(0) * qy;
-      pz = 0.5 * (sum + diff);
-    } else {  // Eq. 10 and 12
-      const double sum = (px + c(2) * py - qx + c(2) * qy) / c(1);
-      const double diff = -c(1) * px + c(0) * py - c(1) * qx + c(0) * qy;
-      pz = 0.5 * (sum + diff);
+  const Eigen::Vector4d u = eq31(e, rows, c);
+  const double px = u(0), py = u(1), qx = u(2), qy = u(3);
+  double pz;
+  if (c(0) != 0.0) {  // Eq. 32 with Eq. 11 and 12
+    const double sum = (c(2) * px - py + c(2) * qx + qy) / c(0);
+    const double diff = -c(1) * px + c(0) * py - c(1) * qx + c(0) * qy;
+    pz = 0.5 * (sum + diff);
+  } else {  // Eq. 10 and 12
+    const double sum = (px + c(2) * py - qx + c(2) * qy) / c(1);
+    const double diff = -c(1) * px + c(0) * py - c(1) * qx + c(0) * qy;
+    pz = 0.5 * (sum + diff);
+  }
+  // The mirror pair: keep the member above the base.
+  Eigen::Vector3d p(px, py, pz), cc = c;
+  if (pz < 0.0) {
+    p(2) = -pz;
+    cc(0) = -c(0), cc(1) = -c(1);
+  }
+  out->push_back({p, cc, std::abs(p.squaredNorm() - l1sq), false});
+}
+
+// Sec. 3.5's branch: "if c1 = c2 = 0 is a real solution, c3 is a triple root" of Eq. 28. In
+// floating point a triple root splits into three simple roots about (ε κ)^(1/3) apart (measured:
+// 4e-6 to 5e-5 on seeded geometries), one real and a complex pair or three real ones, none of
+// which gives c1 = c2 = 0 or a usable p_z (Eq. 32 divides by c1 or c2): before this branch,
+// `paper` selected a wrong candidate for every pure rotation about z but 0° (issue 27, item 12).
+// Three roots within kTripleRootCluster of each other and of the real axis are taken as one
+// triple root. Distances are chordal, |a − b| / √((1 + |a|²)(1 + |b|²)): for real Cayley
+// parameters c3 = tan(θ/2) that is |sin((θa − θb)/2)|, a distance between rotation angles, where
+// |a − b| / (1 + |a|) is not (near a half turn the three roots lie 1.3 apart at c3 ≈ 90, 2e-4 of
+// the angle), and c3 = ±∞ is one point. Of several such triples the tightest is taken first. The
+// triple's mean (accurate to (ε κ)^(2/3): the first-order terms of the three cube roots cancel)
+// is refined by Newton's method on s'' (a triple root of s is a simple root of s'') and then on
+// G1 (below); then c = (0, 0, c3), (p_x, p_y) from Eq. 31, p_z ≥ 0 from Eq. 33, and Newton's
+// method on legs 1..6 (polish_six_legs). The candidate is scored by the seven legs
+// (seven_leg_residual), the score of every candidate. On measured lengths the three roots lie
+// farther apart (about linearly in the sensor's error: 2.5e-4 to 8e-3 for an error of 1e-4 of the
+// mean length); within the tolerance the candidate is still offered, and the score decides.
+constexpr double kTripleRootCluster = 1e-2;
+
+void triple_root_candidates(const Elimination& e, const LegRows& rows, const Geometry& d,
+                            const std::vector<std::complex<double>>& roots,
+                            std::vector<Candidate>* out) {
+  constexpr double tol2 = kTripleRootCluster * kTripleRootCluster;
+  // The roots within the tolerance of the real axis (chordally), by real part (an insertion sort
+  // of at most eight), each with 1 + |z|² for the chordal distances (compared squared and
+  // multiplied out: no division where nothing is near).
+  std::array<std::complex<double>, 8> z;
+  std::array<double, 8> qz;  // 1 + |z|²
+  int m = 0;
+  for (const auto& root : roots) {
+    const double q_root = 1.0 + std::norm(root), x = root.real();
+    if (m == 8 || !(root.imag() * root.imag() <= tol2 * q_root * (1.0 + x * x))) continue;
+    int i = m++;
+    for (; i > 0 && z[i - 1].real() > x; --i) z[i] = z[i - 1], qz[i] = qz[i - 1];
+    z[i] = root, qz[i] = q_root;
+  }
+  if (m < 3) return;
+  const auto near = [&](int a, int b) { return std::norm(z[a] - z[b]) <= tol2 * qz[a] * qz[b]; };
+  // A triple is three consecutive roots (cyclically: c3 = ±∞ is one point, a half turn) with
+  // both gaps within the tolerance; where no two consecutive gaps are (Table 1), nothing more
+  // is computed.
+  bool possible = false;
+  for (int i = 0; i < m && !possible; ++i)
+    possible = near(i, (i + 1) % m) && near((i + 1) % m, (i + 2) % m);
+  if (!possible) return;
+  const auto chordal2 = [&](int a, int b) { return std::norm(z[a] - z[b]) / (qz[a] * qz[b]); };
+  std::array<bool, 8> used{};
+  for (;;) {
+    // The tightest three consecutive roots, cyclically.
+    std::array<int, 8> idx;
+    int n = 0;
+    for (int i = 0; i < m; ++i) {
+      if (!used[i]) idx[n++] = i;
     }
-    // The mirror pair: keep the member above the base.
-    Eigen::Vector3d p(px, py, pz), cc = c;
-    if (pz < 0.0) {
-      p(2) = -pz;
-      cc(0) = -c(0), cc(1) = -c(1);
+    if (n < 3) return;
+    int best = -1;
+    double best_spread = tol2;
+    for (int k = 0; k < (n == 3 ? 1 : n); ++k) {
+      const int a = idx[k], b = idx[(k + 1) % n], c = idx[(k + 2) % n];
+      const double spread = std::max({chordal2(a, b), chordal2(b, c), chordal2(a, c)});
+      if (spread <= best_spread) best = k, best_spread = spread;
     }
-    out->push_back({p, cc, std::abs(p.squaredNorm() - l1sq)});
+    if (best < 0) return;
+    const std::array<int, 3> three = {idx[best], idx[(best + 1) % n], idx[(best + 2) % n]};
+    for (int i : three) used[i] = true;
+    // Their mean, in −1/z where all three are beyond ±1 (a cluster may straddle ±∞).
+    bool far = true;
+    for (int i : three) far = far && std::abs(z[i].real()) > 1.0;
+    std::complex<double> mean = 0.0;
+    for (int i : three) mean += (far ? -1.0 / z[i] : z[i]) / 3.0;
+    if (far) {
+      if (mean == 0.0) continue;  // a half turn: c3 infinite (paper_solve turns the frame)
+      mean = -1.0 / mean;
+    }
+    const double centre = mean.real();
+    const auto in_cluster = [&](double c) {
+      const double dc = c - centre;
+      return dc * dc <= tol2 * (1.0 + c * c) * (1.0 + centre * centre);
+    };
+    double c3 = centre;
+    for (int step = 0; step < 3; ++step) {  // Newton's method on s''
+      double d2 = 0.0, d3 = 0.0;            // s''(c3) and s'''(c3), by Horner's rule
+      for (int k = 8; k >= 2; --k) {
+        d3 = d3 * c3 + d2;
+        d2 = d2 * c3 + k * (k - 1) * e.s.a[k];
+      }
+      if (!(d3 != 0.0)) break;
+      const double next = c3 - d2 / d3;
+      if (!in_cluster(next)) break;  // left the cluster: keep the last
+      c3 = next;
+    }
+    // At c1 = c2 = 0, Eq. 16 is G1(c3) = 0 and G2(c3) = 0: the triple root is their common root,
+    // a simple root of the quadratic G1 (legs 1..6), which Newton's method gives to rounding
+    // (measured on 1000 constructed poses: the pose to 5e-12 of the mean length, against 2e-10
+    // from s'' alone).
+    const Poly<3>& G1 = e.g1.G;
+    for (int step = 0; step < 3; ++step) {
+      const double slope = G1.a[1] + 2.0 * G1.a[2] * c3;
+      if (!(slope != 0.0)) break;
+      const double next = c3 - G1(c3) / slope;
+      if (!in_cluster(next)) break;  // a double root of G1: keep the last
+      c3 = next;
+    }
+    const Eigen::Vector3d c(0.0, 0.0, c3);
+    const Eigen::Vector4d u = eq31(e, rows, c);
+    const double l1sq = d.lengths(0) * d.lengths(0);
+    const double pz = std::sqrt(std::max(0.0, l1sq - u(0) * u(0) - u(1) * u(1)));  // Eq. 33
+    Eigen::Vector3d p(u(0), u(1), pz);
+    Eigen::Matrix3d R = cayley_rotation(c);
+    polish_six_legs(d, p, R);
+    const Eigen::Quaterniond q(R);
+    out->push_back({p, q.vec() / q.w(), seven_leg_residual(d, p, R), true});
   }
 }
 
@@ -364,18 +528,30 @@ PaperSolution solve_once(const Data& in) {
     if (std::abs(root.imag()) > 1e-8 * (1.0 + std::abs(root.real()) + std::abs(root.imag()))) {
       continue;
     }
-    candidates_at_root(e, rows, l1sq, root, out.roots, &out.candidates);
+    candidates_at_root(e, rows, l1sq, root, &out.candidates);
   }
+  triple_root_candidates(e, rows, n.d, out.roots, &out.candidates);
   if (out.candidates.empty()) {
     out.reason = "no real candidate pose: every real root gave complex c1 or c2";
     return out;
   }
-  const auto best = std::min_element(
-      out.candidates.begin(), out.candidates.end(),
-      [](const Candidate& x, const Candidate& y) { return x.eq33_residual < y.eq33_residual; });
+  const auto best = std::min_element(out.candidates.begin(), out.candidates.end(),
+                                     [](const Candidate& x, const Candidate& y) {
+                                       return x.selection_residual < y.selection_residual;
+                                     });
   Eigen::Vector3d p = best->p;
   Eigen::Matrix3d R = cayley_rotation(best->c);
-  out.polish_steps = polish(n.d.base, n.d.platform, L, p, R);
+  out.triple_root = best->triple_root;
+  // The polish's equations (legs 2..7 against leg 1) do not contain p_z at c1 = c2 = 0: its
+  // Jacobian is singular there, so the Sec. 3.5 pose is not refined by it.
+  if (!best->triple_root) {
+    bool converged;
+    out.polish_steps = polish(n.d.base, n.d.platform, L, p, R, &converged);
+    // Not converged in kMaxPolishSteps: measured only near a pure rotation about z (12 of
+    // 10,000 poses with tilts of 1e-10 to 3e-2 rad; none of 8,000 seeded poses with exact or
+    // noisy lengths), where the six equations lose p_z. Newton's method on legs 1..6 finishes.
+    if (!converged) out.six_leg_polish = polish_six_legs(n.d, p, R);
+  }
   // Back to the caller's frames: p' = p + R b_1 − a_1  =>  p = p' − R b_1 + a_1.
   const Eigen::Quaterniond q(R);
   out.c = q.vec() / q.w();
@@ -383,7 +559,7 @@ PaperSolution solve_once(const Data& in) {
   out.p = n.unit * p - out.R * n.b1 + n.a1;
   for (auto& cand : out.candidates) {
     cand.p = n.unit * cand.p - cayley_rotation(cand.c) * n.b1 + n.a1;
-    cand.eq33_residual *= n.unit * n.unit;
+    cand.selection_residual *= n.unit * n.unit;
   }
   out.ok = true;
   return out;

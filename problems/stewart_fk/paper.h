@@ -16,9 +16,12 @@
 // eight. For each real root: (c1², c1c2, c2²) from Eq. 29, (c1, c2) from Eq. 30 (two signs),
 // (p_x, p_y) from Eq. 31, p_z from Eq. 32; of each mirror pair (c, p) / (−c1, −c2, c3, p_x, p_y,
 // −p_z) the one with p_z > 0 (platform above the base); then the candidate that best satisfies Eq.
-// 33, |p|² = L_1². A root with c1 = c2 = 0 is taken only when it is a triple root (Sec. 3.5). The
-// selected pose is then refined by Newton's method on the same six equations, because the
-// elimination's rounding is not backward stable for every geometry (paper.cc, polish).
+// 33, |p|² = L_1². A solution with c1 = c2 = 0 (a pure rotation about z) makes c3 a triple root
+// (Sec. 3.5), which rounding splits into three nearby roots: three roots that close are taken as
+// one triple root, refined, with c = (0, 0, c3), (p_x, p_y) from Eq. 31 and p_z from Eq. 33,
+// scored by the seven legs (paper.cc, triple_root_candidates). The selected pose is then refined
+// by Newton's method on the same six equations, because the elimination's rounding is not
+// backward stable for every geometry (paper.cc, polish).
 //
 // Misprints: Eq. 22 writes G_1 = g_1 + g_2 c_3 + g_3 c_3² for g_11 + g_12 c3 + g_13 c3²;
 // Eq. 36's denominator prints D(L̄7) − D(L̄7) for D(L̄7') − D(L̄7) (Eq. 39 computes the latter).
@@ -39,7 +42,12 @@ namespace kinbench::stewart {
 
 struct Candidate {
   Eigen::Vector3d p, c;
-  double eq33_residual;  // | |p|² − L_1² |
+  // The largest | |p + R b_i − a_i|² − L_i² | over the seven legs: Eq. 33's | |p|² − L_1² | for
+  // a candidate of the back-substitution (legs 2..7 hold relative to leg 1, so every leg has
+  // that value), the fit of legs 2..7 for the c1 = c2 = 0 candidate of Sec. 3.5 (whose p_z is
+  // taken from Eq. 33). The candidate with the smallest is selected.
+  double selection_residual;
+  bool triple_root = false;  // Sec. 3.5: c1 = c2 = 0 from a triple root of Eq. 28
 };
 
 struct PaperSolution {
@@ -47,7 +55,11 @@ struct PaperSolution {
   std::string reason;
   Eigen::Vector3d p = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // R(c); also when c is infinite (half turn)
-  int polish_steps = 0;       // Newton steps refining the selected pose (paper.cc: polish)
+  int polish_steps = 0;      // Newton steps refining the selected pose (paper.cc: polish)
+  bool triple_root = false;  // the selected pose is Sec. 3.5's c1 = c2 = 0 (rotation about z)
+  // The polish on the six equations did not converge and Newton's method on legs 1..6 finished
+  // it (near a pure rotation about z, where those equations lose p_z: paper.cc).
+  bool six_leg_polish = false;
   double pre_rotation = 0.0;  // radians about z applied to the platform frame (see paper_solve)
   std::vector<double> polynomial;           // s_0..s_8 of Eq. 28, lengths in units of their mean
   std::vector<std::complex<double>> roots;  // all eight c3 roots

@@ -102,8 +102,10 @@ class StewartInstance final : public ProblemInstance<Pose> {
     d.metrics = {{"num_real_candidates", static_cast<double>(s.candidates.size())}};
     auto candidates = nlohmann::json::array();
     for (const auto& c : s.candidates) {
-      candidates.push_back(
-          {{"p", vector_json(c.p)}, {"c", vector_json(c.c)}, {"eq33_residual", c.eq33_residual}});
+      candidates.push_back({{"p", vector_json(c.p)},
+                            {"c", vector_json(c.c)},
+                            {"selection_residual", c.selection_residual},
+                            {"triple_root", c.triple_root}});
     }
     d.solution["candidates"] = candidates;
     auto roots = nlohmann::json::array();
@@ -118,6 +120,8 @@ class StewartInstance final : public ProblemInstance<Pose> {
     d.answer = Pose{s.p, s.R};
     if (s.pre_rotation != 0.0) d.solution["pre_rotation_rad"] = s.pre_rotation;
     d.solution["polish_steps"] = s.polish_steps;
+    if (s.triple_root) d.solution["triple_root"] = true;
+    if (s.six_leg_polish) d.solution["six_leg_polish"] = true;
     return d;
   }
 
