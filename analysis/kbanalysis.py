@@ -44,7 +44,7 @@ OPTIONAL_STRING_COLUMNS = ["raw_status"]
 # where every field is one, else kept as text: columns are read by name, extra ones tolerated.
 NUMBER_COLUMNS = ["trial", "iterations", "evaluations", "jacobian_evaluations", "setup_time_s",
                   "solve_time_s", "solve_time_min_s", "repeats", "objective",
-                  "reference_objective"]
+                  "reference_objective", "reference_certified", "reference_hits"]
 
 
 class UnusableInput(Exception):

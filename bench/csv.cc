@@ -40,7 +40,9 @@ const std::vector<std::string>& csv_fixed_columns() {
                                                    "solve_time_min_s",
                                                    "repeats",
                                                    "objective",
-                                                   "reference_objective"};
+                                                   "reference_objective",
+                                                   "reference_certified",
+                                                   "reference_hits"};
   return columns;
 }
 
@@ -74,28 +76,33 @@ std::string csv_header(const CsvColumns& columns) {
 std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& timing,
                     const Outcome& o, const nlohmann::json& params, const CsvColumns& columns) {
   const SolveResult& r = o.result;
-  const std::vector<std::string> fields = {suite,
-                                           id.problem,
-                                           id.instance,
-                                           id.formulation,
-                                           id.solver,
-                                           id.solver_options,
-                                           std::to_string(id.trial),
-                                           id.seed,
-                                           id.noise,
-                                           id.init,
-                                           std::string(to_string(r.status)),
-                                           r.reason,
-                                           r.raw_status,
-                                           std::to_string(r.iterations),
-                                           std::to_string(r.evaluations),
-                                           std::to_string(r.jacobian_evaluations),
-                                           number(r.setup_time_s),
-                                           number(r.solve_time_s),
-                                           number(timing.solve_time_min_s),
-                                           std::to_string(timing.repeats),
-                                           number(o.objective),
-                                           number(o.reference ? o.reference->objective : NAN)};
+  const std::vector<std::string> fields = {
+      suite,
+      id.problem,
+      id.instance,
+      id.formulation,
+      id.solver,
+      id.solver_options,
+      std::to_string(id.trial),
+      id.seed,
+      id.noise,
+      id.init,
+      std::string(to_string(r.status)),
+      r.reason,
+      r.raw_status,
+      std::to_string(r.iterations),
+      std::to_string(r.evaluations),
+      std::to_string(r.jacobian_evaluations),
+      number(r.setup_time_s),
+      number(r.solve_time_s),
+      number(timing.solve_time_min_s),
+      std::to_string(timing.repeats),
+      number(o.objective),
+      number(o.reference ? o.reference->objective : NAN),
+      !o.reference             ? ""
+      : o.reference->certified ? "1"
+                               : "0",
+      o.reference && o.reference->best_hits > 0 ? std::to_string(o.reference->best_hits) : ""};
   std::string line;
   for (size_t i = 0; i < fields.size(); ++i) {
     if (i > 0) line += ',';

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -151,6 +152,12 @@ class ReferenceLedger {
     c.certified += r->certified ? 1 : 0;
     c.total_s += r->time_s;
     c.max_s = std::max(c.max_s, r->time_s);
+    if (!r->certified && r->starts > 0) {
+      ++c.searched;
+      c.starts += r->starts;
+      c.single_start += r->single_start() ? 1 : 0;
+      if (r->best_hits > 0) c.min_best_hits = std::min(c.min_best_hits, r->best_hits);
+    }
   }
   nlohmann::json json() const {
     nlohmann::json references = nlohmann::json::object();
@@ -160,6 +167,17 @@ class ReferenceLedger {
                              {"total_time_s", c.total_s},
                              {"max_time_s", c.max_s},
                              {"mean_time_s", c.total_s / std::max(1, c.instances)}};
+      // The references no proof certifies, found by a search: its starts, and how sure it is
+      // (Reference::best_hits: the starts that reached the best minimum; 1 is flagged).
+      if (c.searched > 0) {
+        references[problem]["searched"] = {
+            {"instances", c.searched},
+            {"mean_starts", static_cast<double>(c.starts) / c.searched},
+            {"single_start", c.single_start},
+            {"min_best_hits", c.min_best_hits == std::numeric_limits<int>::max()
+                                  ? nlohmann::json(nullptr)
+                                  : nlohmann::json(c.min_best_hits)}};
+      }
     }
     return references;
   }
@@ -168,6 +186,8 @@ class ReferenceLedger {
   struct Cost {
     int instances = 0, certified = 0;
     double total_s = 0.0, max_s = 0.0;
+    int searched = 0, single_start = 0, min_best_hits = std::numeric_limits<int>::max();
+    long long starts = 0;
   };
   std::map<std::string, Cost> costs_;
   std::set<const Instance*> counted_;

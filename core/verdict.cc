@@ -68,6 +68,12 @@ nlohmann::json Reference::to_json() const {
     j["distinct_minima"] = distinct_minima;
     j["minima_spread"] = number_or_null(minima_spread);
   }
+  if (best_hits > 0) {
+    j["best_hits"] = best_hits;
+    auto list = nlohmann::json::array();
+    for (const Minimum& m : minima) list.push_back({{"objective", m.objective}, {"hits", m.hits}});
+    j["minima"] = list;
+  }
   return j;
 }
 
@@ -87,6 +93,12 @@ Reference Reference::from_json(const nlohmann::json& j) {
     r.distinct_minima = j.at("distinct_minima").get<int>();
     r.minima_spread = number("minima_spread");
   }
+  if (j.contains("best_hits")) {
+    r.best_hits = j.at("best_hits").get<int>();
+    for (const auto& m : j.at("minima")) {
+      r.minima.push_back({m.at("objective").get<double>(), m.at("hits").get<int>()});
+    }
+  }
   return r;
 }
 
@@ -94,8 +106,9 @@ Reference read_reference(const nlohmann::json& value, int x_size) {
   if (!value.is_object()) throw InputError("\"reference\" is not an object");
   for (const auto& [key, v] : value.items()) {
     (void)v;
-    static const char* known[] = {"objective", "x",      "method",          "certified",
-                                  "time_s",    "starts", "distinct_minima", "minima_spread"};
+    static const char* known[] = {
+        "objective", "x",         "method", "certified",       "time_s",
+        "starts",    "best_hits", "minima", "distinct_minima", "minima_spread"};
     if (std::find(std::begin(known), std::end(known), key) == std::end(known)) {
       throw InputError("\"reference\" has an unknown key \"" + key + "\"");
     }
@@ -205,36 +218,73 @@ LocalMinimum local_minimum(const AnyProblem& problem, std::vector<double> x, int
   return out;
 }
 
+void record_minima(const std::vector<double>& objectives, const std::vector<bool>& converged,
+                   double floor, Reference* ref) {
+  const auto same = [floor](double a, double b) {
+    return std::abs(a - b) <= 1e-9 * std::max({a, b, floor});
+  };
+  std::vector<double> ends;  // finite ends, ascending
+  std::vector<double> minima;
+  for (size_t i = 0; i < objectives.size(); ++i) {
+    if (!std::isfinite(objectives[i])) continue;
+    ends.push_back(objectives[i]);
+    if (converged[i]) minima.push_back(objectives[i]);
+  }
+  std::sort(ends.begin(), ends.end());
+  std::sort(minima.begin(), minima.end());
+  ref->distinct_minima = 0;
+  ref->minima.clear();
+  for (size_t i = 0; i < minima.size(); ++i) {
+    if (i > 0 && same(minima[i], minima[i - 1])) continue;
+    ++ref->distinct_minima;
+    if (static_cast<int>(ref->minima.size()) < kRecordedMinima) {
+      int hits = 0;
+      for (double e : ends) hits += same(e, minima[i]);
+      ref->minima.push_back({minima[i], hits});
+    }
+  }
+  ref->minima_spread = minima.empty() ? kNaN : minima.back() - minima.front();
+  ref->best_hits = 0;
+  if (!ends.empty()) {
+    for (double e : ends) ref->best_hits += same(e, ends.front());
+  }
+}
+
 Reference best_of_starts(const AnyProblem& problem, const std::vector<std::vector<double>>& starts,
                          double objective_scale, double floor) {
   Reference best;
-  std::vector<double> minima;
+  std::vector<double> objectives;
+  std::vector<bool> converged;
   for (const auto& start : starts) {
     // Zero to rounding is the global minimum of a sum of squares: nothing left to find.
     if (best.objective <= kZeroObjective * floor) break;
     const LocalMinimum m = local_minimum(problem, start, 100);
     const double objective = objective_scale * m.squared_norm;
     ++best.starts;
+    objectives.push_back(objective);
+    converged.push_back(m.converged);
     if (!std::isfinite(objective)) continue;
-    if (m.converged) minima.push_back(objective);
     if (!(objective >= best.objective)) {
       best.objective = objective;
       best.x = m.x;
     }
   }
-  std::sort(minima.begin(), minima.end());
-  for (size_t i = 0; i < minima.size(); ++i) {
-    // Two minima are the same when their objectives agree to 1e-9 (relative, or of the floor).
-    if (i == 0 || minima[i] - minima[i - 1] > 1e-9 * std::max(minima[i], floor)) {
-      ++best.distinct_minima;
-    }
-  }
-  if (!minima.empty()) best.minima_spread = minima.back() - minima.front();
+  record_minima(objectives, converged, floor, &best);
   return best;
+}
+
+// A verdict against a search's best minimum that only one start reached says so: kinbench
+// found it, but a neighbour as narrow may have escaped every start.
+std::string single_start_note(const Reference& ref) {
+  if (!ref.single_start()) return "";
+  return "the reference was reached by 1 of " + std::to_string(ref.starts) +
+         " starts of its search (a narrow basin: one as narrow may have been missed)";
 }
 
 void assess(const VerdictContext& c, Judgement j, Outcome* out) {
   const Reference& ref = *c.reference;
+  j.note = j.note.empty() ? single_start_note(ref)
+                          : j.note + (ref.single_start() ? "; " + single_start_note(ref) : "");
   out->objective = j.objective;
   for (auto& [key, value] : j.solution.items()) out->solution[key] = std::move(value);
   const double gap = objective_gap(j.objective, ref.objective, c.floor);
@@ -303,17 +353,25 @@ void assess(const VerdictContext& c, Judgement j, Outcome* out) {
   const bool near = distance <= kBasinDistance || gap <= kBasinGap;
   const bool below = polished_gap < -c.target_gap && !ref.certified;
   const bool reaches = below || polished_gap <= std::max(c.target_gap, 1e-9);
+  // The reason names the test that decided: near by distance or by objective, or far by both.
+  const std::string distance_text = short_number(distance) + " of the data's size";
+  const std::string basin = short_number(kBasinDistance);
+  const std::string basin_gap = short_number(kBasinGap);
   if (reaches && near) {
     r.status = Status::kInaccurate;
-    r.reason = "objective gap " + short_number(gap) + " > target " + short_number(c.target_gap) +
-               ": " + where + "; a local polish from the answer " +
-               (below ? "goes below the reference, to " + short_number(polished)
-                      : std::string("reaches the reference"));
+    r.reason =
+        "objective gap " + short_number(gap) + " > target " + short_number(c.target_gap) + ": " +
+        where + "; a local polish from the answer " +
+        (below ? "goes below the reference, to " + short_number(polished)
+               : std::string("reaches the reference")) +
+        (distance <= kBasinDistance ? " (near it: " + distance_text + " away, within " + basin + ")"
+                                    : " (near it: objective gap within " + basin_gap + ")");
   } else if (reaches) {
     r.status = Status::kWrongSolution;
-    r.reason = "far from the reference: " + where + "; a local polish from it descends to " +
-               (below ? short_number(polished) : std::string("the reference")) + " from " +
-               short_number(distance) + " of the data's size away";
+    r.reason = "far from the reference (" + distance_text + " away, beyond " + basin +
+               ", and objective gap " + short_number(gap) + ", beyond " + basin_gap +
+               "): " + where + "; a local polish from it descends to " +
+               (below ? short_number(polished) : std::string("the reference"));
   } else if (std::isfinite(polished)) {
     r.status = Status::kWrongSolution;
     // At a local minimum the polish stays where it is (to the target); otherwise the answer

@@ -11,7 +11,9 @@
 //                   reference's basin but stopped short, or is approximate by design (Choo's
 //                   closed form, `direct`);
 //   wrong_solution  infeasible, or the polish ends elsewhere: a local minimum (polishes from
-//                   beside the answer do not descend either), or not a minimum at all.
+//                   beside the answer do not descend either), or not a minimum at all; or
+//                   the answer is far from the reference by both tests of "near" though the
+//                   polish reaches it.
 // The polish (local_minimum) is Ceres' Levenberg–Marquardt, then Newton steps on the exact
 // Hessian where LM ran out of iterations (it approaches only linearly where residuals stay
 // large).
@@ -55,9 +57,11 @@ inline constexpr double kDefaultTargetGap = 1e-6;
 // it is near: within this distance of the polished point in the polish formulation's
 // normalised parameters (lengths in units of the data's scale, angles in radians: 10 % of the
 // size, 5.7°), or within this objective gap (at most twice the reference's objective).
-// Farther, it is `wrong_solution` ("far from the reference"): measured, stewart_fk `newton`
-// converging to another assembly mode of its six legs (gap 1e10), from which a descent on all
-// seven happens to lead to the optimum.
+// Farther by both tests, it is `wrong_solution` ("far from the reference"), though a descent
+// from it reaches the reference: it did not stop short of the optimum but somewhere else
+// (measured: stewart_fk `newton` converging to another assembly mode of its six legs, gap 1e10;
+// Cayley-parametrised solvers stalling near a half turn). The reason names the test that
+// decided (issue 27, item 11; docs/design.md, Verdicts).
 inline constexpr double kBasinDistance = 0.1;
 inline constexpr double kBasinGap = 1.0;
 // Iterations of each phase of the polish that decides whether an answer is in the reference's
@@ -75,12 +79,30 @@ struct Reference {
   int starts = 0;           // local searches of a multi-start (0 for a closed form)
   int distinct_minima = 0;  // distinct objective values among the converged local searches
   double minima_spread = std::numeric_limits<double>::quiet_NaN();  // their largest − smallest
+  // The confidence of a search that is not certified: how many of its starts (or, for a grid,
+  // grid points) reached the best minimum. 1 is flagged (single_start()): a basin that only one
+  // start found may have neighbours as narrow that none found. 0 where it does not apply (a
+  // closed form, an instance file's reference).
+  int best_hits = 0;
+  // The distinct minima the search met, lowest first, with how many starts reached each: at
+  // most kRecordedMinima of them (distinct_minima counts all).
+  struct Minimum {
+    double objective = 0.0;
+    int hits = 0;
+  };
+  std::vector<Minimum> minima;
   double time_s = 0.0;  // to compute it, outside every timing
+
+  // A search's best minimum that a single start reached (best_hits == 1).
+  bool single_start() const { return !certified && best_hits == 1; }
 
   nlohmann::json to_json() const;
   // The inverse of to_json, exactly (null is NaN): for references sent between processes.
   static Reference from_json(const nlohmann::json& j);
 };
+
+// The minima a Reference records (Reference::minima).
+inline constexpr int kRecordedMinima = 16;
 
 // Reads an instance file's "reference" object (docs/instances.md): finite objective, x of
 // `x_size` finite numbers (or empty), method, certified. Throws InputError.
@@ -120,10 +142,16 @@ struct LocalMinimum {
 };
 LocalMinimum local_minimum(const AnyProblem& problem, std::vector<double> x, int max_iterations);
 
+// Fills a search's distinct_minima, minima_spread, minima and best_hits from the objectives its
+// local searches ended at (`converged`: whether each stopped on a tolerance; only those count as
+// minima, every end counts as a hit of the minimum it reached). Two ends are the same minimum
+// when their objectives agree to 1e-9 (relative, or of the floor).
+void record_minima(const std::vector<double>& objectives, const std::vector<bool>& converged,
+                   double floor, Reference* reference);
+
 // The best of local minimisations of `problem` from `starts`, in order: objective =
 // objective_scale · ‖r‖² at each end. Stops early at an objective zero to rounding (the
-// global minimum; `certified` is the caller's to set). Counts the distinct minima (by
-// objective value) and their spread.
+// global minimum; `certified` is the caller's to set). Records the minima (record_minima).
 // `x` of the result is the best end, in the polish parameters (the caller maps it to user
 // units); `method` is left for the caller.
 Reference best_of_starts(const AnyProblem& problem, const std::vector<std::vector<double>>& starts,

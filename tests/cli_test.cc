@@ -186,8 +186,7 @@ TEST_F(Cli, CommandLineFaultsAreOneLineAndExitTwo) {
         std::string("generate --problem rigid_correction --set rotation_deg=inf"),
         std::string("check-backend no-such-backend"),
         std::string("check-backend ceres --problem nosuch"),
-        std::string("check-backend ceres --time-limit 0"),
-        std::string("check-backend"),
+        std::string("check-backend ceres --time-limit 0"), std::string("check-backend"),
         std::string("")}) {
     const CliRun r = run(args);
     EXPECT_EQ(r.code, 2) << args;
@@ -475,7 +474,8 @@ TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
             "reason,raw_status,"
             "iterations,evaluations,jacobian_evaluations,setup_time_s,solve_time_s,solve_time_min_"
             "s,repeats,objective,"
-            "reference_objective,param_points,param_size,param_rotation_deg,param_translation,"
+            "reference_objective,reference_certified,reference_hits,param_points,param_size,param_"
+            "rotation_deg,param_translation,"
             "metric_objective_gap,metric_feasible,metric_sum_delta,metric_f0,"
             "metric_max_distance_mismatch,metric_point_error,metric_rotation_error_deg");
   int rows = 0;

@@ -274,6 +274,55 @@ TEST(StewartVerdict, MeasuredLengthsGetAMultiStartReference) {
   EXPECT_NEAR(o.objective, ref.objective, 1e-9 * ref.objective);
 }
 
+// Measured lengths at large rotations (issue 27, item 9): the reference's multi-start covers
+// SO(3) (search.h) and must reach the global minimum that an independent search finds: 300
+// Haar-random rotations (normalised Gaussian quaternions, seeded), each from home's position,
+// with Ceres' LM of the verdict's polish (local_minimum), no code of search.h. Before, with 16
+// random starts within 108° of home, seed 7 at 179.9° kept a reference of 4.74e-4 where the
+// independent search finds 1.74e-4 (and 4.52e-4 against 2.57e-4 at 170°), so that any answer at
+// the weaker minimum was `ok`. No row may be `ok` above the independent optimum.
+TEST(StewartReference, MeasuredLengthsReachTheGlobalMinimumOfAnIndependentSearch) {
+  std::mt19937_64 rng(2027);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (const auto& [seed, deg] :
+       std::vector<std::pair<int, double>>{{7, 179.9}, {7, 170.0}, {3, 150.0}}) {
+    const Data d = generate(
+        nlohmann::json{{"seed", seed}, {"rotation_deg", deg}, {"noise", 0.03}, {"noise_all", 1}});
+    const auto inst = instance_of(d);
+    const Reference& ref = inst->reference();
+    const auto problem = inst->formulation("rotvec");
+    const double L = length_scale(d);
+    const Eigen::Vector3d home =
+        d.base.rowwise().mean() - d.platform.rowwise().mean() + Eigen::Vector3d(0, 0, L);
+    double independent = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 300; ++k) {
+      const Eigen::Quaterniond q =
+          Eigen::Quaterniond(normal(rng), normal(rng), normal(rng), normal(rng)).normalized();
+      const Eigen::AngleAxisd aa(q);
+      const Eigen::Vector3d w = aa.angle() * aa.axis();
+      const LocalMinimum m =
+          local_minimum(*problem, {home(0) / L, home(1) / L, home(2) / L, w(0), w(1), w(2)}, 100);
+      independent = std::min(independent, L * L * m.squared_norm);
+    }
+    SCOPED_TRACE("seed " + std::to_string(seed) + " at " + std::to_string(deg) + " deg");
+    EXPECT_FALSE(ref.certified);
+    EXPECT_LE(ref.objective, independent * (1 + kDefaultTargetGap)) << ref.method;
+    EXPECT_GE(ref.starts, 1024);
+    EXPECT_GE(ref.best_hits, 2);
+    ASSERT_FALSE(ref.minima.empty());
+    EXPECT_NEAR(ref.minima.front().objective, ref.objective, 1e-9 * ref.objective);
+    for (const auto& s : solver_registry()) {
+      for (const char* f : {"rotvec", "cayley"}) {
+        const Outcome o = solve(*inst, s.name, f, {});
+        if (o.result.status == Status::kOk) {
+          EXPECT_LE(o.objective, independent * (1 + kDefaultTargetGap))
+              << s.name << " / " << f << ": " << o.result.reason;
+        }
+      }
+    }
+  }
+}
+
 // ≥ 200 seeded random non-symmetric geometries × poses (first joints off the origins, so the
 // transform is exercised): every outcome of `paper` is a status; where it is ok the pose is the
 // truth to 1e-8 of the size. Without the Newton polish of paper.cc the elimination alone misses

@@ -260,18 +260,61 @@ TEST(Verdict, BeatingAnUncertifiedReferenceIsOkAndSaysSo) {
       << midway.result.reason;
   // x = 0.2 (f = 0.989, gap 1.73) also descends to x = 1, but from 0.8 away: not near, so not
   // an answer that stopped short of a minimum.
+  // The reason names the test that decided (issue 27, item 11): both of "near" fail.
   const Outcome far = solve(*inst, "far", "", {});
   EXPECT_EQ(far.result.status, Status::kWrongSolution);
-  EXPECT_EQ(far.result.reason.rfind("far from the reference: objective 0.9892", 0), 0u)
+  EXPECT_EQ(far.result.reason.rfind("far from the reference (0.8 of the data's size away, beyond "
+                                    "0.1, and objective gap 1.7",
+                                    0),
+            0u)
       << far.result.reason;
-  EXPECT_NE(far.result.reason.find("from 0.8 of the data's size away"), std::string::npos)
+  EXPECT_NE(far.result.reason.find(", beyond 1): objective 0.9892"), std::string::npos)
       << far.result.reason;
+  EXPECT_NE(far.result.reason.find("a local polish from it descends to"), std::string::npos)
+      << far.result.reason;
+  // Near by objective (gap 0.86 <= 1) though 0.55 away: the reason says which test held.
+  EXPECT_NE(midway.result.reason.find("(near it: objective gap within 1)"), std::string::npos)
+      << midway.result.reason;
   // The search from both sides finds the global minimum, and counts two distinct minima.
   const auto both = well({{"c", 0.1}, {"reference_by", "search"}, {"starts", {-2.0, 2.0}}});
   EXPECT_NEAR(both->reference().objective, 0.01, 1e-15);
   EXPECT_EQ(both->reference().distinct_minima, 2);
   EXPECT_NEAR(both->reference().minima_spread, f(local_minimum_near_minus_one(), 0.1) - 0.01,
               1e-12);
+}
+
+// A search's confidence (issue 27, item 9): every end counts as a hit of the minimum it reached.
+// From −2 and −1.5 the search reaches the local minimum twice and misses the global one; from
+// 2, 1.5 and −2 it reaches the global one twice; from 2 and −2 once, and a verdict against such
+// a reference says so.
+TEST(Verdict, ASearchRecordsItsMinimaAndHowManyStartsReachedEach) {
+  const auto local = well({{"c", 0.1}, {"reference_by", "search"}, {"starts", {-2.0, -1.5}}});
+  EXPECT_EQ(local->reference().best_hits, 2);
+  ASSERT_EQ(local->reference().minima.size(), 1u);
+  EXPECT_EQ(local->reference().minima[0].hits, 2);
+  const auto twice = well({{"c", 0.1}, {"reference_by", "search"}, {"starts", {2.0, 1.5, -2.0}}});
+  const Reference& r2 = twice->reference();
+  EXPECT_NEAR(r2.objective, 0.01, 1e-15);
+  EXPECT_EQ(r2.best_hits, 2);
+  EXPECT_FALSE(r2.single_start());
+  ASSERT_EQ(r2.minima.size(), 2u);
+  EXPECT_NEAR(r2.minima[0].objective, 0.01, 1e-15);
+  EXPECT_EQ(r2.minima[0].hits, 2);
+  EXPECT_EQ(r2.minima[1].hits, 1);
+  EXPECT_EQ(solve(*twice, "exact", "", {}).result.reason, "");
+  const auto once = well({{"c", 0.1}, {"reference_by", "search"}, {"starts", {2.0, -2.0}}});
+  EXPECT_TRUE(once->reference().single_start());
+  const Outcome exact = solve(*once, "exact", "", {});
+  EXPECT_EQ(exact.result.status, Status::kOk);
+  EXPECT_EQ(exact.result.reason,
+            "the reference was reached by 1 of 2 starts of its search (a narrow basin: one as "
+            "narrow may have been missed)");
+  // The record travels with the reference (workers send it to the parent as JSON).
+  const Reference back = Reference::from_json(once->reference().to_json());
+  EXPECT_EQ(back.best_hits, 1);
+  ASSERT_EQ(back.minima.size(), 2u);
+  EXPECT_EQ(back.minima[1].hits, 1);
+  EXPECT_EQ(back.minima[1].objective, once->reference().minima[1].objective);
 }
 
 // The floor: where the optimum is zero (c = 0) the gap is relative to 1e-12 scale², so a

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <random>
 
 #include "core/timer.h"
@@ -18,13 +19,16 @@
 #include "problems/stewart_fk/instances.h"
 #include "problems/stewart_fk/model.h"
 #include "problems/stewart_fk/paper.h"
+#include "problems/stewart_fk/search.h"
 
 namespace kinbench::stewart {
 namespace {
 
-// Seeded random starts of the multi-start reference, besides the paper's candidates, the
-// truth and home.
-constexpr int kRandomStarts = 16;
+// The rotations of the reference's covering of SO(3) on measured lengths (search.h). Measured:
+// on 240 seeded instances (rotations up to 180°, noise 3e-3 to 0.1 on the sensor or on every
+// length) 128 and 512 rotations found the same best minimum as 4096; 1024 keeps a margin, at
+// about 20 µs a descent (20 ms an instance).
+constexpr int kCoveringStarts = 1024;
 
 struct Pose {
   Eigen::Vector3d p;
@@ -184,9 +188,11 @@ class StewartInstance final : public ProblemInstance<Pose> {
       const double best_max =
           (leg_lengths(data_, best.p, best.R) - data_.lengths).cwiseAbs().maxCoeff();
       j.note =
-          "the lengths fit no pose exactly: the best pose kinbench found (the reference) "
-          "leaves a largest leg residual of " +
-          short_number(best_max) + ", " + short_number(best_max / scale_) + " of the mean length";
+          "the lengths fit no pose exactly: the best pose kinbench found (the reference, "
+          "reached from " +
+          std::to_string(ref.best_hits) + " of " + std::to_string(ref.starts) +
+          " starts) leaves a largest leg residual of " + short_number(best_max) + ", " +
+          short_number(best_max / scale_) + " of the mean length";
       j.solution["warning"] = j.note;
     }
     j.polish_x = parameters("rotvec", pose);
@@ -195,7 +201,10 @@ class StewartInstance final : public ProblemInstance<Pose> {
 
   // Consistent lengths: the exact pose (the paper's, polished), certified by its zero
   // objective. Measured lengths: the best of local minimisations from every real candidate of
-  // `paper` and `paper:corrected`, the truth when known, home, and seeded random poses.
+  // `paper` and `paper:corrected`, the truth when known and home (Ceres' LM, as the verdict's
+  // polish), then from kCoveringStarts rotations covering SO(3), each with its best-fit position
+  // (search.h: an independent LM on the seven legs), whose best end the polish finishes. Every
+  // end counts towards the minima and the best minimum's hits (record_minima).
   Reference compute_reference() const override {
     std::vector<Pose> poses;
     const PaperSolution paper = paper_solve(data_);
@@ -208,23 +217,52 @@ class StewartInstance final : public ProblemInstance<Pose> {
     for (const Pose& pose : poses) from_paper += pose.p.allFinite() && pose.R.allFinite();
     if (data_.truth) poses.push_back({data_.truth->p, cayley_rotation(data_.truth->c)});
     poses.push_back(home());
-    std::mt19937_64 rng(0x5eed5eedULL);
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
-    std::normal_distribution<double> normal(0.0, 1.0);
-    for (int k = 0; k < kRandomStarts; ++k) {
-      Pose pose = home();
-      pose.p += scale_ * Eigen::Vector3d(0.5 * u(rng), 0.5 * u(rng), 0.4 * u(rng));
-      const Eigen::Vector3d axis =
-          Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
-      pose.R = Eigen::AngleAxisd(0.5 * M_PI * (1.0 + u(rng)) * 0.6, axis).toRotationMatrix();
-      poses.push_back(pose);
-    }
-    std::vector<std::vector<double>> starts;
-    for (const Pose& pose : poses) {
-      if (pose.p.allFinite() && pose.R.allFinite()) starts.push_back(parameters("rotvec", pose));
-    }
     const auto problem = formulation_with("rotvec", 7);
-    Reference ref = best_of_starts(*problem, starts, scale_ * scale_, objective_floor());
+    const double floor = objective_floor(), zero = kZeroObjective * floor;
+    Reference ref;
+    std::vector<double> ends;
+    std::vector<bool> converged;
+    auto consider = [&](const LocalMinimum& m) {
+      const double objective = scale_ * scale_ * m.squared_norm;
+      ends.push_back(objective);
+      converged.push_back(m.converged);
+      if (std::isfinite(objective) && !(objective >= ref.objective)) {
+        ref.objective = objective;
+        ref.x = m.x;
+      }
+    };
+    for (const Pose& pose : poses) {
+      if (ref.objective <= zero) break;  // zero to rounding: the global minimum
+      if (!(pose.p.allFinite() && pose.R.allFinite())) continue;
+      consider(local_minimum(*problem, parameters("rotvec", pose), 100));
+    }
+    const int local_starts = static_cast<int>(ends.size());
+    bool covered = false;
+    if (!(ref.objective <= zero)) {
+      covered = true;
+      std::optional<Descent> best;
+      size_t best_end = 0;
+      for (const Eigen::Quaterniond& q : rotation_covering(kCoveringStarts)) {
+        const Eigen::Matrix3d R = q.toRotationMatrix();
+        Descent d = descend(data_, position_for(data_, R), R);
+        ends.push_back(d.objective);
+        converged.push_back(d.converged);
+        if (std::isfinite(d.objective) && (!best || d.objective < best->objective)) {
+          best = std::move(d);
+          best_end = ends.size() - 1;
+          if (best->objective <= zero) break;
+        }
+      }
+      // The polish from the covering's best end: the reference is what the verdict's own polish
+      // reaches there (its end replaces that descent's, the same start, in the record).
+      if (best) {
+        consider(local_minimum(*problem, parameters("rotvec", {best->p, best->R}), 100));
+        ends[best_end] = ends.back(), converged[best_end] = converged.back();
+        ends.pop_back(), converged.pop_back();
+      }
+    }
+    ref.starts = static_cast<int>(ends.size());
+    record_minima(ends, converged, floor, &ref);
     if (ref.x.empty()) {
       ref.method = "none: no start gave a finite objective";
       return ref;
@@ -232,13 +270,16 @@ class StewartInstance final : public ProblemInstance<Pose> {
     const Pose best = decode("rotvec", ref.x).value();
     const Eigen::Vector3d w = rotation_vector(best.R);
     ref.x = {best.p(0), best.p(1), best.p(2), w(0), w(1), w(2)};
-    ref.certified = ref.objective <= kZeroObjective * objective_floor();
+    ref.certified = ref.objective <= zero;
+    const std::string covering = std::to_string(kCoveringStarts) +
+                                 " rotations covering SO(3) (super-Fibonacci) with their "
+                                 "best-fit positions, LM on the seven legs";
     if (ref.certified) {
-      ref.method = ref.starts <= from_paper ? "the exact pose: LM from the paper's"
-                                            : "the exact pose: multi-start LM";
+      ref.method = !covered && local_starts <= from_paper ? "the exact pose: LM from the paper's"
+                   : covered                              ? "the exact pose: " + covering
+                                                          : "the exact pose: multi-start LM";
     } else {
-      ref.method = "multi-start LM (the paper's candidates, truth, home, " +
-                   std::to_string(kRandomStarts) + " seeded poses)";
+      ref.method = "multi-start: LM from the paper's candidates, truth and home; " + covering;
     }
     return ref;
   }
