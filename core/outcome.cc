@@ -11,6 +11,18 @@ std::string shortest_text(double v) {
   return std::string(buf, r.ptr);
 }
 
+std::string excerpt(std::string_view text, std::size_t max_chars) {
+  std::size_t chars = 0, i = 0;
+  while (i < text.size()) {
+    if (chars == max_chars) return std::string(text.substr(0, i)) + "\u2026";
+    // A UTF-8 sequence is one character: skip its continuation bytes.
+    ++i;
+    while (i < text.size() && (static_cast<unsigned char>(text[i]) & 0xC0) == 0x80) ++i;
+    ++chars;
+  }
+  return std::string(text);
+}
+
 double read_finite(const nlohmann::json& value, const std::string& what) {
   if (!value.is_number()) {
     throw InputError(what + " is not a number (found " + std::string(value.type_name()) + ")");

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -47,6 +48,12 @@ inline constexpr const char* kClosedForm = "closed_form";
 // The shortest text that reads back as the same double ("1e-08", "0.1"; "inf", "nan").
 // Messages use it: std::to_string prints 1e-8 as 0.000000.
 std::string shortest_text(double v);
+
+// User input quoted in an error line (a JSON or TOML value, a command-line value, a CSV cell):
+// at most `max_chars` characters (UTF-8 code points), cut with an ellipsis ("…"), so that a
+// 3 MB value never becomes a 3 MB error line (a UTF-8 sequence is never cut).
+inline constexpr std::size_t kMaxEchoedChars = 80;
+std::string excerpt(std::string_view text, std::size_t max_chars = kMaxEchoedChars);
 
 // A finite JSON number; throws InputError naming `what` (every JSON reader shares it).
 double read_finite(const nlohmann::json& value, const std::string& what);

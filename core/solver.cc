@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "core/outcome.h"  // excerpt
+
 namespace kinbench {
 namespace {
 
@@ -61,17 +63,17 @@ std::string canonical_options(const BackendOptions& options) {
 std::string check_option_text(const std::string& key, const std::string& value) {
   if (key.empty()) return "an option has an empty name";
   if (key.find_first_of("=; \t\r\n,\"") != std::string::npos) {
-    return "option name '" + key + "' holds one of = ; , \" or white space";
+    return "option name '" + excerpt(key) + "' holds one of = ; , \" or white space";
   }
   if (value.find_first_of(";\r\n") != std::string::npos) {
-    return "option '" + key + "': the value holds ';' or a line break";
+    return "option '" + excerpt(key) + "': the value holds ';' or a line break";
   }
   return {};
 }
 
 std::string Solver::check_options(BackendOptions* options) const {
   if (options->empty()) return {};
-  return "takes no options (option '" + options->begin()->first + "')";
+  return "takes no options (option '" + excerpt(options->begin()->first) + "')";
 }
 
 SolveResult skipped(std::string reason) {

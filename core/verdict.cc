@@ -97,7 +97,7 @@ Reference read_reference(const nlohmann::json& value, int x_size) {
     static const char* known[] = {"objective", "x",      "method",          "certified",
                                   "time_s",    "starts", "distinct_minima", "minima_spread"};
     if (std::find(std::begin(known), std::end(known), key) == std::end(known)) {
-      throw InputError("\"reference\" has an unknown key \"" + key + "\"");
+      throw InputError("\"reference\" has an unknown key \"" + excerpt(key) + "\"");
     }
   }
   Reference r;

@@ -19,8 +19,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string text(reinterpret_cast<const char*>(data) + 1, size - 1);
   nlohmann::json doc;
   try {
-    doc = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception&) {
+    doc = kinbench::parse_json_strict(text);  // the CLI's reader: depth-bounded, no key twice
+  } catch (const kinbench::InputError&) {
     return 0;  // the CLI reports malformed JSON
   }
   std::unique_ptr<kinbench::Instance> instance;

@@ -4,6 +4,7 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <map>
 #include <set>
 
 namespace kinbench {
@@ -15,21 +16,29 @@ std::string describe_range(const GeneratorParam& p) {
          (p.max_open ? ")" : "]");
 }
 
-nlohmann::json checked_generator_params(const ProblemEntry& entry, const nlohmann::json& params) {
-  if (!params.is_object()) throw InputError("generator parameters must be an object");
+namespace {
+
+void check_known(const ProblemEntry& entry, const std::string& key) {
+  if (std::any_of(entry.generator_params.begin(), entry.generator_params.end(),
+                  [&](const GeneratorParam& p) { return p.name == key; })) {
+    return;
+  }
   std::string known;
   for (const auto& p : entry.generator_params) known += (known.empty() ? "" : ", ") + p.name;
-  for (const auto& item : params.items()) {
-    const std::string key = item.key();
-    if (std::none_of(entry.generator_params.begin(), entry.generator_params.end(),
-                     [&](const GeneratorParam& p) { return p.name == key; })) {
-      throw InputError("unknown generator parameter '" + key + "' of " + entry.name +
-                       " (known: " + known + ")");
-    }
-  }
+  throw InputError("unknown generator parameter '" + excerpt(key) + "' of " + entry.name +
+                   " (known: " + known + ")");
+}
+
+}  // namespace
+
+nlohmann::json checked_generator_params(const ProblemEntry& entry, const nlohmann::json& params) {
+  if (!params.is_object()) throw InputError("generator parameters must be an object");
+  for (const auto& item : params.items()) check_known(entry, item.key());
   nlohmann::json out = nlohmann::json::object();
   for (const auto& p : entry.generator_params) {
-    out[p.name] = params.contains(p.name) ? read_finite(params[p.name], p.name) : p.fallback;
+    // −0 is 0: one value, one key, one written text ("0", never "-0").
+    out[p.name] =
+        params.contains(p.name) ? read_finite(params[p.name], p.name) + 0.0 : p.fallback + 0.0;
   }
   // Absolute ranges first, so a relative bound is never computed from an invalid unit.
   std::vector<const GeneratorParam*> order;
@@ -57,6 +66,56 @@ nlohmann::json checked_generator_params(const ProblemEntry& entry, const nlohman
   return out;
 }
 
+void check_generator_grid(const ProblemEntry& entry, const GeneratorGrid& grid) {
+  // The values of each parameter: its list, or its fallback when the grid does not set it.
+  std::map<std::string, std::vector<double>> values;
+  for (const auto& p : entry.generator_params) values[p.name] = {p.fallback};
+  for (const auto& [key, list] : grid) {
+    check_known(entry, key);
+    if (list.empty()) throw InputError("'" + excerpt(key) + "' is an empty list");
+    values[key] = list;
+  }
+  const auto check = [&](const nlohmann::json& point) {
+    try {
+      (void)checked_generator_params(entry, point);
+    } catch (const InputError& e) {
+      std::string at;  // the grid's own keys at this point
+      for (const auto& [key, list] : grid) {
+        (at += at.empty() ? "" : ", ") += key + " = " + shortest_text(point[key].get<double>());
+      }
+      throw InputError((at.empty() ? std::string() : "at " + at + ": ") + e.what());
+    }
+  };
+  nlohmann::json base = nlohmann::json::object();
+  for (const auto& [key, list] : values) base[key] = list.front();
+  // Every value of every parameter, the others at their first values: each range, and each
+  // relative bound against the first value of its unit.
+  for (const auto& [key, list] : values) {
+    for (double v : list) {
+      nlohmann::json point = base;
+      point[key] = v;
+      check(point);
+    }
+  }
+  // A relative bound is linear in its unit (lo·unit <= v <= hi·unit), so the units for which a
+  // value passes form an interval: it passes for every unit of the list when it passes for the
+  // smallest and the largest. These points and the ones above are points of the grid, so an
+  // error names a real one, and every pair (value, unit) of the grid is covered.
+  for (const auto& p : entry.generator_params) {
+    if (p.relative_to.empty() || !values.count(p.relative_to)) continue;
+    const auto& units = values[p.relative_to];
+    const auto [lo, hi] = std::minmax_element(units.begin(), units.end());
+    for (double v : values[p.name]) {
+      for (double unit : {*lo, *hi}) {
+        nlohmann::json point = base;
+        point[p.name] = v;
+        point[p.relative_to] = unit;
+        check(point);
+      }
+    }
+  }
+}
+
 nlohmann::json generate_instance(const ProblemEntry& entry, const nlohmann::json& params) {
   return entry.generate(checked_generator_params(entry, params));
 }
@@ -67,11 +126,41 @@ std::vector<nlohmann::json> generate_trajectory_instances(const ProblemEntry& en
   return entry.generate_trajectory(checked_generator_params(entry, params), steps);
 }
 
+namespace {
+
+// nlohmann's message, its quoted token ("last read: '...'", "parsing '...'") cut to an
+// excerpt: an unterminated 3 MB string is otherwise echoed whole.
+std::string bounded_json_message(const std::string& what) {
+  for (const char* marker : {"last read: '", "parsing '"}) {
+    const auto at = what.find(marker);
+    if (at == std::string::npos) continue;
+    const auto from = at + std::string(marker).size();
+    const auto to = what.rfind('\'');
+    if (to == std::string::npos || to < from) return excerpt(what, 400);
+    return what.substr(0, from) + excerpt(std::string_view(what).substr(from, to - from)) +
+           what.substr(to);
+  }
+  return excerpt(what, 400);
+}
+
+}  // namespace
+
 nlohmann::json parse_json_strict(const std::string& text) {
   std::vector<std::set<std::string>> keys;  // of the objects being parsed, outermost first
+  int depth = 0;                            // of the arrays and objects being parsed
   const nlohmann::json::parser_callback_t check = [&](int, nlohmann::json::parse_event_t event,
                                                       nlohmann::json& parsed) {
     using E = nlohmann::json::parse_event_t;
+    if (event == E::object_start || event == E::array_start) {
+      // Before anything deeper is built: nlohmann's parser is iterative, but copying, comparing
+      // and printing a value recurse, and 100,000 levels overflow the stack.
+      if (++depth > kMaxJsonDepth) {
+        throw InputError("malformed JSON: nested deeper than " + std::to_string(kMaxJsonDepth) +
+                         " arrays and objects");
+      }
+    } else if (event == E::object_end || event == E::array_end) {
+      --depth;
+    }
     if (event == E::object_start) {
       keys.emplace_back();
     } else if (event == E::object_end) {
@@ -79,12 +168,17 @@ nlohmann::json parse_json_strict(const std::string& text) {
     } else if (event == E::key && !keys.empty()) {
       const std::string key = parsed.get<std::string>();
       if (!keys.back().insert(key).second) {
-        throw InputError("the key \"" + key + "\" appears twice in one object");
+        throw InputError("the key \"" + excerpt(key) + "\" appears twice in one object");
       }
     }
     return true;
   };
-  return nlohmann::json::parse(text, check);
+  try {
+    return nlohmann::json::parse(text, check);
+  } catch (const nlohmann::json::exception& e) {
+    // parse_error, and out_of_range for numbers beyond double (1e400).
+    throw InputError("malformed JSON: " + bounded_json_message(e.what()));
+  }
 }
 
 std::vector<std::array<double, 3>> read_points(const nlohmann::json& doc, const std::string& key) {
@@ -119,10 +213,24 @@ Eigen::Vector3d read_vector3(const nlohmann::json& obj, const std::string& key,
 InstanceHeader read_header(const nlohmann::json& doc, const std::string& problem) {
   if (!doc.is_object()) throw InputError("the instance is not a JSON object");
   if (doc.contains("problem") && doc.at("problem") != problem) {
-    throw InputError("\"problem\" is " + doc.at("problem").dump() + ", expected \"" + problem +
-                     "\"");
+    const auto& given = doc.at("problem");
+    throw InputError("\"problem\" is " +
+                     (given.is_string() ? "\"" + excerpt(given.get<std::string>()) + "\""
+                                        : excerpt(given.dump())) +
+                     ", expected \"" + problem + "\"");
   }
-  return {doc.value("name", std::string("unnamed")), doc.value("source", std::string())};
+  InstanceHeader header{"unnamed", ""};
+  if (doc.contains("name")) {
+    if (!doc.at("name").is_string()) throw InputError("\"name\" is not a string");
+    header.name = doc.at("name").get<std::string>();
+    // The rows' instance column and part of their key: never empty.
+    if (header.name.empty()) throw InputError("\"name\" is empty");
+  }
+  if (doc.contains("source")) {
+    if (!doc.at("source").is_string()) throw InputError("\"source\" is not a string");
+    header.source = doc.at("source").get<std::string>();
+  }
+  return header;
 }
 
 nlohmann::json header_json(const std::string& problem, const std::string& name,

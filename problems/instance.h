@@ -77,7 +77,7 @@ class Instance {
   virtual std::vector<double> initial_guess(std::string_view formulation,
                                             std::string_view init) const {
     if (init.empty() || init == "default") return this->formulation(formulation)->initial_guess();
-    throw InputError("this problem has no initial guess '" + std::string(init) + "' (default)");
+    throw InputError("this problem has no initial guess '" + excerpt(init) + "' (default)");
   }
 };
 
@@ -357,6 +357,15 @@ std::vector<NamedItem> direct_solver_entries(const Methods& methods) {
 // kind inside its range, the absent ones at their fallback. Throws InputError naming the key,
 // the range and the value.
 nlohmann::json checked_generator_params(const ProblemEntry& entry, const nlohmann::json& params);
+// A grid of generator parameters (a suite's [group.generate]): each key with its list of
+// values; a grid point is one value of each key, the keys not in the grid at their fallback.
+using GeneratorGrid = std::vector<std::pair<std::string, std::vector<double>>>;
+// Every point of the grid is checked as a whole by checked_generator_params (each value with
+// the point's own values of the parameters its range is relative to), without enumerating the
+// product: each value of each key at the others' first values, and each value of a relative
+// parameter at the smallest and the largest value of its unit (a relative bound is linear in
+// its unit, so those two decide every unit between). Throws InputError naming the grid point.
+void check_generator_grid(const ProblemEntry& entry, const GeneratorGrid& grid);
 // The checked range of one parameter, e.g. "an integer in [3, 1e+06]" (for messages and help).
 std::string describe_range(const GeneratorParam& param);
 // entry.generate / entry.generate_trajectory on checked parameters.
@@ -364,9 +373,14 @@ nlohmann::json generate_instance(const ProblemEntry& entry, const nlohmann::json
 std::vector<nlohmann::json> generate_trajectory_instances(const ProblemEntry& entry,
                                                           const nlohmann::json& params, int steps);
 
+// The deepest nesting of arrays and objects parse_json_strict accepts (kinbench's own files
+// nest 6 deep at most).
+inline constexpr int kMaxJsonDepth = 64;
 // Parses a JSON document, refusing a key that appears twice in one object (JSON itself leaves
-// it undefined; nlohmann would keep the last): throws InputError naming the key, and
-// nlohmann::json::exception for malformed text.
+// it undefined; nlohmann would keep the last) and nesting deeper than kMaxJsonDepth (refused
+// before it is built: copying or printing a value nested 100,000 deep overflows the stack).
+// Throws InputError ("malformed JSON: ...", the key, the depth); quoted input is an excerpt.
+// Every JSON file kinbench reads goes through it: instances, suites, meta.json.
 nlohmann::json parse_json_strict(const std::string& text);
 
 // JSON readers shared by the problems' instance parsers; each throws InputError naming `what`.

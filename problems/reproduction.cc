@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <sstream>
 
 #include "problems/instance.h"
 #include "problems/registry.h"
@@ -9,9 +10,15 @@
 namespace kinbench {
 
 nlohmann::json read_instance_json(const std::string& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open the file");
-  return nlohmann::json::parse(in);
+  std::ostringstream text;
+  text << in.rdbuf();
+  try {
+    return parse_json_strict(text.str());  // the one JSON reader: depth-bounded
+  } catch (const InputError& e) {
+    throw InputError(path + ": " + e.what());
+  }
 }
 
 Figure unjudged_figure(const std::string& problem, const std::string& source,

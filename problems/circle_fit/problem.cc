@@ -53,7 +53,7 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
 
   std::unique_ptr<AnyProblem> formulation(std::string_view name) const override {
     if (name != "reduced" && name != "constrained") {
-      throw InputError("circle_fit has no formulation '" + std::string(name) +
+      throw InputError("circle_fit has no formulation '" + excerpt(name) +
                        "' (reduced, constrained)");
     }
     if (!direct_.ok) {

@@ -106,7 +106,7 @@ class RigidInstance final : public ProblemInstance<Correction> {
                           ReducedFormulation{n, norm_.flatten(data_.pose1, norm_.center1),
                                              norm_.flatten(data_.pose2, norm_.center2)});
     }
-    throw InputError("rigid_correction has no formulation '" + std::string(name) +
+    throw InputError("rigid_correction has no formulation '" + excerpt(name) +
                      "' (constrained, reduced)");
   }
 

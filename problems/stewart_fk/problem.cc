@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 #include <Eigen/Geometry>
 #include <array>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -50,11 +51,12 @@ class StewartInstance final : public ProblemInstance<Pose> {
       // both times f for "truth-perturbed:f" (0 < f <= 20).
       double f = 1.0;
       if (init.size() > 15) {
-        const std::string tail(init.substr(15));
-        char* end = nullptr;
-        f = tail[0] == ':' ? std::strtod(tail.c_str() + 1, &end) : 0.0;
-        if (tail[0] != ':' || end != tail.c_str() + tail.size() || !(f > 0.0 && f <= 20.0)) {
-          throw InputError("init '" + std::string(init) +
+        // Strictly: the whole tail a number (no spaces, no hex), 0 < f <= 20.
+        const std::string_view tail = init.substr(15);
+        const auto [end, ec] = std::from_chars(tail.data() + 1, tail.data() + tail.size(), f);
+        if (tail[0] != ':' || ec != std::errc() || end != tail.data() + tail.size() ||
+            !(f > 0.0 && f <= 20.0)) {
+          throw InputError("init '" + excerpt(init) +
                            "': expected truth-perturbed:f with 0 < f <= 20");
         }
       }
@@ -68,7 +70,7 @@ class StewartInstance final : public ProblemInstance<Pose> {
     if (init == "previous") {
       throw InputError("init 'previous' needs a trajectory of poses (a suite), not one instance");
     }
-    throw InputError("stewart_fk has no initial guess '" + std::string(init) +
+    throw InputError("stewart_fk has no initial guess '" + excerpt(init) +
                      "' (home, truth-perturbed, truth-perturbed:f, previous)");
   }
 
@@ -287,8 +289,7 @@ class StewartInstance final : public ProblemInstance<Pose> {
 
   std::unique_ptr<AnyProblem> formulation_with(std::string_view name, int legs) const {
     if (name != "cayley" && name != "rotvec") {
-      throw InputError("stewart_fk has no formulation '" + std::string(name) +
-                       "' (cayley, rotvec)");
+      throw InputError("stewart_fk has no formulation '" + excerpt(name) + "' (cayley, rotvec)");
     }
     const Legs l = normalised_legs();
     const auto x0 = parameters(name, home());
