@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <set>
+#include <string_view>
 
 #include "bench/io.h"
 #include "bench/suite.h"
@@ -13,8 +14,25 @@
 namespace kinbench {
 namespace {
 
-// Shortest text that reads back as the same double; empty for NaN and ±inf (no value).
-std::string number(double v) { return std::isfinite(v) ? shortest_text(v) : std::string(); }
+// Shortest text that reads back as the same double; empty for NaN and ±inf (no value); −0 is
+// written as 0 (one value, one text: a key never tells −0 from 0).
+std::string number(double v) { return std::isfinite(v) ? shortest_text(v + 0.0) : std::string(); }
+
+// The characters that make a spreadsheet read a cell as a formula (OWASP's CSV injection list),
+// and the apostrophe that escapes them.
+constexpr std::string_view kFormulaStart = "=+-@\t\r";
+bool needs_apostrophe(std::string_view text) {
+  return !text.empty() &&
+         (kFormulaStart.find(text.front()) != std::string_view::npos || text.front() == '\'');
+}
+
+// The columns that hold text (the others hold numbers, or are empty).
+bool is_text_column(std::string_view name) {
+  static const std::set<std::string, std::less<>> text = {
+      "suite",          "problem", "instance", "formulation", "solver",
+      "solver_options", "init",    "status",   "reason",      "raw_status"};
+  return text.count(name) > 0;
+}
 
 }  // namespace
 
@@ -42,6 +60,18 @@ const std::vector<std::string>& csv_fixed_columns() {
                                                    "objective",
                                                    "reference_objective"};
   return columns;
+}
+
+std::string csv_text_cell(const std::string& text) {
+  return needs_apostrophe(text) ? "'" + text : text;
+}
+
+std::string csv_text_value(const std::string& cell) {
+  if (cell.size() >= 2 && cell.front() == '\'' &&
+      needs_apostrophe(std::string_view(cell).substr(1))) {
+    return cell.substr(1);
+  }
+  return cell;
 }
 
 std::string csv_escape(const std::string& field) {
@@ -97,9 +127,11 @@ std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& 
                                            number(o.objective),
                                            number(o.reference ? o.reference->objective : NAN)};
   std::string line;
+  const auto& names = csv_fixed_columns();
   for (size_t i = 0; i < fields.size(); ++i) {
     if (i > 0) line += ',';
-    line += csv_escape(fields[i]);
+    // Text cells escaped against spreadsheet formulas (docs/csv-schema.md, "Format").
+    line += csv_escape(is_text_column(names[i]) ? csv_text_cell(fields[i]) : fields[i]);
   }
   for (const auto& name : columns.params) {
     line += ",";
@@ -177,10 +209,71 @@ IdColumns id_columns(const std::vector<std::string>& header, const std::string& 
 }
 
 std::string row_key(const std::vector<std::string>& record, const IdColumns& c) {
-  RowId id{record[c.problem], record[c.instance],       record[c.formulation],
-           record[c.solver],  record[c.solver_options], std::atoi(record[c.trial].c_str()),
-           record[c.seed],    record[c.noise],          record[c.init]};
+  int trial = 0;
+  const std::string& t = record[c.trial];
+  const auto [end, ec] = std::from_chars(t.data(), t.data() + t.size(), trial);
+  if (ec != std::errc() || end != t.data() + t.size() || trial < 0) {
+    throw SuiteError("column 'trial': '" + excerpt(t) + "' is not a trial number");
+  }
+  // The text columns as the values they stand for: the key is RowId::key of the values.
+  RowId id{csv_text_value(record[c.problem]),
+           csv_text_value(record[c.instance]),
+           csv_text_value(record[c.formulation]),
+           csv_text_value(record[c.solver]),
+           csv_text_value(record[c.solver_options]),
+           trial,
+           record[c.seed],
+           record[c.noise],
+           csv_text_value(record[c.init])};
   return id.key();
+}
+
+namespace {
+
+bool whole_integer(const std::string& cell, long long lo) {
+  long long v = 0;
+  const auto [end, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+  return ec == std::errc() && end == cell.data() + cell.size() && v >= lo;
+}
+
+bool whole_number(const std::string& cell) {
+  double v = 0.0;
+  const auto [end, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+  return ec == std::errc() && end == cell.data() + cell.size() && std::isfinite(v);
+}
+
+}  // namespace
+
+std::vector<std::string> checked_record(const std::vector<std::string>& header,
+                                        const std::vector<std::string>& record,
+                                        const std::string& where) {
+  static const std::set<std::string, std::less<>> integers = {"trial", "iterations", "evaluations",
+                                                              "jacobian_evaluations", "repeats"};
+  static const std::set<std::string, std::less<>> reals = {"noise",        "setup_time_s",
+                                                           "solve_time_s", "solve_time_min_s",
+                                                           "objective",    "reference_objective"};
+  std::vector<std::string> out = record;
+  for (size_t k = 0; k < header.size() && k < record.size(); ++k) {
+    const std::string& name = header[k];
+    const std::string& cell = record[k];
+    const auto refuse = [&](const char* what) {
+      throw SuiteError(where + ", column '" + excerpt(name) + "': '" + excerpt(cell) + "' is " +
+                       what);
+    };
+    if (is_text_column(name)) {
+      // Written by an earlier kinbench without the apostrophe, or by this one with it: the
+      // same value, and the cell as this version writes it.
+      out[k] = csv_text_cell(csv_text_value(cell));
+      if (name == "status" && !status_from_string(cell)) refuse("not a status");
+    } else if (integers.count(name)) {
+      if (!whole_integer(cell, 0)) refuse("not a whole number >= 0");
+    } else if (name == "seed") {
+      if (!cell.empty() && !whole_integer(cell, 0)) refuse("not a seed (a whole number >= 0)");
+    } else if (reals.count(name) || name.rfind("param_", 0) == 0 || name.rfind("metric_", 0) == 0) {
+      if (!cell.empty() && !whole_number(cell)) refuse("not a finite number");
+    }
+  }
+  return out;
 }
 
 std::string merge_csv(const std::vector<std::string>& paths, int* duplicates) {
@@ -201,23 +294,37 @@ std::string merge_csv(const std::vector<std::string>& paths, int* duplicates) {
     if (complete < text.size()) throw SuiteError(path + ": its last row is cut off");
     if (header.empty()) {
       header = records.front();
+      for (size_t k = 0; k < header.size(); ++k) {
+        if (std::find(header.begin(), header.begin() + k, header[k]) != header.begin() + k) {
+          throw SuiteError(path + ": its header names the column '" + excerpt(header[k]) +
+                           "' twice");
+        }
+      }
       out = csv_line(header) + "\n";
     } else if (records.front() != header) {
       throw SuiteError(path + ": its header differs from " + paths.front() + "'s");
     }
     const IdColumns cols = id_columns(header, path);
     for (size_t i = 1; i < records.size(); ++i) {
+      const std::string where = path + ": row " + std::to_string(i + 1);
       if (records[i].size() != header.size()) {
-        throw SuiteError(path + ": row " + std::to_string(i + 1) + " has " +
-                         std::to_string(records[i].size()) + " fields, the header " +
-                         std::to_string(header.size()));
+        throw SuiteError(where + " has " + std::to_string(records[i].size()) +
+                         " fields, the header " + std::to_string(header.size()));
+      }
+      // Every cell read back must be what kinbench writes: a trial `0abc` is no trial 0.
+      const std::vector<std::string> record = checked_record(header, records[i], where);
+      std::string key;
+      try {
+        key = row_key(record, cols);
+      } catch (const SuiteError& e) {
+        throw SuiteError(where + ", " + e.what());
       }
       // Within one suite a row id is unique; rows of different suites are kept apart.
-      if (!seen.insert(records[i][0] + '\x1f' + row_key(records[i], cols)).second) {
+      if (!seen.insert(csv_text_value(record[0]) + '\x1f' + key).second) {
         ++dropped;
         continue;
       }
-      out += csv_line(records[i]) + "\n";
+      out += csv_line(record) + "\n";
     }
   }
   if (duplicates) *duplicates = dropped;

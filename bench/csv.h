@@ -38,6 +38,24 @@ std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& 
 // RFC 4180 quoting: fields with a comma, quote or line break are quoted, quotes doubled.
 std::string csv_escape(const std::string& field);
 
+// Text cells (suite, problem, instance, formulation, solver, solver_options, init, status,
+// reason, raw_status) against spreadsheet formulas (docs/csv-schema.md, "Format"): a text that
+// starts with = + - @, a tab, a CR or an apostrophe is written with one more apostrophe in
+// front; csv_text_value removes it again (a cell without it, written by an earlier kinbench,
+// is its own value). Applied before csv_escape's quoting and after csv_parse's unquoting.
+std::string csv_text_cell(const std::string& text);
+std::string csv_text_value(const std::string& cell);
+
+// One parsed record of a results CSV with `header` (the same number of fields), checked the
+// way kinbench wrote it: integer columns whole numbers >= 0, the seed empty or one, real
+// columns (noise, times, objectives, param_*, metric_*) empty or a finite number read to its
+// last character, the status one of the vocabulary. Returns the record with its text cells
+// as this version writes them (csv_text_cell). SuiteError "`where`, column 'c': 'cell' is
+// ..." otherwise.
+std::vector<std::string> checked_record(const std::vector<std::string>& header,
+                                        const std::vector<std::string>& record,
+                                        const std::string& where);
+
 // The fields as one CSV line (each escaped, comma-separated, no line break).
 std::string csv_line(const std::vector<std::string>& fields);
 
@@ -48,11 +66,13 @@ struct IdColumns {
   int problem, instance, formulation, solver, solver_options, trial, seed, noise, init;
 };
 IdColumns id_columns(const std::vector<std::string>& header, const std::string& where);
-// The row id key (RowId::key) of one parsed record.
+// The row id key (RowId::key) of one parsed record, of the values its text cells stand for
+// (csv_text_value); SuiteError when its trial is not a whole number >= 0.
 std::string row_key(const std::vector<std::string>& record, const IdColumns& columns);
 
-// Merges result CSVs: identical headers required, duplicate rows (same suite and RowId) dropped
-// (the first is kept), a file whose last row is cut off refused. Returns the merged text;
+// Merges result CSVs: identical headers required, every row checked (checked_record),
+// duplicate rows (same suite and RowId) dropped (the first is kept), a file whose last row is
+// cut off refused. Returns the merged text;
 // `duplicates` counts the dropped rows. Throws SuiteError naming the file at fault.
 std::string merge_csv(const std::vector<std::string>& paths, int* duplicates);
 

@@ -5,11 +5,14 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <charconv>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <string>
+
+#include "core/outcome.h"  // excerpt
 
 namespace kinbench {
 namespace {
@@ -23,11 +26,16 @@ std::string reason() { return std::strerror(errno); }
 std::size_t max_input_bytes() {
   if (g_max_input_bytes > 0) return g_max_input_bytes;
   if (const char* mb = std::getenv("KINBENCH_MAX_INPUT_MB")) {
-    char* end = nullptr;
-    const double v = std::strtod(mb, &end);
-    if (end != mb && *end == '\0' && v > 0 && v < 1e9) {
-      return static_cast<std::size_t>(v * 1024 * 1024);
+    // Strictly: a value that does not parse is an error naming it, not the default.
+    const std::string_view text(mb);
+    double v = 0.0;
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (ec != std::errc() || end != text.data() + text.size() || !(v > 0) || !(v <= 1e9) ||
+        static_cast<std::size_t>(v * 1024 * 1024) == 0) {
+      throw IoError("KINBENCH_MAX_INPUT_MB='" + excerpt(text) +
+                    "' is not a number of MiB in (0, 1e9]");
     }
+    return static_cast<std::size_t>(v * 1024 * 1024);
   }
   return kDefaultMaxInputBytes;
 }
@@ -66,6 +74,19 @@ void write_file_atomic(const std::string& path, std::string_view text) {
     ::unlink(tmp.c_str());
     throw IoError(path + ": cannot replace the file: " + why);
   }
+}
+
+void check_writable_directory(const std::string& dir) {
+  // A probe file, made and removed: access(W_OK) says yes to root on a read-only file system.
+  const std::string probe = dir + "/.kinbench-probe." + std::to_string(::getpid());
+  const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0) {
+    // A full disk is no fault of the path: the write itself fails then (exit 1, not 2).
+    if (errno == ENOSPC || errno == EDQUOT) return;
+    throw IoError(dir + ": cannot create a file in it: " + reason());
+  }
+  ::close(fd);
+  ::unlink(probe.c_str());
 }
 
 std::string read_own_file(const std::string& path) {

@@ -16,7 +16,8 @@ class IoError : public std::runtime_error {
 };
 
 // The default cap on an instance or suite file (64 MiB: a million 3-D points in JSON is about
-// 60 MB); `kinbench --max-input-mb` and KINBENCH_MAX_INPUT_MB override it.
+// 60 MB); KINBENCH_MAX_INPUT_MB (a number of MiB in (0, 1e9]) and set_max_input_bytes override
+// it. A KINBENCH_MAX_INPUT_MB that is set but not such a number throws IoError naming it.
 inline constexpr std::size_t kDefaultMaxInputBytes = std::size_t{64} << 20;
 std::size_t max_input_bytes();
 void set_max_input_bytes(std::size_t bytes);
@@ -27,6 +28,11 @@ void write_all(int fd, std::string_view bytes, const std::string& what);
 // Replaces `path` atomically: writes a temporary file beside it, syncs it, renames it over
 // `path`. On any failure the temporary file is removed, `path` is untouched, IoError is thrown.
 void write_file_atomic(const std::string& path, std::string_view text);
+
+// Throws IoError "`dir`: cannot create a file in it: <reason>" unless a new file can be created
+// in the directory `dir` (found by making one and removing it). A full disk (ENOSPC, EDQUOT)
+// passes: the path is usable, and the write itself then fails.
+void check_writable_directory(const std::string& dir);
 
 // The bytes of `path`, which must be a regular file (not a directory, FIFO or device) of at
 // most `max_bytes`; throws IoError "`path`: <what is wrong>".

@@ -15,16 +15,35 @@ namespace {
 void check_inputs(const std::string& meta_path, const Suite& suite, const nlohmann::json& inputs) {
   nlohmann::json old;
   try {
-    old = nlohmann::json::parse(read_own_file(meta_path));
-  } catch (const std::exception&) {
-    throw SuiteError(meta_path +
-                     ": missing or unreadable, so the rows beside it cannot be "
-                     "checked against this suite's inputs; choose another --out");
+    old = parse_json_strict(read_own_file(meta_path));
+  } catch (const std::exception& e) {
+    const bool missing = dynamic_cast<const IoError*>(&e) != nullptr;
+    throw SuiteError(meta_path + ": " +
+                     (missing ? std::string("missing or unreadable")
+                              : "not a kinbench meta file (" + std::string(e.what()) + ")") +
+                     ", so the rows beside it cannot be checked against this suite's inputs; "
+                     "choose another --out");
   }
-  if (old.contains("suite") && old["suite"].value("hash", "") != suite.hash) {
-    throw SuiteError(meta_path + ": the suite changed since its rows were written (hash " +
-                     old["suite"].value("hash", "?") + ", now " + suite.hash +
-                     "); choose another --out");
+  const auto unusable = [&](const std::string& what) {
+    return SuiteError(meta_path + ": " + what +
+                      ", so the rows beside it cannot be checked against this suite's inputs; "
+                      "choose another --out");
+  };
+  if (!old.is_object()) throw unusable("not a JSON object");
+  if (old.contains("suite")) {
+    const auto& s = old["suite"];
+    if (!s.is_object() || (s.contains("hash") && !s["hash"].is_string())) {
+      throw unusable("its \"suite\" is not an object with a \"hash\" text");
+    }
+    const std::string hash = s.value("hash", "");
+    if (hash != suite.hash) {
+      throw SuiteError(meta_path + ": the suite changed since its rows were written (hash " +
+                       (hash.empty() ? std::string("?") : excerpt(hash)) + ", now " + suite.hash +
+                       "); choose another --out");
+    }
+  }
+  if (old.contains("inputs") && !old["inputs"].is_object()) {
+    throw unusable("its \"inputs\" is not an object");
   }
   const nlohmann::json before = old.value("inputs", nlohmann::json::object());
   for (const auto& [input, hash] : inputs.items()) {
@@ -86,12 +105,20 @@ std::set<std::string> rows_to_resume(const std::string& csv_path, const std::str
       torn = true;
       continue;
     }
-    if (records[i][0] != suite.name) {
-      throw SuiteError(csv_path + ": holds rows of suite '" + records[i][0] + "', not of '" +
-                       suite.name + "'; choose another --out");
+    // A row that is not what kinbench writes (a trial `0abc`, a time `1.5xyz`) is refused, not
+    // read as something else: resume would skip a job whose row it misread.
+    const std::string where = csv_path + ": row " + std::to_string(i + 1);
+    const std::vector<std::string> record = checked_record(records.front(), records[i], where);
+    if (csv_text_value(record[0]) != suite.name) {
+      throw SuiteError(csv_path + ": holds rows of suite '" + excerpt(csv_text_value(record[0])) +
+                       "', not of '" + suite.name + "'; choose another --out");
     }
-    present.insert(row_key(records[i], cols));
-    kept += csv_line(records[i]) + "\n";
+    try {
+      present.insert(row_key(record, cols));
+    } catch (const SuiteError& e) {
+      throw SuiteError(where + ", " + e.what());
+    }
+    kept += csv_line(record) + "\n";
   }
   if (torn) write_file_atomic(csv_path, kept);
   return present;

@@ -7,10 +7,12 @@
 
 #include <algorithm>
 #include <array>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -182,11 +184,17 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
   nlohmann::json meta = build_and_machine_info();
   if (options.resume && fs::exists(meta_path)) {
     try {
-      nlohmann::json old = nlohmann::json::parse(read_own_file(meta_path));
+      // Bounded in depth (parse_json_strict): a tampered meta file nested 100,000 deep would
+      // overflow the stack when copied into earlier_runs.
+      nlohmann::json old = parse_json_strict(read_own_file(meta_path));
+      if (!old.is_object()) throw InputError("not an object");
       nlohmann::json history = old.value("earlier_runs", nlohmann::json::array());
+      if (!history.is_array()) history = nlohmann::json::array();
       old.erase("earlier_runs");
       history.push_back(old);
       meta["earlier_runs"] = history;
+    } catch (const InputError&) {
+      meta["earlier_runs"] = "unreadable";
     } catch (const nlohmann::json::exception&) {
       meta["earlier_runs"] = "unreadable";
     }
@@ -325,6 +333,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   const nlohmann::json inputs = input_hashes(all);
   std::set<std::string> present =
       rows_to_resume(summary.csv_path, summary.meta_path, suite, header, inputs, options.resume);
+  const size_t rows_before = present.size();  // the rows the CSV holds (each key once)
   int rows_total = 0;
   const std::vector<size_t> queue = jobs_to_run(all, options, present, &summary, &rows_total);
 
@@ -369,6 +378,9 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
                    : summary.interrupted ? "interrupted"
                                          : "complete";
   meta["rows_written"] = summary.rows_written;
+  // Every data row the CSV holds now, earlier runs' included: merge --require-complete checks
+  // the CSV it describes against it (a complete meta beside a truncated CSV is no whole run).
+  meta["csv_rows"] = rows_before + static_cast<size_t>(summary.rows_written);
   meta["references"] = references.json();
   meta["jobs"] = {{"workers", options.jobs},
                   {"total", summary.jobs_total},
@@ -387,13 +399,60 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   return summary;
 }
 
+namespace {
+
+// A count in a meta file: a JSON integer in [lo, hi], read without wrapping (2^32 + 1 is no 1,
+// 2^64 + 1 no integer at all); nullopt otherwise.
+std::optional<std::int64_t> count_at(const nlohmann::json& doc, const char* pointer,
+                                     std::int64_t lo, std::int64_t hi) {
+  const nlohmann::json::json_pointer at(pointer);
+  if (!doc.contains(at)) return std::nullopt;
+  const nlohmann::json& v = doc.at(at);
+  std::int64_t x = 0;
+  if (v.is_number_unsigned()) {
+    if (v.get<std::uint64_t>() > static_cast<std::uint64_t>(hi)) return std::nullopt;
+    x = static_cast<std::int64_t>(v.get<std::uint64_t>());
+  } else if (v.is_number_integer()) {
+    x = v.get<std::int64_t>();
+  } else {
+    return std::nullopt;
+  }
+  if (x < lo || x > hi) return std::nullopt;
+  return x;
+}
+
+// K and N of a file named results.shard-K-of-N.csv (digits only); nullopt for another name.
+std::optional<std::pair<std::int64_t, std::int64_t>> shard_of_name(const std::string& name) {
+  const std::string head = "results.shard-", mid = "-of-", tail = ".csv";
+  if (name.rfind(head, 0) != 0 || name.size() < head.size() + tail.size() ||
+      name.compare(name.size() - tail.size(), tail.size(), tail) != 0) {
+    return std::nullopt;
+  }
+  const std::string body = name.substr(head.size(), name.size() - head.size() - tail.size());
+  const auto sep = body.find(mid);
+  if (sep == std::string::npos) return std::nullopt;
+  const auto digits = [](const std::string& t) -> std::optional<std::int64_t> {
+    std::int64_t v = 0;
+    const auto [end, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
+    if (t.empty() || ec != std::errc() || end != t.data() + t.size() || t[0] == '+') {
+      return std::nullopt;
+    }
+    return v;
+  };
+  const auto k = digits(body.substr(0, sep)), n = digits(body.substr(sep + mid.size()));
+  if (!k || !n) return std::nullopt;
+  return std::make_pair(*k, *n);
+}
+
+}  // namespace
+
 void require_complete_shards(const std::vector<std::string>& paths) {
   struct Seen {
     std::string path, suite_hash, commit;
-    int n = 0;
+    std::int64_t n = 0;
   };
   std::optional<Seen> first;
-  std::map<int, std::string> shards;  // k -> the CSV that holds it
+  std::map<std::int64_t, std::string> shards;  // k -> the CSV that holds it
   for (const auto& path : paths) {
     const fs::path csv(path);
     const std::string name = csv.filename().string();
@@ -405,53 +464,91 @@ void require_complete_shards(const std::vector<std::string>& paths) {
     const std::string meta_path = (csv.parent_path() / meta_name(name)).string();
     nlohmann::json meta;
     try {
-      meta = nlohmann::json::parse(read_own_file(meta_path));
+      meta = parse_json_strict(read_own_file(meta_path));
     } catch (const IoError& e) {
       throw SuiteError(std::string(e.what()) + " (the meta file of " + path + ")");
-    } catch (const nlohmann::json::exception&) {
-      throw SuiteError(meta_path + ": not valid JSON");
+    } catch (const InputError& e) {
+      throw SuiteError(meta_path + ": not valid JSON (" + e.what() + ")");
     }
     if (!meta.is_object()) throw SuiteError(meta_path + ": not a kinbench meta file");
+    // A text field: absent or null is "", another type is a tampered file.
     auto text_at = [&](const char* pointer) {
       const nlohmann::json::json_pointer at(pointer);
-      const auto v = meta.contains(at) ? meta.at(at) : nlohmann::json();
-      return v.is_string() ? v.get<std::string>() : std::string();
+      if (!meta.contains(at) || meta.at(at).is_null()) return std::string();
+      if (!meta.at(at).is_string()) {
+        throw SuiteError(meta_path + ": " + pointer + " is not a text");
+      }
+      return meta.at(at).get<std::string>();
     };
     const std::string status = text_at("/status");
     if (status != "complete") {
-      throw SuiteError(meta_path + ": the run is \"" + (status.empty() ? "?" : status) +
+      throw SuiteError(meta_path + ": the run is \"" + (status.empty() ? "?" : excerpt(status)) +
                        "\", not complete (resume it with the same command plus --resume)");
     }
     Seen s{path, text_at("/suite/hash"), text_at("/git/commit"), 1};
-    int k = 1;
-    if (const auto sh = meta.find("shard"); sh != meta.end() && sh->is_object()) {
-      const auto number = [&](const char* key) {
-        const auto v = sh->find(key);
-        return v != sh->end() && v->is_number_integer() ? v->get<int>() : 0;
-      };
-      k = number("k");
-      s.n = number("n");
+    if (s.suite_hash.empty())
+      throw SuiteError(meta_path + ": no /suite/hash: not a kinbench meta file");
+    std::int64_t k = 1;
+    if (meta.contains("shard")) {
+      // The range of --shard: 1 <= k <= n <= 1000000, read without wrapping.
+      const auto mk = count_at(meta, "/shard/k", 1, 1000000);
+      const auto mn = count_at(meta, "/shard/n", 1, 1000000);
+      if (!mk || !mn || *mk > *mn) {
+        throw SuiteError(meta_path + ": no valid shard k/n (" + excerpt(meta["shard"].dump()) +
+                         "; 1 <= k <= n <= 1000000)");
+      }
+      k = *mk;
+      s.n = *mn;
+    }
+    // The meta file of results.shard-K-of-N.csv is shard K of N; that of results.csv a whole run.
+    const auto named = shard_of_name(name);
+    if ((named && (named->first != k || named->second != s.n)) ||
+        (name == "results.csv" && (k != 1 || s.n != 1))) {
+      throw SuiteError(meta_path + ": says shard " + std::to_string(k) + " of " +
+                       std::to_string(s.n) + ", but it is the meta file of " + name);
+    }
+    // The CSV it describes holds every row the run wrote: a complete meta beside a truncated
+    // or grown CSV is no whole run.
+    const auto rows = count_at(meta, "/csv_rows", 0, std::numeric_limits<std::int64_t>::max());
+    if (!rows) {
+      throw SuiteError(meta_path +
+                       ": no valid csv_rows (the row count of a complete run; a meta file "
+                       "written before kinbench recorded it cannot vouch for its CSV)");
+    }
+    std::string text;
+    try {
+      text = read_own_file(path);
+    } catch (const IoError& e) {
+      throw SuiteError(e.what());
+    }
+    size_t complete = 0;
+    const auto records = csv_parse(text, &complete);
+    if (complete < text.size()) throw SuiteError(path + ": its last row is cut off");
+    const std::int64_t found = records.empty() ? 0 : static_cast<std::int64_t>(records.size()) - 1;
+    if (found != *rows) {
+      throw SuiteError(path + ": holds " + std::to_string(found) + " rows, but " + meta_path +
+                       " says the complete run wrote " + std::to_string(*rows) +
+                       " (a truncated or altered CSV)");
     }
     if (!first) {
       first = s;
     } else if (s.suite_hash != first->suite_hash) {
-      throw SuiteError(meta_path + ": suite " + s.suite_hash + ", but " + first->path + "'s is " +
-                       first->suite_hash + ": shards of different suites");
+      throw SuiteError(meta_path + ": suite " + excerpt(s.suite_hash) + ", but " + first->path +
+                       "'s is " + excerpt(first->suite_hash) + ": shards of different suites");
     } else if (s.n != first->n) {
       throw SuiteError(meta_path + ": shard " + std::to_string(k) + " of " + std::to_string(s.n) +
                        ", but " + first->path + " is one of " + std::to_string(first->n));
     } else if (s.commit != first->commit) {
-      throw SuiteError(meta_path + ": built from commit " + s.commit + ", " + first->path +
-                       " from " + first->commit + ": shards of different builds");
+      throw SuiteError(meta_path + ": built from commit " + excerpt(s.commit) + ", " + first->path +
+                       " from " + excerpt(first->commit) + ": shards of different builds");
     }
-    if (k < 1 || k > s.n) throw SuiteError(meta_path + ": no valid shard k/n");
     if (const auto [it, fresh] = shards.emplace(k, path); !fresh) {
       throw SuiteError(path + ": shard " + std::to_string(k) + " again (also " + it->second + ")");
     }
   }
-  if (first && static_cast<int>(shards.size()) != first->n) {
+  if (first && static_cast<std::int64_t>(shards.size()) != first->n) {
     std::string missing;
-    for (int k = 1; k <= first->n && missing.size() < 60; ++k) {
+    for (std::int64_t k = 1; k <= first->n && missing.size() < 60; ++k) {
       if (!shards.count(k)) missing += (missing.empty() ? "" : ", ") + std::to_string(k);
     }
     throw SuiteError("shards missing from the merge: " + missing + " (of " +

@@ -35,21 +35,30 @@ void check_keys(const nlohmann::json& table, const std::set<std::string>& known,
     if (!known.count(key)) {
       std::string list;
       for (const auto& k : known) (list += list.empty() ? "" : ", ") += k;
-      throw SuiteError(where + ": unknown key '" + key + "' (known: " + list + ")");
+      throw SuiteError(where + ": unknown key '" + excerpt(key) + "' (known: " + list + ")");
     }
   }
 }
 
+// A string or a list of strings: none empty, none twice, and a list not empty (an empty list
+// is not the default: `solvers = []` asks for no solver, not for all of them).
 std::vector<std::string> string_list(const nlohmann::json& table, const std::string& key,
                                      const std::string& where) {
   if (!table.contains(key)) return {};
   const auto& v = table.at(key);
-  if (v.is_string()) return {v.get<std::string>()};
-  if (!v.is_array()) throw SuiteError(where + ": '" + key + "' is not a string or a list");
+  if (!v.is_string() && !v.is_array()) {
+    throw SuiteError(where + ": '" + key + "' is not a string or a list");
+  }
+  if (v.is_array() && v.empty()) throw SuiteError(where + ": '" + key + "' is an empty list");
   std::vector<std::string> out;
-  for (const auto& item : v) {
+  for (const auto& item : v.is_array() ? v : nlohmann::json::array({v})) {
     if (!item.is_string()) throw SuiteError(where + ": '" + key + "' holds a non-string");
-    out.push_back(item.get<std::string>());
+    const std::string text = item.get<std::string>();
+    if (text.empty()) throw SuiteError(where + ": '" + key + "' holds an empty string");
+    if (std::find(out.begin(), out.end(), text) != out.end()) {
+      throw SuiteError(where + ": '" + key + "' lists '" + excerpt(text) + "' twice");
+    }
+    out.push_back(text);
   }
   return out;
 }
@@ -95,10 +104,12 @@ std::vector<std::string> resolve_files(const std::string& pattern, const std::st
   std::vector<std::string> out;
   const bool wild = leaf.string().find_first_of("*?[") != std::string::npos;
   if (!wild) {
-    if (!fs::is_regular_file(p)) throw SuiteError(where + ": no file " + p.string());
+    if (!fs::is_regular_file(p)) throw SuiteError(where + ": no file " + excerpt(p.string(), 400));
     return {p.lexically_normal().string()};
   }
-  if (!fs::is_directory(dir)) throw SuiteError(where + ": no file matches " + p.string());
+  if (!fs::is_directory(dir)) {
+    throw SuiteError(where + ": no file matches " + excerpt(p.string(), 400));
+  }
   std::error_code ec;
   for (const auto& f : fs::directory_iterator(dir, ec)) {
     if (f.is_regular_file() && glob_match(leaf.string(), f.path().filename().string())) {
@@ -106,7 +117,7 @@ std::vector<std::string> resolve_files(const std::string& pattern, const std::st
     }
   }
   if (ec) throw SuiteError(where + ": cannot list " + dir.string() + ": " + ec.message());
-  if (out.empty()) throw SuiteError(where + ": no file matches " + p.string());
+  if (out.empty()) throw SuiteError(where + ": no file matches " + excerpt(p.string(), 400));
   std::sort(out.begin(), out.end());
   return out;
 }
@@ -170,18 +181,20 @@ Suite read_suite(const std::string& name_or_path, const std::string& suites_dir)
       const toml::table table = toml::parse(text, path);
       std::stringstream json;
       json << toml::json_formatter{table};
-      doc = nlohmann::json::parse(json.str());
+      doc = parse_json_strict(json.str());
     } catch (const toml::parse_error& e) {
       const auto& where = e.source().begin;
       throw SuiteError(path + ":" + std::to_string(where.line) + ":" +
                        std::to_string(where.column) +
-                       ": malformed TOML: " + std::string(e.description()));
+                       ": malformed TOML: " + excerpt(e.description(), 400));
+    } catch (const InputError& e) {  // the converted text: nested deeper than kMaxJsonDepth
+      std::string what = e.what();
+      if (what.rfind("malformed JSON: ", 0) == 0) what = what.substr(16);
+      throw SuiteError(path + ": malformed TOML: " + what);
     }
   } else if (ext == ".json") {
     try {
       doc = parse_json_strict(text);
-    } catch (const nlohmann::json::exception& e) {
-      throw SuiteError(path + ": malformed JSON: " + e.what());
     } catch (const InputError& e) {
       throw SuiteError(path + ": " + e.what());
     }
@@ -206,11 +219,31 @@ void read_generate(const nlohmann::json& gen, const ProblemEntry& problem, const
   if (!gen.is_object()) throw SuiteError(gat + ": not a table");
   group.generated = true;
   group.trials = integer(gen, "trials", 1, 1, 100000, gat);
-  group.seed = static_cast<std::uint64_t>(number(gen, "seed", 1, 0, 9e15, gat));
   group.steps = integer(gen, "steps", 0, 0, 100000, gat);
   if (group.steps > 0 && !entry->generate_trajectory) {
     throw SuiteError(gat + ": " + group.problem + " has no trajectories ('steps')");
   }
+  // A grid value as a double, exactly: a JSON integer beyond 2^53 would silently round.
+  const auto exact = [&](const nlohmann::json& v, const std::string& key) {
+    if (!v.is_number() || !std::isfinite(v.get<double>())) {
+      throw SuiteError(gat + ": '" + key + "' holds a value that is not a finite number");
+    }
+    const double x = v.get<double>() + 0.0;  // −0 is 0
+    bool inexact = false;
+    if (v.is_number_unsigned()) {
+      inexact = !(x < 0x1p64) || static_cast<std::uint64_t>(x) != v.get<std::uint64_t>();
+    } else if (v.is_number_integer()) {
+      inexact = !(x < 0x1p63) || static_cast<std::int64_t>(x) != v.get<std::int64_t>();
+    }
+    if (inexact) {
+      throw SuiteError(gat + ": '" + key + "' = " + v.dump() +
+                       " is not exactly a double (integers beyond 2^53 are not)");
+    }
+    return x;
+  };
+  // The seed is the generator's own parameter: its range is checked with the grid below, by
+  // the generator's checker, and the last trial's (seed + trials - 1) against the same range.
+  const double seed = gen.contains("seed") ? exact(gen["seed"], "seed") : 1.0;
   for (const auto& item : gen.items()) {
     // (Not a structured binding: clang 14, which builds the fuzzer, cannot capture one.)
     const std::string key = item.key();
@@ -224,30 +257,46 @@ void read_generate(const nlohmann::json& gen, const ProblemEntry& problem, const
       for (const auto& p : entry->generator_params) {
         if (p.name != "seed") list += ", " + p.name;
       }
-      throw SuiteError(gat + ": unknown parameter '" + key + "' (known: " + list + ")");
+      throw SuiteError(gat + ": unknown parameter '" + excerpt(key) + "' (known: " + list + ")");
     }
     std::vector<double> values;
-    const auto add = [&](const nlohmann::json& v) {
-      if (!v.is_number() || !std::isfinite(v.get<double>())) {
-        throw SuiteError(gat + ": '" + key + "' holds a value that is not a finite number");
+    for (const auto& v : value.is_array() ? value : nlohmann::json::array({value})) {
+      const double x = exact(v, key);
+      // Values equal as numbers (−0 and 0, 1 and 1.0) would be two grid points of one instance.
+      if (std::find(values.begin(), values.end(), x) != values.end()) {
+        throw SuiteError(gat + ": '" + key + "' lists " + shortest_text(x) +
+                         " twice (values equal as numbers are one grid point)");
       }
-      values.push_back(v.get<double>());
-      // Each value on its own range now, the relative bounds when generating.
-      if (param->relative_to.empty()) {
-        try {
-          checked_generator_params(*entry, nlohmann::json{{key, v}});
-        } catch (const InputError& e) {
-          throw SuiteError(gat + ": " + e.what());
-        }
-      }
-    };
-    if (value.is_array()) {
-      for (const auto& v : value) add(v);
-      if (values.empty()) throw SuiteError(gat + ": '" + key + "' is an empty list");
-    } else {
-      add(value);
+      values.push_back(x);
     }
+    if (values.empty()) throw SuiteError(gat + ": '" + key + "' is an empty list");
     group.grid.emplace_back(key, values);
+  }
+  // Every grid point as a whole, with its own values of the related parameters (a noise
+  // relative to a size in the same grid), and the first trial's seed.
+  GeneratorGrid grid = group.grid;
+  const auto seed_param =
+      std::find_if(entry->generator_params.begin(), entry->generator_params.end(),
+                   [](const GeneratorParam& p) { return p.name == "seed"; });
+  if (seed_param != entry->generator_params.end()) {
+    grid.emplace_back("seed", std::vector<double>{seed});
+  } else if (gen.contains("seed")) {
+    throw SuiteError(gat + ": " + group.problem + "'s generator takes no seed");
+  }
+  try {
+    check_generator_grid(*entry, grid);
+  } catch (const InputError& e) {
+    throw SuiteError(gat + ": " + e.what());
+  }
+  group.seed = static_cast<std::uint64_t>(seed);
+  // The last trial's seed too, in integers (9007199254740991 + 2 is no double: it would round
+  // to 2^53, the seed of the trial before).
+  const std::uint64_t last = group.seed + static_cast<std::uint64_t>(group.trials - 1);
+  if (seed_param != entry->generator_params.end() &&
+      !(static_cast<double>(last) <= seed_param->max &&
+        static_cast<std::uint64_t>(static_cast<double>(last)) == last)) {
+    throw SuiteError(gat + ": the last trial's seed, seed + trials - 1 = " + std::to_string(last) +
+                     ", must be " + describe_range(*seed_param) + " too");
   }
 }
 
@@ -259,7 +308,7 @@ std::string option_text(const nlohmann::json& v, const std::string& key, const s
   if (v.is_number_integer()) return std::to_string(v.get<std::int64_t>());
   if (v.is_number_unsigned()) return std::to_string(v.get<std::uint64_t>());
   if (v.is_number_float()) return shortest_text(v.get<double>());
-  throw SuiteError(at + ": option '" + key + "' is not a string, number or boolean");
+  throw SuiteError(at + ": option '" + excerpt(key) + "' is not a string, number or boolean");
 }
 
 // One solver table: { name = "ipopt", label = "ipopt:adaptive", options = { ... } }.
@@ -271,7 +320,7 @@ SolverConfig read_solver_table(const nlohmann::json& t, const ProblemEntry& entr
   }
   SolverConfig c;
   c.name = t["name"].get<std::string>();
-  const std::string at = pat + ": solver '" + c.name + "'";
+  const std::string at = pat + ": solver '" + excerpt(c.name) + "'";
   if (direct_solver(entry, c.name) != nullptr) {
     throw SuiteError(at +
                      " is a direct method of the problem: it has no options (list it by name)");
@@ -293,8 +342,8 @@ SolverConfig read_solver_table(const nlohmann::json& t, const ProblemEntry& entr
       c.label == c.name || (c.label.size() > c.name.size() + 1 &&
                             c.label.compare(0, c.name.size() + 1, c.name + ":") == 0);
   if (!well_formed || c.label.find_first_of(",\"; \t\r\n*?[") != std::string::npos) {
-    throw SuiteError(at + ": label '" + c.label + "' is not '" + c.name + "' or '" + c.name +
-                     ":<suffix>' without spaces, commas, quotes or wildcards");
+    throw SuiteError(at + ": label '" + excerpt(c.label) + "' is not '" + c.name + "' or '" +
+                     c.name + ":<suffix>' without spaces, commas, quotes or wildcards");
   }
   for (const auto& other : all_solvers(entry)) {
     if (other != c.name && other == c.label) {
@@ -323,6 +372,8 @@ void read_solvers(const nlohmann::json& g, const ProblemEntry& entry, const std:
   const auto known = all_solvers(entry);
   if (g.contains("solvers")) {
     const auto& v = g.at("solvers");
+    // An empty list asks for no solver: an error, not the default of all of them.
+    if (v.is_array() && v.empty()) throw SuiteError(pat + ": 'solvers' is an empty list");
     const nlohmann::json items = v.is_array() ? v : nlohmann::json::array({v});
     for (const auto& item : items) {
       if (item.is_object()) {
@@ -333,11 +384,15 @@ void read_solvers(const nlohmann::json& g, const ProblemEntry& entry, const std:
         throw SuiteError(pat + ": 'solvers' holds something that is not a name or a table");
       }
       const std::string s = item.get<std::string>();
+      if (s.empty()) throw SuiteError(pat + ": 'solvers' holds an empty string");
+      if (std::find(group->solvers.begin(), group->solvers.end(), s) != group->solvers.end()) {
+        throw SuiteError(pat + ": 'solvers' lists '" + excerpt(s) + "' twice");
+      }
       if (std::none_of(known.begin(), known.end(),
                        [&](const std::string& n) { return glob_match(s, n); })) {
         std::string list;
         for (const auto& n : known) (list += list.empty() ? "" : ", ") += n;
-        throw SuiteError(pat + ": solver '" + s + "' matches none of " + list);
+        throw SuiteError(pat + ": solver '" + excerpt(s) + "' matches none of " + list);
       }
       group->solvers.push_back(s);
     }
@@ -346,7 +401,7 @@ void read_solvers(const nlohmann::json& g, const ProblemEntry& entry, const std:
   std::set<std::string> labels;
   for (const auto& c : group_solvers(*group, entry)) {
     if (!labels.insert(c.label).second) {
-      throw SuiteError(pat + ": two solver entries are labelled '" + c.label +
+      throw SuiteError(pat + ": two solver entries are labelled '" + excerpt(c.label) +
                        "' (give each table its own 'label')");
     }
   }
@@ -367,14 +422,16 @@ SuiteGroup read_group(const nlohmann::json& g, int index, const std::string& whe
   }
   group.problem = g["problem"].get<std::string>();
   const ProblemEntry* entry = find_problem(group.problem);
-  if (entry == nullptr) throw SuiteError(at + ": unknown problem '" + group.problem + "'");
+  if (entry == nullptr) {
+    throw SuiteError(at + ": unknown problem '" + excerpt(group.problem) + "'");
+  }
   const std::string pat = at + " (" + group.problem + ")";
   read_solvers(g, *entry, pat, &group);
   group.formulations = string_list(g, "formulations", pat);
   for (const auto& f : group.formulations) {
     if (std::none_of(entry->formulations.begin(), entry->formulations.end(),
                      [&](const FormulationInfo& i) { return i.name == f; })) {
-      throw SuiteError(pat + ": unknown formulation '" + f + "'");
+      throw SuiteError(pat + ": unknown formulation '" + excerpt(f) + "'");
     }
   }
   group.inits = string_list(g, "init", pat);
@@ -410,6 +467,11 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
   if (doc.contains("name")) {
     if (!doc["name"].is_string()) throw SuiteError(where + ": 'name' is not a string");
     suite.name = doc["name"].get<std::string>();
+    // The rows' suite column, which merge keeps apart: never empty.
+    if (suite.name.empty()) throw SuiteError(where + ": 'name' is empty");
+  }
+  if (doc.contains("description") && !doc["description"].is_string()) {
+    throw SuiteError(where + ": 'description' is not a string");
   }
   suite.repeats = integer(doc, "repeats", suite.repeats, 1, 1000, where);
   suite.time_limit_s = number(doc, "time_limit_s", suite.time_limit_s, 1e-3, 86400, where);
@@ -698,7 +760,8 @@ std::vector<Job> expand(const Suite& suite) {
     }
     for (const auto& [init, why] : init_ok) {
       if (!why.empty()) {
-        throw SuiteError(at + ": init '" + init + "' fits none of the group's instances: " + why);
+        throw SuiteError(at + ": init '" + excerpt(init) +
+                         "' fits none of the group's instances: " + why);
       }
     }
   }

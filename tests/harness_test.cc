@@ -11,6 +11,7 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -210,6 +211,48 @@ TEST_F(Harness, SuiteErrorsNameTheFileAndTheFault) {
        "two solver entries are labelled 'tiny:a'"},
       {"[[group]]\nproblem = \"circle_fit\"\nsolvers = [3]\n[group.generate]",
        "not a name or a table"},
+      // Issue 27: garbage that was accepted silently (an empty list meant "all"; seed 2.5 was 2;
+      // -0 and 0 were two noise levels of one instance).
+      {"[[group]]\nproblem = \"rigid_correction\"\nsolvers = []\n[group.generate]",
+       "'solvers' is an empty list"},
+      {"[[group]]\nproblem = \"rigid_correction\"\nformulations = []\n[group.generate]",
+       "'formulations' is an empty list"},
+      {"[[group]]\nproblem = \"rigid_correction\"\nfiles = []\n[group.generate]",
+       "'files' is an empty list"},
+      {"[[group]]\nproblem = \"rigid_correction\"\ninit = [\"\"]\n[group.generate]",
+       "'init' holds an empty string"},
+      {"[[group]]\nproblem = \"rigid_correction\"\nsolvers = [\"\"]\n[group.generate]",
+       "'solvers' holds an empty string"},
+      {"[[group]]\nproblem = \"rigid_correction\"\nsolvers = [\"kabsch\", \"kabsch\"]\n"
+       "[group.generate]",
+       "'solvers' lists 'kabsch' twice"},
+      {"[[group]]\nproblem = \"rigid_correction\"\nformulations = [\"reduced\", \"reduced\"]\n"
+       "[group.generate]",
+       "'formulations' lists 'reduced' twice"},
+      {"[[group]]\nproblem = \"rigid_correction\"\n[group.generate]\nseed = 2.5",
+       "seed must be an integer in [0, 9007199254740992], not 2.5"},
+      {"[[group]]\nproblem = \"rigid_correction\"\n[group.generate]\nseed = -1",
+       "seed must be an integer in [0, 9007199254740992], not -1"},
+      {"[[group]]\nproblem = \"rigid_correction\"\n[group.generate]\nseed = 9007199254740992\n"
+       "trials = 2",
+       "seed + trials - 1 = 9007199254740993, must be an integer in [0, 9007199254740992]"},
+      {"[[group]]\nproblem = \"rigid_correction\"\n[group.generate]\nseed = 9007199254740993",
+       "not exactly a double"},
+      {"[[group]]\nproblem = \"rigid_correction\"\n[group.generate]\nnoise = [-0.0, 0.0]",
+       "'noise' lists 0 twice"},
+      {"[[group]]\nproblem = \"rigid_correction\"\n[group.generate]\npoints = [6, 6.0]",
+       "'points' lists 6 twice"},
+      {"[[group]]\nproblem = \"rigid_correction\"\n[group.generate]\nnoise = []",
+       "'noise' is an empty list"},
+      {"name = \"\"\n[[group]]\nproblem = \"rigid_correction\"\n[group.generate]",
+       "'name' is empty"},
+      {"description = 5\n[[group]]\nproblem = \"rigid_correction\"\n[group.generate]",
+       "'description' is not a string"},
+      // A grid point as a whole: size 1e-5 with the noise of the grid, not the default.
+      {"[[group]]\nproblem = \"rigid_correction\"\n[group.generate]\nsize = [1e-5, 1]\n"
+       "noise = 1e-3",
+       "at noise = 0.001, size = 1e-05, seed = 1: noise must be a number in [0, 10·size] (size = "
+       "1e-05), not 0.001"},
   };
   for (const auto& [text, words] : cases) {
     SCOPED_TRACE(text);
@@ -236,6 +279,97 @@ TEST_F(Harness, SuiteErrorsNameTheFileAndTheFault) {
         }
       },
       SuiteError);
+}
+
+// Issue 27: a [group.generate] grid is checked point by point as a whole, by the checker of
+// `kinbench generate` (checked_generator_params): size = 1e-5 with noise = 1e-7 was refused
+// as "noise must be ... (size = 1e-05), not 0.01", the default noise against the grid's size.
+TEST_F(Harness, GridPointsAreCheckedAsWholesWithTheirOwnRelatedValues) {
+  const Suite s = suite(R"(
+repeats = 1
+[[group]]
+problem = "rigid_correction"
+solvers = ["kabsch"]
+[group.generate]
+size = 1e-5
+noise = [0.0, 1e-7, 1e-4]
+[[group]]
+problem = "circle_fit"
+solvers = ["direct"]
+[group.generate]
+radius = [1e-3, 1e3]
+noise = 0.005
+[[group]]
+problem = "stewart_fk"
+solvers = ["paper"]
+[group.generate]
+radius = 1e-4
+noise = 2e-5
+)");
+  const auto jobs = expand(s);
+  ASSERT_EQ(jobs.size(), 3u + 2u + 1u);
+  EXPECT_EQ(jobs[1].params["size"].get<double>(), 1e-5);
+  EXPECT_EQ(jobs[1].params["noise"].get<double>(), 1e-7);
+
+  // The read-time check (without enumerating the product) accepts a grid exactly when every
+  // one of its points passes the generator's checker: random grids around the bounds.
+  const ProblemEntry& rigid = *find_problem("rigid_correction");
+  std::mt19937 rng(27);
+  std::uniform_int_distribution<int> count(1, 3);
+  std::uniform_real_distribution<double> log10_size(-6, 2), ratio(0, 12);
+  int accepted = 0, refused = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    GeneratorGrid grid;
+    std::vector<double> sizes, noises;
+    for (int i = count(rng); i > 0; --i) sizes.push_back(std::pow(10.0, log10_size(rng)));
+    for (int i = count(rng); i > 0; --i) noises.push_back(ratio(rng) * sizes[i % sizes.size()]);
+    grid.emplace_back("size", sizes);
+    grid.emplace_back("noise", noises);
+    bool every_point = true;
+    for (double size : sizes) {
+      for (double noise : noises) {
+        try {
+          (void)checked_generator_params(rigid, {{"size", size}, {"noise", noise}});
+        } catch (const InputError&) {
+          every_point = false;
+        }
+      }
+    }
+    bool grid_passes = true;
+    try {
+      check_generator_grid(rigid, grid);
+    } catch (const InputError&) {
+      grid_passes = false;
+    }
+    EXPECT_EQ(grid_passes, every_point) << "trial " << trial;
+    (every_point ? accepted : refused) += 1;
+  }
+  EXPECT_GT(accepted, 50);  // both kinds of grid were drawn
+  EXPECT_GT(refused, 50);
+}
+
+// -0 and 0 are one value: a grid value -0.0 is written 0 in the instance name, the noise and
+// param_ columns (it was "synthetic:rotation_deg=-0", a key apart from 0's).
+TEST_F(Harness, NegativeZeroIsZeroInKeysAndWrittenValues) {
+  const Suite s = suite(R"(
+repeats = 1
+[[group]]
+problem = "rigid_correction"
+solvers = ["kabsch"]
+[group.generate]
+rotation_deg = -0.0
+noise = -0.0
+)");
+  const auto jobs = expand(s);
+  ASSERT_EQ(jobs.size(), 1u);
+  EXPECT_EQ(jobs[0].rows[0].instance, "synthetic:rotation_deg=0");
+  EXPECT_EQ(jobs[0].rows[0].noise, "0");
+  EXPECT_FALSE(std::signbit(jobs[0].params["rotation_deg"].get<double>()));
+  const CsvColumns columns{suite_params(s), suite_metrics(s)};
+  const std::string row = execute_job(jobs[0], "t", columns).front();
+  const auto records = csv_parse(csv_header(columns) + "\n" + row + "\n", nullptr);
+  EXPECT_EQ(records[1][column_of(records[0], "param_rotation_deg")], "0");
+  EXPECT_EQ(row.find("-0,"), std::string::npos) << row;
 }
 
 // A solver table runs its backend with native options under its label: the rows' solver
@@ -664,6 +798,192 @@ TEST(Csv, ReasonAndRawStatusHoldAnyText) {
   EXPECT_EQ(records[1][column_of(records[0], "reason")], o.result.reason);
   EXPECT_EQ(records[1][column_of(records[0], "raw_status")], o.result.raw_status);
   EXPECT_EQ(records[1][column_of(records[0], "status")], "failed");
+}
+
+// Issue 27: text cells that a spreadsheet would run as formulas (= + - @, tab, CR) get an
+// apostrophe in front, and so does a text that starts with one; the reader takes it off.
+// Number cells are never escaped (a negative gap stays a number).
+TEST(Csv, TextCellsAreEscapedAgainstFormulasAndReadBackAsTheirValues) {
+  Outcome o;
+  o.result.status = Status::kFailed;
+  o.result.reason = "-1 is not a step";
+  o.result.raw_status = "@FAILURE";
+  o.metrics = {{"objective_gap", -3e-16}};
+  const RowId id{"rigid_correction",
+                 "=HYPERLINK(\"http://x\")",
+                 "reduced",
+                 "ceres",
+                 "+opt=1",
+                 0,
+                 "",
+                 "",
+                 "\tinit"};
+  const CsvColumns columns{{}, {"objective_gap"}};
+  const std::string text =
+      csv_header(columns) + "\n" + csv_row("'quoted", id, RowTiming{1, 0.0}, o, nullptr, columns);
+  const auto records = csv_parse(text + "\n", nullptr);
+  ASSERT_EQ(records.size(), 2u);
+  const auto& h = records[0];
+  const auto cell = [&](const char* c) { return records[1][column_of(h, c)]; };
+  EXPECT_EQ(cell("instance"), "'=HYPERLINK(\"http://x\")");
+  EXPECT_EQ(cell("reason"), "'-1 is not a step");
+  EXPECT_EQ(cell("raw_status"), "'@FAILURE");
+  EXPECT_EQ(cell("solver_options"), "'+opt=1");
+  EXPECT_EQ(cell("init"), "'\tinit");
+  EXPECT_EQ(cell("suite"), "''quoted");
+  EXPECT_EQ(cell("metric_objective_gap"), "-3e-16");
+  for (const char* c : {"suite", "instance", "reason", "raw_status", "solver_options", "init"}) {
+    for (const char* bad : {"=", "+", "-", "@", "\t", "\r"}) {
+      EXPECT_NE(cell(c).rfind(bad, 0), 0u) << c << ": " << cell(c);
+    }
+  }
+  EXPECT_EQ(csv_text_value(cell("instance")), id.instance);
+  EXPECT_EQ(csv_text_value(cell("suite")), "'quoted");
+  EXPECT_EQ(csv_text_value(cell("init")), "\tinit");
+  EXPECT_EQ(csv_text_value("'plain"), "'plain");  // not kinbench's escape: its own value
+  EXPECT_EQ(csv_text_value("=old"), "=old");      // an earlier kinbench's cell
+  for (const std::string t : {"", "'", "''", "'=", "=", "x", "'x", "-", "@@", "\r\n"}) {
+    EXPECT_EQ(csv_text_value(csv_text_cell(t)), t) << t;  // reversible
+  }
+  // The key of the row read back is the key of the row id written.
+  const IdColumns c = id_columns(h, "t");
+  EXPECT_EQ(row_key(records[1], c), id.key());
+}
+
+// An instance named like a formula: its rows are escaped in the CSV, and --resume finds them
+// (the key is built from the values), so nothing runs twice; merge copies them unchanged.
+TEST_F(Harness, FormulaNamedInstancesResumeAndMergeAsTheyWereWritten) {
+  std::string names;
+  for (const char* name : {"=cmd|' /C calc'!A0", "+1", "-x", "@SUM(A1)", "'quoted"}) {
+    auto doc = nlohmann::json::parse(slurp(kCase1));
+    doc["name"] = name;
+    const fs::path f = write("i" + std::to_string(names.size()) + ".json", doc.dump());
+    names += (names.empty() ? "\"" : ", \"") + f.string() + "\"";
+  }
+  const Suite s = suite(
+      "name = \"=suite\"\nrepeats = 1\n[[group]]\nproblem = "
+      "\"rigid_correction\"\nsolvers = [\"kabsch\"]\nfiles = [" +
+      names + "]\n");
+  RunOptions o = options("f");
+  const RunSummary first = run_suite(s, o);
+  ASSERT_EQ(first.rows_written, 5);
+  const std::string text = slurp(first.csv_path);
+  EXPECT_NE(text.find("\n'=suite,rigid_correction,'=cmd"), std::string::npos) << text;
+  EXPECT_NE(text.find(",''quoted,"), std::string::npos) << text;
+  o.resume = true;
+  const RunSummary again = run_suite(s, o);
+  EXPECT_EQ(again.rows_written, 0);
+  EXPECT_EQ(again.jobs_resumed, again.jobs_total);
+  int duplicates = 0;
+  EXPECT_EQ(merge_csv({first.csv_path}, &duplicates), text);
+}
+
+// Every cell --resume and merge read back must parse completely: a trial `0abc` was read as
+// trial 0 (atoi), so merge dropped a "duplicate" and resume skipped a job.
+TEST_F(Harness, ResumeAndMergeRefuseCellsThatDoNotParse) {
+  const Suite s = suite(kSmall);
+  const RunSummary full = run_suite(s, options("full"));
+  const std::string text = slurp(full.csv_path);
+  const auto records = csv_parse(text, nullptr);
+  const auto& h = records[0];
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"trial", "0abc"},        {"trial", "-1"},         {"trial", "99999999999"},
+      {"iterations", "5x"},     {"evaluations", ""},     {"repeats", "1.5"},
+      {"objective", "1.5xyz"},  {"solve_time_s", "nan"}, {"metric_objective_gap", "1e999"},
+      {"seed", "7 "},           {"noise", "0.01abc"},    {"status", "okk"},
+      {"param_points", "4four"}};
+  for (const auto& [column, value] : cases) {
+    SCOPED_TRACE(column + " = '" + value + "'");
+    std::vector<std::vector<std::string>> edited = records;
+    edited[2][column_of(h, column)] = value;
+    std::string bad;
+    for (const auto& r : edited) bad += csv_line(r) + "\n";
+    fs::create_directories(dir_ / "bad");
+    write("bad/results.csv", bad);
+    fs::copy_file(full.meta_path, dir_ / "bad" / "meta.json", fs::copy_options::overwrite_existing);
+    const std::string words = "row 3, column '" + column + "'";
+    try {
+      merge_csv({(dir_ / "bad" / "results.csv").string()}, nullptr);
+      ADD_FAILURE() << "merge accepted it";
+    } catch (const SuiteError& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+    RunOptions o = options("bad");
+    o.resume = true;
+    try {
+      run_suite(s, o);
+      ADD_FAILURE() << "resume accepted it";
+    } catch (const SuiteError& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  }
+}
+
+// merge --require-complete: a shard meta must describe its own CSV, with counts read without
+// wrapping. Each tampering below was accepted before (issue 27).
+TEST_F(Harness, TamperedShardMetasAreRefused) {
+  const Suite s = suite(kSmall);
+  std::vector<std::string> parts;
+  for (int k = 1; k <= 2; ++k) {
+    RunOptions o = options("shards");
+    o.shard = k;
+    o.shards = 2;
+    parts.push_back(run_suite(s, o).csv_path);
+  }
+  EXPECT_NO_THROW(require_complete_shards(parts));
+  const fs::path meta1 = dir_ / "shards" / "meta.shard-1-of-2.json";
+  const fs::path meta2 = dir_ / "shards" / "meta.shard-2-of-2.json";
+  const std::string good1 = slurp(meta1), good2 = slurp(meta2), csv2 = slurp(parts[1]);
+  const auto doc2 = nlohmann::json::parse(good2);
+  EXPECT_EQ(doc2["csv_rows"].get<std::int64_t>(), static_cast<std::int64_t>(rows(parts[1]).size()));
+  auto refused = [&](const std::string& why) {
+    try {
+      require_complete_shards(parts);
+      ADD_FAILURE() << "accepted; expected: " << why;
+    } catch (const SuiteError& e) {
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+    write("shards/meta.shard-1-of-2.json", good1);
+    write("shards/meta.shard-2-of-2.json", good2);
+    write("shards/results.shard-2-of-2.csv", csv2);
+  };
+  auto with = [&](const fs::path& meta, const std::string& pointer, const std::string& json) {
+    auto doc = nlohmann::json::parse(slurp(meta));
+    doc[nlohmann::json::json_pointer(pointer)] = nlohmann::json::parse(json);
+    write(fs::relative(meta, dir_).string(), doc.dump(2));
+  };
+  // 2^32 + 2 read into an int is 2: shard 2 of 2 again.
+  with(meta2, "/shard/k", "4294967298");
+  refused("no valid shard k/n");
+  with(meta1, "/shard/n", "4294967298");
+  with(meta2, "/shard/n", "4294967298");
+  refused("no valid shard k/n");
+  with(meta2, "/shard/k", "18446744073709551618");  // 2^64 + 2: not even an integer
+  refused("no valid shard k/n");
+  with(meta2, "/shard/k", "2.0");
+  refused("no valid shard k/n");
+  // A complete meta beside a truncated CSV (every row cut, or only the last one).
+  write("shards/results.shard-2-of-2.csv", csv2.substr(0, csv2.find('\n') + 1));
+  refused("holds 0 rows, but");
+  write("shards/results.shard-2-of-2.csv", csv2.substr(0, csv2.rfind('\n', csv2.size() - 2) + 1));
+  refused(" rows, but");
+  with(meta2, "/csv_rows", "-1");
+  refused("no valid csv_rows");
+  {
+    auto doc = nlohmann::json::parse(good2);
+    doc.erase("csv_rows");  // a meta file from before csv_rows
+    write("shards/meta.shard-2-of-2.json", doc.dump(2));
+    refused("no valid csv_rows");
+  }
+  // The metas swapped: each k once, but not the k of the CSV beside it.
+  write("shards/meta.shard-1-of-2.json", good2);
+  write("shards/meta.shard-2-of-2.json", good1);
+  refused("says shard 2 of 2, but it is the meta file of results.shard-1-of-2.csv");
+  with(meta1, "/status", "[\"complete\"]");
+  refused("/status is not a text");
+  with(meta1, "/suite/hash", "null");
+  refused("no /suite/hash");
+  EXPECT_NO_THROW(require_complete_shards(parts));  // restored
 }
 
 TEST_F(Harness, ShardsMergeToTheFullRun) {
