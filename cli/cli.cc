@@ -58,6 +58,7 @@ bool has_suites(const std::string& dir) {
 // (<prefix>/bin/kinbench -> <prefix>/share/kinbench, so an install that was moved still finds
 // its own), the install directory it was built for.
 std::string data_dir() {
+  // check_environment refused a value that is no directory.
   if (const char* env = std::getenv("KINBENCH_DATA_DIR"); env != nullptr && *env != '\0') {
     return env;
   }
@@ -73,11 +74,46 @@ std::string data_dir() {
 }
 
 // An error message as one line: a line break in it (a path can hold one) is written as \n.
+// Quoted values are excerpts where they are quoted (kb::excerpt); this bounds the line whatever
+// a library's message holds, keeping its start (where) and its end (usually what is wrong).
 std::string one_line(std::string text) {
   for (size_t i = 0; (i = text.find_first_of("\r\n", i)) != std::string::npos;) {
     text.replace(i, 1, text[i] == '\n' ? "\\n" : "\\r");
   }
+  constexpr size_t kHead = 1500, kTail = 500;
+  if (text.size() > kHead + kTail + 16) {
+    size_t head = kHead, tail = text.size() - kTail;  // cut between UTF-8 sequences
+    while (head > 0 && (static_cast<unsigned char>(text[head]) & 0xC0) == 0x80) --head;
+    while (tail < text.size() && (static_cast<unsigned char>(text[tail]) & 0xC0) == 0x80) ++tail;
+    text = text.substr(0, head) + " \u2026 " + text.substr(tail);
+  }
   return text;
+}
+
+// Every KINBENCH_* variable the program reads, parsed strictly before any command runs: a value
+// that is set but unusable is an error naming the variable and the value, never the default.
+// Empty: KINBENCH_DATA_DIR as unset (the search below), the numbers refused.
+std::string check_environment() {
+  try {
+    (void)kb::max_input_bytes();
+  } catch (const kb::IoError& e) {
+    return e.what();
+  }
+  if (const char* dir = std::getenv("KINBENCH_DATA_DIR"); dir != nullptr && *dir != '\0') {
+    if (!std::filesystem::is_directory(dir)) {
+      return "KINBENCH_DATA_DIR='" + kb::excerpt(dir, 4096) + "' is not a directory";
+    }
+  }
+  if (const char* t = std::getenv("KINBENCH_SBATCH_TIMEOUT_S")) {
+    const std::string_view text(t);
+    double v = 0.0;
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(v) || !(v > 0)) {
+      return "KINBENCH_SBATCH_TIMEOUT_S='" + kb::excerpt(text) +
+             "' is not a positive number of seconds";
+    }
+  }
+  return {};
 }
 
 // CLI11's PositiveNumber prints its upper bound in full (309 digits): this says what is wrong.
@@ -86,7 +122,7 @@ const CLI::Validator kPositive(
       double v = 0.0;
       const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
       if (ec != std::errc() || end != text.data() + text.size() || !(v > 0.0)) {
-        return "must be a positive number, not '" + text + "'";
+        return "must be a positive number, not '" + kb::excerpt(text) + "'";
       }
       return {};
     },
@@ -102,7 +138,8 @@ const kb::ProblemEntry& problem_or_die(const std::string& name) {
   if (entry == nullptr) {
     std::string known;
     for (const auto& p : kb::problem_registry()) known += (known.empty() ? "" : ", ") + p.name;
-    throw UsageError{"--problem", "unknown problem '" + name + "' (known: " + known + ")"};
+    throw UsageError{"--problem",
+                     "unknown problem '" + kb::excerpt(name) + "' (known: " + known + ")"};
   }
   return *entry;
 }
@@ -111,18 +148,17 @@ const kb::ProblemEntry& problem_or_die(const std::string& name) {
 std::unique_ptr<kb::Instance> load_instance(const kb::ProblemEntry& entry, const std::string& path,
                                             const nlohmann::json& overrides = {}) {
   std::string text;
+  const std::size_t max_bytes = kb::max_input_bytes();  // checked by check_environment
   try {
-    text = kb::read_regular_file(path, kb::max_input_bytes());
+    text = kb::read_regular_file(path, max_bytes);
   } catch (const kb::IoError& e) {
     const std::string what = e.what();
     throw UsageError{path, what.substr(std::min(what.size(), path.size() + 2))};
   }
   nlohmann::json doc;
   try {
+    // Malformed text, a key twice, nesting deeper than kb::kMaxJsonDepth.
     doc = kb::parse_json_strict(text);
-  } catch (const nlohmann::json::exception& e) {
-    // parse_error, and out_of_range for numbers beyond double (1e400).
-    throw UsageError{path, std::string("malformed JSON: ") + e.what()};
   } catch (const kb::InputError& e) {
     throw UsageError{path, e.what()};
   }
@@ -163,7 +199,7 @@ void check_solver(const kb::ProblemEntry& entry, const std::string& solver) {
   std::string known;
   for (const auto& d : entry.direct_solvers) known += d.name + ", ";
   for (const auto& s : kb::solver_registry()) known += s.name + ", ";
-  throw UsageError{"--solver", "unknown solver '" + solver + "' for " + entry.name +
+  throw UsageError{"--solver", "unknown solver '" + kb::excerpt(solver) + "' for " + entry.name +
                                    " (known: " + known.substr(0, known.size() - 2) + ")"};
 }
 
@@ -171,7 +207,8 @@ void check_formulation(const kb::ProblemEntry& entry, const std::string& formula
   for (const auto& f : entry.formulations) {
     if (f.name == formulation) return;
   }
-  throw UsageError{"--formulation", "unknown formulation '" + formulation + "' for " + entry.name};
+  throw UsageError{"--formulation",
+                   "unknown formulation '" + kb::excerpt(formulation) + "' for " + entry.name};
 }
 
 // The first of the problem's formulations that the backend can take.
@@ -247,7 +284,8 @@ int cmd_check_backend(const std::string& solver, const std::string& problem, dou
   if (kb::find_solver(solver) == nullptr) {
     std::string known;
     for (const auto& s : kb::solver_registry()) known += (known.empty() ? "" : ", ") + s.name;
-    throw UsageError{"check-backend", "no backend named '" + solver + "' (known: " + known + ")"};
+    throw UsageError{"check-backend",
+                     "no backend named '" + kb::excerpt(solver) + "' (known: " + known + ")"};
   }
   if (!problem.empty()) problem_or_die(problem);
   kb::ConformanceOptions options;
@@ -288,10 +326,10 @@ kb::BackendOptions backend_options_of(const kb::ProblemEntry& entry, const std::
   for (const auto& text : given) {
     const auto eq = text.find('=');
     if (eq == std::string::npos || eq == 0) {
-      throw UsageError{"--option", "'" + text + "' is not key=value"};
+      throw UsageError{"--option", "'" + kb::excerpt(text) + "' is not key=value"};
     }
     if (!options.emplace(text.substr(0, eq), text.substr(eq + 1)).second) {
-      throw UsageError{"--option", "'" + text.substr(0, eq) + "' is given twice"};
+      throw UsageError{"--option", "'" + kb::excerpt(text.substr(0, eq)) + "' is given twice"};
     }
   }
   if (auto why = kb::check_solver_options(entry, solver, &options); !why.empty()) {
@@ -360,6 +398,7 @@ int cmd_solve(const SolveArgs& a) {
 
 struct RunArgs {
   std::string suite, out = "results", shard;  // no --shard: one whole run, results.csv
+  bool sharded = false;                       // --shard was given
   bool resume = false, no_progress = false;
   int jobs = 1;
   double memory_limit_gb = -1.0;  // < 0: default_memory_limit_bytes
@@ -382,7 +421,8 @@ std::pair<int, int> parse_shard(const std::string& text) {
     ok = b.ec == std::errc() && b.ptr == end;
   }
   if (!ok || n < 1 || k < 1 || k > n || n > 1000000) {
-    throw UsageError{"--shard", "'" + text + "' is not K/N with 1 <= K <= N <= 1000000"};
+    throw UsageError{"--shard",
+                     "'" + kb::excerpt(text) + "' is not K/N with 1 <= K <= N <= 1000000"};
   }
   return {k, n};
 }
@@ -402,6 +442,14 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
         throw UsageError{"run", "needs --suite, or --problem with --input files"};
       }
       problem_or_die(a.problem);
+      for (const auto* list : {&a.inputs, &a.solvers}) {
+        for (size_t i = 0; i < list->size(); ++i) {
+          if (std::find(list->begin(), list->begin() + i, (*list)[i]) != list->begin() + i) {
+            throw UsageError{list == &a.inputs ? "--input" : "--solver",
+                             "'" + kb::excerpt((*list)[i], 4096) + "' is given twice"};
+          }
+        }
+      }
       nlohmann::json group = {{"problem", a.problem}};
       std::vector<std::string> files;
       for (const auto& f : a.inputs) files.push_back(std::filesystem::absolute(f).string());
@@ -424,7 +472,7 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
   kb::RunOptions options;
   options.out_dir = a.out;
   options.resume = a.resume;
-  if (!a.shard.empty()) {
+  if (a.sharded) {  // given: '' is no shard, not "no --shard"
     std::tie(options.shard, options.shards) = parse_shard(a.shard);
     options.sharded = true;
   }
@@ -457,8 +505,29 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
   return 0;
 }
 
+// An --out file that cannot be written is unusable input (exit 2), found before any work: its
+// directory must exist and take a new file, and it must not be a directory. A write that fails
+// after that (a full disk) is exit 1.
+void check_output_file(const std::string& out) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::is_directory(out, ec)) throw UsageError{"--out", out + ": is a directory"};
+  const fs::path parent =
+      fs::path(out).parent_path().empty() ? fs::path(".") : fs::path(out).parent_path();
+  if (!fs::is_directory(parent, ec)) {
+    throw UsageError{"--out",
+                     out + ": cannot be written: " + parent.string() + " is not a directory"};
+  }
+  try {
+    kb::check_writable_directory(parent.string());
+  } catch (const kb::IoError& e) {
+    throw UsageError{"--out", out + ": cannot be written: " + e.what()};
+  }
+}
+
 int cmd_merge(const std::vector<std::string>& inputs, const std::string& out,
               bool require_complete) {
+  if (!out.empty()) check_output_file(out);
   int duplicates = 0;
   std::string text;
   try {
@@ -480,6 +549,7 @@ int cmd_merge(const std::vector<std::string>& inputs, const std::string& out,
 
 // Every figure the papers print beside kinbench's value (problems/reproduction.h), as CSV.
 int cmd_reproduce(const std::string& out) {
+  if (!out.empty()) check_output_file(out);
   const auto figures = kb::all_figures(data_dir() + "/problems");
   std::string text = "problem,source,figure,printed,kinbench,difference,tolerance,verdict,note\n";
   // Shortest text that reads back as the same double; empty for NaN and ±inf.
@@ -548,15 +618,21 @@ int cmd_submit(const SubmitArgs& a) {
                      "\n==> submitted with <==\n" + then + "\n");
     return 0;
   }
-  // How long sbatch may take to answer (default 120 s; a test sets less).
+  // How long sbatch may take to answer (default 120 s; a test sets less; check_environment
+  // refused a value that is not a positive number).
   double timeout_s = 120.0;
-  if (const char* t = std::getenv("KINBENCH_SBATCH_TIMEOUT_S")) {
-    char* end = nullptr;
-    timeout_s = std::strtod(t, &end);
-    if (end == t || *end != '\0' || !std::isfinite(timeout_s) || timeout_s <= 0) {
-      std::cerr << "kinbench: submit: KINBENCH_SBATCH_TIMEOUT_S='" << one_line(t)
-                << "' is not a positive number of seconds\n";
-      return 2;
+  if (const char* t = std::getenv("KINBENCH_SBATCH_TIMEOUT_S")) timeout_s = std::strtod(t, nullptr);
+  // The output directory: one that cannot be made or written is unusable input, like run's.
+  {
+    fs::create_directories(spec.out_dir, ec);
+    if (ec || !fs::is_directory(spec.out_dir)) {
+      throw UsageError{"--out", spec.out_dir + ": cannot create the output directory" +
+                                    (ec ? ": " + ec.message() : std::string())};
+    }
+    try {
+      kb::check_writable_directory(spec.out_dir);
+    } catch (const kb::IoError& e) {
+      throw UsageError{"--out", spec.out_dir + ": cannot be written: " + e.what()};
     }
   }
   kb::SubmittedJobs jobs;
@@ -586,13 +662,27 @@ int cmd_generate(const GenerateArgs& a) {
   for (const auto& kv : a.settings) {
     const auto eq = kv.find('=');
     // The keys and their ranges are checked by generate_instance (the problem's table).
-    if (eq == std::string::npos) throw UsageError{"--set", "'" + kv + "' is not key=value"};
+    if (eq == std::string::npos) {
+      throw UsageError{"--set", "'" + kb::excerpt(kv) + "' is not key=value"};
+    }
     const std::string key = kv.substr(0, eq);
     const std::string value = kv.substr(eq + 1);
+    if (params.contains(key)) {
+      throw UsageError{"--set", "'" + kb::excerpt(key) + "' is given twice"};
+    }
     double number = 0.0;
     const auto [end, ec] = std::from_chars(value.data(), value.data() + value.size(), number);
     if (ec != std::errc() || end != value.data() + value.size() || !std::isfinite(number)) {
-      throw UsageError{"--set", "'" + kv + "': the value is not a finite number"};
+      throw UsageError{"--set", "'" + kb::excerpt(kv) + "': the value is not a finite number"};
+    }
+    // An integer beyond 2^53 would silently round (seed=9007199254740993 is 2^53).
+    std::int64_t whole = 0;
+    const auto w = std::from_chars(value.data(), value.data() + value.size(), whole);
+    if (w.ec == std::errc() && w.ptr == value.data() + value.size() &&
+        (!(number < 0x1p63) || static_cast<std::int64_t>(number) != whole)) {
+      throw UsageError{"--set", "'" + kb::excerpt(kv) +
+                                    "': the value is not exactly a double (integers beyond "
+                                    "2^53 are not)"};
     }
     params[key] = number;
   }
@@ -805,11 +895,30 @@ bool known_command(const Commands& c, int argc, char** argv) {
   return true;
 }
 
+// A value given as '' (`--shard ''`, `--solver ''`, `--out ''`) is no value: refused, never
+// read as "not given" (which would mean the whole run, the default solver, stdout).
+void refuse_empty_values(const CLI::App& app) {
+  for (const CLI::App* sub : app.get_subcommands()) {
+    for (const CLI::Option* opt : sub->get_options()) {
+      if (opt->get_type_size() == 0) continue;  // a flag
+      for (const auto& value : opt->results()) {
+        if (value.empty()) {
+          throw UsageError{opt->get_name(), "is empty (give a value, or leave the option out)"};
+        }
+      }
+    }
+    refuse_empty_values(*sub);
+  }
+}
+
 // Runs the parsed command; every error is one line on stderr and an exit code.
 int dispatch(Commands& c, int argc, char** argv) {
   try {
+    refuse_empty_values(c.app);
+    c.run.sharded = c.run_cmd->count("--shard") > 0;
     // CLI11's number checks let NaN through (every comparison with NaN is false).
     require_finite("--time-limit", *c.solve_cmd ? c.solve.time_limit : c.run.time_limit);
+    require_finite("--memory-limit", c.run.memory_limit_gb);
     for (const auto& [name, value] : c.solve.instance_options) {
       if (value) require_finite(("--" + name).c_str(), *value);
     }
@@ -869,6 +978,10 @@ int cli_main(int argc, char** argv, const CliConfig& config) {
     define(c);
   }
   if (!known_command(c, argc, argv)) return 2;
+  if (const std::string fault = check_environment(); !fault.empty()) {
+    std::cerr << "kinbench: " << one_line(fault) << "\n";
+    return 2;
+  }
   try {
     c.app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -186,8 +186,7 @@ TEST_F(Cli, CommandLineFaultsAreOneLineAndExitTwo) {
         std::string("generate --problem rigid_correction --set rotation_deg=inf"),
         std::string("check-backend no-such-backend"),
         std::string("check-backend ceres --problem nosuch"),
-        std::string("check-backend ceres --time-limit 0"),
-        std::string("check-backend"),
+        std::string("check-backend ceres --time-limit 0"), std::string("check-backend"),
         std::string("")}) {
     const CliRun r = run(args);
     EXPECT_EQ(r.code, 2) << args;
@@ -493,6 +492,218 @@ TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
       (dir_ / "out").string());
   EXPECT_EQ(again.code, 2);
   EXPECT_NE(again.err.find("--resume"), std::string::npos) << again.err;
+}
+
+// Issue 27: what an error line says about unusable input, whatever its size or depth.
+class CliInput : public Cli {
+ protected:
+  // Exit 2, one line on stderr starting "kinbench: ", nothing on stdout, the line short.
+  void expect_one_short_line(const CliRun& r, const std::string& words, const std::string& what) {
+    SCOPED_TRACE(what);
+    EXPECT_EQ(r.code, 2) << r.err.substr(0, 300);
+    EXPECT_TRUE(r.out.empty()) << r.out.substr(0, 300);
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err.substr(0, 300);
+    EXPECT_EQ(r.err.rfind("kinbench: ", 0), 0u) << r.err.substr(0, 300);
+    EXPECT_LT(r.err.size(), 600u) << r.err.substr(0, 300);
+    EXPECT_NE(r.err.find(words), std::string::npos) << r.err.substr(0, 300);
+  }
+  const std::string case1_ =
+      KINBENCH_SOURCE_DIR "/problems/rigid_correction/instances/choo1983_case1.json";
+  std::string kabsch_run(const std::string& out) {
+    return "run --problem rigid_correction --solver kabsch --repeats 1 --no-progress --input " +
+           case1_ + " --out " + (dir_ / out).string();
+  }
+};
+
+// JSON nested 100,000 deep (200 KB) killed solve and run with SIGSEGV: printing or copying it
+// recursed. Every JSON kinbench reads is refused past 64 levels before it is built: instance
+// files (solve, run), JSON suites, the meta.json beside --resume and a shard's for merge.
+TEST_F(CliInput, JsonNestedDeeperThan64IsRefusedBeforeItIsBuilt) {
+  const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  const fs::path instance = write("deep.json", R"({"problem": )" + deep + "}");
+  expect_one_short_line(run("solve --problem rigid_correction --input " + instance.string()),
+                        "nested deeper than 64", "solve");
+  expect_one_short_line(run("run --problem rigid_correction --no-progress --input " +
+                            instance.string() + " --out " + (dir_ / "o1").string()),
+                        "nested deeper than 64", "run");
+  const fs::path suite = write("deep_suite.json", R"({"name": )" + deep + R"(, "group": []})");
+  expect_one_short_line(run("run --suite " + suite.string() + " --out " + (dir_ / "o2").string()),
+                        "nested deeper than 64", "a JSON suite");
+  // 64 levels are still JSON: the fault is then the value's, not the depth's.
+  const fs::path deep64 =
+      write("deep64.json", R"({"problem": )" + std::string(63, '[') + std::string(63, ']') + "}");
+  const CliRun r64 = run("solve --problem rigid_correction --input " + deep64.string());
+  EXPECT_EQ(r64.err.find("nested deeper"), std::string::npos) << r64.err;
+  expect_one_short_line(r64, "\"problem\" is [[[", "64 levels");
+
+  // A key of the meta.json beside --resume.
+  ASSERT_EQ(run(kabsch_run("r")).code, 0);
+  const fs::path meta = dir_ / "r" / "meta.json";
+  std::string text = slurp(meta);
+  text.insert(text.find('{') + 1, R"("deep": )" + deep + ",");
+  write("r/meta.json", text);
+  expect_one_short_line(run(kabsch_run("r") + " --resume"), "nested deeper than 64", "--resume");
+
+  // A shard's meta file for merge --require-complete.
+  for (const char* k : {"1", "2"}) ASSERT_EQ(run(kabsch_run("s") + " --shard " + k + "/2").code, 0);
+  const fs::path shard_meta = dir_ / "s" / "meta.shard-1-of-2.json";
+  text = slurp(shard_meta);
+  text.insert(text.find('{') + 1, R"("shard_extra": )" + deep + ",");
+  write("s/meta.shard-1-of-2.json", text);
+  expect_one_short_line(
+      run("merge --require-complete " + (dir_ / "s").string() + "/results.shard-1-of-2.csv " +
+          (dir_ / "s").string() + "/results.shard-2-of-2.csv"),
+      "nested deeper than 64", "merge");
+}
+
+// A 3 MB value was echoed whole into one error line. Every quoted value is an excerpt of 80
+// characters with an ellipsis: JSON values and tokens, TOML keys, CLI values, CSV cells.
+TEST_F(CliInput, EchoedValuesAreExcerptsOf80Characters) {
+  const std::string big(3000000, 'x');
+  const std::string solve = "solve --problem rigid_correction --input ";
+  expect_one_short_line(run(solve + write("v.json", R"({"problem": ")" + big + "\"}").string()),
+                        "\"" + std::string(80, 'x') + "\u2026\"", "a JSON value");
+  expect_one_short_line(run(solve + write("s.json", R"({"pose1": ")" + big).string()),
+                        "missing closing quote", "an unterminated string");
+  expect_one_short_line(
+      run(solve + write("n.json", R"({"pose1": 1)" + std::string(3000000, '0') + "e400}").string()),
+      "number overflow", "an overflowing number");
+  expect_one_short_line(
+      run(solve + write("k.json", "{\"" + big + "\": 1, \"" + big + "\": 2}").string()),
+      "appears twice", "a key twice");
+  // A suite's unknown key, and a CSV cell resume reads back.
+  const fs::path suite = write("big.toml", "[[group]]\nproblem = \"rigid_correction\"\n" +
+                                               std::string(200000, 'k') + " = 1\n");
+  expect_one_short_line(run("run --suite " + suite.string() + " --out " + (dir_ / "o").string()),
+                        "unknown key '" + std::string(80, 'k') + "\u2026'", "a TOML key");
+  ASSERT_EQ(run(kabsch_run("r")).code, 0);
+  std::string csv = slurp(dir_ / "r" / "results.csv");
+  const auto row = csv.find('\n') + 1;
+  const auto trial = csv.find(",0,", csv.find("kabsch", row));
+  csv.replace(trial, 3, "," + std::string(200000, '7') + "x,");
+  write("r/results.csv", csv);
+  expect_one_short_line(run(kabsch_run("r") + " --resume"),
+                        "column 'trial': '" + std::string(80, '7') + "\u2026'", "a CSV cell");
+  // A command-line value (100 kB: below the kernel's limit on one argument).
+  expect_one_short_line(run(solve + case1_ + " --solver " + std::string(100000, 's')),
+                        "unknown solver", "--solver");
+}
+
+// Garbage that was accepted silently: an option given as '', NaN, a key given twice.
+TEST_F(CliInput, EmptyValuesNaNAndRepeatedKeysAreRefused) {
+  const std::string merge_in = (dir_ / "r" / "results.csv").string();
+  ASSERT_EQ(run(kabsch_run("r")).code, 0);
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {kabsch_run("a") + " --memory-limit nan", "--memory-limit: must be a finite number"},
+      {kabsch_run("b") + " --shard ''", "--shard: is empty"},
+      {"solve --problem rigid_correction --input " + case1_ + " --solver ''", "--solver: is empty"},
+      {"solve --problem rigid_correction --input " + case1_ + " --solver ceres --formulation ''",
+       "--formulation: is empty"},
+      {"solve --problem rigid_correction --input " + case1_ + " --solver ceres --init ''",
+       "--init: is empty"},
+      {"list --problem ''", "--problem: is empty"},
+      {"check-backend ceres --problem ''", "--problem: is empty"},
+      {"merge " + merge_in + " --out ''", "--out: is empty"},
+      {"reproduce --out ''", "--out: is empty"},
+      {"submit --suite paper --shards 2 --dry-run --out " + (dir_ / "sub").string() +
+           " --partition ''",
+       "--partition: is empty"},
+      {"generate --problem rigid_correction --set seed=1 --set seed=2", "'seed' is given twice"},
+      {"generate --problem rigid_correction --set seed=9007199254740993", "not exactly a double"},
+      {kabsch_run("c") + " --input " + case1_, "--input: '" + case1_ + "' is given twice"},
+      {kabsch_run("d") + " --solver kabsch", "--solver: 'kabsch' is given twice"},
+      {"solve --problem stewart_fk --solver ceres --input " KINBENCH_SOURCE_DIR
+       "/problems/stewart_fk/instances/lee_shim2001_table1.json --init 'truth-perturbed: 2'",
+       "expected truth-perturbed:f"},
+  };
+  for (const auto& [args, words] : cases) expect_one_short_line(run(args), words, args);
+  for (const char* d : {"a", "b", "c", "d"}) EXPECT_FALSE(fs::exists(dir_ / d)) << d;
+}
+
+// Every KINBENCH_* variable the program reads is parsed strictly; an unusable value is one line
+// naming the variable and the value (KINBENCH_MAX_INPUT_MB=lots used to mean the default).
+TEST_F(CliInput, KinbenchEnvironmentVariablesAreParsedStrictly) {
+  struct Var {
+    const char* name;
+    std::string value, words;
+  };
+  const std::vector<Var> vars = {
+      {"KINBENCH_MAX_INPUT_MB", "lots", "KINBENCH_MAX_INPUT_MB='lots'"},
+      {"KINBENCH_MAX_INPUT_MB", "", "KINBENCH_MAX_INPUT_MB=''"},
+      {"KINBENCH_MAX_INPUT_MB", " 5", "KINBENCH_MAX_INPUT_MB=' 5'"},
+      {"KINBENCH_MAX_INPUT_MB", "nan", "KINBENCH_MAX_INPUT_MB='nan'"},
+      {"KINBENCH_MAX_INPUT_MB", "-1", "KINBENCH_MAX_INPUT_MB='-1'"},
+      {"KINBENCH_DATA_DIR", (dir_ / "nowhere").string(), "KINBENCH_DATA_DIR='"},
+      {"KINBENCH_SBATCH_TIMEOUT_S", "soon", "KINBENCH_SBATCH_TIMEOUT_S='soon'"},
+      {"KINBENCH_SBATCH_TIMEOUT_S", "0x10", "KINBENCH_SBATCH_TIMEOUT_S='0x10'"},
+      {"KINBENCH_SBATCH_TIMEOUT_S", std::string(500, '9') + "z", "\u2026"},
+  };
+  for (const auto& v : vars) {
+    ::setenv(v.name, v.value.c_str(), 1);
+    expect_one_short_line(run("solve --problem rigid_correction --input " + case1_), v.words,
+                          std::string(v.name) + "=" + v.value.substr(0, 20));
+    ::unsetenv(v.name);
+  }
+  ::setenv("KINBENCH_MAX_INPUT_MB", "0.5", 1);  // a valid value still applies
+  EXPECT_EQ(run("solve --problem rigid_correction --input " + case1_).code, 0);
+  ::unsetenv("KINBENCH_MAX_INPUT_MB");
+}
+
+// design.md: an --out that cannot be written is exit 2, for every command that takes one (merge,
+// reproduce and submit said 1), found before any work; nothing is left behind.
+TEST_F(CliInput, AnOutputThatCannotBeWrittenIsExitTwoForEveryCommand) {
+  ASSERT_EQ(run(kabsch_run("r")).code, 0);
+  const std::string csv = (dir_ / "r" / "results.csv").string();
+  const fs::path file = write("a_file", "x");
+  for (const std::string& out :
+       {(dir_ / "missing" / "dir" / "x.csv").string(), (file / "x.csv").string()}) {
+    expect_one_short_line(run("merge " + csv + " --out " + out), "--out: ", "merge " + out);
+    expect_one_short_line(run("reproduce --out " + out), "--out: ", "reproduce " + out);
+  }
+  // (run makes a missing output directory; one under a file it cannot make)
+  expect_one_short_line(
+      run("run --problem rigid_correction --solver kabsch --no-progress --input " + case1_ +
+          " --out " + (file / "out").string()),
+      "cannot create the output directory", "run");
+  expect_one_short_line(run("merge " + csv + " --out " + dir_.string()), "is a directory",
+                        "merge into a directory");
+  expect_one_short_line(run("reproduce --out " + dir_.string()), "is a directory",
+                        "reproduce into a directory");
+  // submit: the directory must be made and written before sbatch is asked (no sbatch here).
+  expect_one_short_line(run("submit --suite paper --shards 2 --out " + (file / "sub").string()),
+                        "--out: ", "submit");
+  EXPECT_FALSE(fs::exists(dir_ / "missing"));
+}
+
+// The seed range: one range in the code (the generator's `seed`), in the suite's message, in
+// `generate`'s, in docs/suites.md and docs/instances.md (the suite said [0, 9e+15], the docs
+// [0, 2⁵³], generate [0, 9007199254740992]).
+TEST_F(CliInput, TheSeedRangeIsOneRangeInCodeMessagesAndDocs) {
+  const std::string range = "[0, 9007199254740992]";
+  const CliRun g = run("generate --problem rigid_correction --set seed=2.5");
+  expect_one_short_line(g, "seed must be an integer in " + range + ", not 2.5", "generate");
+  const fs::path suite = write("seed.toml",
+                               "[[group]]\nproblem = \"rigid_correction\"\nsolvers = "
+                               "[\"kabsch\"]\n[group.generate]\nseed = 2.5\n");
+  const CliRun s = run("run --suite " + suite.string() + " --out " + (dir_ / "o").string());
+  expect_one_short_line(s, "seed must be an integer in " + range + ", not 2.5", "suite seed 2.5");
+  const fs::path last = write("last.toml",
+                              "[[group]]\nproblem = \"rigid_correction\"\nsolvers = "
+                              "[\"kabsch\"]\n[group.generate]\nseed = 9007199254740991\ntrials = "
+                              "3\n");
+  expect_one_short_line(run("run --suite " + last.string() + " --out " + (dir_ / "o").string()),
+                        "must be an integer in " + range, "the last trial's seed");
+  for (const char* doc : {"/docs/suites.md", "/docs/instances.md"}) {
+    EXPECT_NE(slurp(std::string(KINBENCH_SOURCE_DIR) + doc).find(range), std::string::npos) << doc;
+  }
+}
+
+// An instance file's name is the rows' instance column and part of their key: never empty.
+TEST_F(CliInput, AnEmptyInstanceNameIsRefused) {
+  expect_rejected(R"({"name": "", "pose1": [[0,0,0],[1,0,0],[0,1,0]], )" + kTriangle2 + "}",
+                  "\"name\" is empty");
+  expect_rejected(R"({"name": 5, "pose1": [[0,0,0],[1,0,0],[0,1,0]], )" + kTriangle2 + "}",
+                  "\"name\" is not a string");
 }
 
 }  // namespace

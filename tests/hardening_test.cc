@@ -439,9 +439,10 @@ TEST_F(Hardening, CommandLineAndInputFaultsSayWhatIsWrongInOneLine) {
       {"run --suite paper --shard 1/99999999999 --out " + (dir_ / "o2").string(),
        "'1/99999999999' is not K/N with 1 <= K <= N <= 1000000"},
       {"run --suite paper --shard 2/1x --out " + (dir_ / "o2").string(), "is not K/N"},
-      // Two unnamed ad hoc inputs: the location was empty.
-      {"run --problem rigid_correction --solver kabsch --input " + kCase1 + " --input " + kCase1 +
-           " --out " + (dir_ / "o3").string(),
+      // Two ad hoc inputs of one name: the location was empty. (Two different files: one file
+      // given twice is refused as such, issue 27.)
+      {"run --problem rigid_correction --solver kabsch --input " + kCase1 + " --input " +
+           write("case1_copy.json", slurp(kCase1)).string() + " --out " + (dir_ / "o3").string(),
        "the command line: group 1: the row"},
       // A directory: "malformed JSON" and "no such file" before.
       {"solve --problem rigid_correction --input " + (dir_ / "a_dir").string(),
