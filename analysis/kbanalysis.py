@@ -47,6 +47,23 @@ NUMBER_COLUMNS = ["trial", "iterations", "evaluations", "jacobian_evaluations", 
                   "reference_objective"]
 
 
+# The text columns kinbench escapes against spreadsheet formulas (docs/csv-schema.md, "Format"):
+# a text starting with = + - @, a tab, a CR or an apostrophe is written with one more
+# apostrophe in front. unescape_text() takes it off again.
+ESCAPED_TEXT_COLUMNS = ["suite", "problem", "instance", "formulation", "solver", "solver_options",
+                        "init", "status", "reason", "raw_status"]
+_FORMULA_START = ("=", "+", "-", "@", "\t", "\r", "'")
+
+
+def unescape_text(cell: str) -> str:
+    """The value a text cell stands for: without the apostrophe kinbench put before a text that
+    starts with = + - @, a tab, a CR or an apostrophe (a cell of an earlier kinbench, which had
+    none, is its own value)."""
+    if len(cell) >= 2 and cell[0] == "'" and cell[1] in _FORMULA_START:
+        return cell[1:]
+    return cell
+
+
 class UnusableInput(Exception):
     """A results file the analysis cannot use: the scripts say why in one line, exit 2."""
 
@@ -76,6 +93,9 @@ def read_csv(path: str | Path, target: float = 1e-6) -> pd.DataFrame:
     missing = [c for c in REQUIRED_COLUMNS if c not in frame.columns]
     if missing:
         raise UnusableInput(f"{path}: not a kinbench results CSV (no column {missing[0]!r})")
+    for c in ESCAPED_TEXT_COLUMNS:
+        if c in frame.columns:
+            frame[c] = frame[c].map(unescape_text)
     unknown = sorted(set(frame["status"]) - set(STATUSES))
     if unknown:
         raise UnusableInput(f"{path}: unknown status {unknown[0]!r}")

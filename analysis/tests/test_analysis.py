@@ -300,6 +300,31 @@ def test_raw_status_is_text_and_jacobian_evaluations_a_number(tmp_path):
     assert (frame["jacobian_evaluations"] == 3).all()
 
 
+def test_text_cells_escaped_against_formulas_read_as_their_values(tmp_path):
+    # docs/csv-schema.md, "Formula escaping": kinbench writes a text starting with = + - @, tab,
+    # CR or ' with one more apostrophe in front; the reader takes it off again, and a cell
+    # without it (an older CSV) is its own value.
+    names = {"'=HYPERLINK(\"x\")": '=HYPERLINK("x")', "'+1": "+1", "'-x": "-x", "'@SUM(A1)": "@SUM(A1)",
+             "''quoted": "'quoted", "'\tx": "\tx", "'plain": "'plain", "=old": "=old"}
+
+    def with_names(header, rows):
+        cols = header.split(",")
+        i = cols.index("instance")
+        out = [header]
+        for k, (cell, _) in enumerate(names.items()):
+            f = rows[k % len(rows)].split(",")
+            f[i] = '"' + cell.replace('"', '""') + '"'
+            f[cols.index("reason")] = "'-a reason"
+            out.append(",".join(f))
+        return out
+
+    d = fixture_with(tmp_path, "escaped", with_names)
+    frame = kb.read_csv(d / "results.csv")
+    assert list(frame["instance"]) == list(names.values())
+    assert (frame["reason"] == "-a reason").all()
+    assert kb.unescape_text("'") == "'" and kb.unescape_text("") == ""
+
+
 def test_every_problem_has_an_analysis_plugin():
     for problem in PROBLEMS:
         plugin = kb.plugin(problem)
