@@ -638,15 +638,19 @@ TEST_F(CliInput, KinbenchEnvironmentVariablesAreParsedStrictly) {
       {"KINBENCH_SBATCH_TIMEOUT_S", "0x10", "KINBENCH_SBATCH_TIMEOUT_S='0x10'"},
       {"KINBENCH_SBATCH_TIMEOUT_S", std::string(500, '9') + "z", "\u2026"},
   };
+  // Set for one run of the CLI, unset afterwards whatever the test's checks say.
+  struct Scoped {
+    const char* name;
+    Scoped(const char* n, const std::string& value) : name(n) { ::setenv(n, value.c_str(), 1); }
+    ~Scoped() { ::unsetenv(name); }
+  };
   for (const auto& v : vars) {
-    ::setenv(v.name, v.value.c_str(), 1);
+    const Scoped set(v.name, v.value);
     expect_one_short_line(run("solve --problem rigid_correction --input " + case1_), v.words,
                           std::string(v.name) + "=" + v.value.substr(0, 20));
-    ::unsetenv(v.name);
   }
-  ::setenv("KINBENCH_MAX_INPUT_MB", "0.5", 1);  // a valid value still applies
+  const Scoped valid("KINBENCH_MAX_INPUT_MB", "0.5");  // a valid value still applies
   EXPECT_EQ(run("solve --problem rigid_correction --input " + case1_).code, 0);
-  ::unsetenv("KINBENCH_MAX_INPUT_MB");
 }
 
 // design.md: an --out that cannot be written is exit 2, for every command that takes one (merge,
