@@ -110,7 +110,7 @@ Reference read_reference(const nlohmann::json& value, int x_size) {
         "objective", "x",         "method", "certified",       "time_s",
         "starts",    "best_hits", "minima", "distinct_minima", "minima_spread"};
     if (std::find(std::begin(known), std::end(known), key) == std::end(known)) {
-      throw InputError("\"reference\" has an unknown key \"" + key + "\"");
+      throw InputError("\"reference\" has an unknown key \"" + excerpt(key) + "\"");
     }
   }
   Reference r;
