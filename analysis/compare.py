@@ -20,8 +20,13 @@ The accuracy metric is the first of the problem's main metrics, from its analysi
 (problems/<id>/analysis.py; objective_gap, which every plug-in lists first and which a problem
 without a plug-in is measured by).
 
-Exit codes: 0 no regression, 1 regressions (listed), 2 unusable input or an analysis plug-in
-that declares too little.
+Each threshold is a finite number in its range (--help); a results.csv is read only when it
+is a regular file of at most --max-input-mb MiB and every column holds what
+docs/csv-schema.md says (analysis/README.md, "Reading and writing, checked").
+
+Exit codes: 0 no regression, 1 regressions (listed) or a closed stdout or stderr (the table
+was not printed whole), 2 unusable input (a file, a threshold) or an analysis plug-in that
+declares too little or raises (one line on stderr).
 """
 
 from __future__ import annotations
@@ -36,8 +41,7 @@ import pandas as pd
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import kbanalysis as kb  # noqa: E402
 
-KEY = ["problem", "instance", "formulation", "solver", "solver_options", "trial", "seed", "noise",
-       "init"]
+KEY = kb.ROW_KEY
 CONFIG = ["problem", "solver", "formulation", "init"]
 
 
@@ -75,22 +79,27 @@ def compare(base: pd.DataFrame, new: pd.DataFrame, time_ratio=1.5, success_drop=
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap = kb.ArgumentParser(prog="compare.py", description=__doc__,
+                           formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("base")
     ap.add_argument("new")
-    ap.add_argument("--time-ratio", type=float, default=1.5)
-    ap.add_argument("--success-drop", type=float, default=0.02)
-    ap.add_argument("--error-ratio", type=float, default=10.0)
-    ap.add_argument("--error-floor", type=float, default=1e-9)
+    ap.add_argument("--time-ratio", type=kb.number_option(1.0), default=1.5,
+                    help="flag a median-time ratio above this (≥ 1; default 1.5)")
+    ap.add_argument("--success-drop", type=kb.number_option(0.0, 1.0), default=0.02,
+                    help="flag an ok share that drops, or a wrong_solution share that grows, "
+                         "by more than this (0 to 1; default 0.02)")
+    ap.add_argument("--error-ratio", type=kb.number_option(1.0), default=10.0,
+                    help="flag a median objective gap that grows by more than this factor "
+                         "(≥ 1; default 10) ...")
+    ap.add_argument("--error-floor", type=kb.number_option(0.0), default=1e-9,
+                    help="... and to more than this (≥ 0; default 1e-9)")
+    kb.add_max_input_option(ap)
     args = ap.parse_args(argv)
     frames = []
     for d in (args.base, args.new):
         path = Path(d) / "results.csv"
-        if not path.exists():
-            print(f"compare.py: {path}: no such file", file=sys.stderr)
-            return 2
         try:
-            frames.append(kb.read_csv(path))
+            frames.append(kb.read_csv(path, max_bytes=kb.max_input_bytes(args)))
         except kb.UnusableInput as e:
             print(f"compare.py: {e}", file=sys.stderr)
             return 2
@@ -119,4 +128,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(kb.script_main(main))

@@ -9,13 +9,18 @@ plug-in, problems/<id>/analysis.py, found by the problem id of the rows (plugin(
 
 from __future__ import annotations
 
+import argparse
+import csv
 import dataclasses
 import functools
 import importlib.util
+import io
 import json
 import math
 import os
 import re
+import signal
+import stat
 import sys
 from pathlib import Path
 from typing import Callable
@@ -51,61 +56,441 @@ class UnusableInput(Exception):
     """A results file the analysis cannot use: the scripts say why in one line, exit 2."""
 
 
-def read_results(results_dir: str | Path) -> tuple[pd.DataFrame, dict]:
-    """The results CSV and meta.json of a run directory."""
-    results_dir = Path(results_dir)
-    meta = read_meta(results_dir)
-    target = meta.get("target_gap", 1e-6)
-    if not isinstance(target, (int, float)) or not target > 0:
-        raise UnusableInput(f"{results_dir / 'meta.json'}: target_gap is not a positive number")
-    return read_csv(results_dir / "results.csv", target=float(target)), meta
+# ------------------------------------------------------------------------------------------
+# Reading, checked. Every file the analysis reads goes through read_bytes (a regular file, at
+# most a bound in size, opened so that a FIFO cannot block), then read_json (UTF-8 JSON,
+# nested at most MAX_JSON_DEPTH deep; every key the analysis uses is checked against a
+# schema, check_json) or read_csv_table (RFC 4180, every row as many fields as the header);
+# every column is checked before use (read_csv). What fails is one UnusableInput naming the
+# file, the key or line, and the fault.
+
+MiB = 1 << 20
+# The bounds of what is read: a real run's results.csv is ~0.4 KB a row (the default suite's
+# 7,285 rows: 3 MB), meta.json ~14 KB, micro.json ~1 MB, reproduction.csv ~20 KB.
+MAX_RESULTS_BYTES = 256 * MiB  # the scripts' --max-input-mb changes it
+MAX_META_BYTES = 16 * MiB
+MAX_MICRO_BYTES = 64 * MiB
+MAX_REPRODUCTION_BYTES = 16 * MiB
+MAX_JSON_DEPTH = 64
+MAX_COLUMNS = 4096
+MAX_FIELD_CHARS = 1 << 20  # one CSV field
+MAX_TEXT_CHARS = 4096  # one JSON text the report prints
+SHOWN_CHARS = 40  # of a faulty value, in an error message
 
 
-# raw_status (the backend's own status words) is newer than most results: text when there.
-REQUIRED_COLUMNS = [c for c in STRING_COLUMNS if c != "raw_status"] + ["trial", "solve_time_s"]
+def shown(value, limit: int = SHOWN_CHARS) -> str:
+    """A value as an error message quotes it: a text's or a number's repr, cut to `limit`
+    characters; a list or an object by its kind."""
+    if isinstance(value, dict):
+        return "an object"
+    if isinstance(value, list):
+        return "a list"
+    text = repr(value[:limit + 1] if isinstance(value, str) else value)
+    return text if len(text) <= limit else text[:limit] + "…"
 
 
-def read_csv(path: str | Path, target: float = 1e-6) -> pd.DataFrame:
-    """A results CSV: text columns as text (an empty seed stays ""), the rest as numbers
-    (an empty field is NaN), the generator parameters param_<key> among them. Raises
-    UnusableInput for what is not a results CSV."""
+def read_bytes(path: str | Path, limit: int, optional: bool = False) -> bytes | None:
+    """The bytes of the regular file `path`, at most `limit` of them. None when `optional` and
+    there is no such file; UnusableInput for a directory, a FIFO, a device, a file that cannot
+    be opened or is larger than `limit` (its type and size are checked before reading, and the
+    read stops at the bound: /dev/zero or a growing file cannot exhaust memory)."""
+    path = Path(path)
     try:
-        frame = pd.read_csv(path, dtype=str, keep_default_na=False)
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as e:
-        raise UnusableInput(f"{path}: not a readable CSV ({str(e).splitlines()[0]})") from e
-    missing = [c for c in REQUIRED_COLUMNS if c not in frame.columns]
-    if missing:
-        raise UnusableInput(f"{path}: not a kinbench results CSV (no column {missing[0]!r})")
-    unknown = sorted(set(frame["status"]) - set(STATUSES))
-    if unknown:
-        raise UnusableInput(f"{path}: unknown status {unknown[0]!r}")
-    for c in frame.columns:
-        if c not in STRING_COLUMNS and c not in OPTIONAL_STRING_COLUMNS:
-            numbers = pd.to_numeric(frame[c], errors="coerce")
-            bad = numbers.isna() & (frame[c] != "")
-            strict = c in NUMBER_COLUMNS or c.startswith(("param_", "metric_"))
-            if bad.any() and not strict:
-                continue  # an unknown text column: kept as text
-            if bad.any():
-                row = int(bad.idxmax()) + 2  # the header is line 1
-                raise UnusableInput(f"{path}: line {row}: column {c!r} holds "
-                                    f"{frame.at[bad.idxmax(), c]!r}, not a number")
-            frame[c] = numbers
-    return add_derived(frame, target)
+        # O_NONBLOCK: opening a FIFO returns at once (no writer needed); it is refused below.
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    except FileNotFoundError:
+        if optional and not os.path.lexists(path):
+            return None
+        what = ("a symbolic link to nothing" if os.path.lexists(path) else "no such file")
+        raise UnusableInput(f"{path}: {what}") from None
+    except OSError as e:
+        raise UnusableInput(f"{path}: cannot be opened ({e.strerror})") from None
+    try:
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode):
+            raise UnusableInput(f"{path}: a directory, not a file")
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else
+                    "a character device" if stat.S_ISCHR(st.st_mode) else
+                    "a block device" if stat.S_ISBLK(st.st_mode) else
+                    "a socket" if stat.S_ISSOCK(st.st_mode) else "a special file")
+            raise UnusableInput(f"{path}: {kind}, not a regular file")
+        if st.st_size > limit:
+            raise UnusableInput(f"{path}: {st.st_size} bytes, more than the {limit} this reads")
+        chunks, size = [], 0
+        while size <= limit:
+            chunk = os.read(fd, min(limit + 1 - size, 4 * MiB))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+        if size > limit:
+            raise UnusableInput(f"{path}: more than the {limit} bytes this reads (it grew)")
+        return b"".join(chunks)
+    except OSError as e:
+        raise UnusableInput(f"{path}: cannot be read ({e.strerror})") from None
+    finally:
+        os.close(fd)
+
+
+def read_text(path: str | Path, limit: int, optional: bool = False) -> str | None:
+    """read_bytes, decoded as UTF-8 (a leading byte-order mark dropped)."""
+    data = read_bytes(path, limit, optional)
+    if data is None:
+        return None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise UnusableInput(f"{path}: not UTF-8 text (byte {e.start})") from None
+
+
+def json_depth(value) -> int:
+    """How deep arrays and objects nest in a parsed JSON value (a scalar: 0)."""
+    depth, stack = 0, [(value, 1)]
+    while stack:
+        v, d = stack.pop()
+        children = v.values() if isinstance(v, dict) else v if isinstance(v, list) else None
+        if children is not None:
+            depth = max(depth, d)
+            stack.extend((c, d + 1) for c in children)
+    return depth
+
+
+# What read_json returns for an optional file that is not there (a file may hold null).
+NO_FILE = object()
+
+
+def read_json(path: str | Path, limit: int, optional: bool = True):
+    """A JSON file (read_text), nested at most MAX_JSON_DEPTH deep; NO_FILE when `optional`
+    and absent. NaN and Infinity are read (Google Benchmark writes NaN counters); check_json
+    refuses them where a number is used."""
+    text = read_text(path, limit, optional)
+    if text is None:
+        return NO_FILE
+    try:
+        doc = json.loads(text)
+    except RecursionError:
+        raise UnusableInput(f"{path}: nested more than {MAX_JSON_DEPTH} deep") from None
+    except ValueError as e:
+        raise UnusableInput(f"{path}: not JSON ({str(e)[:200]})") from None
+    if json_depth(doc) > MAX_JSON_DEPTH:
+        raise UnusableInput(f"{path}: nested more than {MAX_JSON_DEPTH} deep")
+    return doc
+
+
+# A schema for check_json: a dict is an object whose listed keys are checked where present
+# (others are ignored; the key "*" stands for every key), [spec] a list of spec, a str a leaf
+# of JSON_LEAVES, with "?" after it where null is allowed too (nlohmann writes NaN as null).
+
+def _json_type(v) -> str:
+    return ("null" if v is None else "true or false" if isinstance(v, bool) else
+            "a number" if isinstance(v, (int, float)) else "a text" if isinstance(v, str) else
+            "a list" if isinstance(v, list) else "an object")
+
+
+def _number(v) -> float | None:
+    """A JSON number as a finite float, else None (a bool is no number)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return None
+    try:
+        f = float(v)
+    except OverflowError:
+        return None
+    return f if math.isfinite(f) else None
+
+
+def _is_text(v) -> str | None:
+    if not isinstance(v, str):
+        return "a text"
+    if len(v) > MAX_TEXT_CHARS:
+        return f"a text of at most {MAX_TEXT_CHARS} characters (it has {len(v)})"
+    if any(ord(c) < 32 or ord(c) == 127 for c in v):
+        return "a text without control characters"
+    return None
+
+
+# Leaf kinds: a test returning None when the value is one, else what it should have been.
+JSON_LEAVES: dict[str, Callable] = {
+    "text": _is_text,
+    "flag": lambda v: None if isinstance(v, bool) else "true or false",
+    "count": lambda v: (None if isinstance(v, int) and not isinstance(v, bool) and v >= 0
+                        else "a count (an integer ≥ 0)"),
+    "positive": lambda v: (None if _number(v) is not None and _number(v) > 0
+                           else "a positive finite number"),
+    "nonnegative": lambda v: (None if _number(v) is not None and _number(v) >= 0
+                              else "a finite number ≥ 0"),
+}
+
+
+def check_json(value, spec, path, where: str = "") -> None:
+    """Raise UnusableInput naming `path`, the key (`where`, e.g. references.x.mean_time_s) and
+    the fault where `value` does not follow `spec` (the schema above)."""
+    def fail(wanted: str):
+        at = f" {where}:" if where else ""
+        what = (_json_type(value) if isinstance(value, (dict, list)) else
+                f"{shown(value)} ({_json_type(value)})")
+        raise UnusableInput(f"{path}:{at} {what}, not {wanted}")
+
+    if isinstance(spec, dict):
+        if not isinstance(value, dict):
+            fail("an object")
+        for key, sub in spec.items():
+            keys = list(value) if key == "*" else [key] if key in value else []
+            for k in keys:
+                check_json(value[k], sub, path, f"{where}.{k}" if where else str(k))
+    elif isinstance(spec, list):
+        if not isinstance(value, list):
+            fail("a list")
+        for i, v in enumerate(value):
+            check_json(v, spec[0], path, f"{where}[{i}]")
+    elif not (value is None and spec.endswith("?")):
+        wanted = JSON_LEAVES[spec.rstrip("?")](value)
+        if wanted:
+            fail(wanted)
+
+
+# What report.py and compare.py use of meta.json (kinbench run's; docs/benchmarking.md): every
+# key is optional (the report says `?` for a missing one), but one that is there has its type.
+META_SCHEMA = {
+    "target_gap": "positive", "time_limit_s": "positive", "wall_time_s": "nonnegative?",
+    "rows_written": "count?", "repeats": "count?", "status": "text?", "started": "text?",
+    "compiler": "text?", "flags": "text?", "build_type": "text?", "os": "text?",
+    "git": {"commit": "text?", "dirty": "flag?"},
+    "versions": {"*": "text?"},
+    "cpu": {"model": "text?", "cores": "count?", "governor": "text?"},
+    "suite": {"name": "text?", "hash": "text?"},
+    "jobs": {"workers": "count?"},
+    "references": {"*": {"instances": "count?", "certified": "count?",
+                         "mean_time_s": "nonnegative?", "max_time_s": "nonnegative?",
+                         "total_time_s": "nonnegative?"}},
+}
+# The defaults of the thresholds meta.json may set.
+DEFAULT_TARGET_GAP = 1e-6
+DEFAULT_TIME_LIMIT_S = 10.0
 
 
 def read_meta(results_dir: str | Path) -> dict:
-    """meta.json beside the CSV ({} when there is none); UnusableInput when it is unreadable."""
+    """meta.json beside the CSV ({} when there is none), checked against META_SCHEMA;
+    UnusableInput when it is unreadable or a key the analysis uses has the wrong type."""
     path = Path(results_dir) / "meta.json"
-    if not path.exists():
+    meta = read_json(path, MAX_META_BYTES)
+    if meta is NO_FILE:
         return {}
-    try:
-        meta = json.loads(path.read_text())
-    except (OSError, ValueError) as e:
-        raise UnusableInput(f"{path}: not readable JSON ({e})") from e
-    if not isinstance(meta, dict):
-        raise UnusableInput(f"{path}: not a JSON object")
+    check_json(meta, META_SCHEMA, path)
     return meta
+
+
+def read_results(results_dir: str | Path,
+                 max_bytes: int = MAX_RESULTS_BYTES) -> tuple[pd.DataFrame, dict]:
+    """The results CSV and meta.json of a run directory."""
+    results_dir = Path(results_dir)
+    meta = read_meta(results_dir)
+    target = float(meta.get("target_gap", DEFAULT_TARGET_GAP))
+    return read_csv(results_dir / "results.csv", target=target, max_bytes=max_bytes), meta
+
+
+def read_csv_table(path: str | Path, limit: int, optional: bool = False
+                   ) -> tuple[list[str], list[list[str]], list[int]] | None:
+    """A CSV file (RFC 4180, as kinbench writes it): the header, the rows (lists of text, as
+    many as the header) and each row's line number; None when `optional` and absent. Blank
+    lines are skipped. The one place a CSV field's text is read: an escape of the writer is
+    undone here."""
+    text = read_text(path, limit, optional)
+    if text is None:
+        return None
+    if "\x00" in text:
+        line = text.count("\n", 0, text.index("\x00")) + 1
+        raise UnusableInput(f"{path}: line {line}: a NUL character (not a text file)")
+    reader = csv.reader(io.StringIO(text, newline=""), strict=True)
+    header, rows, lines = None, [], []
+    try:
+        for fields in reader:
+            if not fields:
+                continue
+            if header is None:
+                header = fields
+                if len(header) > MAX_COLUMNS:
+                    raise UnusableInput(f"{path}: {len(header)} columns, more than "
+                                        f"{MAX_COLUMNS}")
+                continue
+            if len(fields) != len(header):
+                raise UnusableInput(f"{path}: line {reader.line_num}: {len(fields)} fields, the "
+                                    f"header has {len(header)}")
+            rows.append(fields)
+            lines.append(reader.line_num)
+    except csv.Error as e:
+        raise UnusableInput(f"{path}: line {reader.line_num}: not CSV ({e})") from None
+    if header is None:
+        raise UnusableInput(f"{path}: empty (no header line)")
+    for i, name in enumerate(header):
+        if not name:
+            raise UnusableInput(f"{path}: column {i + 1} of the header has no name")
+        if header.index(name) != i:
+            raise UnusableInput(f"{path}: column {shown(name)} appears twice in the header")
+    return header, rows, lines
+
+
+csv.field_size_limit(MAX_FIELD_CHARS)
+
+# raw_status (the backend's own status words) is newer than most results: text when there.
+REQUIRED_COLUMNS = [c for c in STRING_COLUMNS if c != "raw_status"] + ["trial", "solve_time_s"]
+# A row's identity (docs/csv-schema.md, "Row key"): no two rows of one CSV share it.
+ROW_KEY = ["problem", "instance", "formulation", "solver", "solver_options", "trial", "seed",
+           "noise", "init"]
+# Text columns that are never empty (docs/csv-schema.md).
+NONEMPTY_COLUMNS = ["suite", "problem", "instance", "formulation", "solver", "init", "status"]
+# Text columns that name what the report prints (tables, figure labels): no control characters.
+NAME_COLUMNS = ["suite", "problem", "instance", "formulation", "solver", "solver_options", "seed",
+                "noise", "init"]
+CONTROL = r"[\x00-\x1f\x7f]"
+# Numeric columns whose values are counts (integers ≥ 0), and those that are never negative.
+COUNT_COLUMNS = ["trial", "iterations", "evaluations", "jacobian_evaluations", "repeats"]
+NONNEGATIVE_COLUMNS = COUNT_COLUMNS + ["setup_time_s", "solve_time_s", "solve_time_min_s",
+                                       "objective", "reference_objective"]
+# The columns the analysis derives (add_derived): a CSV's own column of that name is refused.
+DERIVED_COLUMNS = ["config", "case", "ok", "gap_best", "noise_value"]
+# A problem id: a folder name (problems/<id>/), also the stem of the report's figure files.
+PROBLEM_ID = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]{0,99}")
+FILE_STEM = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,199}")
+# A number as kinbench writes it (std::to_chars, shortest form); NaN and ±inf are empty.
+NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+INTEGER = r"[+-]?\d+"
+
+
+def _numbers(column: pd.Series) -> tuple[pd.Series, pd.Series]:
+    """A text column as numbers (empty → NaN), and where a non-empty field is not a finite
+    decimal number."""
+    empty = column == ""
+    numeric = column.str.fullmatch(NUMBER)
+    values = pd.to_numeric(column.where(numeric, None), errors="coerce")
+    bad = ~empty & ~(numeric & np.isfinite(values.astype(float)))
+    return values, bad
+
+
+def read_csv(path: str | Path, target: float = DEFAULT_TARGET_GAP,
+             max_bytes: int = MAX_RESULTS_BYTES) -> pd.DataFrame:
+    """A results CSV (docs/csv-schema.md): text columns as text (an empty seed stays ""), the
+    rest as numbers (an empty field is NaN), the generator parameters param_<key> among them.
+    Raises UnusableInput, naming the line and column, for what is not a results CSV: a
+    required column missing, a column twice, a row of another length, an unknown status, a
+    problem id that is not a folder name, a number column holding text, NaN, ±inf or (a
+    count, a time, an objective) a negative number, a noise that is not a number ≥ 0, two rows
+    with one row key."""
+    header, rows, lines = read_csv_table(path, max_bytes)
+    frame = pd.DataFrame(rows, columns=header, dtype=object)
+    if not rows:
+        frame = frame.astype(str)
+
+    def fail(mask: pd.Series, column: str, fault: str):
+        at = int(np.argmax(mask.to_numpy()))
+        raise UnusableInput(f"{path}: line {lines[at]}: column {column!r} holds "
+                            f"{shown(frame[column].iloc[at])}, {fault}")
+
+    missing = [c for c in REQUIRED_COLUMNS if c not in frame.columns]
+    if missing:
+        raise UnusableInput(f"{path}: not a kinbench results CSV (no column {missing[0]!r})")
+    derived = [c for c in DERIVED_COLUMNS if c in frame.columns]
+    if derived:
+        raise UnusableInput(f"{path}: column {derived[0]!r} is one the analysis derives")
+    for c in NONEMPTY_COLUMNS:
+        if c in frame and (frame[c] == "").any():
+            fail(frame[c] == "", c, "an empty field")
+    for c in NAME_COLUMNS:
+        control = frame[c].str.contains(CONTROL, regex=True)
+        if control.any():
+            fail(control, c, "a name with a control character")
+    bad = ~frame["status"].isin(STATUSES)
+    if bad.any():
+        fail(bad, "status", "not a status (" + ", ".join(STATUSES) + ")")
+    bad = ~frame["problem"].str.fullmatch(PROBLEM_ID.pattern)
+    if bad.any():
+        fail(bad, "problem", "not a problem id (a folder name: letters, digits, _ and -)")
+    noise, bad = _numbers(frame["noise"])
+    if (bad | (noise < 0)).any():
+        fail(bad | (noise < 0), "noise", "not a number ≥ 0")
+    bad = ~(frame["seed"] == "") & ~frame["seed"].str.fullmatch(INTEGER)
+    if bad.any():
+        fail(bad, "seed", "not an integer")
+    for c in frame.columns:
+        if c in STRING_COLUMNS or c in OPTIONAL_STRING_COLUMNS:
+            continue
+        numbers, bad = _numbers(frame[c])
+        strict = c in NUMBER_COLUMNS or c.startswith(("param_", "metric_"))
+        if bad.any() and not strict:
+            continue  # an unknown text column: kept as text
+        if bad.any():
+            fail(bad, c, "not a finite number")
+        if c in NONNEGATIVE_COLUMNS and (numbers < 0).any():
+            fail(numbers < 0, c, "a negative number")
+        if c in COUNT_COLUMNS:
+            fraction = numbers.notna() & ((numbers % 1 != 0) | (numbers > 2 ** 53))
+            if fraction.any():
+                fail(fraction, c, "not an integer below 2^53")
+            if c == "trial" and numbers.isna().any():
+                fail(numbers.isna(), c, "an empty field")
+        frame[c] = numbers
+    duplicated = frame.duplicated(ROW_KEY)
+    if duplicated.any():
+        at = int(np.argmax(duplicated.to_numpy()))
+        first = int(np.argmax((frame[ROW_KEY] == frame[ROW_KEY].iloc[at]).all(axis=1)))
+        raise UnusableInput(f"{path}: line {lines[at]}: the row key of line {lines[first]} "
+                            f"again ({', '.join(ROW_KEY)})")
+    return add_derived(frame, target)
+
+
+# ------------------------------------------------------------------------------------------
+# The scripts' command lines: one line on stderr and exit 2 for what they cannot use.
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with a usage error in one line (`prog: fault`), exit 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: {message}\n")
+
+
+def number_option(low: float, high: float = math.inf, low_open: bool = False):
+    """An argparse type: a finite number in [low, high] ((low, high] with low_open); NaN,
+    ±inf and numbers outside are refused, naming the value."""
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            v = math.nan
+        inside = math.isfinite(v) and (v > low if low_open else v >= low) and v <= high
+        if not inside:
+            bound = (f"> {low:g}" if low_open else f"≥ {low:g}") + (
+                f" and ≤ {high:g}" if math.isfinite(high) else "")
+            raise argparse.ArgumentTypeError(f"{shown(text)} is not a finite number {bound}")
+        return v
+    return parse
+
+
+def add_max_input_option(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument("--max-input-mb", type=number_option(0, 1 << 20, low_open=True),
+                    default=MAX_RESULTS_BYTES / MiB, metavar="MB",
+                    help=f"largest results.csv read, in MiB (default {MAX_RESULTS_BYTES // MiB}"
+                         f"); meta.json, micro.json and reproduction.csv have fixed bounds")
+
+
+def max_input_bytes(args) -> int:
+    return max(1, int(args.max_input_mb * MiB))
+
+
+def script_main(main: Callable[[], int]) -> int:
+    """Run a script's main: SIGTERM ends it like Ctrl-C (its temporary files are removed), and
+    a closed stdout or stderr is exit 1, not a traceback."""
+    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
+    try:
+        code = main()
+        sys.stdout.flush()
+        return code
+    except BrokenPipeError:
+        # Nothing more can be said there; do not let the interpreter's final flush fail too.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
+    except KeyboardInterrupt:
+        return 130
 
 
 def add_derived(frame: pd.DataFrame, target: float = 1e-6) -> pd.DataFrame:
@@ -315,39 +700,89 @@ def recommend(table: pd.DataFrame, min_rows: int = 1, tie: float = 0.01) -> pd.S
     return t[t["success"] >= top - tie].sort_values(["sgm_time_s", "config"]).iloc[0]
 
 
+# reproduction.csv (kinbench reproduce): the columns the report prints, and the verdicts.
+REPRODUCTION_COLUMNS = ["source", "figure", "printed", "kinbench", "difference", "verdict", "note"]
+REPRODUCTION_VERDICTS = ["agree", "disagree", "n/a"]
+
+
 def read_reproduction(results_dir: str | Path) -> pd.DataFrame | None:
+    """reproduction.csv beside the results (None without it): text columns, each figure's
+    verdict one of REPRODUCTION_VERDICTS. Raises UnusableInput for what is not one."""
     path = Path(results_dir) / "reproduction.csv"
-    if not path.exists():
+    table = read_csv_table(path, MAX_REPRODUCTION_BYTES, optional=True)
+    if table is None:
         return None
-    return pd.read_csv(path, dtype=str, keep_default_na=False)
+    header, rows, lines = table
+    missing = [c for c in REPRODUCTION_COLUMNS if c not in header]
+    if missing:
+        raise UnusableInput(f"{path}: not kinbench reproduce's CSV (no column {missing[0]!r})")
+    frame = pd.DataFrame(rows, columns=header, dtype=object).astype(str)
+    bad = ~frame["verdict"].isin(REPRODUCTION_VERDICTS)
+    if bad.any():
+        at = int(np.argmax(bad.to_numpy()))
+        raise UnusableInput(f"{path}: line {lines[at]}: verdict {shown(frame['verdict'].iloc[at])}"
+                            f" is not one of {', '.join(REPRODUCTION_VERDICTS)}")
+    return frame
 
 
 # Goals of the anchors (issue 15): kinbench/reference at most this per case, and for the cases
 # named here their own.
 ANCHOR_GOAL = 1.10
 ANCHOR_GOALS = {"newton_stewart": 1.5}
+TIME_UNITS = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}
+# What the report uses of micro.json (Google Benchmark's JSON): the name of every benchmark;
+# of an anchor's, its times (anchor_time).
+MICRO_SCHEMA = {"benchmarks": [{"name": "text?", "run_name": "text?", "run_type": "text?",
+                                "aggregate_name": "text?", "error_occurred": "flag?",
+                                "error_message": "text?"}]}
+
+
+def anchor_time(b: dict, path: Path, where: str) -> float:
+    """An anchor benchmark's real_time in seconds: a positive number in a known time_unit."""
+    if b.get("error_occurred"):
+        raise UnusableInput(f"{path}: {where}: the benchmark failed "
+                            f"({shown(b.get('error_message', ''), 200)})")
+    check_json(b.get("time_unit", "ns"), "text", path, where + ".time_unit")
+    unit = b.get("time_unit", "ns")
+    if unit not in TIME_UNITS:
+        raise UnusableInput(f"{path}: {where}.time_unit: {shown(unit)} is not one of "
+                            f"{', '.join(TIME_UNITS)}")
+    if "real_time" not in b:
+        raise UnusableInput(f"{path}: {where}: no real_time")
+    check_json(b["real_time"], "positive", path, where + ".real_time")
+    return float(b["real_time"]) * TIME_UNITS[unit]
 
 
 def read_anchors(results_dir: str | Path) -> pd.DataFrame | None:
     """The anchor pairs of micro.json (Google Benchmark JSON): per case, the median time of
     `anchor/<case>/kinbench` and of `anchor/<case>/reference`, measured in one run of one
-    binary; None without micro.json. Raises UnusableInput for a file that is not JSON."""
+    binary (the median aggregate where there is one, else the one run); None without
+    micro.json. Raises UnusableInput for a file that is not such JSON, an anchor without a
+    positive time, or one measured twice."""
     path = Path(results_dir) / "micro.json"
-    if not path.exists():
+    doc = read_json(path, MAX_MICRO_BYTES)
+    if doc is NO_FILE:
         return None
-    try:
-        doc = json.loads(path.read_text())
-    except (OSError, ValueError) as e:
-        raise UnusableInput(f"{path}: not Google Benchmark JSON ({e})") from e
+    check_json(doc, MICRO_SCHEMA, path)
     medians: dict[tuple[str, str], float] = {}
-    for b in doc.get("benchmarks", []):
+    runs: dict[tuple[str, str], list[float]] = {}
+    for i, b in enumerate(doc.get("benchmarks", [])):
         name = b.get("run_name", b.get("name", ""))
-        parts = name.split("/")
-        if len(parts) < 3 or parts[0] != "anchor" or b.get("aggregate_name", "median") != "median":
+        parts = (name or "").split("/")
+        if len(parts) < 3 or parts[0] != "anchor":
             continue
-        if b.get("run_type") == "aggregate" or "aggregate_name" not in b:
-            scale = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}.get(b.get("time_unit", "ns"))
-            medians[(parts[1], parts[2])] = float(b["real_time"]) * scale
+        key, where = (parts[1], parts[2]), f"benchmarks[{i}] ({shown(name, 80)})"
+        if b.get("run_type") == "aggregate" or "aggregate_name" in b:
+            if b.get("aggregate_name", "median") != "median":
+                continue
+            if key in medians:
+                raise UnusableInput(f"{path}: {where}: a second median of {'/'.join(parts[:3])}")
+            medians[key] = anchor_time(b, path, where)
+        else:
+            runs.setdefault(key, []).append(anchor_time(b, path, where))
+    for key, times in runs.items():
+        if key not in medians:
+            medians[key] = float(np.median(times))
     rows = []
     for (case, side), t in sorted(medians.items()):
         if side != "kinbench" or (case, "reference") not in medians:
@@ -374,7 +809,14 @@ Figure = tuple[str, Callable[[pd.DataFrame, Path], bool], str]
 
 
 class PluginError(Exception):
-    """A problems/<id>/analysis.py that does not declare what the analysis needs."""
+    """A problems/<id>/analysis.py that does not declare what the analysis needs, or whose
+    code raised."""
+
+
+def plugin_fault(e: BaseException) -> str:
+    """An exception a plug-in's code raised, in a few words: its type and first line."""
+    text = str(e).splitlines()[0] if str(e) else ""
+    return type(e).__name__ + (f": {shown(text, 200)}" if text else "")
 
 
 def noise_regimes(g: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
@@ -416,7 +858,7 @@ def plugin_dirs() -> list[Path]:
 def plugin_candidates(problem: str) -> list[Path]:
     """The files plugin(problem) looks for; none for an id that is not a plain folder name
     (a CSV's problem column never reaches outside the search directories)."""
-    if not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_-]*", problem):
+    if not PROBLEM_ID.fullmatch(problem):
         return []
     return [d / problem / PLUGIN_FILE for d in plugin_dirs()]
 
@@ -444,13 +886,17 @@ def _load_plugin(problem: str, candidates: tuple[Path, ...]) -> Plugin | None:
     if here not in sys.path:  # plug-ins import kbanalysis and kbplot
         sys.path.insert(0, here)
     name = "kinbench_analysis_plugin_" + re.sub(r"\W", "_", str(path))
+    def fail(what: str):
+        raise PluginError(f"{display_path(path)}: {what}")
+
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
-    spec.loader.exec_module(module)
-
-    def fail(what: str):
-        raise PluginError(f"{display_path(path)}: {what}")
+    try:
+        spec.loader.exec_module(module)
+    except Exception as e:  # the plug-in's own code: one line, not a traceback
+        del sys.modules[name]
+        fail(f"loading it raised {plugin_fault(e)}")
 
     main = getattr(module, "MAIN_METRICS", None)
     if (not isinstance(main, (list, tuple)) or not main or main[0] != "objective_gap"
@@ -464,6 +910,10 @@ def _load_plugin(problem: str, candidates: tuple[Path, ...]) -> Plugin | None:
             isinstance(f, tuple) and len(f) == 3 and isinstance(f[0], str) and callable(f[1])
             and isinstance(f[2], str) for f in figures):
         fail("FIGURES must be a list of (file stem, function(rows, path) -> bool, caption)")
+    for stem, _, _ in figures:
+        if not FILE_STEM.fullmatch(stem):
+            fail(f"FIGURES: the file stem {shown(stem)} is not a plain file name (letters, "
+                 f"digits, _ and -)")
     regimes = getattr(module, "regimes", noise_regimes)
     if not callable(regimes):
         fail("regimes must be a function(rows) -> [(label, rows), ...]")
@@ -483,6 +933,17 @@ def truth_metrics(problem: str) -> list[str]:
 
 
 def regimes(problem: str, g: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
-    """The problem's rows split as its plug-in says (noise_regimes by default)."""
+    """The problem's rows split as its plug-in says (noise_regimes by default). Raises
+    PluginError where the plug-in's regimes raises or returns something else."""
     p = plugin(problem)
-    return (p.regimes if p else noise_regimes)(g)
+    if p is None:
+        return noise_regimes(g)
+    try:
+        out = p.regimes(g)
+    except Exception as e:
+        raise PluginError(f"{display_path(p.path)}: regimes raised {plugin_fault(e)}") from e
+    if not isinstance(out, (list, tuple)) or not all(
+            isinstance(r, tuple) and len(r) == 2 and isinstance(r[0], str)
+            and isinstance(r[1], pd.DataFrame) for r in out):
+        raise PluginError(f"{display_path(p.path)}: regimes must return [(label, rows), ...]")
+    return list(out)

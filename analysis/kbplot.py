@@ -9,6 +9,7 @@ palette is built from the solver names of the data.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Iterable
 
@@ -20,6 +21,8 @@ import numpy as np  # noqa: E402
 
 # Up to 20 distinguishable lines (the default cycle repeats after 10).
 plt.rcParams["axes.prop_cycle"] = plt.cycler(color=plt.get_cmap("tab20").colors)
+# Labels are the data's names (solvers, options): text as it is, never TeX ("$" is no math).
+plt.rcParams["text.parse_math"] = False
 
 DPI = 110
 
@@ -114,8 +117,11 @@ def legend_outside(ax, fontsize: float = 7) -> None:
 
 def save(fig, path: Path) -> None:
     """Lay the figure out, write it as `path` and free it."""
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
+    with warnings.catch_warnings():
+        # A name with a character the font lacks is drawn as a box, without a warning.
+        warnings.filterwarnings("ignore", message="Glyph .* missing from", category=UserWarning)
+        fig.tight_layout()
+        fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
 
@@ -143,9 +149,15 @@ def pct(x: float) -> str:
     return MISSING if x is None or not np.isfinite(x) else f"{100 * x:.0f} %"
 
 
+def md_cell(text: str) -> str:
+    """A table cell's text: a `|` escaped and line breaks as spaces, so that the data's text
+    (a solver's options, a reproduction note) stays in its cell."""
+    return " ".join(str(text).replace("|", "\\|").splitlines())
+
+
 def md_table(header: list[str], rows: list[list[str]]) -> str:
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    out += ["| " + " | ".join(r) + " |" for r in rows]
+    out = ["| " + " | ".join(md_cell(h) for h in header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(md_cell(c) for c in r) + " |" for r in rows]
     return "\n".join(out)
 
 

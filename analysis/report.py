@@ -21,15 +21,24 @@ split into regimes for the recommendation) comes from its analysis plug-in,
 problems/<id>/analysis.py (analysis/README.md). A problem of the CSV without one still gets
 its generic section, measured by the objective gap alone; the report and stderr say so.
 
-Exit codes: 0 the report was written, 2 unusable input or an analysis plug-in that declares
-too little (one line on stderr).
+Every input is read and checked before anything is written (analysis/README.md, "Reading and
+writing, checked"); REPORT.md and the figures are written to a temporary directory and moved
+into --out only when complete.
+
+Exit codes: 0 the report was written, 2 unusable input (a file, an option, an --out that
+cannot be written) or an analysis plug-in that declares too little or raises (one line on
+stderr, --out untouched), 1 a closed stdout or stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import math
+import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -300,9 +309,11 @@ def plot_ecdf(g: pd.DataFrame, path: Path, title: str) -> tuple[int, str]:
                    f"most rows all ran")
     times = h["solve_time_s"].replace([np.inf, -np.inf], np.nan).dropna()
     times = times[times > 0]
-    lo = times.min() / 2 if len(times) else 1e-7
-    hi = times.max() * 2 if len(times) else 1.0
-    budgets = np.logspace(math.log10(lo), math.log10(hi), 200)
+    # From half the shortest time to twice the longest, in decades (times near the ends of
+    # the doubles' range must not round to 0 or ∞).
+    lo = math.log10(times.min()) - math.log10(2) if len(times) else -7.0
+    hi = math.log10(times.max()) + math.log10(2) if len(times) else 0.0
+    budgets = np.logspace(max(lo, -300.0), min(hi, 300.0), 200)
     step_plot(budgets, kb.ecdf(h, budgets), path, "time budget, s (each row's solve time)",
               "fraction of (instance, target) pairs reached", title, solvers_of(h))
     return n, ""
@@ -389,11 +400,15 @@ def no_plugin_note(problem: str) -> str:
             f"of its own")
 
 
+# The figures every problem section may draw: {problem}_{stem}.png.
+PROBLEM_FIGURES = ("ecdf", "profile", "accuracy_vs_noise", "times")
+
+
 def problem_section(problem: str, g: pd.DataFrame, limit: float, figs: Path) -> str:
     plugin = kb.plugin(problem)
     table_md, _ = problem_table(g, limit)
     s = [f"## {problem}", ""]
-    for stem in ("ecdf", "profile", "accuracy_vs_noise", "times"):
+    for stem in PROBLEM_FIGURES:
         (figs / f"{problem}_{stem}.png").unlink(missing_ok=True)  # not this run's
     if plugin is None:
         s += [f"_{problem}: {no_plugin_note(problem)}._", ""]
@@ -428,7 +443,11 @@ def problem_section(problem: str, g: pd.DataFrame, limit: float, figs: Path) -> 
     for stem, plot, caption in plugin.figures if plugin else []:
         path = figs / f"{stem}.png"
         path.unlink(missing_ok=True)  # a previous report's figure is not this run's
-        drawn = plot(g, path)
+        try:
+            drawn = plot(g, path)
+        except Exception as e:  # the plug-in's own code: one line, not a traceback
+            raise kb.PluginError(f"{kb.display_path(plugin.path)}: the figure {stem} raised "
+                                 f"{kb.plugin_fault(e)}") from e
         if isinstance(drawn, str) or not drawn:
             path.unlink(missing_ok=True)  # not drawn: no file, whatever the function left
         elif not path.exists():
@@ -454,18 +473,15 @@ def figure_line(caption: str, stem: str, drawn) -> str:
 SCALE_FIT_RANGE = (1e3, 1e5)
 
 
-def read_scale(scale_dir: Path) -> tuple[pd.DataFrame, dict] | None:
+def read_scale(scale_dir: Path,
+               max_bytes: int = kb.MAX_RESULTS_BYTES) -> tuple[pd.DataFrame, dict] | None:
     """The rows and meta.json of the scale run in scale_dir; None without its results.csv.
     Raises UnusableInput for what the section cannot use."""
     if scale_dir.exists() and not scale_dir.is_dir():
         raise kb.UnusableInput(f"--scale {scale_dir}: not a directory")
-    if not (scale_dir / "results.csv").exists():
+    if not os.path.lexists(scale_dir / "results.csv"):
         return None
-    frame, meta = kb.read_results(scale_dir)
-    limit = meta.get("time_limit_s")
-    if limit is not None and not isinstance(limit, (int, float)):
-        raise kb.UnusableInput(f"{scale_dir / 'meta.json'}: time_limit_s is not a number")
-    return frame, meta
+    return kb.read_results(scale_dir, max_bytes)
 
 
 def size_column(g: pd.DataFrame) -> str | None:
@@ -678,62 +694,128 @@ def scale_section(scale: tuple[pd.DataFrame, dict] | None, where: Path, figs: Pa
     return "\n".join(s).rstrip("\n")
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("results", help="directory with results.csv and meta.json")
-    ap.add_argument("--out", required=True, help="directory for REPORT.md and figures/")
-    ap.add_argument("--scale", metavar="DIR",
-                    help="results directory of a scale run: adds the section Scale")
-    args = ap.parse_args(argv)
-    results = Path(args.results)
-    if not (results / "results.csv").exists():
-        print(f"report.py: {results / 'results.csv'}: no such file", file=sys.stderr)
-        return 2
-    try:
-        frame, meta = kb.read_results(results)
-    except kb.UnusableInput as e:
-        print(f"report.py: {e}", file=sys.stderr)
-        return 2
-    scale = None
-    if args.scale is not None:
+# What one report draws at most (each problem is a section of figures, each configuration a
+# line of them; a real run has 3 problems and up to ~60 configurations of one): beyond, the
+# report would take hours and figures of tens of thousands of pixels, so it is refused.
+MAX_PROBLEMS = 100
+MAX_CONFIGURATIONS = 300
+
+
+def check_drawable(frame: pd.DataFrame, path: Path) -> None:
+    """UnusableInput where the rows of `path` hold more problems or configurations of one
+    problem than a report draws."""
+    problems = frame["problem"].nunique()
+    if problems > MAX_PROBLEMS:
+        raise kb.UnusableInput(f"{path}: {problems} problems, more than the {MAX_PROBLEMS} a "
+                               f"report draws")
+    configs = frame.groupby("problem")["config"].nunique() if len(frame) else pd.Series([0])
+    if configs.max() > MAX_CONFIGURATIONS:
+        raise kb.UnusableInput(f"{path}: {configs.max()} solver configurations of problem "
+                               f"{configs.idxmax()}, more than the {MAX_CONFIGURATIONS} a "
+                               f"report draws")
+
+
+class OutputError(Exception):
+    """An --out that cannot be written: one line, exit 2."""
+
+
+class Staging:
+    """Where the report is written first: a temporary directory (beside --out, or inside it
+    when it exists), moved into --out only once REPORT.md and every figure are complete. On
+    any failure it is removed, and --out is as it was."""
+
+    def __init__(self, out: Path):
+        self.out = out
         try:
-            scale = read_scale(Path(args.scale))
-        except kb.UnusableInput as e:
-            print(f"report.py: {e}", file=sys.stderr)
-            return 2
-        if scale is None:
-            print(f"report.py: {Path(args.scale) / 'results.csv'}: no such file; the Scale "
-                  f"section says so", file=sys.stderr)
-    limit = float(meta.get("time_limit_s", 10.0))
-    out = Path(args.out)
-    figs = out / "figures"
-    figs.mkdir(parents=True, exist_ok=True)
+            if out.exists() or out.is_symlink():
+                if not out.is_dir():
+                    raise OutputError(f"--out {out}: not a directory")
+                for name, is_dir in (("REPORT.md", False), ("figures", True)):
+                    q = out / name
+                    if (q.exists() or q.is_symlink()) and q.is_dir() != is_dir:
+                        raise OutputError(f"{q}: {'not ' if is_dir else ''}a directory")
+                base = out
+            else:
+                base = out.parent
+                while not (base.exists() or base.is_symlink()) and base != base.parent:
+                    base = base.parent
+                if not base.is_dir():
+                    raise OutputError(f"--out {out}: {base} is not a directory")
+            self.tmp = Path(tempfile.mkdtemp(prefix=".report-tmp-", dir=base))
+            umask = os.umask(0o022)
+            os.umask(umask)
+            os.chmod(self.tmp, 0o777 & ~umask)  # mkdtemp's 0700 is not what --out would be
+        except OSError as e:
+            raise OutputError(f"--out {out}: cannot be written ({e.strerror or e})") from None
+        self.report = self.tmp / "REPORT.md"
+        self.figs = self.tmp / "figures"
+        self.figs.mkdir()
+
+    def commit(self, stems) -> None:
+        """Move the report into --out: each figure of `stems` this run drew replaces the one
+        there, each it did not draw is removed there (not this run's), REPORT.md last."""
+        out = self.out
+        if not (out.exists() or out.is_symlink()):
+            out.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(self.tmp, out)
+            return
+        figs = out / "figures"
+        figs.mkdir(exist_ok=True)
+        for stem in sorted(stems):
+            src, dst = self.figs / f"{stem}.png", figs / f"{stem}.png"
+            if src.exists():
+                self.move(src, dst)
+            else:
+                dst.unlink(missing_ok=True)
+        self.move(self.report, out / "REPORT.md")
+        shutil.rmtree(self.tmp)
+
+    @staticmethod
+    def move(src: Path, dst: Path) -> None:
+        """Rename src to dst; where dst is on another file system (a symlinked figures/), copy
+        it beside dst first and rename that, so dst is never half a file."""
+        try:
+            os.replace(src, dst)
+        except OSError as e:
+            if e.errno != errno.EXDEV:
+                raise
+            part = dst.with_name(f".{dst.name}.{os.getpid()}.part")
+            try:
+                shutil.copyfile(src, part)
+                os.replace(part, dst)
+            finally:
+                part.unlink(missing_ok=True)
+
+    def discard(self) -> None:
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+
+def figure_stems(problems, scale_problems) -> set[str]:
+    """Every figure file stem this report may write: the problems' own and their plug-ins',
+    the Scale section's."""
+    stems = {f"{p}_{s}" for p in problems for s in PROBLEM_FIGURES}
+    for p in problems:
+        plugin = kb.plugin(p)
+        stems |= {stem for stem, _, _ in plugin.figures} if plugin else set()
+    return stems | {f"scale_{p}" for p in scale_problems}
+
+
+def render(frame: pd.DataFrame, meta: dict, scale, scale_arg, anchors, reproduction,
+           figs: Path) -> tuple[str, str]:
+    """REPORT.md's text, with its figures drawn into figs, and the line that says so."""
+    limit = float(meta.get("time_limit_s", kb.DEFAULT_TIME_LIMIT_S))
     # One colour per solver in every figure of the report, the scale run's included.
     kbplot.set_palette(set(frame["solver"]) | (set(scale[0]["solver"]) if scale else set()))
-    scaling = [scale_section(scale, Path(args.scale), figs), ""] if args.scale else []
+    scaling = [scale_section(scale, Path(scale_arg), figs), ""] if scale_arg else []
     if frame.empty:
         # A CSV kinbench writes can hold no rows (a run interrupted before its first): a report
         # that says so, not a refusal.
-        (out / "REPORT.md").write_text("\n".join([
+        return "\n".join([
             "# kinbench report", "", machine_section(meta), "",
             "_The results CSV holds no rows (a run interrupted or stopped before its first row;"
-            " `kinbench run --resume` continues it)._", ""] + scaling))
-        print(f"report.py: wrote {out / 'REPORT.md'} (no rows)", file=sys.stderr)
-        return 0
-
-    try:
-        anchors = kb.read_anchors(results)
-    except kb.UnusableInput as e:
-        print(f"report.py: {e}", file=sys.stderr)
-        return 2
+            " `kinbench run --resume` continues it)._", ""] + scaling), "(no rows)"
     problems = list(dict.fromkeys(frame["problem"]))
-    try:
-        missing = [p for p in problems if kb.plugin(p) is None]
-    except kb.PluginError as e:
-        print(f"report.py: {e}", file=sys.stderr)
-        return 2
-    for p in missing:
-        print(f"report.py: {p}: {no_plugin_note(p)}", file=sys.stderr)
     advice = [recommendation(p, frame[frame["problem"] == p], limit) for p in problems]
     sections = [problem_section(p, frame[frame["problem"] == p], limit, figs) for p in problems]
     report = ["# kinbench report", "", machine_section(meta), "", "## Which method to use", "",
@@ -743,15 +825,67 @@ def main(argv=None) -> int:
               "\n".join(advice), "", "## Verdicts and references", "",
               verdict_section(frame, meta), "",
               "## Reproduction of the papers' printed figures", "",
-              reproduction_section(kb.read_reproduction(results)), "",
+              reproduction_section(reproduction), "",
               "## Framework overhead", "", overhead_section(anchors), ""] + sections
     if scaling:
         report += [""] + scaling
-    (out / "REPORT.md").write_text("\n".join(report) + "\n")
-    print(f"report.py: wrote {out / 'REPORT.md'} and {len(list(figs.glob('*.png')))} figures",
-          file=sys.stderr)
+    return "\n".join(report) + "\n", f"and {len(list(figs.glob('*.png')))} figures"
+
+
+def main(argv=None) -> int:
+    ap = kb.ArgumentParser(prog="report.py", description=__doc__,
+                           formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("results", help="directory with results.csv and meta.json")
+    ap.add_argument("--out", required=True, help="directory for REPORT.md and figures/")
+    ap.add_argument("--scale", metavar="DIR",
+                    help="results directory of a scale run: adds the section Scale")
+    kb.add_max_input_option(ap)
+    args = ap.parse_args(argv)
+    results = Path(args.results)
+    max_bytes = kb.max_input_bytes(args)
+    # Everything is read and checked before anything is written.
+    try:
+        frame, meta = kb.read_results(results, max_bytes)
+        check_drawable(frame, results / "results.csv")
+        scale = read_scale(Path(args.scale), max_bytes) if args.scale is not None else None
+        if scale is not None:
+            check_drawable(scale[0], Path(args.scale) / "results.csv")
+        anchors = kb.read_anchors(results)
+        reproduction = kb.read_reproduction(results)
+        problems = list(dict.fromkeys(frame["problem"]))
+        missing = [p for p in problems if kb.plugin(p) is None]
+    except (kb.UnusableInput, kb.PluginError) as e:
+        print(f"report.py: {e}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    try:
+        staging = Staging(out)
+    except OutputError as e:
+        print(f"report.py: {e}", file=sys.stderr)
+        return 2
+    if args.scale is not None and scale is None:
+        print(f"report.py: {Path(args.scale) / 'results.csv'}: no such file; the Scale "
+              f"section says so", file=sys.stderr)
+    for p in missing:
+        print(f"report.py: {p}: {no_plugin_note(p)}", file=sys.stderr)
+    try:
+        text, drawn = render(frame, meta, scale, args.scale, anchors, reproduction,
+                             staging.figs)
+        staging.report.write_text(text)
+        stems = figure_stems(problems if len(frame) else [],
+                             dict.fromkeys(scale[0]["problem"]) if scale else [])
+        staging.commit(stems)
+    except kb.PluginError as e:
+        print(f"report.py: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"report.py: --out {out}: cannot be written ({e.strerror or e})", file=sys.stderr)
+        return 2
+    finally:
+        staging.discard()
+    print(f"report.py: wrote {out / 'REPORT.md'} {drawn}", file=sys.stderr)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(kb.script_main(main))
