@@ -11,6 +11,7 @@
 #include "core/verdict.h"
 #include "problems/circle_fit/circle.h"
 #include "problems/circle_fit/direct.h"
+#include "problems/circle_fit/model.h"
 #include "problems/circle_fit/paper.h"
 #include "problems/registry.h"
 #include "solvers/registry.h"
@@ -317,6 +318,105 @@ TEST(CircleFitJacobian, BothFormulationsMatchCentralDifferences) {
     for (size_t j = 0; j < lambda.size(); ++j) lambda[j] = 0.3 * std::cos(static_cast<double>(j));
     EXPECT_TRUE(testing::derivatives_match(*p, x, lambda, 0.9)) << f;
     EXPECT_TRUE(testing::ceres_cost_matches(*p, x)) << f;
+  }
+}
+
+// The line-safe parameters (model.h): the verdict's polish and the reference's refinements.
+// Its residuals are the reduced formulation's at ψ = atan(s/h) (the same squares), smooth
+// through the straight line ψ = π/2 and beyond it, and its Jet Jacobian and Hessian match
+// central differences there.
+TEST(CircleFitJacobian, LineSafeParametersMatchReducedAndCentralDifferences) {
+  const Data d =
+      generate({.num_points = 8, .radius = 1.0, .sweep_deg = 200.0, .noise = 0.05, .seed = 5});
+  const DirectFit fit = direct_fit(d);
+  ASSERT_TRUE(fit.ok);
+  const ChordFrame& f = fit.frame;
+  const double L = data_scale(d), eta = f.half_chord / L;
+  std::vector<std::array<double, 3>> between;
+  for (int i = 1; i + 1 < d.num_points(); ++i) {
+    const Eigen::Vector3d q = (d.points.col(i) - f.mid) / L;
+    between.push_back({q(0), q(1), q(2)});
+  }
+  auto arr = [](const Eigen::Vector3d& v) { return std::array<double, 3>{v(0), v(1), v(2)}; };
+  const auto line_safe =
+      make_problem("line_safe", LineSafeFormulation{between, arr(f.e1), arr(f.e2), arr(f.u), eta});
+  const auto reduced =
+      make_problem("reduced", ReducedFormulation{between, arr(f.e1), arr(f.e2), eta, 0.0, 0.0});
+  std::vector<double> r1(line_safe->num_residuals()), r2(reduced->num_residuals());
+  for (const double phi : {0.3, 1.9}) {
+    for (const double sigma : {-40.0, -2.0, 0.0, 0.5, 3.0, 1e3}) {
+      const std::vector<double> x1 = {phi, std::atan2(sigma, eta)}, x2 = {phi, sigma};
+      ASSERT_TRUE(line_safe->evaluate(x1.data(), r1.data(), nullptr));
+      ASSERT_TRUE(reduced->evaluate(x2.data(), r2.data(), nullptr));
+      for (size_t i = 0; i < r1.size(); ++i) EXPECT_NEAR(r1[i], r2[i], 1e-12) << sigma;
+    }
+  }
+  for (const double psi : {0.4, M_PI / 2 - 1e-3, M_PI / 2, M_PI / 2 + 1e-3, 2.5}) {
+    const std::vector<double> x = {0.7, psi};
+    EXPECT_TRUE(testing::derivatives_match(*line_safe, x, {}, 0.9)) << psi;
+    EXPECT_TRUE(testing::ceres_cost_matches(*line_safe, x)) << psi;
+  }
+  // At the line: the squared residuals sum to the squared distances from the chord's line.
+  const std::vector<double> at_line = {1.1, M_PI / 2};
+  ASSERT_TRUE(line_safe->evaluate(at_line.data(), r1.data(), nullptr));
+  double line = 0.0;
+  for (int i = 1; i + 1 < d.num_points(); ++i) {
+    const Eigen::Vector3d q = d.points.col(i) - f.mid;
+    line += (q - q.dot(f.u) * f.u).squaredNorm();
+  }
+  EXPECT_NEAR(L * L * Eigen::Map<Eigen::VectorXd>(r1.data(), r1.size()).squaredNorm(), line,
+              1e-12 * line);
+}
+
+// Points between that are odd about the chord's midpoint (offsets b(−a) = −b(a)) make the
+// straight line a critical point of Σ dist², here the optimum: the reference is the line, and
+// answers that approach it (radii of 5e3 to 1e7 times the half chord) stopped short of it, in
+// its basin: `inaccurate` or `ok`. Before (issue 27, item 10) the verdict's polish in (φ, s/L)
+// ran out of iterations along s → ∞, and ceres, ceres:dogleg and tiny on `reduced` were
+// `wrong_solution`, "not at a minimum (a saddle or a kink of the objective)"; ipopt "not at a
+// minimum". Answers at s = 0, the exact saddle the symmetry makes (radius 5), stay
+// `wrong_solution` with that reason: it is a saddle.
+TEST(CircleLine, AnswersApproachingTheStraightLineAreInTheLinesBasin) {
+  // (At tilt 0.035 the line is a maximum along the curvature, and two mirror circles the
+  // optima: measured, not used here.)
+  for (const double tilt : {0.005, 0.02, 0.05}) {
+    Data d;
+    d.name = "odd_about_the_midpoint";
+    d.points.resize(3, 8);
+    d.points.col(0) << -5, 0, 0;
+    d.points.col(7) << 5, 0, 0;
+    const double a[] = {-4, -3, -1.5, 1.5, 3, 4};
+    for (int i = 0; i < 6; ++i) {
+      d.points.col(i + 1) << a[i], tilt * a[i] + 0.001 * a[i] * a[i] * a[i] / 16, 0.01 * a[i] / 4;
+    }
+    const auto inst = instance_of(d);
+    const Reference& ref = inst->reference();
+    EXPECT_TRUE(ref.x.empty()) << ref.method;
+    EXPECT_NE(ref.method.find("straight-line limit"), std::string::npos) << ref.method;
+    int approaching = 0;
+    for (const auto& s : solver_registry()) {
+      for (const char* f : {"reduced", "constrained"}) {
+        SolveOptions options;
+        options.solution_details = true;
+        const Outcome o = solve(*inst, s.name, f, options);
+        if (!o.solution.contains("radius") || o.result.status == Status::kSkipped) continue;
+        const double radius = o.solution["radius"].get<double>();
+        SCOPED_TRACE(s.name + " / " + f + ": radius " + std::to_string(radius) + ", " +
+                     std::string(to_string(o.result.status)) + ": " + o.result.reason);
+        // Only the answers a solver claimed are judged (its own stops keep their status).
+        const bool judged = o.result.status == Status::kOk ||
+                            o.result.status == Status::kInaccurate ||
+                            o.result.status == Status::kWrongSolution;
+        if (judged && radius > 1e3 * 5 && metric(o, "feasible") == 1.0) {
+          ++approaching;
+          EXPECT_TRUE(o.result.status == Status::kOk || o.result.status == Status::kInaccurate);
+        }
+        if (judged && std::abs(radius - 5.0) < 1e-9) {
+          EXPECT_EQ(o.result.status, Status::kWrongSolution);
+        }
+      }
+    }
+    EXPECT_GE(approaching, 4) << tilt;
   }
 }
 

@@ -104,6 +104,54 @@ struct ReducedFormulation {
   }
 };
 
+// The reduced family with ψ = atan(s/h) in place of s: x = [φ, ψ], ψ of period π. The circle
+// of (φ, ψ) has curvature k = cos ψ / η (in units of 1/L) and k s = sin ψ; at ψ = ±π/2 it is
+// the straight line through start and end (infinite radius), a finite point of this
+// parametrisation where s/L = ∞ is none of the reduced one's. With a = q·u (along the chord)
+// and b = q·v (along the bisector), ρ − R is written without R, multiplying (ρ² − R²)/(ρ + R)
+// by k:
+//   ρ − R = F / (1 + k ρ),   F = k (a² + b² − η²) − 2 b sin ψ,   k ρ = |(k a, k b − sin ψ)|,
+// smooth in ψ everywhere (at the line F = −2b, 1 + kρ = 2: the residual is b, the distance from
+// the chord's line in the plane); for cos ψ < 0 it is R − ρ of the same circle (s → −s through
+// the line), whose square is the same. Used as the verdict's polish formulation and by the
+// reference's refinements (issue 27, item 10): answers that approach the line are polished to
+// it instead of running out of iterations along s → ∞.
+struct LineSafeFormulation {
+  std::vector<std::array<double, 3>> between;  // normalised points between
+  std::array<double, 3> e1, e2, u;             // u = e1 × e2, the chord's direction
+  double eta = 0.0;                            // h / L
+
+  int num_parameters() const { return 2; }
+  int num_residuals() const { return 2 * static_cast<int>(between.size()); }
+
+  template <class T>
+  bool residuals(const T* x, T* r) const {
+    using std::cos;
+    using std::sin;
+    using std::sqrt;
+    const T cp = cos(x[0]), sp = sin(x[0]);
+    T n[3], v[3];
+    for (int k = 0; k < 3; ++k) {
+      n[k] = cp * lift<T>(e1[k]) + sp * lift<T>(e2[k]);
+      v[k] = cp * lift<T>(e2[k]) - sp * lift<T>(e1[k]);  // u × n
+    }
+    const T k = cos(x[1]) / lift<T>(eta), ss = sin(x[1]);
+    for (size_t i = 0; i < between.size(); ++i) {
+      const T q[3] = {lift<T>(between[i][0]), lift<T>(between[i][1]), lift<T>(between[i][2])};
+      const T z = dot3(q, n);
+      const T a = lift<T>(between[i][0] * u[0] + between[i][1] * u[1] + between[i][2] * u[2]);
+      const T b = dot3(q, v);
+      const T F = k * (a * a + b * b - lift<T>(eta * eta)) - lift<T>(2.0) * ss * b;
+      const T ka = k * a, kb = k * b - ss;
+      // As in point_residuals, 1e-24 keeps ρ differentiable on the circle's axis.
+      const T k_rho = sqrt(ka * ka + kb * kb + lift<T>(1e-24));
+      r[2 * i] = z;
+      r[2 * i + 1] = F / (lift<T>(1.0) + k_rho);
+    }
+    return true;
+  }
+};
+
 struct ConstrainedFormulation {
   std::vector<std::array<double, 3>> between;
   std::array<double, 3> start, end;  // normalised

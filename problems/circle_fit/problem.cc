@@ -29,12 +29,14 @@ std::array<double, 3> arr(const Eigen::Vector3d& v) { return {v(0), v(1), v(2)};
 // rounding, endpoint_tolerance()) to be feasible.
 constexpr double kEndpointTolerance = 1e-9;
 // The reference's grid over (φ, ψ), s = h tan ψ: φ in [0, π) (φ + π with −s is the same
-// circle), ψ in (−π/2, π/2) (the edges are the straight-line limit).
+// circle), ψ in (−π/2, π/2) (the edges meet at the straight-line limit, ψ = ±π/2).
 constexpr int kGridPhi = 48;
 constexpr int kGridPsi = 49;
-// Local refinements of the reference: from the best grid point, the direct fit, and up to this
-// many other local minima of the grid.
-constexpr int kGridMinima = 8;
+// Local refinements of the reference: from the grid's local minima, lowest first, at most this
+// many (measured: 1 to 6 on the default suite's arcs), the direct fit and the line.
+constexpr int kGridMinima = 64;
+// An LM end with |cos ψ| below this is the straight line (a radius 1e10 times the half chord).
+constexpr double kLineCosine = 1e-10;
 // The grid evaluates at most about this many points between (an evenly strided subset).
 constexpr int kGridPoints = 2048;
 
@@ -187,7 +189,8 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
 
   std::vector<double> polish_parameters(const CircleAnswer& answer) const override {
     if (!answer.circle) return {};  // the paper's projection is judged without a polish
-    return reduced_parameters(arc_for(*answer.circle, data_).circle);
+    const std::vector<double> x = reduced_parameters(arc_for(*answer.circle, data_).circle);
+    return {x[0], std::atan2(x[1], frame().half_chord / scale_)};  // ψ = atan(s/h)
   }
 
   // The circle, and the arc path for circular interpolation (at least 8 segments, one a
@@ -204,75 +207,114 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
     (*solution)["path_step"] = path.step;
   }
 
+  // The global minimum over circles through start and end, in the line-safe parameters (φ, ψ)
+  // (model.h, LineSafeFormulation), where the straight line is the finite point ψ = ±π/2:
+  //   1. a kGridPhi × kGridPsi grid, φ ∈ [0, π) and ψ ∈ (−π/2, π/2) without the line itself,
+  //      its neighbours wrapped as the circles are: ψ has period π (the two edges meet through
+  //      the line) and (φ + π, ψ) is (φ, −ψ);
+  //   2. a descent on the grid from every grid point (each to its lowest neighbour, until none
+  //      is lower) finds the grid's local minima and how many grid points lead to each (their
+  //      basins);
+  //   3. LM (the verdict's polish) from every grid minimum, lowest first (at most kGridMinima),
+  //      from the direct fit and from the line;
+  //   4. the line's own value (Σ squared distances from the chord's line) where it is the best.
+  // The grid only locates basins: beyond kGridPoints points between it evaluates an evenly
+  // strided subset, so that its cost stops growing with the data; LM uses every point. Each
+  // grid point counts as a start whose descent reached the minimum its grid minimum's LM found
+  // (record_minima): best_hits is the best basin's size on the grid.
   Reference compute_reference() const override {
-    const double floor = objective_floor();
-    const auto problem = reduced(0.0, 0.0);
-    const double L = scale_, eta = frame().half_chord / L;
-    // The objective on the grid, then local refinements (on every point) from its best points.
-    // The grid only locates basins: beyond kGridPoints points between it evaluates an evenly
-    // strided subset, so that its cost stops growing with the data.
+    const double floor = objective_floor(), L = scale_;
+    const auto problem = line_safe();
     const int stride = (data_.num_points() - 2 + kGridPoints - 1) / kGridPoints;
-    const auto coarse = stride > 1 ? reduced(0.0, 0.0, stride) : nullptr;
+    const auto coarse = stride > 1 ? line_safe(stride) : nullptr;
     const AnyProblem& grid_problem = coarse ? *coarse : *problem;
-    std::vector<double> grid(kGridPhi * kGridPsi);
+    constexpr int P = kGridPhi, Q = kGridPsi;
+    auto point = [](int cell) {
+      return std::vector<double>{M_PI * (cell / Q) / P,
+                                 -M_PI / 2 + M_PI * (cell % Q + 1) / (Q + 1)};
+    };
+    std::vector<double> grid(P * Q);
     std::vector<double> r(grid_problem.num_residuals());
-    auto at = [&](int i, int k) -> double& { return grid[i * kGridPsi + k]; };
-    auto point = [&](int i, int k) {
-      const double phi = M_PI * i / kGridPhi;
-      const double psi = -M_PI / 2 + M_PI * (k + 1) / (kGridPsi + 1);
-      return std::vector<double>{phi, eta * std::tan(psi)};
-    };
-    for (int i = 0; i < kGridPhi; ++i) {
-      for (int k = 0; k < kGridPsi; ++k) {
-        const auto x = point(i, k);
-        at(i, k) = grid_problem.evaluate(x.data(), r.data(), nullptr)
-                       ? Eigen::Map<Eigen::VectorXd>(r.data(), r.size()).squaredNorm()
-                       : std::numeric_limits<double>::infinity();
-      }
+    for (int c = 0; c < P * Q; ++c) {
+      const auto x = point(c);
+      grid[c] = grid_problem.evaluate(x.data(), r.data(), nullptr)
+                    ? Eigen::Map<Eigen::VectorXd>(r.data(), r.size()).squaredNorm()
+                    : std::numeric_limits<double>::infinity();
     }
-    // A grid point is a local minimum when no neighbour is lower; φ wraps round to π − φ's
-    // neighbour with ψ mirrored (φ + π with −s is the same circle).
-    auto value = [&](int i, int k) {
-      if (k < 0 || k >= kGridPsi) return std::numeric_limits<double>::infinity();
-      if (i < 0) return at(i + kGridPhi, kGridPsi - 1 - k);
-      if (i >= kGridPhi) return at(i - kGridPhi, kGridPsi - 1 - k);
-      return at(i, k);
+    // The cell of (i, k) with the wraps: ψ's period, and φ + π with −ψ (index Q − 1 − k).
+    auto cell = [](int i, int k) {
+      k = (k + Q) % Q;
+      if (i < 0 || i >= P) i = (i + P) % P, k = Q - 1 - k;
+      return i * Q + k;
     };
-    std::vector<std::pair<double, int>> minima;
-    for (int i = 0; i < kGridPhi; ++i) {
-      for (int k = 0; k < kGridPsi; ++k) {
-        bool lowest = true;
-        for (int di = -1; di <= 1 && lowest; ++di) {
-          for (int dk = -1; dk <= 1 && lowest; ++dk) {
-            if ((di || dk) && value(i + di, k + dk) < at(i, k)) lowest = false;
-          }
+    std::vector<int> next(P * Q);
+    for (int c = 0; c < P * Q; ++c) {
+      int best = c;
+      for (int di = -1; di <= 1; ++di) {
+        for (int dk = -1; dk <= 1; ++dk) {
+          const int n = cell(c / Q + di, c % Q + dk);
+          if (grid[n] < grid[best] || (grid[n] == grid[best] && n < best)) best = n;
         }
-        if (lowest) minima.push_back({at(i, k), i * kGridPsi + k});
       }
+      next[c] = best;
     }
-    std::sort(minima.begin(), minima.end());
-    std::vector<std::vector<double>> starts;
-    for (size_t m = 0; m < minima.size() && static_cast<int>(m) < kGridMinima; ++m) {
-      starts.push_back(point(minima[m].second / kGridPsi, minima[m].second % kGridPsi));
+    std::vector<int> basin(P * Q, 0), root(P * Q);
+    for (int c = 0; c < P * Q; ++c) {
+      int m = c;
+      for (int steps = 0; next[m] != m && steps < P * Q; ++steps) m = next[m];
+      root[c] = m;
+      ++basin[m];
     }
-    if (direct_.ok) starts.push_back({0.0, direct_.s / L});
-    Reference ref = best_of_starts(*problem, starts, L * L, floor);
-    ref.method = "grid " + std::to_string(kGridPhi) + "x" + std::to_string(kGridPsi) +
-                 " + LM from " + std::to_string(ref.starts) + " starts";
-    // The straight-line limit (infinite radius) is the closure's edge: its value is the sum of
-    // squared distances from the chord's line.
+    std::vector<int> minima;
+    for (int c = 0; c < P * Q; ++c) {
+      if (root[c] == c) minima.push_back(c);
+    }
+    std::sort(minima.begin(), minima.end(), [&](int a, int b) { return grid[a] < grid[b]; });
+    if (static_cast<int>(minima.size()) > kGridMinima) minima.resize(kGridMinima);
+
+    Reference ref;
+    std::vector<double> ends;
+    std::vector<bool> converged;
+    auto refine = [&](const std::vector<double>& start, int weight) {
+      const LocalMinimum m = local_minimum(*problem, start, 100);
+      const double objective = L * L * m.squared_norm;
+      ends.insert(ends.end(), weight, objective);
+      converged.insert(converged.end(), weight, m.converged);
+      if (std::isfinite(objective) && !(objective >= ref.objective)) {
+        ref.objective = objective;
+        ref.x = m.x;
+      }
+    };
+    const double eta = frame().half_chord / L;
+    for (int m : minima) {
+      if (ref.objective <= kZeroObjective * floor) break;  // zero to rounding: nothing lower
+      refine(point(m), basin[m]);
+    }
+    if (direct_.ok && !(ref.objective <= kZeroObjective * floor)) {
+      refine({0.0, std::atan2(direct_.s / L, eta)}, 1);
+    }
+    if (!(ref.objective <= kZeroObjective * floor)) refine({0.0, M_PI / 2}, 1);
+    ref.starts = static_cast<int>(ends.size());
+    record_minima(ends, converged, floor, &ref);
+    ref.method = "grid " + std::to_string(P) + "x" + std::to_string(Q) +
+                 " over (phi, psi) + LM from " + std::to_string(minima.size()) +
+                 " grid minima, the direct fit and the line";
+    // The straight line (infinite radius) is ψ = ±π/2: its value, Σ of squared distances from
+    // the chord's line, computed apart (the LM end there is a circle of huge radius whose
+    // objective, computed from its centre and radius, would lose the digits of the line's).
     double line = 0.0;
     const Eigen::Vector3d u = frame().u;
     for (int i = 1; i + 1 < data_.num_points(); ++i) {
       const Eigen::Vector3d d = data_.points.col(i) - frame().mid;
       line += (d - d.dot(u) * u).squaredNorm();
     }
-    if (line < ref.objective || (ref.x.empty() && std::isfinite(line))) {
-      ref.objective = line;
+    const bool at_line = !ref.x.empty() && std::abs(std::cos(ref.x[1])) <= kLineCosine;
+    if (std::isfinite(line) && (ref.x.empty() || at_line || line < ref.objective)) {
+      ref.objective = at_line ? std::min(line, ref.objective) : line;
       ref.x.clear();
-      ref.method = "the straight-line limit (infinite radius), below the " + ref.method;
+      ref.method = "the straight-line limit (infinite radius): " + ref.method;
     } else if (!ref.x.empty()) {
-      const Circle c = circle_of(ref.x[0], ref.x[1]);
+      const Circle c = circle_of(ref.x[0], eta * std::tan(ref.x[1]));
       ref.x = {c.center(0), c.center(1), c.center(2), c.normal(0),
                c.normal(1), c.normal(2), c.radius};
     }
@@ -288,9 +330,9 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
                         std::nullopt};
   }
 
-  std::unique_ptr<AnyProblem> polish_formulation() const override {
-    return reduced(0.0, direct_.ok ? direct_.s / scale_ : 0.0);
-  }
+  // The line-safe parameters (φ, ψ): answers that approach the straight line are polished to it,
+  // a finite point there, instead of running out of iterations along s → ∞ (issue 27, item 10).
+  std::unique_ptr<AnyProblem> polish_formulation() const override { return line_safe(); }
 
   double scale() const override { return scale_; }
   double objective_floor() const override {
@@ -312,6 +354,12 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
       out.push_back(arr((data_.points.col(i) - f.mid) / scale_));
     }
     return out;
+  }
+
+  std::unique_ptr<AnyProblem> line_safe(int stride = 1) const {
+    const ChordFrame& f = frame();
+    return make_problem("line_safe", LineSafeFormulation{between(stride), arr(f.e1), arr(f.e2),
+                                                         arr(f.u), f.half_chord / scale_});
   }
 
   std::unique_ptr<AnyProblem> reduced(double phi0, double sigma0, int stride = 1) const {
