@@ -136,6 +136,51 @@ Reference read_reference(const nlohmann::json& value, int x_size) {
     }
     r.certified = value.at("certified").get<bool>();
   }
+  // A search's record (what `kinbench generate` writes): checked, then kept only as a record
+  // (the instance judges by the better of this reference and its own, docs/instances.md).
+  auto count = [&](const nlohmann::json& v, const std::string& what) {
+    if (!v.is_number_integer() || v.get<long long>() < 0 || v.get<long long>() > 1000000000) {
+      throw InputError("\"reference\"." + what + " is not a count (an integer from 0 to 1e9)");
+    }
+    return static_cast<int>(v.get<long long>());
+  };
+  auto nonnegative = [&](const nlohmann::json& v, const std::string& what) {
+    if (v.is_null()) return kNaN;
+    const double d = read_finite(v, "\"reference\"." + what);
+    if (d < 0.0) throw InputError("\"reference\"." + what + " is negative");
+    return d;
+  };
+  if (value.contains("starts")) r.starts = count(value.at("starts"), "\"starts\"");
+  if (value.contains("distinct_minima")) {
+    r.distinct_minima = count(value.at("distinct_minima"), "\"distinct_minima\"");
+  }
+  if (value.contains("best_hits")) r.best_hits = count(value.at("best_hits"), "\"best_hits\"");
+  if (value.contains("minima_spread")) {
+    r.minima_spread = nonnegative(value.at("minima_spread"), "\"minima_spread\"");
+  }
+  if (value.contains("time_s")) r.time_s = nonnegative(value.at("time_s"), "\"time_s\"");
+  if (value.contains("minima")) {
+    const auto& list = value.at("minima");
+    if (!list.is_array() || list.size() > static_cast<size_t>(kRecordedMinima)) {
+      throw InputError("\"reference\".\"minima\" is not a list of at most " +
+                       std::to_string(kRecordedMinima) + " minima");
+    }
+    for (size_t i = 0; i < list.size(); ++i) {
+      const std::string at = "\"minima\"[" + std::to_string(i) + "]";
+      const auto& m = list[i];
+      if (!m.is_object() || m.size() != 2 || !m.contains("objective") || !m.contains("hits")) {
+        throw InputError("\"reference\"." + at + " is not {\"objective\": …, \"hits\": …}");
+      }
+      r.minima.push_back({nonnegative(m.at("objective"), at + ".\"objective\""),
+                          count(m.at("hits"), at + ".\"hits\"")});
+      if (!std::isfinite(r.minima.back().objective)) {
+        throw InputError("\"reference\"." + at + ".\"objective\" is not a number");
+      }
+    }
+  }
+  if (r.best_hits > r.starts || r.distinct_minima > r.starts) {
+    throw InputError("\"reference\" counts more best_hits or distinct_minima than starts");
+  }
   return r;
 }
 

@@ -262,6 +262,11 @@ class ProblemInstance : public Instance {
       if (file_reference_ && !(computed.objective <= file_reference_->objective)) {
         Reference file = *file_reference_;
         file.method = "instance file: " + file.method;
+        // A file's search record is its writer's claim, not kinbench's finding: no verdict
+        // reason quotes it (its x and objective were checked, in adopt_file_reference).
+        file.starts = file.distinct_minima = file.best_hits = 0;
+        file.minima.clear();
+        file.minima_spread = std::numeric_limits<double>::quiet_NaN();
         computed = std::move(file);
       }
       computed.time_s = timer.seconds();
