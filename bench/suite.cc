@@ -335,6 +335,9 @@ SolverConfig read_solver_table(const nlohmann::json& t, const ProblemEntry& entr
   if (t.contains("label")) {
     if (!t["label"].is_string()) throw SuiteError(at + ": 'label' is not a string");
     c.label = t["label"].get<std::string>();
+    if (const std::string fault = name_fault(c.label); !fault.empty()) {
+      throw SuiteError(at + ": 'label' " + fault);
+    }
   }
   // The label says which backend ran: the name itself, or the name, ':' and a suffix, and no
   // other solver's name (a label "ipopt:lbfgs" on `ipopt` would read as the other backend).
@@ -467,8 +470,10 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
   if (doc.contains("name")) {
     if (!doc["name"].is_string()) throw SuiteError(where + ": 'name' is not a string");
     suite.name = doc["name"].get<std::string>();
-    // The rows' suite column, which merge keeps apart: never empty.
-    if (suite.name.empty()) throw SuiteError(where + ": 'name' is empty");
+    // The rows' suite column, which merge keeps apart: never empty, no control characters.
+    if (const std::string fault = name_fault(suite.name); !fault.empty()) {
+      throw SuiteError(where + ": 'name' " + fault);
+    }
   }
   if (doc.contains("description") && !doc["description"].is_string()) {
     throw SuiteError(where + ": 'description' is not a string");

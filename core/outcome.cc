@@ -23,6 +23,16 @@ std::string excerpt(std::string_view text, std::size_t max_chars) {
   return std::string(text);
 }
 
+std::string name_fault(std::string_view name) {
+  if (name.empty()) return "is empty";
+  for (const char c : name) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f) return "holds a control character";
+  }
+  if (name.size() > 256) return "is longer than 256 bytes";
+  return "";
+}
+
 double read_finite(const nlohmann::json& value, const std::string& what) {
   if (!value.is_number()) {
     throw InputError(what + " is not a number (found " + std::string(value.type_name()) + ")");

@@ -55,6 +55,12 @@ std::string shortest_text(double v);
 inline constexpr std::size_t kMaxEchoedChars = 80;
 std::string excerpt(std::string_view text, std::size_t max_chars = kMaxEchoedChars);
 
+// What is wrong with a name that becomes a results cell, a row key and a table entry (an
+// instance's, a suite's, a solver label): "" when nothing; else "is empty", "holds a control
+// character" (a byte below 0x20, or 0x7f: it would break the report's tables and lines) or
+// "is longer than 256 bytes".
+std::string name_fault(std::string_view name);
+
 // A finite JSON number; throws InputError naming `what` (every JSON reader shares it).
 double read_finite(const nlohmann::json& value, const std::string& what);
 

@@ -223,8 +223,10 @@ InstanceHeader read_header(const nlohmann::json& doc, const std::string& problem
   if (doc.contains("name")) {
     if (!doc.at("name").is_string()) throw InputError("\"name\" is not a string");
     header.name = doc.at("name").get<std::string>();
-    // The rows' instance column and part of their key: never empty.
-    if (header.name.empty()) throw InputError("\"name\" is empty");
+    // The rows' instance column and part of their key: never empty, no control characters.
+    if (const std::string fault = name_fault(header.name); !fault.empty()) {
+      throw InputError("\"name\" " + fault);
+    }
   }
   if (doc.contains("source")) {
     if (!doc.at("source").is_string()) throw InputError("\"source\" is not a string");

@@ -305,7 +305,7 @@ def test_text_cells_escaped_against_formulas_read_as_their_values(tmp_path):
     # CR or ' with one more apostrophe in front; the reader takes it off again, and a cell
     # without it (an older CSV) is its own value.
     names = {"'=HYPERLINK(\"x\")": '=HYPERLINK("x")', "'+1": "+1", "'-x": "-x", "'@SUM(A1)": "@SUM(A1)",
-             "''quoted": "'quoted", "'\tx": "\tx", "'plain": "'plain", "=old": "=old"}
+             "''quoted": "'quoted", "'plain": "'plain", "=old": "=old"}
 
     def with_names(header, rows):
         cols = header.split(",")
@@ -323,6 +323,9 @@ def test_text_cells_escaped_against_formulas_read_as_their_values(tmp_path):
     assert list(frame["instance"]) == list(names.values())
     assert (frame["reason"] == "-a reason").all()
     assert kb.unescape_text("'") == "'" and kb.unescape_text("") == ""
+    # A tab or CR cannot start a name (kinbench refuses control characters in names), but may
+    # start a reason: unescaped as the others.
+    assert kb.unescape_text("'\tx") == "\tx" and kb.unescape_text("'\rx") == "\rx"
 
 
 def test_every_problem_has_an_analysis_plugin():
