@@ -84,6 +84,9 @@ std::set<std::string> rows_to_resume(const std::string& csv_path, const std::str
     throw SuiteError(csv_path + ": exists; add --resume to continue it, or choose another --out");
   }
   const std::string text = read_own_file(csv_path);
+  // Empty: a run that stopped before its header (kinbench before issue 27 left such a file on
+  // a full disk; now the header is written whole or not at all). It holds no row to mix up.
+  if (text.empty()) return present;
   size_t complete = 0;
   const auto records = csv_parse(text, &complete);
   if (records.empty() || records.front().empty()) {

@@ -16,10 +16,10 @@ namespace kinbench {
 nlohmann::json input_hashes(const std::vector<Job>& jobs);
 
 // The row keys (RowId::key) already in `csv_path`; none when it does not exist. An existing CSV
-// needs `resume`, this suite's `header`, rows of this suite only, and (when it holds rows) a
-// meta file whose suite hash and inputs match `inputs`; otherwise SuiteError says which. A row
-// cut by a killed run is dropped, and the file rewritten without it, so that its job runs again
-// and the CSV stays one that merge accepts.
+// needs `resume`, this suite's `header` (or no byte at all), rows of this suite only, and (when it
+// holds rows) a meta file whose suite hash and inputs match `inputs`; otherwise SuiteError says
+// which. A row cut by a killed run is dropped, and the file rewritten without it, so that its job
+// runs again and the CSV stays one that merge accepts.
 std::set<std::string> rows_to_resume(const std::string& csv_path, const std::string& meta_path,
                                      const Suite& suite, const std::string& header,
                                      const nlohmann::json& inputs, bool resume);
