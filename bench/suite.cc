@@ -538,10 +538,15 @@ std::shared_ptr<const Instance> build(const ProblemEntry& entry, const nlohmann:
   }
 }
 
+void check_stop(const std::function<bool()>& stop) {
+  if (stop && stop()) throw ExpansionStopped("the suite's expansion was stopped");
+}
+
 std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
-                               const std::string& at) {
+                               const std::string& at, const std::function<bool()>& stop) {
   std::vector<Source> out;
   for (const auto& file : g.files) {
+    check_stop(stop);
     nlohmann::json doc;
     const std::string text = read_file(file);
     try {
@@ -575,6 +580,7 @@ std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
       }
     }
     for (int t = 0; t < g.trials; ++t) {
+      check_stop(stop);
       Source s;
       s.trial = t;
       const std::uint64_t seed = g.seed + static_cast<std::uint64_t>(t);
@@ -652,7 +658,7 @@ SuiteSize suite_size(const Suite& suite) {
   return size;
 }
 
-std::vector<Job> expand(const Suite& suite) {
+std::vector<Job> expand(const Suite& suite, const std::function<bool()>& stop) {
   // Counted before anything is built: a grid of 1e11 jobs is refused at once, not after it has
   // filled the memory.
   const SuiteSize size = suite_size(suite);
@@ -679,7 +685,8 @@ std::vector<Job> expand(const Suite& suite) {
     }
     // Per init kind: "" once some instance provided it, else the last refusal.
     std::map<std::string, std::string> init_ok;
-    for (const Source& source : sources_of(g, entry, at)) {
+    for (const Source& source : sources_of(g, entry, at, stop)) {
+      check_stop(stop);
       for (const auto& config : solvers) {
         const std::string& solver = config.name;
         const NamedItem* direct = direct_solver(entry, solver);

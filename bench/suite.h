@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -19,6 +20,12 @@ namespace kinbench {
 
 // A suite file that cannot be used; the message names the file and the fault.
 class SuiteError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// expand() stopped because its `stop` said so (an interrupt): nothing was built.
+class ExpansionStopped : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
@@ -123,8 +130,10 @@ SuiteSize suite_size(const Suite& suite);
 // The suite's jobs in a fixed order: groups in order; within a group, instances (files, then
 // grid points × trials), then solvers in the problem's order, formulations, inits. Builds
 // (generates) every instance. Throws SuiteError for an instance that cannot be built, and for a
-// suite above Suite::max_jobs.
-std::vector<Job> expand(const Suite& suite);
+// suite above Suite::max_jobs. `stop` (when given) is asked before each instance file, trial
+// and source: true throws ExpansionStopped, so that a signal need not wait for 60,000
+// instances.
+std::vector<Job> expand(const Suite& suite, const std::function<bool()>& stop = {});
 
 // The union of the metric names of the suite's problems, in registry order: the CSV's
 // metric_<name> columns.
