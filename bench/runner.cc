@@ -19,6 +19,7 @@
 
 #include "bench/csv.h"
 #include "bench/io.h"
+#include "bench/memory.h"
 #include "bench/meta.h"
 #include "bench/progress.h"
 #include "bench/resume.h"
@@ -27,9 +28,26 @@
 namespace kinbench {
 
 double default_memory_limit_bytes(int workers) {
-  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
-  if (pages <= 0 || page <= 0) return 0.0;
-  return 0.8 * static_cast<double>(pages) * static_cast<double>(page) / std::max(workers, 1);
+  return 0.8 * physical_memory_bytes() / std::max(workers, 1);
+}
+
+std::string check_workers(int jobs, int cores, double physical_bytes) {
+  if (jobs > cores) {
+    return std::to_string(jobs) + " workers, but this process may run on " + std::to_string(cores) +
+           (cores == 1 ? " core" : " cores") +
+           " (sched_getaffinity), and workers beyond the cores time each other's solves; at "
+           "most " +
+           std::to_string(cores);
+  }
+  const double share = 0.8 * physical_bytes;
+  if (physical_bytes > 0 && share / jobs < kMinWorkerMemoryBytes) {
+    const int most = std::max(1, static_cast<int>(share / kMinWorkerMemoryBytes));
+    return std::to_string(jobs) + " workers would each have " + bytes_text(share / jobs) +
+           " of the " + bytes_text(share) + " (80 % of the physical memory), less than the " +
+           bytes_text(kMinWorkerMemoryBytes) + " a worker needs at least; at most " +
+           std::to_string(most);
+  }
+  return "";
 }
 
 namespace fs = std::filesystem;
@@ -43,7 +61,9 @@ void on_interrupt(int) { g_interrupted = 1; }
 // SIGINT, SIGTERM and SIGHUP set g_interrupted from construction until destruction: from before
 // the suite is expanded until meta.json is written, so that a second signal while the run
 // finishes (a batch system's, after the terminal's) cannot kill it half-way (exit 143, meta
-// "running"); the run then ends with exit 130 and meta "interrupted".
+// "running"); the run then ends with exit 130 and meta "interrupted". SIGPIPE and SIGXFSZ are
+// ignored meanwhile: a write beyond `ulimit -f` or to a closed pipe fails (EFBIG, EPIPE) and
+// the run reports it, instead of dying between two of its files.
 class InterruptHandlers {
  public:
   InterruptHandlers() {
@@ -53,12 +73,21 @@ class InterruptHandlers {
     for (size_t i = 0; i < kInterruptSignals.size(); ++i) {
       sigaction(kInterruptSignals[i], &action, &old_[i]);
     }
+    struct sigaction ignore {};
+    ignore.sa_handler = SIG_IGN;
+    sigemptyset(&ignore.sa_mask);
+    for (size_t i = 0; i < kWriteFailureSignals.size(); ++i) {
+      sigaction(kWriteFailureSignals[i], &ignore, &old_write_[i]);
+    }
   }
   // The run it guarded has recorded its interrupt; the next run (in the same process: tests,
   // a program that runs several suites) starts afresh.
   ~InterruptHandlers() {
     for (size_t i = 0; i < kInterruptSignals.size(); ++i) {
       sigaction(kInterruptSignals[i], &old_[i], nullptr);
+    }
+    for (size_t i = 0; i < kWriteFailureSignals.size(); ++i) {
+      sigaction(kWriteFailureSignals[i], &old_write_[i], nullptr);
     }
     g_interrupted = 0;
   }
@@ -67,6 +96,7 @@ class InterruptHandlers {
 
  private:
   std::array<struct sigaction, kInterruptSignals.size()> old_{};
+  std::array<struct sigaction, kWriteFailureSignals.size()> old_write_{};
 };
 
 // An exclusive lock on `path` (flock, not blocking) holding the owner's pid; SuiteError naming
@@ -98,21 +128,25 @@ class OutputLock {
   int fd_;
 };
 
-// The results CSV, opened for appending. A row that cannot be written stops the run: failed()
-// names the error, and the CSV keeps every whole row before it (--resume cuts a torn last one).
+// The results CSV, opened for appending. A new one (or an empty one) starts as its header,
+// written whole or not at all (a temporary file renamed over it): a disk that is full at the
+// start leaves no CSV, not an empty one that neither a new run nor --resume would take. A row
+// that cannot be written stops the run: failed() names the error, and the CSV keeps every whole
+// row before it (--resume cuts a torn last one).
 class CsvAppender {
  public:
   CsvAppender(const std::string& path, const std::string& header) : path_(path) {
-    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-    if (fd_ < 0) throw SuiteError(path + ": cannot write the file: " + std::strerror(errno));
     std::error_code ec;
-    if (fs::file_size(path, ec) == 0) {
-      try {
-        write_all(fd_, header + "\n", path);
-      } catch (const IoError&) {
-        ::close(fd_);
-        throw;
-      }
+    const auto size = fs::file_size(path, ec);
+    if (ec || size == 0) {
+      write_file_atomic(path, header + "\n");
+      created_ = true;
+    }
+    fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+    if (fd_ < 0) {
+      const std::string why = std::strerror(errno);
+      discard();
+      throw IoError(path + ": cannot write the file: " + why);
     }
   }
   ~CsvAppender() { close(); }
@@ -135,10 +169,17 @@ class CsvAppender {
     fd_ = -1;
   }
   const std::string& failed() const { return error_; }
+  // A CSV this run created and wrote no row to is removed (the run failed before it started).
+  void discard() {
+    close();
+    if (created_) ::unlink(path_.c_str());
+    created_ = false;
+  }
 
  private:
   std::string path_, error_;
   int fd_ = -1;
+  bool created_ = false;
 };
 
 // What the references cost, per problem (meta.json "references"): each instance counted once,
@@ -199,7 +240,7 @@ class ReferenceLedger {
 // another machine or build.
 nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
                           const std::string& meta_path, const nlohmann::json& inputs,
-                          const RunSummary& summary) {
+                          const nlohmann::json& jobs) {
   nlohmann::json meta = build_and_machine_info();
   if (options.resume && fs::exists(meta_path)) {
     try {
@@ -224,10 +265,7 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
   meta["command_line"] = utf8_escaped(options.command_line);
   meta["started"] = utc_now();
   meta["shard"] = {{"k", options.shard}, {"n", options.shards}};
-  meta["jobs"] = {{"workers", options.jobs},
-                  {"total", summary.jobs_total},
-                  {"already_present", summary.jobs_resumed},
-                  {"memory_limit_bytes", options.memory_limit_bytes}};
+  meta["jobs"] = jobs;
   meta["repeats"] = suite.repeats;
   meta["time_limit_s"] = suite.time_limit_s;
   meta["target_gap"] = suite.target_gap;
@@ -277,6 +315,73 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
       "median, solve_time_min_s the minimum; docs/benchmarking.md";
   meta["status"] = "running";
   return meta;
+}
+
+// What the workers may allocate (RunOptions::memory_limit_bytes against the address-space
+// limit the process inherited), decided before anything is written.
+struct WorkerMemory {
+  double allowance_bytes = 0.0;  // RLIMIT_AS beyond the worker's start; 0: none of kinbench's
+  double effective_bytes = 0.0;  // what a worker can have beyond its start; +inf: unlimited
+  double inherited_bytes = 0.0;  // the soft RLIMIT_AS inherited; +inf: none
+  double start_bytes = 0.0;      // the address space a worker starts with (the parent's now)
+  bool clamped = false;          // the default was lowered to fit the inherited limit
+  std::string text;              // the limit as out-of-memory rows name it
+};
+
+// Throws SuiteError when the workers cannot have what the run asks: a --memory-limit above what
+// an inherited `ulimit -v` leaves, or (the default, or none) less than kMinWorkerMemoryBytes.
+WorkerMemory plan_worker_memory(const RunOptions& options) {
+  WorkerMemory m;
+  m.inherited_bytes = address_space_limit_bytes();
+  m.start_bytes = address_space_bytes();
+  const double left = m.inherited_bytes - m.start_bytes;  // +inf without an inherited limit
+  const double asked = options.memory_limit_bytes > 0.0 ? options.memory_limit_bytes : 0.0;
+  const std::string inherited_text = "the address-space limit this process inherited (" +
+                                     bytes_text(m.inherited_bytes) + ") leaves a worker " +
+                                     bytes_text(std::max(left, 0.0)) + " beyond the " +
+                                     bytes_text(m.start_bytes) + " it starts with";
+  const bool given = asked > 0.0 && !options.memory_limit_default;
+  if (given && asked > left) {
+    throw SuiteError("--memory-limit: " + bytes_text(asked) + " per worker cannot be granted: " +
+                     inherited_text + " (ulimit -v); ask for at most that, or raise the limit");
+  }
+  // The default, or none: what the inherited limit leaves must be worth running.
+  if (!given && left < kMinWorkerMemoryBytes) {
+    throw SuiteError("ulimit -v: " + inherited_text + ", less than the " +
+                     bytes_text(kMinWorkerMemoryBytes) +
+                     " a worker needs at least; raise the limit, or give --memory-limit");
+  }
+  m.clamped = asked > left;
+  m.allowance_bytes = std::min(asked, left);
+  m.effective_bytes = asked > 0.0 ? m.allowance_bytes : left;
+  m.text = std::isfinite(m.effective_bytes)
+               ? bytes_text(m.effective_bytes) + " beyond the worker's start" +
+                     (asked > 0.0 ? "" : ", the inherited ulimit -v")
+               : "none set by kinbench";
+  return m;
+}
+
+// meta.json "jobs": the workers, the jobs, and the memory limit the workers ran under.
+nlohmann::json jobs_meta(const RunOptions& options, const RunSummary& summary,
+                         const WorkerMemory& memory) {
+  const auto finite_or_null = [](double v) {
+    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+  };
+  return {
+      {"workers", options.jobs},
+      {"total", summary.jobs_total},
+      {"already_present", summary.jobs_resumed},
+      // What a worker could allocate beyond its start: kinbench's limit, or what an inherited
+      // one left (0: no limit at all).
+      {"memory_limit_bytes", std::isfinite(memory.effective_bytes) ? memory.effective_bytes : 0.0},
+      {"memory_limit",
+       {{"requested_bytes", options.memory_limit_bytes},
+        {"source", options.memory_limit_bytes <= 0.0 ? "none"
+                   : options.memory_limit_default    ? "default"
+                                                     : "--memory-limit"},
+        {"inherited_address_space_limit_bytes", finite_or_null(memory.inherited_bytes)},
+        {"worker_start_bytes", memory.start_bytes},
+        {"clamped_to_inherited_limit", memory.clamped}}}};
 }
 
 // This shard's jobs (j mod N == K - 1), minus those whose rows are all present; counts them
@@ -333,10 +438,29 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     throw SuiteError("--shard: expected K/N with 1 <= K <= N");
   }
   if (options.jobs < 1) throw SuiteError("--jobs: must be at least 1");
+  if (const std::string why = check_workers(options.jobs, usable_cores(), physical_memory_bytes());
+      !why.empty()) {
+    throw SuiteError("--jobs: " + why);
+  }
   const InterruptHandlers interrupts;
   // The suite is expanded (its instances built and checked) before anything is written: a suite
-  // that cannot run leaves no output directory behind.
-  const std::vector<Job> all = expand(suite);
+  // that cannot run leaves no output directory behind, and an interrupt meanwhile stops the
+  // expansion and the run at once, with nothing written or changed.
+  const auto interrupted = [] { return g_interrupted != 0; };
+  const auto stopped_before_start = [&] {
+    summary.interrupted = true;
+    summary.wall_s = std::chrono::duration<double>(Clock::now() - started).count();
+    return summary;
+  };
+  std::vector<Job> all;
+  try {
+    all = expand(suite, interrupted);
+  } catch (const ExpansionStopped&) {
+    return stopped_before_start();
+  }
+  // With the instances built: what each worker starts with, and the limit it can have.
+  const WorkerMemory memory = plan_worker_memory(options);
+  if (interrupted()) return stopped_before_start();
   std::error_code ec;
   fs::create_directories(options.out_dir, ec);
   if (ec || !fs::is_directory(options.out_dir)) {
@@ -355,6 +479,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   const size_t rows_before = present.size();  // the rows the CSV holds (each key once)
   int rows_total = 0;
   const std::vector<size_t> queue = jobs_to_run(all, options, present, &summary, &rows_total);
+  if (interrupted()) return stopped_before_start();
 
   // References are computed in the workers (worker_pool.h); those known before any worker (an
   // instance file's, checked when it was read) are counted now.
@@ -363,9 +488,16 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     for (const auto& instance : all[j].instances) references.count(all[j], *instance);
   }
   CsvAppender csv(summary.csv_path, header);
-  nlohmann::json meta = start_meta(suite, options, summary.meta_path, inputs, summary);
+  nlohmann::json meta =
+      start_meta(suite, options, summary.meta_path, inputs, jobs_meta(options, summary, memory));
   meta["references"] = references.json();  // filled in as the workers compute them
-  write_file_atomic(summary.meta_path, meta.dump(2) + "\n");
+  try {
+    write_file_atomic(summary.meta_path, meta.dump(2) + "\n");
+  } catch (const IoError&) {
+    csv.discard();  // a new CSV with no row: the run never started
+    throw;
+  }
+  summary.started = true;
 
   Progress progress(options.progress, rows_total, started);
   WorkerEvents events;
@@ -382,10 +514,19 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   };
   events.stop = [&] { return g_interrupted != 0 || !csv.failed().empty(); };
   events.tick = [&] { progress.report(false); };
-  run_workers(all, queue,
-              {suite.name, columns, options.jobs, options.grace_s, options.jobs_per_worker,
-               options.memory_limit_bytes},
-              events);
+  WorkerSettings settings{suite.name,
+                          columns,
+                          options.jobs,
+                          options.grace_s,
+                          options.jobs_per_worker,
+                          memory.allowance_bytes};
+  settings.memory_limit_text = memory.text;
+  std::string worker_error;
+  try {
+    run_workers(all, queue, settings, events);
+  } catch (const WorkerError& e) {
+    worker_error = e.what();
+  }
   summary.interrupted = g_interrupted != 0;
   progress.report(true);
   csv.close();
@@ -393,26 +534,26 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   summary.wall_s = std::chrono::duration<double>(Clock::now() - started).count();
   meta["finished"] = utc_now();
   meta["wall_time_s"] = summary.wall_s;
-  meta["status"] = !csv.failed().empty() ? "write_failed"
-                   : summary.interrupted ? "interrupted"
-                                         : "complete";
+  meta["status"] = !csv.failed().empty()   ? "write_failed"
+                   : !worker_error.empty() ? "failed"
+                   : summary.interrupted   ? "interrupted"
+                                           : "complete";
   meta["rows_written"] = summary.rows_written;
   // Every data row the CSV holds now, earlier runs' included: merge --require-complete checks
   // the CSV it describes against it (a complete meta beside a truncated CSV is no whole run).
   meta["csv_rows"] = rows_before + static_cast<size_t>(summary.rows_written);
   meta["references"] = references.json();
-  meta["jobs"] = {{"workers", options.jobs},
-                  {"total", summary.jobs_total},
-                  {"already_present", summary.jobs_resumed},
-                  {"memory_limit_bytes", options.memory_limit_bytes}};
-  if (!csv.failed().empty()) {
-    meta["write_error"] = utf8_escaped(csv.failed());
+  meta["jobs"] = jobs_meta(options, summary, memory);
+  const std::string error = !csv.failed().empty() ? csv.failed() : worker_error;
+  if (!error.empty()) {
+    meta[!csv.failed().empty() ? "write_error" : "error"] = utf8_escaped(error);
     try {
       write_file_atomic(summary.meta_path, meta.dump(2) + "\n");
     } catch (const IoError&) {
       // The disk that refused a row may refuse this too; the row's error is the one to report.
     }
-    throw IoError(csv.failed());
+    if (!csv.failed().empty()) throw IoError(csv.failed());
+    throw WorkerError(worker_error);
   }
   write_file_atomic(summary.meta_path, meta.dump(2) + "\n");
   return summary;

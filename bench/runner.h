@@ -22,22 +22,35 @@ struct RunOptions {
   // --shard was given (even 1/1): the files are named results.shard-K-of-N.csv, so that a merge
   // over results.shard-*-of-N.csv finds every shard whatever N is.
   bool sharded = false;
-  int jobs = 1;              // concurrent workers
+  // Concurrent workers: at most the cores this process may run on, and no more than 80 % of the
+  // physical memory can give kMinWorkerMemoryBytes each (check_workers).
+  int jobs = 1;
   std::string command_line;  // recorded in meta.json
   bool progress = true;      // on stderr
   // Seconds a worker may run past the sum of its solves' time limits before it is killed.
   double grace_s = 5.0;
   // Jobs a worker process runs before a fresh one takes over (bench/worker_pool.h).
   int jobs_per_worker = 1000;
-  // Address space each worker may add to what it starts with (RLIMIT_AS), bytes; 0: none. A
-  // solve that needs more fails to allocate (an `error` row, or `crash` where a library cannot
-  // recover) instead of pushing the machine into swap or the kernel's out-of-memory killer.
+  // Address space each worker may add to what it starts with (RLIMIT_AS), bytes; 0: none of
+  // kinbench's. A solve that needs more fails to allocate, and its row is `error` "out of
+  // memory (limit ...)" (bench/memory.h), instead of pushing the machine into swap or the
+  // kernel's out-of-memory killer. An address-space limit the process inherited (`ulimit -v`)
+  // that leaves less is a refusal of the run (SuiteError, before anything is written), unless
+  // memory_limit_default: then the limit is clamped to it; either way meta.json records the
+  // limit the workers get.
   double memory_limit_bytes = 0.0;
+  // memory_limit_bytes is kinbench's default (default_memory_limit_bytes), not the user's.
+  bool memory_limit_default = false;
 };
 
 // The default per-worker memory limit: 80 % of the machine's physical memory shared among
 // `workers`.
 double default_memory_limit_bytes(int workers);
+
+// Why `jobs` workers are too many on a machine whose process may use `cores` cores and has
+// `physical_bytes` of memory (0: unknown): more workers than cores time each other's solves,
+// and 80 % of the memory must give each at least kMinWorkerMemoryBytes. Empty when they fit.
+std::string check_workers(int jobs, int cores, double physical_bytes);
 
 struct RunSummary {
   std::string csv_path, meta_path;
@@ -45,6 +58,9 @@ struct RunSummary {
   int jobs_resumed = 0;  // skipped: all their rows were already in the CSV
   int rows_written = 0;
   bool interrupted = false;
+  // meta.json was written: false when an interrupt came before the run started (while the
+  // suite was expanded): then nothing was written or changed.
+  bool started = false;
   double wall_s = 0.0;
 };
 
@@ -57,7 +73,10 @@ void hold_interrupts();
 bool interrupt_received();
 
 // Throws SuiteError for what the user must fix (the output exists without --resume, its
-// header differs, the directory cannot be written).
+// header differs, the directory cannot be written, too many --jobs, a memory limit that cannot
+// be granted), IoError for a write that failed (meta.json then says "write_failed" where it can
+// be written; a run that fails before its first row leaves no results CSV), WorkerError when
+// the workers cannot run (meta.json "failed").
 RunSummary run_suite(const Suite& suite, const RunOptions& options);
 
 // The CSV file name of a run: results.csv, or results.shard-K-of-N.csv when sharded.

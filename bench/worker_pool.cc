@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/mman.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
@@ -16,10 +17,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <new>
 #include <stdexcept>
 
 #include "bench/csv.h"
 #include "bench/io.h"
+#include "bench/memory.h"
 #include "bench/solve.h"
 
 namespace kinbench {
@@ -30,7 +33,8 @@ using Clock = std::chrono::steady_clock;
 // The row of a solve that produced no outcome of its own (crash, timeout, worker error, not
 // run after an earlier step's failure).
 std::string failure_row(const Job& job, size_t k, const std::string& suite, Status status,
-                        const std::string& reason, const CsvColumns& columns) {
+                        const std::string& reason, const CsvColumns& columns,
+                        const std::string& raw_status = "") {
   const RowId& id = job.rows[k];
   Outcome o;
   // The instance's reference stays in the row: analysis counts it as a target not reached.
@@ -44,12 +48,15 @@ std::string failure_row(const Job& job, size_t k, const std::string& suite, Stat
   o.formulation = job.formulation;
   o.result.status = status;
   o.result.reason = reason;
+  o.result.raw_status = raw_status;
   o.result.solve_time_s = NAN;
   o.result.setup_time_s = NAN;
   return csv_row(suite, id, RowTiming{0, NAN}, o, job.params, columns);
 }
 
-// Frames from a worker: 'R', 'F' or 'E', then the 8-byte length, then the bytes.
+// Frames from a worker: 'R' (a row), 'F' (a reference), 'E' (a failure outside a solve), 'O' (an
+// allocation failed in this job: retire me after it), 'D' (the job is done), 'X' (the worker
+// cannot run as asked: the run stops), then the 8-byte length, then the bytes.
 // A worker that cannot reach its parent (the pipe is gone) has no one to work for: it exits.
 void send_frame(int fd, char type, const std::string& payload) {
   std::string frame(1, type);
@@ -109,12 +116,20 @@ bool read_exact(int fd, void* data, size_t n) {
     std::uint64_t j = 0;
     if (!read_exact(in, &j, sizeof j) || j >= jobs.size()) _exit(0);
     const Job& job = jobs[j];
+    const std::uint64_t failed_before = begin_allocation_step();
     try {
-      // The references first (outside the timed solves, inside the watchdog's budget).
+      // The references first (outside the timed solves, inside the watchdog's budget). One
+      // computed while an allocation failed is not trusted (a multi-start that lost starts):
+      // not sent, and the parent's failure rows say out of memory.
       for (size_t k = 0; k < job.instances.size(); ++k) {
         const Instance& instance = *job.instances[k];
         if (instance.known_reference() != nullptr) continue;  // inherited, or computed here
-        send_frame(out, 'F', std::to_string(k) + " " + instance.reference().to_json().dump());
+        const std::string text = instance.reference().to_json().dump();
+        if (failed_allocations_in_step() > 0) {
+          send_frame(out, 'E', "while computing the reference optimum of " + instance.name());
+          _exit(3);
+        }
+        send_frame(out, 'F', std::to_string(k) + " " + text);
       }
       execute_job(job, settings.suite_name, settings.columns,
                   [&](const std::string& row) { send_frame(out, 'R', row); });
@@ -125,6 +140,9 @@ bool read_exact(int fd, void* data, size_t n) {
       send_frame(out, 'E', "an exception that is not a std::exception");
       _exit(3);
     }
+    // A library that ran out of memory may keep what it did not free: the next job gets a
+    // fresh worker.
+    if (allocation_counters().failed.load() != failed_before) send_frame(out, 'O', std::string());
     send_frame(out, 'D', std::string());
   }
 }
@@ -144,17 +162,26 @@ struct Worker {
   std::string error;           // an 'E' frame: the worker failed outside a solve
   Clock::time_point deadline;
   bool killed_for_time = false;
+  bool retire_after_job = false;  // an 'O' frame: an allocation failed in its job
+  // Its failed allocations (bench/memory.h), in a page shared with it: the parent reads them
+  // when the worker dies in the middle of a row.
+  AllocationCounters* counters = nullptr;
 };
 
 class Pool {
  public:
   Pool(const std::vector<Job>& jobs, const WorkerSettings& settings, const WorkerEvents& events)
       : jobs_(jobs), settings_(settings), events_(events) {}
+  // Left by an exception (a fork that failed): no worker outlives the pool.
+  ~Pool() { stop_all(); }
+  Pool(const Pool&) = delete;
+  Pool& operator=(const Pool&) = delete;
 
   void run(const std::vector<size_t>& queue);
 
  private:
   void launch();
+  void stop_all();
   void assign(Worker& w, size_t j);
   void retire(Worker& w);
   void renew_deadline(Worker& w) const;
@@ -169,7 +196,13 @@ class Pool {
   const WorkerSettings& settings_;
   const WorkerEvents& events_;
   std::vector<Worker> running_;
+  std::string fatal_;  // an 'X' frame: a worker cannot run as asked; the run stops
 };
+
+void release_counters(Worker& w) {
+  if (w.counters != nullptr) ::munmap(w.counters, sizeof(AllocationCounters));
+  w.counters = nullptr;
+}
 
 // A worker's budget for its next row (or for the references before its first), from now.
 void Pool::renew_deadline(Worker& w) const {
@@ -181,46 +214,63 @@ void Pool::renew_deadline(Worker& w) const {
 void Pool::launch() {
   int pipe_fds[2];
   if (pipe2(pipe_fds, O_CLOEXEC) != 0) {
-    throw SuiteError(std::string("pipe: ") + std::strerror(errno));
+    throw WorkerError(std::string("pipe: ") + std::strerror(errno));
   }
   int job_fds[2];
   if (socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, job_fds) != 0) {
     ::close(pipe_fds[0]);
     ::close(pipe_fds[1]);
-    throw SuiteError(std::string("socketpair: ") + std::strerror(errno));
+    throw WorkerError(std::string("socketpair: ") + std::strerror(errno));
   }
+  void* page = ::mmap(nullptr, sizeof(AllocationCounters), PROT_READ | PROT_WRITE,
+                      MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+  if (page == MAP_FAILED) {
+    for (int fd : {pipe_fds[0], pipe_fds[1], job_fds[0], job_fds[1]}) ::close(fd);
+    throw WorkerError(std::string("mmap: ") + std::strerror(errno));
+  }
+  auto* counters = new (page) AllocationCounters;
   std::fflush(nullptr);
   const pid_t parent = ::getpid();
   const pid_t pid = fork();
-  if (pid < 0) throw SuiteError(std::string("fork: ") + std::strerror(errno));
+  if (pid < 0) {
+    const std::string why = std::strerror(errno);
+    for (int fd : {pipe_fds[0], pipe_fds[1], job_fds[0], job_fds[1]}) ::close(fd);
+    ::munmap(page, sizeof(AllocationCounters));
+    throw WorkerError("fork: " + why);
+  }
   if (pid == 0) {
     // Interrupts are the parent's to handle (it kills the workers with SIGKILL).
     for (int sig : kInterruptSignals) signal(sig, SIG_IGN);
+    // A write that fails (a backend printing to a closed pipe) is the write's failure, not
+    // the worker's death: whatever the parent's program set.
+    for (int sig : kWriteFailureSignals) signal(sig, SIG_IGN);
     // A worker dies with its parent: a killed harness (kill -9, an out-of-memory kill) leaves
     // no solver running on. The check after the call covers a parent that died before it.
     prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (::getppid() != parent) _exit(5);
-    if (settings_.memory_limit_bytes > 0.0) {
-      // Beyond the address space the worker starts with: the parent's mappings (and, under
-      // AddressSanitizer, its terabytes of reserved shadow) are not the solve's to pay for.
-      double pages = 0.0;
-      if (FILE* statm = std::fopen("/proc/self/statm", "r")) {
-        if (std::fscanf(statm, "%lf", &pages) != 1) pages = 0.0;
-        std::fclose(statm);
-      }
-      const auto bytes = static_cast<rlim_t>(pages * static_cast<double>(sysconf(_SC_PAGESIZE)) +
-                                             settings_.memory_limit_bytes);
-      const struct rlimit limit = {bytes, bytes};
-      if (setrlimit(RLIMIT_AS, &limit) != 0) _exit(6);
-    }
+    use_allocation_counters(counters);
     // The other workers' channels are not this one's: a copy of their job socket here would
     // keep them from seeing the parent close it.
-    for (const auto& other : running_) {
+    for (auto& other : running_) {
       ::close(other.fd);
       ::close(other.job_fd);
+      release_counters(other);
     }
     ::close(pipe_fds[0]);
     ::close(job_fds[0]);
+    if (settings_.memory_limit_bytes > 0.0) {
+      // Beyond the address space the worker starts with: the parent's mappings (and, under
+      // AddressSanitizer, its terabytes of reserved shadow) are not the solve's to pay for.
+      double granted = 0.0;
+      const std::string why = limit_worker_address_space(settings_.memory_limit_bytes, &granted);
+      if (!why.empty()) {
+        send_frame(pipe_fds[1], 'X', "a worker cannot have its memory limit: " + why);
+        _exit(6);
+      }
+      set_memory_limit_text(bytes_text(granted) + " beyond the worker's start");
+    } else {
+      set_memory_limit_text(settings_.memory_limit_text);
+    }
     worker_loop(jobs_, settings_, job_fds[1], pipe_fds[1]);
   }
   ::close(pipe_fds[1]);
@@ -229,6 +279,7 @@ void Pool::launch() {
   w.pid = pid;
   w.fd = pipe_fds[0];
   w.job_fd = job_fds[0];
+  w.counters = counters;
   running_.push_back(std::move(w));
 }
 
@@ -239,6 +290,7 @@ void Pool::assign(Worker& w, size_t j) {
   w.done = false;
   w.error.clear();
   w.killed_for_time = false;
+  w.retire_after_job = false;
   w.references_pending = 0;
   for (const auto& instance : jobs_[j].instances) {
     w.references_pending += instance->known_reference() == nullptr ? 1 : 0;
@@ -283,6 +335,10 @@ void Pool::take_frame(Worker& w, char type, const std::string& payload) {
     renew_deadline(w);
   } else if (type == 'E') {
     w.error = payload;
+  } else if (type == 'O') {
+    w.retire_after_job = true;
+  } else if (type == 'X') {
+    fatal_ = payload;
   } else if (type == 'D') {
     w.done = true;
   }
@@ -327,10 +383,28 @@ void Pool::finish(const Worker& w, int wait_status) {
   } else if (w.rows < job.rows.size()) {
     why = "the worker ended without all its rows";
   }
+  // An allocation failed in the row it did not finish (or in its references): out of memory,
+  // whatever followed (a library that aborts, a hang, a bad_alloc that escaped).
+  std::string raw;
+  if (w.counters != nullptr) {
+    const std::uint64_t failed = w.counters->failed.load() - w.counters->at_step.load();
+    if (failed > 0 && w.rows < job.rows.size()) {
+      // (The worker set its limit's text after fork; the parent has the same words.)
+      const std::string limit = settings_.memory_limit_bytes > 0.0
+                                    ? "out of memory (limit " +
+                                          bytes_text(settings_.memory_limit_bytes) +
+                                          " beyond the worker's start): "
+                                    : "out of memory (limit " + settings_.memory_limit_text + "): ";
+      raw = why;
+      why = limit + std::to_string(failed) + (failed == 1 ? " allocation" : " allocations") +
+            " failed; then " + why;
+      status = Status::kError;
+    }
+  }
   const CsvColumns& columns = settings_.columns;
   for (size_t k = w.rows; k < job.rows.size(); ++k) {
     events_.row(job, k,
-                k == w.rows ? failure_row(job, k, settings_.suite_name, status, why, columns)
+                k == w.rows ? failure_row(job, k, settings_.suite_name, status, why, columns, raw)
                             : failure_row(job, k, settings_.suite_name, Status::kSkipped,
                                           "not run: an earlier step of this trajectory ended "
                                           "with " +
@@ -344,12 +418,13 @@ void Pool::run(const std::vector<size_t>& queue) {
   auto busy = [&] {
     return std::any_of(running_.begin(), running_.end(), [](const Worker& w) { return w.busy; });
   };
-  while ((next < queue.size() || busy()) && !events_.stop()) {
+  while ((next < queue.size() || busy()) && !events_.stop() && fatal_.empty()) {
     // Idle workers take the next jobs; new ones start while fewer than `workers` run. Once the
     // queue is empty, idle workers are retired.
     for (auto& w : running_) {
       if (w.busy || w.job_fd < 0) continue;
-      if (next < queue.size() && w.jobs_done < std::max(1, settings_.jobs_per_worker)) {
+      if (next < queue.size() && w.jobs_done < std::max(1, settings_.jobs_per_worker) &&
+          !w.retire_after_job) {
         assign(w, queue[next++]);
       } else {
         retire(w);
@@ -369,6 +444,7 @@ void Pool::run(const std::vector<size_t>& queue) {
       Worker& w = running_[i];
       bool eof = false;
       if (ready > 0 && (fds[i].revents & (POLLIN | POLLHUP | POLLERR))) receive(w, &eof);
+      if (!fatal_.empty()) break;
       if (w.busy && w.done) {  // the job ended in order: its rows are in
         if (!events_.stop()) finish(w, 0);
         w.busy = false;
@@ -384,7 +460,8 @@ void Pool::run(const std::vector<size_t>& queue) {
         ::close(w.fd);
         retire(w);
         // Stopped meanwhile: what the worker did not finish is for --resume, not a row.
-        if (w.busy && !events_.stop()) finish(w, status);
+        if (w.busy && !events_.stop() && fatal_.empty()) finish(w, status);
+        release_counters(w);
         w.pid = -1;
       }
     }
@@ -393,12 +470,18 @@ void Pool::run(const std::vector<size_t>& queue) {
         running_.end());
     events_.tick();
   }
-  for (auto& w : running_) {  // stopped, or done: nothing unfinished of theirs is kept
+  stop_all();  // stopped, or done: nothing unfinished of theirs is kept
+  if (!fatal_.empty()) throw WorkerError(fatal_);
+}
+
+void Pool::stop_all() {
+  for (auto& w : running_) {
     kill(w.pid, SIGKILL);
     int status = 0;
     waitpid(w.pid, &status, 0);
     ::close(w.fd);
     retire(w);
+    release_counters(w);
   }
   running_.clear();
 }
@@ -424,6 +507,11 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
     options.solution_details = false;  // the CSV has no solution
     Outcome o;
     bool have_outcome = false;
+    RowTiming timing{0, NAN};
+    Status failure = Status::kError;  // without an outcome: its status and reason
+    std::string why, raw;
+    bool out_of_memory = false;
+    begin_allocation_step();
     try {
       if (job.init == "previous") {
         // The first step (and one after a step without an answer) starts where the problem
@@ -438,7 +526,7 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
       const std::string formulation = direct ? "" : job.formulation;
       std::vector<double> times;
       o = solve_timed(instance, job.backend, formulation, options, job.repeats, &times);
-      RowTiming timing{static_cast<int>(times.size()), NAN};
+      timing.repeats = static_cast<int>(times.size());
       if (!times.empty()) {
         std::sort(times.begin(), times.end());
         o.result.solve_time_s = median(times);
@@ -450,18 +538,47 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
         throw std::logic_error("the outcome's " + o.solver + " on " + o.formulation +
                                " is not the row's " + job.backend + " on " + id.formulation);
       }
-      rows.push_back(csv_row(suite_name, id, timing, o, job.params, columns));
       have_outcome = true;
     } catch (const InputError& e) {
-      rows.push_back(failure_row(job, k, suite_name, Status::kInvalidInput, e.what(), columns));
+      failure = Status::kInvalidInput;
+      why = e.what();
+    } catch (const std::exception& e) {
+      why = std::string("exception: ") + e.what();
+    }
+    // An allocation failed during the row's solves (or its reference, its judgement): the
+    // row is out of memory, whatever the solver then claimed; the claim stays in the reason
+    // and in raw_status (the backend's own, else the claimed status or the exception).
+    if (const std::uint64_t failed = failed_allocations_in_step(); failed > 0) {
+      out_of_memory = true;
+      if (have_outcome) {
+        const SolveResult& r = o.result;
+        why = std::string(to_string(r.status)) + (r.reason.empty() ? "" : ": " + r.reason);
+        if (o.result.raw_status.empty()) o.result.raw_status = to_string(r.status);
+      } else {
+        raw = why;
+      }
+      why = out_of_memory_text(failed) + "; " +
+            (have_outcome ? "the solver then reported " : "then ") + why;
+      if (have_outcome) {
+        o.result.status = Status::kError;
+        o.result.reason = why;
+      } else {
+        failure = Status::kError;
+      }
+    }
+    try {
+      rows.push_back(have_outcome ? csv_row(suite_name, id, timing, o, job.params, columns)
+                                  : failure_row(job, k, suite_name, failure, why, columns, raw));
     } catch (const std::exception& e) {
       rows.push_back(failure_row(job, k, suite_name, Status::kError,
                                  std::string("exception: ") + e.what(), columns));
+      have_outcome = false;
     }
     if (emit) emit(rows.back());
     // An answer the problem judged (its objective is set; NaN without an answer) whose
     // parameters are the guess formulation's: the solver's own x, passed on as it is.
-    const bool answered = have_outcome && std::isfinite(o.objective) && !o.result.x.empty();
+    const bool answered =
+        have_outcome && !out_of_memory && std::isfinite(o.objective) && !o.result.x.empty();
     previous = answered ? o.result.x : std::vector<double>{};
   }
   return rows;

@@ -11,6 +11,7 @@
 #include <array>
 #include <csignal>
 #include <functional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -23,9 +24,23 @@ namespace kinbench {
 // them, so that one sent to the whole process group (Ctrl-C, a batch system's SIGTERM) never
 // looks like a crash of a solver.
 inline constexpr std::array<int, 3> kInterruptSignals = {SIGINT, SIGTERM, SIGHUP};
+// The signals a failed write raises (a closed pipe, a file beyond `ulimit -f`): the CLI, the
+// harness while it runs, and every worker ignore them, so that the write fails with EPIPE or
+// EFBIG and is reported as the checked failure it is, instead of killing the process between
+// two of its files (docs/benchmarking.md, "Writing, interrupting, resuming").
+inline constexpr std::array<int, 2> kWriteFailureSignals = {SIGPIPE, SIGXFSZ};
+
+// A worker could not be started as the run needs it (a pipe, fork, or its memory limit): the
+// run stops; no row is made of it (run_workers).
+class WorkerError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 // Runs one job in this process and returns its CSV rows (what a worker does); `emit` sees each
-// row as soon as it is made.
+// row as soon as it is made. A row during whose solves an allocation failed (bench/memory.h) is
+// `error` "out of memory (limit ...)", whatever the solver then claimed: the claim is in its
+// reason and raw_status.
 std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
                                      const CsvColumns& columns,
                                      const std::function<void(const std::string&)>& emit = nullptr);
@@ -40,7 +55,14 @@ struct WorkerSettings {
   // behind in a process (heap growth, a library's caches) stays bounded, and so does what a
   // corrupted process could blame on later jobs.
   int jobs_per_worker = 1000;
-  double memory_limit_bytes = 0.0;  // RLIMIT_AS of each worker; 0: none (RunOptions)
+  // RLIMIT_AS of each worker beyond the address space it starts with, clamped to the limit it
+  // inherits (bench/memory.h, limit_worker_address_space); 0: none of kinbench's. A worker that
+  // cannot have it (setrlimit fails, or the inherited limit leaves less than the minimum)
+  // stops the run: run_workers throws WorkerError.
+  double memory_limit_bytes = 0.0;
+  // What an out-of-memory row names as the limit when memory_limit_bytes is 0 (an inherited
+  // `ulimit -v`, or none).
+  std::string memory_limit_text = "none set by kinbench";
 };
 
 struct WorkerEvents {
@@ -58,7 +80,9 @@ struct WorkerEvents {
 };
 
 // Runs jobs[queue[0]], jobs[queue[1]], ... in workers, at most `settings.workers` at once, until
-// all have ended or `events.stop()` says so. Throws SuiteError when a pipe or fork fails.
+// all have ended or `events.stop()` says so. Throws WorkerError when a pipe or fork fails or a
+// worker cannot set its memory limit (the running workers are killed first; the job it was
+// given gets no row).
 void run_workers(const std::vector<Job>& jobs, const std::vector<size_t>& queue,
                  const WorkerSettings& settings, const WorkerEvents& events);
 

@@ -9,10 +9,13 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -479,6 +482,7 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
   options.jobs = a.jobs;
   options.memory_limit_bytes = a.memory_limit_gb < 0.0 ? kb::default_memory_limit_bytes(a.jobs)
                                                        : a.memory_limit_gb * 1073741824.0;
+  options.memory_limit_default = a.memory_limit_gb < 0.0;
   options.command_line = command_line;
   options.progress = !a.no_progress;
   kb::RunSummary s;
@@ -488,10 +492,24 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
     std::cerr << "kinbench: " << one_line(e.what()) << "\n";
     return 2;
   } catch (const kb::IoError& e) {
+    const auto csv = std::filesystem::path(options.out_dir) / kb::results_name(options);
+    std::error_code ec;
     std::cerr << "kinbench: " << one_line(e.what())
-              << "; the run stopped: the CSV holds every whole row written before, and "
-                 "--resume continues it once it can be written\n";
+              << (std::filesystem::exists(csv, ec)
+                      ? "; the run stopped: the CSV holds every whole row written before, and "
+                        "--resume continues it once it can be written\n"
+                      : "; the run stopped before its first row: no results CSV was written\n");
     return 1;
+  } catch (const kb::WorkerError& e) {
+    std::cerr << "kinbench: " << one_line(e.what())
+              << "; the run stopped (meta.json \"failed\"): the CSV holds every row written "
+                 "before\n";
+    return 1;
+  }
+  if (!s.started) {
+    std::cerr << "kinbench: interrupted before the run started (while the suite was expanded): "
+                 "nothing was written\n";
+    return 130;
   }
   char wall[32];
   std::snprintf(wall, sizeof wall, "%.1f", s.wall_s);
@@ -911,6 +929,16 @@ void refuse_empty_values(const CLI::App& app) {
   }
 }
 
+// --help: the text is the product; one that cannot be written (a closed pipe) is exit 1.
+int help_exit(CLI::App& app, const CLI::Error& e) {
+  const int code = app.exit(e);
+  if (!(std::cout << std::flush)) {
+    std::cerr << "kinbench: standard output: " << std::strerror(errno) << "\n";
+    return 1;
+  }
+  return code;
+}
+
 // Runs the parsed command; every error is one line on stderr and an exit code.
 int dispatch(Commands& c, int argc, char** argv) {
   try {
@@ -966,6 +994,11 @@ int cli_main(int argc, char** argv, const CliConfig& config) {
   // already in the result, and stderr is kept for input errors. A caller may have started
   // glog already (starting it twice aborts).
   if (!google::IsGoogleLoggingInitialized()) google::InitGoogleLogging(argv[0]);
+  // A closed pipe on stdout or stderr, a file beyond `ulimit -f`: the write fails (EPIPE,
+  // EFBIG), and the command says so and exits 1 where the output is its product, instead of
+  // dying of the signal with its files half-done (meta.json "running", a stray temporary file).
+  // The workers of `run` inherit this and set it again (bench/worker_pool.cc).
+  for (int sig : kb::kWriteFailureSignals) std::signal(sig, SIG_IGN);
   FLAGS_minloglevel = google::GLOG_FATAL;
   g_data_dir = config.data_dir;
   set_caller_info(config.caller);
@@ -985,9 +1018,9 @@ int cli_main(int argc, char** argv, const CliConfig& config) {
   try {
     c.app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
-    return c.app.exit(e);
+    return help_exit(c.app, e);
   } catch (const CLI::CallForAllHelp& e) {
-    return c.app.exit(e);
+    return help_exit(c.app, e);
   } catch (const CLI::ParseError& e) {
     std::cerr << "kinbench: " << one_line(e.what()) << " (kinbench --help)\n";
     return 2;

@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "bench/csv.h"
+#include "bench/suite.h"
 #include "problems/instance.h"
 #include "problems/registry.h"
 #include "tests/testing/scratch.h"
@@ -90,6 +91,59 @@ class Hardening : public testing::ScratchDirTest {
 
   static int lines(const std::string& text) {
     return static_cast<int>(std::count(text.begin(), text.end(), '\n'));
+  }
+
+  // The CLI through the shell after `limits` (e.g. "ulimit -f 8"), which apply to it alone.
+  CliRun run_limited(const std::string& limits, const std::string& args) {
+    const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
+    const std::string cmd =
+        limits + "; " + KINBENCH_CLI + " " + args + " >" + out.string() + " 2>" + err.string();
+    const int status = std::system(cmd.c_str());
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
+  }
+
+  // The CLI with `args`, its file descriptor `fd` (1 or 2) the write end of a pipe whose read
+  // end is closed (a reader that went away: `| head`), the other one to dir_/spawn.out|err.
+  // Returns the wait status.
+  int run_into_closed_pipe(int fd, const std::vector<std::string>& args) {
+    int fds[2];
+    EXPECT_EQ(::pipe(fds), 0);
+    ::close(fds[0]);
+    std::vector<std::string> a = {KINBENCH_CLI};
+    a.insert(a.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& x : a) argv.push_back(x.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t files;
+    posix_spawn_file_actions_init(&files);
+    posix_spawn_file_actions_addopen(&files, fd == 1 ? 2 : 1,
+                                     (dir_ / (fd == 1 ? "spawn.err" : "spawn.out")).c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&files, fds[1], fd);
+    // As a shell starts it: SIGPIPE at its default action.
+    posix_spawnattr_t attr;
+    posix_spawnattr_init(&attr);
+    sigset_t defaults;
+    sigemptyset(&defaults);
+    sigaddset(&defaults, SIGPIPE);
+    posix_spawnattr_setsigdefault(&attr, &defaults);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGDEF);
+    pid_t pid = 0;
+    EXPECT_EQ(posix_spawn(&pid, argv[0], &files, &attr, argv.data(), environ), 0);
+    posix_spawnattr_destroy(&attr);
+    posix_spawn_file_actions_destroy(&files);
+    ::close(fds[1]);
+    int status = 0;
+    EXPECT_EQ(::waitpid(pid, &status, 0), pid);
+    return status;
+  }
+
+  // The names of the files in `dir` (none when it does not exist).
+  static std::set<std::string> files_in(const fs::path& dir) {
+    std::set<std::string> names;
+    std::error_code ec;
+    for (const auto& f : fs::directory_iterator(dir, ec)) names.insert(f.path().filename());
+    return names;
   }
 
   std::vector<std::string> mounts_;
@@ -247,29 +301,50 @@ bool wait_until_caught(pid_t pid, int sig, double timeout_s) {
   return false;
 }
 
-// A signal while the suite is still being expanded (here 30000 generated instances): the run
-// ends at once with exit 130 and meta.json "interrupted", no row run. Before (issue #12): exit
-// 143 and no meta.json.
-TEST_F(Hardening, ASignalDuringExpansionIsAnInterruptedRun) {
-  const std::string out = (dir_ / "o").string();
-  const pid_t pid = spawn({"run", "--suite",
-                           write("big.toml",
-                                 "[[group]]\nproblem = \"stewart_fk\"\n"
-                                 "solvers = [\"paper\"]\n[group.generate]\n"
-                                 "trials = 30000\n")
-                               .string(),
-                           "--no-progress", "--out", out});
-  // Its handlers are installed just before the expansion starts (bench/runner.cc).
-  ASSERT_TRUE(wait_until_caught(pid, SIGTERM, 60.0));
-  std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  ASSERT_EQ(::kill(-pid, SIGTERM), 0);
-  int status = 0;
-  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
-  EXPECT_EQ(WEXITSTATUS(status), 130);
-  const auto meta = nlohmann::json::parse(slurp(out + "/meta.json"));
-  EXPECT_EQ(meta["status"], "interrupted");
-  EXPECT_EQ(meta["rows_written"], 0);
+// A signal while the suite is still being expanded (here 30000 generated instances): the
+// expansion stops at the next instance and the run with it, exit 130, nothing written: no
+// output directory, or (a resume) the CSV and meta.json as they were. Before (issue #12): exit
+// 143 and no meta.json; then (issue 27) the run waited for the whole expansion (9 s for 60,000
+// instances) and wrote a CSV and meta.json "interrupted", rewriting a resumed run's meta.json.
+TEST_F(Hardening, ASignalDuringExpansionStopsItAndWritesNothing) {
+  const std::string big = write("big.toml",
+                                "[[group]]\nproblem = \"stewart_fk\"\n"
+                                "solvers = [\"paper\"]\n[group.generate]\n"
+                                "trials = 30000\n")
+                              .string();
+  // A resumed output: a CSV of the suite's header alone, and a meta.json to keep.
+  const std::string resumed = (dir_ / "r").string();
+  fs::create_directories(resumed);
+  const Suite suite = read_suite(big, dir_.string());
+  const std::string header = csv_header({suite_params(suite), suite_metrics(suite)}) + "\n";
+  write("r/results.csv", header);
+  const std::string meta_text = R"({"status": "interrupted", "kept": true})";
+  write("r/meta.json", meta_text);
+  for (const bool resume : {false, true}) {
+    SCOPED_TRACE(resume ? "--resume" : "a new run");
+    const std::string out = resume ? resumed : (dir_ / "o").string();
+    std::vector<std::string> args = {"run", "--suite", big, "--no-progress", "--out", out};
+    if (resume) args.push_back("--resume");
+    const pid_t pid = spawn(args);
+    // Its handlers are installed just before the expansion starts (bench/runner.cc).
+    ASSERT_TRUE(wait_until_caught(pid, SIGTERM, 60.0));
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    ASSERT_EQ(::kill(-pid, SIGTERM), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
+    EXPECT_EQ(WEXITSTATUS(status), 130);
+    const std::string err = slurp(dir_ / "spawn.err");
+    EXPECT_NE(err.find("interrupted before the run started"), std::string::npos) << err;
+    EXPECT_EQ(lines(err), 1) << err;
+    if (resume) {
+      EXPECT_EQ(files_in(out), (std::set<std::string>{"meta.json", "results.csv"}));
+      EXPECT_TRUE(slurp(out + "/meta.json") == meta_text) << "meta.json was rewritten";
+      EXPECT_TRUE(slurp(out + "/results.csv") == header) << "results.csv was rewritten";
+    } else {
+      EXPECT_FALSE(fs::exists(out));
+    }
+  }
 }
 
 // Two runs on one output at once (a resume started twice, a job array that reuses a directory)
@@ -537,6 +612,168 @@ TEST_F(Hardening, GeneratorParametersAreCheckedForEveryProblem) {
     }
     EXPECT_THROW(checked_generator_params(entry, {{"no_such_key", 1.0}}), InputError);
   }
+}
+
+// Issue 27, item 1: an address-space limit the run inherits (`ulimit -v`). The default
+// per-worker limit is clamped to what it leaves, and meta.json records the limit the workers
+// had; a --memory-limit it cannot grant, or an inherited limit that leaves a worker less than
+// 256 MiB, is refused in one line (exit 2, nothing written). Before: every row `error` "the
+// worker exited with code 6" (setrlimit above the inherited hard limit), "wrote N rows", exit 0.
+TEST_F(Hardening, AnInheritedAddressSpaceLimitIsHonouredOrTheRunRefused) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer reserves terabytes of address space: no ulimit -v fits it";
+#endif
+  const std::string suite = write("fast.toml", kFast).string();
+  const std::string out = (dir_ / "o").string();
+  const CliRun r =
+      run_limited("ulimit -v 1000000", "run --suite " + suite + " --no-progress --out " + out);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto records = csv_parse(slurp(out + "/results.csv"), nullptr);
+  ASSERT_EQ(records.size(), 121u);
+  const size_t status =
+      std::find(records[0].begin(), records[0].end(), "status") - records[0].begin();
+  for (size_t i = 1; i < records.size(); ++i) {
+    EXPECT_TRUE(records[i][status] == "ok" || records[i][status] == "inaccurate")
+        << "row " << i << ": " << csv_line(records[i]);
+  }
+  const auto jobs = nlohmann::json::parse(slurp(out + "/meta.json"))["jobs"];
+  EXPECT_EQ(jobs["memory_limit"]["inherited_address_space_limit_bytes"], 1000000.0 * 1024);
+  EXPECT_EQ(jobs["memory_limit"]["clamped_to_inherited_limit"], true);
+  EXPECT_EQ(jobs["memory_limit"]["source"], "default");
+  EXPECT_GT(jobs["memory_limit_bytes"].get<double>(), 256.0 * 1024 * 1024);
+  EXPECT_LT(jobs["memory_limit_bytes"].get<double>(), 1000000.0 * 1024);
+
+  struct Case {
+    std::string limits, args, words;
+  };
+  for (const Case& c :
+       {Case{"ulimit -v 1000000", "--memory-limit 8",
+             "--memory-limit: 8 GiB per worker cannot be granted: the address-space limit this "
+             "process inherited (977 MiB) leaves a worker "},
+        Case{"ulimit -v 200000", "",
+             "ulimit -v: the address-space limit this process inherited (195 MiB)"},
+        Case{"ulimit -v 200000", "--memory-limit 0", "less than the 256 MiB a worker needs"}}) {
+    const std::string refused = (dir_ / "refused").string();
+    const CliRun e = run_limited(
+        c.limits, "run --suite " + suite + " --no-progress " + c.args + " --out " + refused);
+    EXPECT_EQ(e.code, 2) << c.limits << " " << c.args << ": " << e.err;
+    EXPECT_EQ(lines(e.err), 1) << e.err;
+    EXPECT_NE(e.err.find(c.words), std::string::npos) << e.err;
+    EXPECT_FALSE(fs::exists(refused));
+  }
+  // What the inherited limit leaves can still be asked for in full.
+  const CliRun small = run_limited(
+      "ulimit -v 1000000", "run --suite " + suite + " --no-progress --memory-limit 0.5 --out " +
+                               (dir_ / "half").string());
+  EXPECT_EQ(small.code, 0) << small.err;
+  EXPECT_EQ(nlohmann::json::parse(slurp(dir_ / "half" / "meta.json"))["jobs"]["memory_limit_bytes"],
+            0.5 * 1024 * 1024 * 1024);
+}
+
+// Issue 27, item 2: --jobs beyond the cores this process may use is refused in one line (exit 2,
+// nothing written). Before: --jobs 10000 forked every job at once, each worker under a 2 MB
+// default limit, and 40 rows of the paper suite became `failed`.
+TEST_F(Hardening, MoreJobsThanCoresAreRefused) {
+  const std::string out = (dir_ / "o").string();
+  const CliRun r = run("run --suite " + write("fast.toml", kFast).string() +
+                       " --no-progress --jobs 10000 --out " + out);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_EQ(lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("--jobs: 10000 workers, but this process may run on "), std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+// Issue 27, item 4: a disk that is full when the run starts leaves no results CSV (its header
+// is written whole or not at all), so that the same command runs once there is room; an empty
+// results.csv (what kinbench left before) is one --resume continues. Before: a 0-byte
+// results.csv that a new run refused ("exists; add --resume") and --resume too ("no header").
+TEST_F(Hardening, ADiskFullAtTheStartLeavesNoResultsCsv) {
+  const std::string suite = write("fast.toml", kFast).string();
+  {
+    const fs::path empty = dir_ / "empty";
+    fs::create_directories(empty);
+    write("empty/results.csv", "");
+    const CliRun r =
+        run("run --suite " + suite + " --no-progress --resume --out " + empty.string());
+    EXPECT_EQ(r.code, 0) << r.err;
+    EXPECT_EQ(lines(slurp(empty / "results.csv")), 121);
+  }
+  const std::string disk = small_disk("full", 64);
+  if (disk.empty()) GTEST_SKIP() << "needs root to mount a tmpfs (CI runs as root)";
+  {
+    std::ofstream filler(disk + "/filler");
+    filler << std::string(64 * 1024, 'x');  // as much as it takes
+  }
+  const std::string out = disk + "/o";
+  const CliRun r = run("run --suite " + suite + " --no-progress --out " + out);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("No space left on device"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("no results CSV was written"), std::string::npos) << r.err;
+  for (const auto& name : files_in(out)) EXPECT_EQ(name, "results.csv.lock");
+  fs::remove(disk + "/filler");
+  ASSERT_TRUE(grow(disk, 4096));
+  const CliRun again = run("run --suite " + suite + " --no-progress --out " + out);
+  EXPECT_EQ(again.code, 0) << again.err;
+  EXPECT_EQ(lines(slurp(out + "/results.csv")), 121);
+}
+
+// Issue 27, item 5: a file beyond `ulimit -f` is a failed write (EFBIG), not SIGXFSZ: exit 1 in
+// one line, no temporary file left, meta.json "write_failed" beside the rows written (and
+// --resume completes them), or no results CSV at all when meta.json could not be written
+// before the first row. Before: killed by SIGXFSZ (exit 153), meta.json "running", or only a
+// meta.json.tmp.PID beside a header.
+TEST_F(Hardening, AFileSizeLimitIsAFailedWriteNotASignal) {
+  const std::string suite = write("fast.toml", kFast).string();
+  // 30 blocks (of 512 bytes in dash, 1024 in bash): meta.json (12 KB) fits, the rows do not.
+  const std::string out = (dir_ / "o").string();
+  const CliRun r =
+      run_limited("ulimit -f 30", "run --suite " + suite + " --no-progress --out " + out);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("File too large"), std::string::npos) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(slurp(out + "/meta.json"))["status"], "write_failed");
+  EXPECT_EQ(files_in(out), (std::set<std::string>{"meta.json", "results.csv", "results.csv.lock"}));
+  const CliRun resumed = run("run --suite " + suite + " --no-progress --resume --out " + out);
+  EXPECT_EQ(resumed.code, 0) << resumed.err;
+  EXPECT_EQ(lines(slurp(out + "/results.csv")), 121);
+  EXPECT_EQ(nlohmann::json::parse(slurp(out + "/meta.json"))["status"], "complete");
+  // 8 blocks: not even meta.json.
+  const std::string tiny = (dir_ / "t").string();
+  const CliRun t =
+      run_limited("ulimit -f 8", "run --suite " + suite + " --no-progress --out " + tiny);
+  EXPECT_EQ(t.code, 1) << t.err;
+  EXPECT_EQ(lines(t.err), 1) << t.err;
+  EXPECT_NE(t.err.find("meta.json: File too large"), std::string::npos) << t.err;
+  EXPECT_EQ(files_in(tiny), (std::set<std::string>{"results.csv.lock"}));
+}
+
+// Issue 27, item 5: a reader that went away (`| head`) is a failed write (EPIPE), not SIGPIPE.
+// Where stdout is the product (list, solve's JSON, reproduce, generate), exit 1; `run`, whose
+// product is its files, finishes them (meta.json "complete") though its progress on stderr goes
+// nowhere. Before: each killed by SIGPIPE, run's meta.json left "running".
+TEST_F(Hardening, AClosedPipeIsAFailedWriteNotASignal) {
+  for (const std::vector<std::string>& args :
+       {std::vector<std::string>{"list"},
+        {"solve", "--problem", "rigid_correction", "--solver", "kabsch", "--input", kCase1},
+        {"reproduce"},
+        {"generate", "--problem", "circle_fit"},
+        {"--help"}}) {
+    SCOPED_TRACE(args.front());
+    const int status = run_into_closed_pipe(1, args);
+    ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
+    EXPECT_EQ(WEXITSTATUS(status), 1);
+    const std::string err = slurp(dir_ / "spawn.err");
+    EXPECT_NE(err.find("standard output: Broken pipe"), std::string::npos) << err;
+  }
+  const std::string out = (dir_ / "o").string();
+  const int status =
+      run_into_closed_pipe(2, {"run", "--suite", write("fast.toml", kFast).string(), "--out", out});
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  EXPECT_EQ(nlohmann::json::parse(slurp(out + "/meta.json"))["status"], "complete");
+  EXPECT_EQ(lines(slurp(out + "/results.csv")), 121);
 }
 
 }  // namespace

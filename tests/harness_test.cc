@@ -1,12 +1,15 @@
 // The benchmark harness (issue #5): suite parsing and expansion, worker isolation (crash,
 // hang, throw), resume, shards + merge, Ctrl-C, trajectories with init `previous`.
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -17,6 +20,7 @@
 #include <thread>
 
 #include "bench/csv.h"
+#include "bench/memory.h"
 #include "bench/meta.h"
 #include "bench/runner.h"
 #include "bench/solve.h"
@@ -1331,6 +1335,182 @@ noise = 0.01
     }
   }
   EXPECT_GT(nlohmann::json::parse(slurp(summary.meta_path))["jobs"]["memory_limit_bytes"], 0.0);
+}
+
+// Status and reason by solver, from a run's CSV (one row per solver).
+std::map<std::string, std::vector<std::string>> by_solver(const std::string& csv) {
+  const auto records = csv_parse(slurp(csv), nullptr);
+  std::map<std::string, std::vector<std::string>> out;
+  const size_t solver = column_of(records[0], "solver"), status = column_of(records[0], "status"),
+               reason = column_of(records[0], "reason"), raw = column_of(records[0], "raw_status");
+  for (size_t i = 1; i < records.size(); ++i) {
+    out[records[i][solver]] = {records[i][status], records[i][reason], records[i][raw]};
+  }
+  return out;
+}
+
+// Issue 27: a row during whose solves an allocation failed is `error` "out of memory (limit
+// ...)", whatever the solver then claimed; its claim stays in raw_status and the reason. A solver
+// that catches the failure and claims success, one that aborts after it (the parent learns of
+// the failure from the page it shares with the worker), and Ipopt, whose MUMPS fails to
+// allocate its workspace under 2 MiB. Before: test:oom's claim stood, test:oom-abort was a
+// `crash`, ipopt `failed` with Error_In_Step_Computation (36 rows of the paper suite so).
+TEST_F(Harness, AFailedAllocationMakesTheRowOutOfMemoryWhateverTheSolverClaims) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer's allocator aborts where malloc would return null (and "
+                  "kinbench counts no failed allocation under it): tested in the release build";
+#endif
+  EXPECT_TRUE(allocation_failures_counted());
+  testing::register_faulty_solvers();
+  const Suite s = suite(std::string(R"(
+repeats = 1
+[[group]]
+problem = "rigid_correction"
+formulations = ["reduced"]
+solvers = ["kabsch", "test:oom", "test:oom-abort"]
+files = [")") + kCase1 + "\"]\n");
+  RunOptions o = options("faulty");
+  o.memory_limit_bytes = 300e6;  // test:oom asks for 1 TiB
+  const auto rows = by_solver(run_suite(s, o).csv_path);
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_EQ(rows.at("kabsch")[0], "ok");
+  for (const char* solver : {"test:oom", "test:oom-abort"}) {
+    const auto& r = rows.at(solver);
+    SCOPED_TRACE(std::string(solver) + ": " + r[0] + ", " + r[1] + ", " + r[2]);
+    EXPECT_EQ(r[0], "error");
+    // (300e6 bytes; the warm-up and the timed solve each fail once, the abort ends the first.)
+    EXPECT_EQ(r[1].rfind("out of memory (limit 286 MiB beyond the worker's start): ", 0), 0u);
+  }
+  EXPECT_EQ(rows.at("test:oom")[2], "FAULTY_CONVERGED");  // its claim
+  EXPECT_NE(rows.at("test:oom")[1].find("the solver then reported "), std::string::npos);
+  EXPECT_NE(rows.at("test:oom-abort")[1].find("then the worker died of signal 6"),
+            std::string::npos);
+
+  // Ipopt on Choo's case 1 with 2 MiB beyond the worker's start.
+  const Suite ipopt = suite(std::string(R"(
+repeats = 1
+[[group]]
+problem = "rigid_correction"
+formulations = ["reduced"]
+solvers = ["ipopt", "kabsch"]
+files = [")") + kCase1 + "\"]\n");
+  RunOptions tiny = options("ipopt");
+  tiny.memory_limit_bytes = 2.0 * 1024 * 1024;
+  const auto ipopt_rows = by_solver(run_suite(ipopt, tiny).csv_path);
+  const auto& r = ipopt_rows.at("ipopt");
+  SCOPED_TRACE(r[0] + ", " + r[1] + ", " + r[2]);
+  EXPECT_EQ(r[0], "error");
+  EXPECT_EQ(r[1].rfind("out of memory (limit 2 MiB beyond the worker's start): ", 0), 0u);
+  EXPECT_FALSE(r[2].empty());  // Ipopt's own status
+  EXPECT_EQ(ipopt_rows.at("kabsch")[0], "ok");
+}
+
+// A worker that cannot have its memory limit (here: an inherited RLIMIT_AS that leaves it less
+// than the minimum) stops the run with WorkerError; its job gets no row. Before (issue 27): each
+// worker exited with code 6 and every row became `error` "the worker exited with code 6", in a
+// run that ended normally. In a child process: the test lowers its own hard limit.
+TEST_F(Harness, AWorkerThatCannotHaveItsMemoryLimitStopsTheRun) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer reserves its shadow memory in the address space";
+#endif
+  const Suite s = suite(std::string("[[group]]\nproblem = \"rigid_correction\"\nsolvers = "
+                                    "[\"kabsch\"]\nfiles = [\"") +
+                        kCase1 + "\"]\n");
+  const std::vector<Job> jobs = expand(s);
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    // What this process maps now (VmSize), and 64 MiB more: less than a worker needs.
+    double pages = 0.0;
+    if (FILE* statm = std::fopen("/proc/self/statm", "r")) {
+      if (std::fscanf(statm, "%lf", &pages) != 1) _exit(10);
+      std::fclose(statm);
+    }
+    const auto bytes =
+        static_cast<rlim_t>(pages * static_cast<double>(sysconf(_SC_PAGESIZE)) + (64 << 20));
+    const struct rlimit limit = {bytes, bytes};
+    if (setrlimit(RLIMIT_AS, &limit) != 0) _exit(10);
+    WorkerSettings settings{s.name, {suite_params(s), suite_metrics(s)}};
+    settings.memory_limit_bytes = 1e9;
+    int rows = 0;
+    WorkerEvents events;
+    events.row = [&](const Job&, size_t, const std::string&) { ++rows; };
+    events.reference = [](const Job&, const Instance&) {};
+    events.stop = [] { return false; };
+    events.tick = [] {};
+    try {
+      run_workers(jobs, {0}, settings, events);
+    } catch (const std::exception& e) {  // WorkerError
+      const std::string what = e.what();
+      _exit(rows == 0 && what.find("cannot have its memory limit") != std::string::npos &&
+                    what.find("ulimit -v") != std::string::npos
+                ? 0
+                : 11);
+    }
+    _exit(rows > 0 ? 12 : 13);  // no error: the rows were made of it
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "10: setrlimit, 11: another error, 12: rows were made";
+}
+
+// --jobs is bounded by the cores and by the memory a worker needs at least (issue 27: --jobs
+// 10000 forked every job at once, each worker under a 2 MB default limit).
+TEST_F(Harness, WorkersAreBoundedByTheCoresAndTheMemory) {
+  const double gib = 1024.0 * 1024 * 1024;
+  EXPECT_EQ(check_workers(2, 2, 16 * gib), "");
+  EXPECT_NE(check_workers(3, 2, 16 * gib).find("3 workers, but this process may run on 2 cores"),
+            std::string::npos);
+  // 80 % of 4 GiB is 12.8 workers of 256 MiB.
+  EXPECT_EQ(check_workers(12, 64, 4 * gib), "");
+  const std::string why = check_workers(13, 64, 4 * gib);
+  EXPECT_NE(why.find("less than the 256 MiB a worker needs at least; at most 12"),
+            std::string::npos)
+      << why;
+  const Suite s = suite(std::string("[[group]]\nproblem = \"rigid_correction\"\nsolvers = "
+                                    "[\"kabsch\"]\nfiles = [\"") +
+                        kCase1 + "\"]\n");
+  RunOptions o = options("many");
+  o.jobs = usable_cores() + 1;
+  EXPECT_THROW(run_suite(s, o), SuiteError);
+  EXPECT_FALSE(fs::exists(dir_ / "many"));
+}
+
+// A worker's write to a closed pipe (a backend that prints, with the harness's stdout closed) is
+// a failed write, not the worker's death: workers ignore SIGPIPE and SIGXFSZ whatever the
+// program around run_suite set. Before (issue 27): test:prints was a `crash` (signal 13). In a
+// child process, whose stdout is a pipe nobody reads.
+TEST_F(Harness, AWorkerThatWritesToAClosedPipeIsNotACrash) {
+  testing::register_faulty_solvers();
+  const Suite s = suite(std::string(R"(
+repeats = 1
+[[group]]
+problem = "rigid_correction"
+formulations = ["reduced"]
+solvers = ["test:prints"]
+files = [")") + kCase1 + "\"]\n");
+  const RunOptions o = options("prints");
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    int fds[2];
+    if (pipe(fds) != 0) _exit(10);
+    ::close(fds[0]);
+    dup2(fds[1], STDOUT_FILENO);
+    signal(SIGPIPE, SIG_DFL);
+    try {
+      const auto rows = by_solver(run_suite(s, o).csv_path);
+      // Its claim judged (wrong_solution: its x is the start), not a crash.
+      _exit(rows.count("test:prints") && rows.at("test:prints")[0] == "wrong_solution" ? 0 : 11);
+    } catch (...) {
+      _exit(12);
+    }
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
+  EXPECT_EQ(WEXITSTATUS(status), 0) << slurp(dir_ / "prints" / "results.csv");
 }
 
 }  // namespace

@@ -1,0 +1,232 @@
+#include "bench/memory.h"
+
+#include <sched.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <thread>
+
+// Sanitizers bring their own allocator (and their own malloc symbols): kinbench's would be a
+// second definition, and AddressSanitizer's never returns null anyway.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define KINBENCH_COUNT_ALLOCATIONS 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || \
+    __has_feature(memory_sanitizer)
+#define KINBENCH_COUNT_ALLOCATIONS 0
+#endif
+#endif
+#if !defined(KINBENCH_COUNT_ALLOCATIONS) && defined(__GLIBC__)
+#define KINBENCH_COUNT_ALLOCATIONS 1
+#endif
+#ifndef KINBENCH_COUNT_ALLOCATIONS
+#define KINBENCH_COUNT_ALLOCATIONS 0
+#endif
+
+namespace kinbench {
+namespace {
+
+// Constant-initialised: malloc runs before any constructor.
+AllocationCounters g_own_counters;
+AllocationCounters* g_counters = &g_own_counters;
+std::string g_limit_text = "none set by kinbench";
+
+}  // namespace
+
+namespace {
+// Called from inside malloc: lock-free, allocates nothing.
+[[maybe_unused]] void count_failed_allocation() {
+  g_counters->failed.fetch_add(1, std::memory_order_relaxed);
+}
+}  // namespace
+
+bool allocation_failures_counted() { return KINBENCH_COUNT_ALLOCATIONS != 0; }
+
+AllocationCounters& allocation_counters() { return *g_counters; }
+
+void use_allocation_counters(AllocationCounters* counters) {
+  g_counters = counters != nullptr ? counters : &g_own_counters;
+}
+
+std::uint64_t begin_allocation_step() {
+  const std::uint64_t now = g_counters->failed.load(std::memory_order_relaxed);
+  g_counters->at_step.store(now, std::memory_order_relaxed);
+  return now;
+}
+
+std::uint64_t failed_allocations_in_step() {
+  return g_counters->failed.load(std::memory_order_relaxed) -
+         g_counters->at_step.load(std::memory_order_relaxed);
+}
+
+void set_memory_limit_text(std::string text) { g_limit_text = std::move(text); }
+
+std::string out_of_memory_text(std::uint64_t failed) {
+  return "out of memory (limit " + g_limit_text + "): " + std::to_string(failed) +
+         (failed == 1 ? " allocation" : " allocations") + " failed";
+}
+
+double address_space_bytes() {
+  double pages = 0.0;
+  if (FILE* statm = std::fopen("/proc/self/statm", "r")) {
+    if (std::fscanf(statm, "%lf", &pages) != 1) pages = 0.0;
+    std::fclose(statm);
+  }
+  return pages * static_cast<double>(sysconf(_SC_PAGESIZE));
+}
+
+double address_space_limit_bytes() {
+  struct rlimit limit {};
+  if (getrlimit(RLIMIT_AS, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) {
+    return std::numeric_limits<double>::infinity();
+  }
+  return static_cast<double>(limit.rlim_cur);
+}
+
+double physical_memory_bytes() {
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+  return pages > 0 && page > 0 ? static_cast<double>(pages) * static_cast<double>(page) : 0.0;
+}
+
+int usable_cores() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0) return CPU_COUNT(&set);
+  return std::max(1u, std::thread::hardware_concurrency());
+}
+
+std::string bytes_text(double bytes) {
+  if (!std::isfinite(bytes)) return "unlimited";
+  const char* units[] = {"bytes", "KiB", "MiB", "GiB", "TiB"};
+  int u = 0;
+  double v = bytes;
+  while (v >= 1024.0 && u < 4) {
+    v /= 1024.0;
+    ++u;
+  }
+  char buf[48];
+  if (u == 0) {
+    std::snprintf(buf, sizeof buf, "%.0f bytes", v);
+  } else {
+    // %.2g: 2 as "2", 1.5 as "1.5".
+    std::snprintf(buf, sizeof buf, v < 10 ? "%.2g %s" : "%.0f %s", v, units[u]);
+  }
+  return buf;
+}
+
+std::string limit_worker_address_space(double allowance_bytes, double* granted_bytes) {
+  const double start = address_space_bytes();
+  const double inherited = address_space_limit_bytes();
+  double want = start + allowance_bytes;
+  if (want > inherited) {
+    const double left = inherited - start;
+    if (left < std::min(allowance_bytes, kMinWorkerMemoryBytes)) {
+      return "the address-space limit it inherited (" + bytes_text(inherited) + ", ulimit -v) " +
+             "leaves it " + bytes_text(std::max(left, 0.0)) + " beyond the " + bytes_text(start) +
+             " it starts with, less than the " +
+             bytes_text(std::min(allowance_bytes, kMinWorkerMemoryBytes)) + " it needs";
+    }
+    want = inherited;
+  }
+  const auto bytes = static_cast<rlim_t>(want);
+  const struct rlimit limit = {bytes, bytes};
+  if (setrlimit(RLIMIT_AS, &limit) != 0) {
+    return std::string("setrlimit(RLIMIT_AS, ") + bytes_text(want) + "): " + std::strerror(errno);
+  }
+  if (granted_bytes != nullptr) *granted_bytes = want - start;
+  return "";
+}
+
+}  // namespace kinbench
+
+#if KINBENCH_COUNT_ALLOCATIONS
+// glibc's allocator under its own names (exported by libc.so.6 since 2.2.5): the definitions
+// below replace malloc & co. for the whole process (the executable's symbols come first in
+// the dynamic linker's search), call glibc's, and count what failed. free, malloc_usable_size
+// and the rest stay glibc's: the memory is glibc's either way.
+extern "C" {
+void* __libc_malloc(std::size_t n);
+void* __libc_calloc(std::size_t count, std::size_t n);
+void* __libc_realloc(void* p, std::size_t n);
+void* __libc_memalign(std::size_t alignment, std::size_t n);
+
+void* malloc(std::size_t n) noexcept {
+  void* p = __libc_malloc(n);
+  if (p == nullptr) kinbench::count_failed_allocation();
+  return p;
+}
+
+void* calloc(std::size_t count, std::size_t n) noexcept {
+  void* p = __libc_calloc(count, n);
+  if (p == nullptr && count != 0 && n != 0) kinbench::count_failed_allocation();
+  return p;
+}
+
+// realloc(p, 0) frees p and returns null: not a failure.
+void* realloc(void* old, std::size_t n) noexcept {
+  void* p = __libc_realloc(old, n);
+  if (p == nullptr && n != 0) kinbench::count_failed_allocation();
+  return p;
+}
+
+void* reallocarray(void* old, std::size_t count, std::size_t n) noexcept {
+  std::size_t bytes = 0;
+  if (__builtin_mul_overflow(count, n, &bytes)) {
+    errno = ENOMEM;
+    kinbench::count_failed_allocation();
+    return nullptr;
+  }
+  return realloc(old, bytes);
+}
+
+// The aligned ones fail with EINVAL for a bad alignment (not memory) and ENOMEM for memory.
+void* memalign(std::size_t alignment, std::size_t n) noexcept {
+  void* p = __libc_memalign(alignment, n);
+  if (p == nullptr && errno == ENOMEM) kinbench::count_failed_allocation();
+  return p;
+}
+
+void* aligned_alloc(std::size_t alignment, std::size_t n) noexcept {
+  if (alignment == 0 || (alignment & (alignment - 1)) != 0) {
+    errno = EINVAL;
+    return nullptr;
+  }
+  return memalign(alignment, n);
+}
+
+int posix_memalign(void** out, std::size_t alignment, std::size_t n) noexcept {
+  if (alignment % sizeof(void*) != 0 || (alignment & (alignment - 1)) != 0 || alignment == 0) {
+    return EINVAL;
+  }
+  const int saved = errno;
+  void* p = memalign(alignment, n);
+  if (p == nullptr) return ENOMEM;
+  errno = saved;  // posix_memalign leaves errno alone
+  *out = p;
+  return 0;
+}
+
+void* valloc(std::size_t n) noexcept {
+  return memalign(static_cast<std::size_t>(sysconf(_SC_PAGESIZE)), n);
+}
+
+void* pvalloc(std::size_t n) noexcept {
+  const auto page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+  std::size_t rounded = 0;
+  if (__builtin_add_overflow(n, page - 1, &rounded)) {
+    errno = ENOMEM;
+    kinbench::count_failed_allocation();
+    return nullptr;
+  }
+  rounded &= ~(page - 1);
+  return memalign(page, rounded == 0 ? page : rounded);
+}
+}  // extern "C"
+#endif
