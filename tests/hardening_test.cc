@@ -368,6 +368,9 @@ TEST_F(Hardening, ASecondRunOnTheSameOutputIsRefused) {
   EXPECT_EQ(WEXITSTATUS(status), 130);
   // The lock went with the first run: a resume (cut short here) takes it.
   const pid_t third = spawn({"run", "--suite", suite, "--no-progress", "--resume", "--out", out});
+  // Once it handles SIGINT (a fixed 500 ms raced its start under ASan on a loaded machine: killed
+  // by the signal's default action, WEXITSTATUS 0).
+  ASSERT_TRUE(wait_until_caught(third, SIGINT, 60.0));
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   ::kill(-third, SIGINT);
   ASSERT_EQ(::waitpid(third, &status, 0), third);
