@@ -4,6 +4,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -90,9 +91,102 @@ double address_space_limit_bytes() {
   return static_cast<double>(limit.rlim_cur);
 }
 
+namespace {
+
+double soft_limit(int resource) {
+  struct rlimit limit {};
+  if (getrlimit(resource, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) {
+    return std::numeric_limits<double>::infinity();
+  }
+  return static_cast<double>(limit.rlim_cur);
+}
+
+// VmData of /proc/self/status, bytes; 0 if unknown.
+double data_segment_bytes() {
+  double kib = 0.0;
+  if (FILE* status = std::fopen("/proc/self/status", "r")) {
+    char line[256];
+    while (std::fgets(line, sizeof line, status) != nullptr) {
+      if (std::sscanf(line, "VmData: %lf kB", &kib) == 1) break;
+    }
+    std::fclose(status);
+  }
+  return kib * 1024.0;
+}
+
+// The first number in `path`; +inf for "max", for a number beyond 2^60 (cgroup v1's "none"),
+// or when the file cannot be read.
+double cgroup_limit(const std::string& path) {
+  double v = std::numeric_limits<double>::infinity();
+  if (FILE* f = std::fopen(path.c_str(), "r")) {
+    double read = 0.0;
+    if (std::fscanf(f, "%lf", &read) == 1 && read > 0 && read < 1.15e18) v = read;
+    std::fclose(f);
+  }
+  return v;
+}
+
+// This process's memory cgroup limit, bytes; +inf without one. The cgroup's own directory
+// where this mount namespace shows it, else the mount's root (a container's own cgroup).
+double cgroup_memory_limit_bytes() {
+  double limit = std::numeric_limits<double>::infinity();
+  if (FILE* f = std::fopen("/proc/self/cgroup", "r")) {
+    char line[4096];
+    while (std::fgets(line, sizeof line, f) != nullptr) {
+      std::string text(line);
+      while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
+      const size_t a = text.find(':'), b = text.find(':', a + 1);
+      if (a == std::string::npos || b == std::string::npos) continue;
+      const std::string controllers = text.substr(a + 1, b - a - 1), path = text.substr(b + 1);
+      std::string base, file;
+      if (text.compare(0, a, "0") == 0 && controllers.empty()) {
+        base = "/sys/fs/cgroup";  // v2
+        file = "/memory.max";
+      } else if (("," + controllers + ",").find(",memory,") != std::string::npos) {
+        base = "/sys/fs/cgroup/memory";  // v1
+        file = "/memory.limit_in_bytes";
+      } else {
+        continue;
+      }
+      if (access((base + path + file).c_str(), R_OK) == 0) {
+        limit = std::min(limit, cgroup_limit(base + path + file));
+      } else {
+        limit = std::min(limit, cgroup_limit(base + file));
+      }
+    }
+    std::fclose(f);
+  }
+  return limit;
+}
+
+}  // namespace
+
+InheritedMemoryLimit inherited_memory_limit() {
+  InheritedMemoryLimit m;
+  m.address_space_limit_bytes = soft_limit(RLIMIT_AS);
+  m.address_space_bytes = address_space_bytes();
+  m.data_limit_bytes = soft_limit(RLIMIT_DATA);
+  m.data_bytes = data_segment_bytes();
+  const double as_left = m.address_space_limit_bytes - m.address_space_bytes;
+  const double data_left = m.data_limit_bytes - m.data_bytes;
+  m.left_bytes = std::min(as_left, data_left);
+  if (!std::isfinite(m.left_bytes)) return m;
+  const bool data = data_left < as_left;
+  m.text = std::string("the ") + (data ? "data-segment" : "address-space") +
+           " limit this process inherited (" + (data ? "ulimit -d: " : "ulimit -v: ") +
+           bytes_text(data ? m.data_limit_bytes : m.address_space_limit_bytes) +
+           ") leaves a worker " + bytes_text(std::max(m.left_bytes, 0.0)) + " beyond the " +
+           bytes_text(data ? m.data_bytes : m.address_space_bytes) + (data ? " of data" : "") +
+           " it starts with";
+  return m;
+}
+
 double physical_memory_bytes() {
   const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
-  return pages > 0 && page > 0 ? static_cast<double>(pages) * static_cast<double>(page) : 0.0;
+  const double physical =
+      pages > 0 && page > 0 ? static_cast<double>(pages) * static_cast<double>(page) : 0.0;
+  const double cgroup = cgroup_memory_limit_bytes();
+  return physical > 0.0 ? std::min(physical, cgroup) : (std::isfinite(cgroup) ? cgroup : 0.0);
 }
 
 int usable_cores() {
@@ -122,25 +216,23 @@ std::string bytes_text(double bytes) {
 }
 
 std::string limit_worker_address_space(double allowance_bytes, double* granted_bytes) {
-  const double start = address_space_bytes();
-  const double inherited = address_space_limit_bytes();
-  double want = start + allowance_bytes;
-  if (want > inherited) {
-    const double left = inherited - start;
-    if (left < std::min(allowance_bytes, kMinWorkerMemoryBytes)) {
-      return "the address-space limit it inherited (" + bytes_text(inherited) + ", ulimit -v) " +
-             "leaves it " + bytes_text(std::max(left, 0.0)) + " beyond the " + bytes_text(start) +
-             " it starts with, less than the " +
+  const InheritedMemoryLimit inherited = inherited_memory_limit();
+  const double start = inherited.address_space_bytes;
+  double allowance = allowance_bytes;
+  if (allowance > inherited.left_bytes) {
+    if (inherited.left_bytes < std::min(allowance_bytes, kMinWorkerMemoryBytes)) {
+      return inherited.text + ", less than the " +
              bytes_text(std::min(allowance_bytes, kMinWorkerMemoryBytes)) + " it needs";
     }
-    want = inherited;
+    allowance = inherited.left_bytes;
   }
+  const double want = start + allowance;
   const auto bytes = static_cast<rlim_t>(want);
   const struct rlimit limit = {bytes, bytes};
   if (setrlimit(RLIMIT_AS, &limit) != 0) {
     return std::string("setrlimit(RLIMIT_AS, ") + bytes_text(want) + "): " + std::strerror(errno);
   }
-  if (granted_bytes != nullptr) *granted_bytes = want - start;
+  if (granted_bytes != nullptr) *granted_bytes = allowance;
   return "";
 }
 

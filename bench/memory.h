@@ -44,7 +44,22 @@ std::string out_of_memory_text(std::uint64_t failed);
 double address_space_bytes();
 // The soft RLIMIT_AS this process runs under, bytes; +inf when there is none.
 double address_space_limit_bytes();
-// The machine's physical memory, bytes; 0 if unknown.
+
+// The tighter of the memory limits this process inherited, as a worker forked now would have
+// them: RLIMIT_AS (`ulimit -v`) against its address space, RLIMIT_DATA (`ulimit -d`) against
+// its data segment (VmData: the heap and private mappings, what malloc takes).
+struct InheritedMemoryLimit {
+  double address_space_limit_bytes = 0.0, address_space_bytes = 0.0;  // +inf: no limit
+  double data_limit_bytes = 0.0, data_bytes = 0.0;
+  double left_bytes = 0.0;  // what the tighter one leaves beyond what is used now; +inf: none
+  // "the address-space limit this process inherited (ulimit -v: 977 MiB) leaves a worker 938
+  // MiB beyond the 38 MiB it starts with"; empty without a limit.
+  std::string text;
+};
+InheritedMemoryLimit inherited_memory_limit();
+
+// The memory this process may use: the machine's physical memory, or its memory cgroup's limit
+// (v2 memory.max, v1 memory.limit_in_bytes) when that is less; bytes, 0 if unknown.
 double physical_memory_bytes();
 // The cores this process may run on (sched_getaffinity); at least 1.
 int usable_cores();
@@ -58,9 +73,9 @@ std::string bytes_text(double bytes);
 inline constexpr double kMinWorkerMemoryBytes = 256.0 * 1024 * 1024;
 
 // In a worker just after fork: RLIMIT_AS (soft and hard) to the address space it starts with
-// plus `allowance_bytes`, clamped to the soft limit it inherited. Empty on success; else why
-// not: setrlimit failed, or the inherited limit leaves less than min(allowance,
-// kMinWorkerMemoryBytes). `granted_bytes` gets what it has beyond its start.
+// plus `allowance_bytes`, clamped to what the limits it inherited leave (inherited_memory_limit).
+// Empty on success; else why not: setrlimit failed, or the inherited limits leave less than
+// min(allowance, kMinWorkerMemoryBytes). `granted_bytes` gets what it has beyond its start.
 std::string limit_worker_address_space(double allowance_bytes, double* granted_bytes);
 
 }  // namespace kinbench

@@ -320,35 +320,31 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
 // What the workers may allocate (RunOptions::memory_limit_bytes against the address-space
 // limit the process inherited), decided before anything is written.
 struct WorkerMemory {
-  double allowance_bytes = 0.0;  // RLIMIT_AS beyond the worker's start; 0: none of kinbench's
-  double effective_bytes = 0.0;  // what a worker can have beyond its start; +inf: unlimited
-  double inherited_bytes = 0.0;  // the soft RLIMIT_AS inherited; +inf: none
-  double start_bytes = 0.0;      // the address space a worker starts with (the parent's now)
-  bool clamped = false;          // the default was lowered to fit the inherited limit
-  std::string text;              // the limit as out-of-memory rows name it
+  double allowance_bytes = 0.0;    // RLIMIT_AS beyond the worker's start; 0: none of kinbench's
+  double effective_bytes = 0.0;    // what a worker can have beyond its start; +inf: unlimited
+  InheritedMemoryLimit inherited;  // ulimit -v and -d, and what they leave a worker
+  bool clamped = false;            // the default was lowered to fit the inherited limit
+  std::string text;                // the limit as out-of-memory rows name it
 };
 
 // Throws SuiteError when the workers cannot have what the run asks: a --memory-limit above what
-// an inherited `ulimit -v` leaves, or (the default, or none) less than kMinWorkerMemoryBytes.
+// an inherited `ulimit -v` or `ulimit -d` leaves, or (the default, or none) less than
+// kMinWorkerMemoryBytes.
 WorkerMemory plan_worker_memory(const RunOptions& options) {
   WorkerMemory m;
-  m.inherited_bytes = address_space_limit_bytes();
-  m.start_bytes = address_space_bytes();
-  const double left = m.inherited_bytes - m.start_bytes;  // +inf without an inherited limit
+  m.inherited = inherited_memory_limit();
+  const double left = m.inherited.left_bytes;  // +inf without an inherited limit
   const double asked = options.memory_limit_bytes > 0.0 ? options.memory_limit_bytes : 0.0;
-  const std::string inherited_text = "the address-space limit this process inherited (" +
-                                     bytes_text(m.inherited_bytes) + ") leaves a worker " +
-                                     bytes_text(std::max(left, 0.0)) + " beyond the " +
-                                     bytes_text(m.start_bytes) + " it starts with";
   const bool given = asked > 0.0 && !options.memory_limit_default;
   if (given && asked > left) {
     throw SuiteError("--memory-limit: " + bytes_text(asked) + " per worker cannot be granted: " +
-                     inherited_text + " (ulimit -v); ask for at most that, or raise the limit");
+                     m.inherited.text + "; ask for at most that, or raise the limit");
   }
   // The default, or none: what the inherited limit leaves must be worth running.
   if (!given && left < kMinWorkerMemoryBytes) {
-    throw SuiteError("ulimit -v: " + inherited_text + ", less than the " +
-                     bytes_text(kMinWorkerMemoryBytes) +
+    const bool data = m.inherited.text.find("ulimit -d") != std::string::npos;
+    throw SuiteError(std::string(data ? "ulimit -d: " : "ulimit -v: ") + m.inherited.text +
+                     ", less than the " + bytes_text(kMinWorkerMemoryBytes) +
                      " a worker needs at least; raise the limit, or give --memory-limit");
   }
   m.clamped = asked > left;
@@ -356,7 +352,7 @@ WorkerMemory plan_worker_memory(const RunOptions& options) {
   m.effective_bytes = asked > 0.0 ? m.allowance_bytes : left;
   m.text = std::isfinite(m.effective_bytes)
                ? bytes_text(m.effective_bytes) + " beyond the worker's start" +
-                     (asked > 0.0 ? "" : ", the inherited ulimit -v")
+                     (asked > 0.0 && !m.clamped ? "" : ", what the inherited limit leaves")
                : "none set by kinbench";
   return m;
 }
@@ -379,8 +375,10 @@ nlohmann::json jobs_meta(const RunOptions& options, const RunSummary& summary,
         {"source", options.memory_limit_bytes <= 0.0 ? "none"
                    : options.memory_limit_default    ? "default"
                                                      : "--memory-limit"},
-        {"inherited_address_space_limit_bytes", finite_or_null(memory.inherited_bytes)},
-        {"worker_start_bytes", memory.start_bytes},
+        {"inherited_address_space_limit_bytes",
+         finite_or_null(memory.inherited.address_space_limit_bytes)},
+        {"inherited_data_limit_bytes", finite_or_null(memory.inherited.data_limit_bytes)},
+        {"worker_start_bytes", memory.inherited.address_space_bytes},
         {"clamped_to_inherited_limit", memory.clamped}}}};
 }
 

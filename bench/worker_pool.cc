@@ -488,6 +488,16 @@ void Pool::stop_all() {
 
 }  // namespace
 
+void mark_out_of_memory(Outcome& o, std::uint64_t failed) {
+  if (failed == 0) return;
+  SolveResult& r = o.result;
+  const std::string claim =
+      std::string(to_string(r.status)) + (r.reason.empty() ? "" : ": " + r.reason);
+  if (r.raw_status.empty()) r.raw_status = to_string(r.status);
+  r.status = Status::kError;
+  r.reason = out_of_memory_text(failed) + "; the solver then reported " + claim;
+}
+
 std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
                                      const CsvColumns& columns,
                                      const std::function<void(const std::string&)>& emit) {
@@ -551,18 +561,10 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
     if (const std::uint64_t failed = failed_allocations_in_step(); failed > 0) {
       out_of_memory = true;
       if (have_outcome) {
-        const SolveResult& r = o.result;
-        why = std::string(to_string(r.status)) + (r.reason.empty() ? "" : ": " + r.reason);
-        if (o.result.raw_status.empty()) o.result.raw_status = to_string(r.status);
+        mark_out_of_memory(o, failed);
       } else {
         raw = why;
-      }
-      why = out_of_memory_text(failed) + "; " +
-            (have_outcome ? "the solver then reported " : "then ") + why;
-      if (have_outcome) {
-        o.result.status = Status::kError;
-        o.result.reason = why;
-      } else {
+        why = out_of_memory_text(failed) + "; then " + why;
         failure = Status::kError;
       }
     }

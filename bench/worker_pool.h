@@ -10,6 +10,7 @@
 
 #include <array>
 #include <csignal>
+#include <cstdint>
 #include <functional>
 #include <stdexcept>
 #include <string>
@@ -17,6 +18,7 @@
 
 #include "bench/csv.h"  // CsvColumns
 #include "bench/suite.h"
+#include "core/outcome.h"
 
 namespace kinbench {
 
@@ -44,6 +46,12 @@ class WorkerError : public std::runtime_error {
 std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
                                      const CsvColumns& columns,
                                      const std::function<void(const std::string&)>& emit = nullptr);
+
+// An Outcome during whose solves `failed` allocations failed (bench/memory.h): `error`
+// "out of memory (limit ...): N allocations failed; the solver then reported <its status>:
+// <its reason>"; raw_status keeps the backend's own status (the claimed status where it has
+// none). No-op when `failed` is 0. execute_job and `kinbench solve` apply it.
+void mark_out_of_memory(Outcome& outcome, std::uint64_t failed);
 
 struct WorkerSettings {
   std::string suite_name;

@@ -28,6 +28,7 @@
 #include "bench/conformance.h"
 #include "bench/csv.h"
 #include "bench/io.h"
+#include "bench/memory.h"
 #include "bench/meta.h"
 #include "bench/runner.h"
 #include "bench/solve.h"
@@ -394,7 +395,17 @@ int cmd_solve(const SolveArgs& a) {
       throw UsageError{"--init", e.what()};
     }
   }
-  const kb::Outcome o = solve(*instance, solver, formulation, options);
+  // A solve that ran out of memory (an inherited ulimit) is `error` "out of memory", whatever
+  // its solver then claimed (bench/memory.h), as in a worker of `run`.
+  const kb::InheritedMemoryLimit limit = kb::inherited_memory_limit();
+  kb::set_memory_limit_text(std::isfinite(limit.left_bytes)
+                                ? kb::bytes_text(limit.left_bytes) +
+                                      " beyond the process's start, what the inherited limit "
+                                      "leaves"
+                                : "none set by kinbench");
+  kb::begin_allocation_step();
+  kb::Outcome o = solve(*instance, solver, formulation, options);
+  kb::mark_out_of_memory(o, kb::failed_allocations_in_step());
   kb::write_stdout(outcome_json(entry, *instance, o, options.backend_options).dump(2) + "\n");
   return 0;
 }

@@ -617,12 +617,13 @@ TEST_F(Hardening, GeneratorParametersAreCheckedForEveryProblem) {
   }
 }
 
-// Issue 27, item 1: an address-space limit the run inherits (`ulimit -v`). The default
-// per-worker limit is clamped to what it leaves, and meta.json records the limit the workers
-// had; a --memory-limit it cannot grant, or an inherited limit that leaves a worker less than
-// 256 MiB, is refused in one line (exit 2, nothing written). Before: every row `error` "the
-// worker exited with code 6" (setrlimit above the inherited hard limit), "wrote N rows", exit 0.
-TEST_F(Hardening, AnInheritedAddressSpaceLimitIsHonouredOrTheRunRefused) {
+// Issue 27, item 1: a memory limit the run inherits (`ulimit -v`, and `ulimit -d`, which bounds
+// what malloc takes). The default per-worker limit is clamped to what it leaves, and meta.json
+// records the limit the workers had; a --memory-limit it cannot grant, or an inherited limit
+// that leaves a worker less than 256 MiB, is refused in one line (exit 2, nothing written).
+// Before: under ulimit -v every row `error` "the worker exited with code 6" (setrlimit above
+// the inherited hard limit), "wrote N rows", exit 0; ulimit -d was not looked at.
+TEST_F(Hardening, AnInheritedMemoryLimitIsHonouredOrTheRunRefused) {
 #if defined(__SANITIZE_ADDRESS__)
   GTEST_SKIP() << "AddressSanitizer reserves terabytes of address space: no ulimit -v fits it";
 #endif
@@ -652,10 +653,13 @@ TEST_F(Hardening, AnInheritedAddressSpaceLimitIsHonouredOrTheRunRefused) {
   for (const Case& c :
        {Case{"ulimit -v 1000000", "--memory-limit 8",
              "--memory-limit: 8 GiB per worker cannot be granted: the address-space limit this "
-             "process inherited (977 MiB) leaves a worker "},
+             "process inherited (ulimit -v: 977 MiB) leaves a worker "},
         Case{"ulimit -v 200000", "",
-             "ulimit -v: the address-space limit this process inherited (195 MiB)"},
-        Case{"ulimit -v 200000", "--memory-limit 0", "less than the 256 MiB a worker needs"}}) {
+             "ulimit -v: the address-space limit this process inherited (ulimit -v: 195 MiB)"},
+        Case{"ulimit -v 200000", "--memory-limit 0", "less than the 256 MiB a worker needs"},
+        Case{"ulimit -d 100000", "",
+             "ulimit -d: the data-segment limit this process inherited (ulimit -d: 98 MiB)"},
+        Case{"ulimit -d 1000000", "--memory-limit 2", "2 GiB per worker cannot be granted"}}) {
     const std::string refused = (dir_ / "refused").string();
     const CliRun e = run_limited(
         c.limits, "run --suite " + suite + " --no-progress " + c.args + " --out " + refused);
@@ -671,6 +675,69 @@ TEST_F(Hardening, AnInheritedAddressSpaceLimitIsHonouredOrTheRunRefused) {
   EXPECT_EQ(small.code, 0) << small.err;
   EXPECT_EQ(nlohmann::json::parse(slurp(dir_ / "half" / "meta.json"))["jobs"]["memory_limit_bytes"],
             0.5 * 1024 * 1024 * 1024);
+  // A data-segment limit clamps the default as an address-space limit does.
+  const CliRun data =
+      run_limited("ulimit -d 1000000",
+                  "run --suite " + suite + " --no-progress --out " + (dir_ / "data").string());
+  EXPECT_EQ(data.code, 0) << data.err;
+  const auto data_jobs = nlohmann::json::parse(slurp(dir_ / "data" / "meta.json"))["jobs"];
+  EXPECT_EQ(data_jobs["memory_limit"]["inherited_data_limit_bytes"], 1000000.0 * 1024);
+  EXPECT_EQ(data_jobs["memory_limit"]["clamped_to_inherited_limit"], true);
+  EXPECT_LT(data_jobs["memory_limit_bytes"].get<double>(), 1000000.0 * 1024);
+}
+
+// The default per-worker limit is a share of the memory this process may use: in a memory
+// cgroup (a container, systemd-run -p MemoryMax=), its limit, not the machine's memory (here
+// a v1 cgroup of 2 GiB: 80 % of it for one worker). Before: 80 % of the physical memory, so a
+// solve in the cgroup met the kernel's OOM killer (a `crash`, or the harness killed) instead
+// of failing to allocate. Needs root and a writable cgroup v1 memory hierarchy; skips otherwise.
+TEST_F(Hardening, TheDefaultMemoryLimitIsAShareOfTheCgroupsLimit) {
+  const fs::path cgroup = "/sys/fs/cgroup/memory/kinbench_test_" + std::to_string(::getpid());
+  std::error_code ec;
+  if (::geteuid() != 0 || !fs::create_directory(cgroup, ec)) {
+    GTEST_SKIP() << "needs root and a writable /sys/fs/cgroup/memory (cgroup v1)";
+  }
+  const double limit = 2.0 * 1024 * 1024 * 1024;
+  std::ofstream(cgroup / "memory.limit_in_bytes") << static_cast<long long>(limit) << std::flush;
+  if (std::stod("0" + slurp(cgroup / "memory.limit_in_bytes")) != limit) {
+    ::rmdir(cgroup.c_str());
+    GTEST_SKIP() << "the cgroup's memory limit cannot be set here";
+  }
+  const CliRun r = run_limited("echo $$ > " + (cgroup / "cgroup.procs").string(),
+                               "run --suite " + write("fast.toml", kFast).string() +
+                                   " --no-progress --out " + (dir_ / "o").string());
+  for (int i = 0; i < 100 && ::rmdir(cgroup.c_str()) != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // until its processes are gone
+  }
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto jobs = nlohmann::json::parse(slurp(dir_ / "o" / "meta.json"))["jobs"];
+  EXPECT_DOUBLE_EQ(jobs["memory_limit_bytes"].get<double>(), 0.8 * limit);
+}
+
+// `kinbench solve` under an inherited limit: a solve during which an allocation failed is
+// `error` "out of memory", whatever its solver then said (here Ceres' dense QR on 2000
+// markers, a 577 MB Jacobian, its bad_alloc caught by the backend); the claim stays in
+// raw_status. Before: "reason": "std::bad_alloc" (and an Ipopt or L-BFGS solve that lost an
+// allocation claimed `failed` or even `ok`).
+TEST_F(Hardening, ASolveThatRunsOutOfMemorySaysSo) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer reserves terabytes of address space: no ulimit -v fits it";
+#endif
+  const CliRun made = run("generate --problem rigid_correction --set points=2000");
+  ASSERT_EQ(made.code, 0) << made.err;
+  const fs::path body = write("body.json", made.out);
+  const CliRun r = run_limited("ulimit -v 400000",
+                               "solve --problem rigid_correction --solver ceres --formulation "
+                               "reduced --option linear_solver_type=DENSE_QR --input " +
+                                   body.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto o = nlohmann::json::parse(r.out);
+  EXPECT_EQ(o["status"], "error");
+  EXPECT_EQ(o["reason"].get<std::string>().rfind("out of memory (limit ", 0), 0u) << o["reason"];
+  EXPECT_NE(o["reason"].get<std::string>().find("the solver then reported error: "),
+            std::string::npos)
+      << o["reason"];
+  EXPECT_EQ(o["raw_status"], "exception");
 }
 
 // Issue 27, item 2: --jobs beyond the cores this process may use is refused in one line (exit 2,
