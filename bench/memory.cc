@@ -39,13 +39,19 @@ AllocationCounters g_own_counters;
 AllocationCounters* g_counters = &g_own_counters;
 std::string g_limit_text = "none set by kinbench";
 
-}  // namespace
-
-namespace {
 // Called from inside malloc: lock-free, allocates nothing.
 [[maybe_unused]] void count_failed_allocation() {
   g_counters->failed.fetch_add(1, std::memory_order_relaxed);
 }
+
+double soft_limit(int resource) {
+  struct rlimit limit {};
+  if (getrlimit(resource, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) {
+    return std::numeric_limits<double>::infinity();
+  }
+  return static_cast<double>(limit.rlim_cur);
+}
+
 }  // namespace
 
 bool allocation_failures_counted() { return KINBENCH_COUNT_ALLOCATIONS != 0; }
@@ -83,23 +89,9 @@ double address_space_bytes() {
   return pages * static_cast<double>(sysconf(_SC_PAGESIZE));
 }
 
-double address_space_limit_bytes() {
-  struct rlimit limit {};
-  if (getrlimit(RLIMIT_AS, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) {
-    return std::numeric_limits<double>::infinity();
-  }
-  return static_cast<double>(limit.rlim_cur);
-}
+double address_space_limit_bytes() { return soft_limit(RLIMIT_AS); }
 
 namespace {
-
-double soft_limit(int resource) {
-  struct rlimit limit {};
-  if (getrlimit(resource, &limit) != 0 || limit.rlim_cur == RLIM_INFINITY) {
-    return std::numeric_limits<double>::infinity();
-  }
-  return static_cast<double>(limit.rlim_cur);
-}
 
 // VmData of /proc/self/status, bytes; 0 if unknown.
 double data_segment_bytes() {

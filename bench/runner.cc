@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -519,11 +520,15 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
                           options.jobs_per_worker,
                           memory.allowance_bytes};
   settings.memory_limit_text = memory.text;
+  // The workers could not run (WorkerError), or the harness itself failed: meta.json says
+  // "failed" with the error before the error goes on to the caller.
   std::string worker_error;
+  std::exception_ptr failure;
   try {
     run_workers(all, queue, settings, events);
-  } catch (const WorkerError& e) {
+  } catch (const std::exception& e) {
     worker_error = e.what();
+    failure = std::current_exception();
   }
   summary.interrupted = g_interrupted != 0;
   progress.report(true);
@@ -551,7 +556,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
       // The disk that refused a row may refuse this too; the row's error is the one to report.
     }
     if (!csv.failed().empty()) throw IoError(csv.failed());
-    throw WorkerError(worker_error);
+    std::rethrow_exception(failure);
   }
   write_file_atomic(summary.meta_path, meta.dump(2) + "\n");
   return summary;

@@ -518,8 +518,8 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
     return 1;
   }
   if (!s.started) {
-    std::cerr << "kinbench: interrupted before the run started (while the suite was expanded): "
-                 "nothing was written\n";
+    std::cerr << "kinbench: interrupted before the run started (while the suite was expanded "
+                 "and checked): no job ran, and nothing was written\n";
     return 130;
   }
   char wall[32];

@@ -40,6 +40,7 @@ size_t column_of(const std::vector<std::string>& header, const std::string& name
 }
 namespace fs = std::filesystem;
 
+using testing::CliRun;
 using testing::slurp;
 
 class Harness : public testing::ScratchDirTest {
@@ -1386,17 +1387,15 @@ files = [")") + kCase1 + "\"]\n");
   EXPECT_NE(rows.at("test:oom-abort")[1].find("then the worker died of signal 6"),
             std::string::npos);
 
-  // Ipopt on Choo's case 1 with 2 MiB beyond the worker's start.
-  const Suite ipopt = suite(std::string(R"(
-repeats = 1
-[[group]]
-problem = "rigid_correction"
-formulations = ["reduced"]
-solvers = ["ipopt", "kabsch"]
-files = [")") + kCase1 + "\"]\n");
-  RunOptions tiny = options("ipopt");
-  tiny.memory_limit_bytes = 2.0 * 1024 * 1024;
-  const auto ipopt_rows = by_solver(run_suite(ipopt, tiny).csv_path);
+  // Ipopt on Choo's case 1 with 2 MiB beyond the worker's start, through the CLI: in a fresh
+  // process (here the workers would inherit the free heap earlier tests left, and allocate
+  // from it without adding address space).
+  const CliRun cli =
+      run("run --problem rigid_correction --solver ipopt --solver kabsch --input " +
+          std::string(kCase1) + " --repeats 1 --memory-limit 0.001953125 --no-progress --out " +
+          (dir_ / "ipopt").string());
+  ASSERT_EQ(cli.code, 0) << cli.err;
+  const auto ipopt_rows = by_solver((dir_ / "ipopt" / "results.csv").string());
   const auto& r = ipopt_rows.at("ipopt");
   SCOPED_TRACE(r[0] + ", " + r[1] + ", " + r[2]);
   EXPECT_EQ(r[0], "error");
