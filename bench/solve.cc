@@ -58,6 +58,16 @@ std::string check_solver_options(const ProblemEntry& entry, std::string_view sol
   return {};
 }
 
+std::string check_solver_limits(std::string_view solver, const BackendOptions& options,
+                                const SolveOptions& limits) {
+  const SolverEntry* backend = find_solver(solver);
+  if (backend == nullptr || options.empty()) return {};
+  if (auto why = backend->make()->check_limits(options, limits); !why.empty()) {
+    return "solver '" + backend->name + "': " + why;
+  }
+  return {};
+}
+
 namespace {
 
 // A backend on one formulation, both made once: a solve, then `repeats` more (their times in

@@ -23,6 +23,11 @@ SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
 // the option. A direct solver of the problem takes none.
 std::string check_solver_options(const ProblemEntry& entry, std::string_view solver,
                                  BackendOptions* options);
+// Checks checked, canonical native options of the backend `solver` against kinbench's bounds at
+// `limits` (its time limit and iteration cap, Solver::check_limits): empty when none lifts one;
+// else one sentence naming the solver, the option and the bound. docs/backend-options.md.
+std::string check_solver_limits(std::string_view solver, const BackendOptions& options,
+                                const SolveOptions& limits);
 
 // Runs `solver` on `instance`: one of its problem's direct solvers, or a registered backend on
 // `formulation` (skipped where the instance cannot give that formulation), and returns the

@@ -409,7 +409,7 @@ void read_solvers(const nlohmann::json& g, const ProblemEntry& entry, const std:
 
 // One [[group]] (the `index`-th, from 1): its problem, solvers, formulations, inits, sources.
 SuiteGroup read_group(const nlohmann::json& g, int index, const std::string& where,
-                      const std::string& base_dir) {
+                      const std::string& base_dir, const Suite& suite) {
   const std::string at = where + ": group " + std::to_string(index);
   if (!g.is_object()) throw SuiteError(at + ": not a table");
   check_keys(g,
@@ -441,6 +441,16 @@ SuiteGroup read_group(const nlohmann::json& g, int index, const std::string& whe
   }
   group.repeats = integer(g, "repeats", 0, 1, 1000, pat);
   group.time_limit_s = number(g, "time_limit_s", 0.0, 1e-3, 86400, pat);
+  // A solver table's native options may tighten the group's bounds, never lift them
+  // (docs/backend-options.md, "Bounds"): refused here, before anything runs.
+  SolveOptions limits;
+  limits.time_limit_s = group.time_limit_s > 0 ? group.time_limit_s : suite.time_limit_s;
+  limits.max_iterations = suite.max_iterations;
+  for (const auto& c : group.solver_tables) {
+    if (auto why = check_solver_limits(c.name, c.options, limits); !why.empty()) {
+      throw SuiteError(pat + ": solver table '" + c.label + "': " + why);
+    }
+  }
   group.target_gap = number(g, "target_gap", 0.0, 1e-15, 1e3, pat);
   if (g.contains("generate")) read_generate(g["generate"], *entry, pat, group);
   if (group.files.empty() && !group.generated) {
@@ -482,7 +492,7 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
   }
   int index = 0;
   for (const auto& g : doc["group"]) {
-    suite.groups.push_back(read_group(g, ++index, where, base_dir));
+    suite.groups.push_back(read_group(g, ++index, where, base_dir, suite));
   }
   return suite;
 }

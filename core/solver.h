@@ -139,6 +139,16 @@ class Solver {
   // make equal rows. Empty when every option is known and its value well-typed and in range;
   // else one sentence naming the first bad option. A backend without options rejects any.
   virtual std::string check_options(BackendOptions* options) const;
+  // Checks native options (already through check_options, canonical) against kinbench's bounds
+  // at `limits` (its time limit and iteration cap; docs/backend-options.md, "Bounds"): an option
+  // may tighten them, never lift them. Empty when none lifts one; else one sentence naming the
+  // option and the bound. A backend's solve() also holds every bound whatever its options say
+  // (it clamps a time or iteration option to the bound), so this is the up-front refusal
+  // (`kinbench solve`, a suite's solver table) of what would otherwise be overridden.
+  virtual std::string check_limits(const BackendOptions& /*options*/,
+                                   const SolveOptions& /*limits*/) const {
+    return {};
+  }
   // The native settings a solve with `options` runs with (its backend_options, checked, over
   // what the backend derives from the rest), option by option as check_options accepts them;
   // meta.json records them for the suite's settings: the backend's effective defaults.

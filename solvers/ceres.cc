@@ -6,6 +6,7 @@
 #include <ceres/ceres.h>
 #include <ceres/version.h>
 
+#include <algorithm>
 #include <cmath>
 #include <exception>
 #include <optional>
@@ -46,6 +47,7 @@ const OptionTable<Options>& option_table() {
     t.choice("nonlinear_conjugate_gradient_type", &O::nonlinear_conjugate_gradient_type,
              ceres::StringToNonlinearConjugateGradientType,
              ceres::NonlinearConjugateGradientTypeToString);
+    // Held at history_cap(20, n) in solve() (option_table.h).
     t.integer("max_lbfgs_rank", &O::max_lbfgs_rank);
     t.boolean("use_approximate_eigenvalue_bfgs_scaling",
               &O::use_approximate_eigenvalue_bfgs_scaling);
@@ -57,9 +59,12 @@ const OptionTable<Options>& option_table() {
            &O::line_search_sufficient_function_decrease);
     t.real("max_line_search_step_contraction", &O::max_line_search_step_contraction);
     t.real("min_line_search_step_contraction", &O::min_line_search_step_contraction);
+    // The work inside one iteration: capped (option_table.h, inner_work_cap).
     t.integer("max_num_line_search_step_size_iterations",
-              &O::max_num_line_search_step_size_iterations);
-    t.integer("max_num_line_search_direction_restarts", &O::max_num_line_search_direction_restarts);
+              &O::max_num_line_search_step_size_iterations, 0, inner_work_cap(20),
+              inner_work_why(20));
+    t.integer("max_num_line_search_direction_restarts", &O::max_num_line_search_direction_restarts,
+              0, inner_work_cap(5), inner_work_why(5));
     t.real("line_search_sufficient_curvature_decrease",
            &O::line_search_sufficient_curvature_decrease);
     t.real("max_line_search_step_expansion", &O::max_line_search_step_expansion);
@@ -70,7 +75,9 @@ const OptionTable<Options>& option_table() {
     t.integer("max_consecutive_nonmonotonic_steps", &O::max_consecutive_nonmonotonic_steps);
     t.integer("max_num_iterations", &O::max_num_iterations);
     t.real("max_solver_time_in_seconds", &O::max_solver_time_in_seconds);
-    t.integer("num_threads", &O::num_threads);
+    t.integer("num_threads", &O::num_threads, 1, 1,
+              "one thread per solve: a worker is one process, and parallelism is kinbench run "
+              "--jobs (the cores the harness grants)");
     t.real("initial_trust_region_radius", &O::initial_trust_region_radius);
     t.real("max_trust_region_radius", &O::max_trust_region_radius);
     t.real("min_trust_region_radius", &O::min_trust_region_radius);
@@ -97,11 +104,14 @@ const OptionTable<Options>& option_table() {
     t.boolean("use_postordering", &O::use_postordering);
     t.boolean("dynamic_sparsity", &O::dynamic_sparsity);
     t.boolean("use_mixed_precision_solves", &O::use_mixed_precision_solves);
-    t.integer("max_num_refinement_iterations", &O::max_num_refinement_iterations);
+    t.integer("max_num_refinement_iterations", &O::max_num_refinement_iterations, 0,
+              inner_work_cap(0), inner_work_why(0));
     t.boolean("use_inner_iterations", &O::use_inner_iterations);
     t.real("inner_iteration_tolerance", &O::inner_iteration_tolerance);
-    t.integer("min_linear_solver_iterations", &O::min_linear_solver_iterations);
-    t.integer("max_linear_solver_iterations", &O::max_linear_solver_iterations);
+    t.integer("min_linear_solver_iterations", &O::min_linear_solver_iterations, 0,
+              inner_work_cap(500), inner_work_why(500));
+    t.integer("max_linear_solver_iterations", &O::max_linear_solver_iterations, 0,
+              inner_work_cap(500), inner_work_why(500));
     t.real("eta", &O::eta);
     t.boolean("jacobi_scaling", &O::jacobi_scaling);
     t.boolean("check_gradients", &O::check_gradients);
@@ -113,16 +123,47 @@ const OptionTable<Options>& option_table() {
   return table;
 }
 
+// What Options::IsValid lets through and kinbench refuses (docs/backend-options.md): empty, or
+// why not.
+std::string refused(const Options& o) {
+  if (o.check_gradients) {
+    // Numeric differentiation of every residual block at every Jacobian evaluation: a cost
+    // outside the size models, and a check whose report goes to the log kinbench keeps silent;
+    // on rigid_correction it failed correct Jacobians ("Gradient Error detected!").
+    return "Ceres option 'check_gradients' = 'true' is a debugging aid kinbench does not run: "
+           "its cost is outside the time limit's size models and its report goes to a silenced "
+           "log (the model's derivatives are tested by kinbench's own derivative checks)";
+  }
+  if (o.preconditioner_type == ceres::SUBSET) {
+    // It needs residual_blocks_for_subset_preconditioner, which has no text form; with
+    // ITERATIVE_SCHUR Options::IsValid lets it through and Ceres aborts the process (a glog
+    // CHECK, "Unknown Preconditioner Type").
+    return "Ceres option 'preconditioner_type' = 'SUBSET' needs "
+           "residual_blocks_for_subset_preconditioner, which kinbench cannot set";
+  }
+  return {};
+}
+
 // kinbench's settings for `options`, its native options applied over them; empty `why` when
-// they are valid together (Options::IsValid).
+// they are valid together (Options::IsValid, refused()). kinbench's bounds hold whatever the
+// options say (docs/backend-options.md, "Bounds"): the iteration cap and the time limit, and
+// L-BFGS's history at history_cap for `n` parameters (0: unknown, not held).
 Options solver_options(const SolveOptions& options, bool dogleg, std::string* why,
-                       const CeresStructure* structure = nullptr) {
+                       const CeresStructure* structure = nullptr, int n = 0) {
   Options o = ceres_backend_options(options, dogleg);
   if (structure != nullptr) o.linear_solver_type = structure->linear_solver;
   BackendOptions native = options.backend_options;
   *why = option_table().apply(&native, &o);
   if (why->empty() && !o.IsValid(why)) *why = "Ceres rejects the options: " + *why;
+  if (why->empty()) *why = refused(o);
+  o.max_num_iterations = std::min(o.max_num_iterations, options.max_iterations);
+  o.max_solver_time_in_seconds = std::min(o.max_solver_time_in_seconds, options.time_limit_s);
+  if (n > 0) o.max_lbfgs_rank = std::min(o.max_lbfgs_rank, history_cap(20, n));
   return o;
+}
+
+bool is_dense(ceres::LinearSolverType type) {
+  return type == ceres::DENSE_QR || type == ceres::DENSE_NORMAL_CHOLESKY;
 }
 
 // Seconds per m·n² of the first iteration (residual and Jacobian at the start, one dense QR
@@ -132,6 +173,10 @@ constexpr double kSecondsPerUnit = 1.7e-10;
 // block-sparse formulation (ceres_structure's Schur solver): 3e-8 on rigid_correction `reduced`
 // at 10⁵ markers (2.4 s for 7 iterations, 1e7 units); rounded up.
 constexpr double kSparseSecondsPerUnit = 5e-8;
+// A dense linear solver the options ask for where the structure chose a sparse one builds the
+// whole m×n Jacobian, and line-search BFGS an n×n inverse Hessian: beyond this many entries
+// (32 MB, as TinySolver and GSL) it declines.
+constexpr double kMaxDenseJacobianEntries = 4e6;
 
 class CeresSolver final : public Solver {
  public:
@@ -155,7 +200,15 @@ class CeresSolver final : public Solver {
     Options o = ceres_backend_options(SolveOptions{}, dogleg_);
     std::string why = option_table().apply(options, &o);
     if (why.empty() && !o.IsValid(&why)) why = "Ceres rejects the options: " + why;
+    if (why.empty()) why = refused(o);
     return why;
+  }
+
+  std::string check_limits(const BackendOptions& options,
+                           const SolveOptions& limits) const override {
+    return check_bounds("Ceres", options,
+                        {iteration_bound("max_num_iterations", limits),
+                         time_bound("max_solver_time_in_seconds", limits)});
   }
 
   BackendOptions effective_options(const SolveOptions& options) const override {
@@ -165,10 +218,34 @@ class CeresSolver final : public Solver {
 
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
     if (auto why = unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
-    if (auto why = decline_by_size(dogleg_ ? "ceres:dogleg" : "ceres",
-                                   *size_model(problem.traits()), problem, options.time_limit_s);
-        !why.empty()) {
-      return skipped(why);
+    const char* name = dogleg_ ? "ceres:dogleg" : "ceres";
+    // The linear solver in effect decides what a step costs: a native linear_solver_type may
+    // ask for a dense one where the structure chose a sparse one (DENSE_QR on rigid_correction
+    // `reduced` at 2000 markers: a 12000 × 6006 dense Jacobian, 577 MB and 3.8 s against a 1 s
+    // limit). Then the dense backends' decline holds (its size model, its largest Jacobian).
+    {
+      std::string why;
+      const CeresStructure structure = ceres_structure(problem);
+      const Options o = solver_options(options, dogleg_, &why, &structure);
+      const bool forced_dense = o.minimizer_type == ceres::TRUST_REGION &&
+                                is_dense(o.linear_solver_type) &&
+                                !is_dense(structure.linear_solver);
+      const std::string decline =
+          forced_dense
+              ? decline_dense(name, SizeModel{SizeModel::Work::kJacobianQr, kSecondsPerUnit},
+                              problem, options.time_limit_s, kMaxDenseJacobianEntries)
+              : decline_by_size(name, *size_model(problem.traits()), problem, options.time_limit_s);
+      if (!decline.empty()) return skipped(decline);
+      // Line search with (dense) BFGS keeps an n × n inverse Hessian: on 2000 markers (6006
+      // parameters, 288 MB) 7.8 s against a 1 s limit; on 20000, std::bad_alloc.
+      const double n = problem.num_parameters();
+      if (o.minimizer_type == ceres::LINE_SEARCH && o.line_search_direction_type == ceres::BFGS &&
+          n * n > kMaxDenseJacobianEntries) {
+        return skipped(std::string(name) + " declines: line_search_direction_type BFGS keeps a " +
+                       "dense n × n inverse Hessian, " + shortest_text(n * n) +
+                       " entries for n = " + shortest_text(n) + " (limit " +
+                       shortest_text(kMaxDenseJacobianEntries) + "); LBFGS keeps a few vectors");
+      }
     }
     SolveResult result;
     try {
@@ -200,7 +277,7 @@ class CeresSolver final : public Solver {
       }
       std::string why;
       const CeresStructure structure = ceres_structure(problem);
-      run->options = solver_options(options, dogleg_, &why, &structure);
+      run->options = solver_options(options, dogleg_, &why, &structure, problem.num_parameters());
       const ceres::LinearSolverType type = run->options.linear_solver_type;
       if (why.empty() && !structure.eliminate.empty() &&
           (type == ceres::DENSE_SCHUR || type == ceres::SPARSE_SCHUR ||

@@ -45,6 +45,8 @@ constexpr double kMaxJacobianEntries = 4e6;
 // 0.55 s at 200 markers (1.25e-9 per m·n²), 10.4 s at 450 (2.1e-9); TinySolver took 0.15 and
 // 0.89 s on the same instances.
 constexpr double kSecondsPerUnit = 2.1e-9;
+// solver=svd's iteration against QR's (below).
+constexpr double kSvdFactor = 2.0;
 
 enum class Trs { kLm, kLmAccel, kDogleg, kDoubleDogleg, kSubspace2D };
 enum class Scale { kMore, kLevenberg, kMarquardt };
@@ -228,23 +230,28 @@ class GslBackend final : public Solver {
     return option_table().apply(options, &s);
   }
 
+  // GSL has no clock (kinbench's is checked between iterations); its iteration cap
+  // (kinbench's loop) is kinbench's at most.
+  std::string check_limits(const BackendOptions& options,
+                           const SolveOptions& limits) const override {
+    return check_bounds("GSL", options, {iteration_bound("max_iterations", limits)});
+  }
+
   BackendOptions effective_options(const SolveOptions& options) const override {
-    GslSettings s = gsl_settings(dogleg_, options);
-    BackendOptions native = options.backend_options;
-    (void)option_table().apply(&native, &s);
-    return option_table().values(s);
+    return option_table().values(settings_of(options, nullptr));
   }
 
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
     if (auto why = unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
-    GslSettings settings = gsl_settings(dogleg_, options);
-    BackendOptions native = options.backend_options;
-    if (auto why = option_table().apply(&native, &settings); !why.empty()) {
-      return invalid_options(why);
-    }
+    std::string bad;
+    const GslSettings settings = settings_of(options, &bad);
+    if (!bad.empty()) return invalid_options(bad);
     const char* name = dogleg_ ? "gsl:dogleg" : "gsl";
-    if (auto why = decline_dense(name, *size_model(problem.traits()), problem, options.time_limit_s,
-                                 kMaxJacobianEntries);
+    // The model is measured with QR; `solver=svd` takes longer per iteration (measured 1.9× on
+    // rigid_correction `reduced`, 906 parameters, 40 s against 21 s for one iteration).
+    SizeModel model = *size_model(problem.traits());
+    if (settings.solver == LinearSolver::kSvd) model.seconds_per_unit *= kSvdFactor;
+    if (auto why = decline_dense(name, model, problem, options.time_limit_s, kMaxJacobianEntries);
         !why.empty()) {
       return skipped(why);
     }
@@ -259,6 +266,17 @@ class GslBackend final : public Solver {
   }
 
  private:
+  // kinbench's settings, the native options over them, the iteration cap held (`why`: a bad
+  // option, when asked).
+  GslSettings settings_of(const SolveOptions& options, std::string* why) const {
+    GslSettings s = gsl_settings(dogleg_, options);
+    BackendOptions native = options.backend_options;
+    std::string bad = option_table().apply(&native, &s);
+    if (why != nullptr) *why = std::move(bad);
+    s.max_iterations = std::min(s.max_iterations, options.max_iterations);
+    return s;
+  }
+
   static void run(const AnyProblem& problem, const SolveOptions& options,
                   const GslSettings& settings, SolveResult* result) {
     Stopwatch setup;

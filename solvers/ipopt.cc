@@ -8,13 +8,18 @@
 #include <IpoptConfig.h>
 
 #include <IpIpoptApplication.hpp>
+#include <IpJournalist.hpp>
 #include <IpRegOptions.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstdarg>
 #include <cstdint>
+#include <cstdio>
 #include <exception>
+#include <map>
 
 #include "core/timer.h"
 #include "solvers/ipopt_settings.h"
@@ -254,6 +259,134 @@ constexpr const char* kOutputOptions[] = {"print_level",
                                           "print_options_documentation",
                                           "sb"};
 
+// Options kinbench's use of Ipopt fixes, accepted only at this value (Ipopt's default):
+// docs/backend-options.md, "Bounds".
+struct FixedOption {
+  const char* name;
+  const char* value;
+  const char* why;
+};
+constexpr FixedOption kFixedOptions[] = {
+    {"skip_finalize_solution_call", "no",
+     "kinbench reads the answer in finalize_solution: without it a converged solve has none"},
+    {"derivative_test", "none",
+     "a debugging aid whose finite differences (n evaluations and more) run before the first "
+     "iteration, outside the time limit, and whose report goes to Ipopt's silenced output "
+     "(kinbench's derivatives are exact Jets, tested by its own derivative checks)"},
+    {"jacobian_approximation", "exact",
+     "kinbench gives Ipopt exact Jacobians; finite differences cost n evaluations of the "
+     "equalities at every iteration, which the time limit's size models do not count"},
+    {"warm_start_init_point", "no",
+     "kinbench gives Ipopt a starting point, no starting multipliers: every solve would fail "
+     "(Unrecoverable_Exception)"},
+};
+
+// Options that size the work inside one iteration, or the storage, and their library defaults:
+// capped (option_table.h, inner_work_cap). mumps_mem_percent has its own cap, below.
+struct CappedOption {
+  const char* name;
+  int library_default;
+};
+constexpr CappedOption kCappedOptions[] = {{"max_soc", 4},
+                                           {"max_refinement_steps", 10},
+                                           {"min_refinement_steps", 1},
+                                           {"quality_function_max_section_steps", 8}};
+// MUMPS allocates (1 + p/100) × its estimate at every factorisation (and Ipopt doubles p when
+// that runs short, docs/backend-options.md): Ipopt's own default, 1000, is the most kinbench
+// takes.
+constexpr int kMaxMumpsMemPercent = 1000;
+
+// The linear solvers Ipopt names options after (ma57_pivtol, pardiso_order, ...). Their
+// options are read only by that solver: for one this Ipopt lacks, they would be silently
+// ignored.
+constexpr const char* kLinearSolverFamilies[] = {"ma27", "ma28",  "ma57",    "ma77", "ma86",
+                                                 "ma97", "mumps", "pardiso", "wsmp"};
+
+// The option's name without its prefix: Ipopt reads "resto.<name>" in its restoration phase
+// (and its registry answers for any "<prefix>.<name>").
+std::string option_tag(const std::string& key) {
+  const size_t dot = key.rfind('.');
+  return dot == std::string::npos ? key : key.substr(dot + 1);
+}
+
+// Ipopt's errors for one solve, as it reports them on its journal (its console is silent):
+// messages at J_STRONGWARNING and above.
+class MessageJournal final : public Ipopt::Journal {
+ public:
+  MessageJournal() : Ipopt::Journal("kinbench", Ipopt::J_STRONGWARNING) {}
+  const std::string& text() const { return text_; }
+
+ protected:
+  void PrintImpl(Ipopt::EJournalCategory, Ipopt::EJournalLevel, const char* s) override {
+    if (text_.size() < 4096) text_ += s;
+  }
+  void PrintfImpl(Ipopt::EJournalCategory, Ipopt::EJournalLevel, const char* format,
+                  va_list ap) override {
+    char buffer[1024];
+    std::vsnprintf(buffer, sizeof buffer, format, ap);
+    if (text_.size() < 4096) text_ += buffer;
+  }
+  void FlushBufferImpl() override {}
+
+ private:
+  std::string text_;
+};
+
+// min ½((x₀ − 1)² + (x₁ − 2)²) s.t. x₀ + x₁ = 3: the trial problem of try_options.
+class TrialNlp final : public Ipopt::TNLP {
+ public:
+  bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
+                    IndexStyleEnum& index_style) override {
+    n = 2, m = 1, nnz_jac_g = 2, nnz_h_lag = 2, index_style = C_STYLE;
+    return true;
+  }
+  bool get_bounds_info(Index, Number* x_l, Number* x_u, Index, Number* g_l, Number* g_u) override {
+    x_l[0] = x_l[1] = -kIpoptInfinity;
+    x_u[0] = x_u[1] = kIpoptInfinity;
+    g_l[0] = g_u[0] = 3.0;
+    return true;
+  }
+  bool get_starting_point(Index, bool, Number* x, bool init_z, Number*, Number*, Index,
+                          bool init_lambda, Number*) override {
+    if (init_z || init_lambda) return false;  // as Nlp
+    x[0] = x[1] = 0.0;
+    return true;
+  }
+  bool eval_f(Index, const Number* x, bool, Number& f) override {
+    f = 0.5 * ((x[0] - 1) * (x[0] - 1) + (x[1] - 2) * (x[1] - 2));
+    return true;
+  }
+  bool eval_grad_f(Index, const Number* x, bool, Number* g) override {
+    g[0] = x[0] - 1, g[1] = x[1] - 2;
+    return true;
+  }
+  bool eval_g(Index, const Number* x, bool, Index, Number* g) override {
+    g[0] = x[0] + x[1];
+    return true;
+  }
+  bool eval_jac_g(Index, const Number*, bool, Index, Index, Index* rows, Index* cols,
+                  Number* values) override {
+    if (values == nullptr) {
+      rows[0] = rows[1] = 0, cols[0] = 0, cols[1] = 1;
+    } else {
+      values[0] = values[1] = 1.0;
+    }
+    return true;
+  }
+  bool eval_h(Index, const Number*, bool, Number obj_factor, Index, const Number*, bool, Index,
+              Index* rows, Index* cols, Number* values) override {
+    if (values == nullptr) {
+      rows[0] = cols[0] = 0, rows[1] = cols[1] = 1;
+    } else {
+      values[0] = values[1] = obj_factor;
+    }
+    return true;
+  }
+  void finalize_solution(Ipopt::SolverReturn, Index, const Number*, const Number*, const Number*,
+                         Index, const Number*, const Number*, Number, const Ipopt::IpoptData*,
+                         Ipopt::IpoptCalculatedQuantities*) override {}
+};
+
 // kinbench's settings, on top of Ipopt's defaults (docs/backend-options.md).
 BackendOptions base_options(const SolveOptions& options, bool limited_memory, bool blocks = false) {
   BackendOptions o = {
@@ -276,10 +409,26 @@ BackendOptions base_options(const SolveOptions& options, bool limited_memory, bo
   return o;
 }
 
-// What a solve runs with: kinbench's settings, the native options over them.
-BackendOptions run_options(const SolveOptions& options, bool limited_memory, bool blocks = false) {
+// What a solve runs with: kinbench's settings, the native options over them, and kinbench's
+// bounds held whatever they say (docs/backend-options.md, "Bounds"): max_iter and max_cpu_time
+// (with any prefix: "resto.max_iter" is the restoration phase's) at most the iteration cap and
+// the time limit; the limited-memory history at history_cap for `n` parameters (0: unknown).
+BackendOptions run_options(const SolveOptions& options, bool limited_memory, bool blocks = false,
+                           int n = 0) {
   BackendOptions all = base_options(options, limited_memory, blocks);
   for (const auto& [key, value] : options.backend_options) all[key] = value;
+  for (auto& [key, value] : all) {
+    const std::string tag = option_tag(key);
+    double v = 0.0;
+    if (!parse_real(value, &v)) continue;
+    if (tag == "max_iter" && v > options.max_iterations) {
+      value = std::to_string(options.max_iterations);
+    } else if (tag == "max_cpu_time" && v > options.time_limit_s) {
+      value = shortest_text(options.time_limit_s);
+    } else if (tag == "limited_memory_max_history" && n > 0 && v > history_cap(6, n)) {
+      value = std::to_string(history_cap(6, n));
+    }
+  }
   return all;
 }
 
@@ -288,6 +437,12 @@ BackendOptions run_options(const SolveOptions& options, bool limited_memory, boo
 std::string check_ipopt_option(Ipopt::IpoptApplication& app, const std::string& key,
                                std::string* value, Ipopt::RegisteredOptionType* type) {
   if (auto why = check_option_text(key, *value); !why.empty()) return why;
+  // Ipopt's registry answers for "<anything>.<name>", but Ipopt 3.11 reads one prefix only.
+  if (key.find('.') != std::string::npos && key.rfind("resto.", 0) != 0) {
+    return "unknown Ipopt option '" + key +
+           "' (Ipopt reads one prefix, 'resto.', its restoration "
+           "phase's)";
+  }
   const Ipopt::SmartPtr<const Ipopt::RegisteredOption> option = app.RegOptions()->GetOption(key);
   if (Ipopt::IsNull(option)) return "unknown Ipopt option '" + key + "'";
   const std::string at = "Ipopt option '" + key + "' = '" + *value + "' ";
@@ -316,11 +471,8 @@ std::string check_ipopt_option(Ipopt::IpoptApplication& app, const std::string& 
   }
 }
 
-// Clears the application's options and sets kinbench's, then the user's native ones; empty or
-// why an option was refused.
-std::string set_options(Ipopt::IpoptApplication& app, const SolveOptions& options,
-                        bool limited_memory, bool blocks) {
-  BackendOptions all = run_options(options, limited_memory, blocks);
+// Clears the application's options and sets `all`; empty or why an option was refused.
+std::string set_options(Ipopt::IpoptApplication& app, BackendOptions all) {
   auto list = app.Options();
   list->clear();
   for (auto& [key, value] : all) {
@@ -339,6 +491,95 @@ std::string set_options(Ipopt::IpoptApplication& app, const SolveOptions& option
   return {};
 }
 
+// Ipopt's message as one bounded line: the exception's own words where it gives them.
+std::string one_line_message(std::string text) {
+  const std::string marker = "Exception message: ";
+  if (const size_t at = text.find(marker); at != std::string::npos) {
+    text = text.substr(at + marker.size());
+  }
+  std::string out;
+  for (char c : text) {
+    const bool space = std::isspace(static_cast<unsigned char>(c)) != 0;
+    if (space && (out.empty() || out.back() == ' ')) continue;
+    out += space ? ' ' : c;
+  }
+  while (!out.empty() && out.back() == ' ') out.pop_back();
+  if (out.size() > 300) out = out.substr(0, 297) + "...";
+  return out;
+}
+
+// Runs `all` (checked options) on a throwaway application and TrialNlp: what the registry
+// cannot tell, whether this Ipopt build can run them (a linear solver it was not built with,
+// `linear_solver=ma57` on Debian's, which fails every solve with Invalid_Option). Empty, or why
+// not in Ipopt's own words.
+std::string try_options(BackendOptions all) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  app->Options()->SetIntegerValue("print_level", 0);
+  if (app->Initialize(std::string()) != Ipopt::Solve_Succeeded) return "Ipopt failed to initialise";
+  auto* journal = new MessageJournal();
+  const Ipopt::SmartPtr<Ipopt::Journal> owned = journal;
+  app->Jnlst()->AddJournal(owned);
+  // A trial, not a solve: a few iterations and a second at most (the problem takes one).
+  all["max_iter"] = "50";
+  all["max_cpu_time"] = "1";
+  if (auto why = set_options(*app, std::move(all)); !why.empty()) return why;
+  const Ipopt::SmartPtr<Ipopt::TNLP> nlp = new TrialNlp();
+  const Ipopt::ApplicationReturnStatus code = app->OptimizeTNLP(nlp);
+  for (const auto& entry : kStatusMap) {
+    if (entry.code == code && entry.status == Status::kError) {
+      const std::string message = one_line_message(journal->text());
+      return "Ipopt cannot run these options (" + std::string(entry.name) +
+             (message.empty() ? "" : ": " + message) + ")";
+    }
+  }
+  return {};
+}
+
+// Whether this Ipopt has the linear solver `family` (kLinearSolverFamilies; ma28 is a
+// dependency detector): empty, or Ipopt's words. Tried once per process.
+const std::string& family_unavailable(const std::string& family) {
+  static std::map<std::string, std::string> known;
+  if (const auto it = known.find(family); it != known.end()) return it->second;
+  BackendOptions trial = base_options(SolveOptions{}, false);
+  trial[family == "ma28" ? "dependency_detector" : "linear_solver"] = family;
+  return known[family] = try_options(std::move(trial));
+}
+
+// kinbench's own rules for a native option (docs/backend-options.md, "Bounds"), after Ipopt's
+// registry has read it (canonical `value`): empty, or why it is refused.
+std::string kinbench_rules(const std::string& key, const std::string& value, bool limited_memory) {
+  const std::string tag = option_tag(key);
+  const std::string at = "Ipopt option '" + key + "' = '" + value + "' ";
+  for (const auto& f : kFixedOptions) {
+    if (tag == f.name && value != f.value) return at + "is refused: " + f.why;
+  }
+  if (limited_memory && tag == "hessian_approximation" && value != "limited-memory") {
+    return at + "is not ipopt:lbfgs's: use the backend 'ipopt' for the exact Hessian";
+  }
+  int v = 0;
+  for (const auto& c : kCappedOptions) {
+    if (tag == c.name && parse_integer(value, &v) && v > inner_work_cap(c.library_default)) {
+      return at + "is above " + std::to_string(inner_work_cap(c.library_default)) + ", " +
+             inner_work_why(c.library_default);
+    }
+  }
+  if (tag == "mumps_mem_percent" && parse_integer(value, &v) && v > kMaxMumpsMemPercent) {
+    return at + "is above " + std::to_string(kMaxMumpsMemPercent) +
+           ", Ipopt's own default: MUMPS allocates (1 + p/100) × its estimate at every "
+           "factorisation";
+  }
+  for (const char* family : kLinearSolverFamilies) {
+    const std::string prefix = std::string(family) + "_";
+    if (tag.rfind(prefix, 0) == 0) {
+      if (const std::string& why = family_unavailable(family); !why.empty()) {
+        return "Ipopt option '" + key + "' applies to the linear solver " + family +
+               ", which this Ipopt cannot use: " + why;
+      }
+    }
+  }
+  return {};
+}
+
 class IpoptSolver final : public Solver {
  public:
   explicit IpoptSolver(bool limited_memory) : limited_memory_(limited_memory) {}
@@ -353,14 +594,30 @@ class IpoptSolver final : public Solver {
       for (const char* reserved : kOutputOptions) {
         // kinbench's own value (as meta.json records it) is accepted, any other refused.
         const auto own = base.find(key);
-        if (key == reserved && (own == base.end() || own->second != value)) {
+        if (option_tag(key) == reserved && (own == base.end() || own->second != value)) {
           return "Ipopt option '" + key + "' is kinbench's: every solve is silent on stdout";
         }
       }
       Ipopt::RegisteredOptionType type = Ipopt::OT_Unknown;
       if (auto why = check_ipopt_option(*app, key, &value, &type); !why.empty()) return why;
+      if (auto why = kinbench_rules(key, value, limited_memory_); !why.empty()) return why;
     }
-    return {};
+    if (options->empty()) return {};
+    // What the registry cannot tell: whether this build runs them (linear_solver=ma57).
+    SolveOptions trial;
+    trial.backend_options = *options;
+    return try_options(run_options(trial, limited_memory_));
+  }
+
+  // max_iter and max_cpu_time (any prefix) at most the iteration cap and the time limit.
+  std::string check_limits(const BackendOptions& options,
+                           const SolveOptions& limits) const override {
+    std::vector<OptionBound> bounds;
+    for (const auto& [key, value] : options) {
+      if (option_tag(key) == "max_iter") bounds.push_back(iteration_bound(key, limits));
+      if (option_tag(key) == "max_cpu_time") bounds.push_back(time_bound(key, limits));
+    }
+    return check_bounds("Ipopt", options, bounds);
   }
 
   // kinbench's settings and the native options; every other option is Ipopt's default.
@@ -410,10 +667,14 @@ class IpoptSolver final : public Solver {
         result.raw_status = "Initialize";
         return result;
       }
-      if (auto why = set_options(*app, options, limited_memory_, problem.has_blocks());
-          !why.empty()) {
-        return invalid_options(why);
+      BackendOptions all =
+          run_options(options, limited_memory_, problem.has_blocks(), problem.num_parameters());
+      for (const auto& [key, value] : options.backend_options) {
+        if (auto why = kinbench_rules(key, all.at(key), limited_memory_); !why.empty()) {
+          return invalid_options(why);
+        }
       }
+      if (auto why = set_options(*app, std::move(all)); !why.empty()) return invalid_options(why);
       result.setup_time_s = setup.seconds();
 
       Stopwatch timer;

@@ -119,6 +119,14 @@ struct NloptSettings {
   double initial_step = 0.0;
 };
 
+// L-BFGS's history within kinbench's storage bound (history_cap: NLopt's own rule for its
+// default, luksan_plis's MEMAVAIL / n, at least 10) and the evaluation cap, beyond which it
+// cannot fill. Measured before: vector_storage = 100000 on 906 parameters allocated 720 MB and
+// took 3.2 s against a 1 s limit (the history is allocated and zeroed before NLopt's clock).
+std::int64_t storage_cap(int n, std::int64_t max_evaluations) {
+  return std::max<std::int64_t>(1, std::min<std::int64_t>(history_cap(10, n), max_evaluations));
+}
+
 NloptSettings settings_of(const SolveOptions& options) {
   NloptSettings s;
   s.ftol_rel = options.function_tolerance;
@@ -192,19 +200,66 @@ class NloptSolver final : public Solver {
 
   std::string check_options(BackendOptions* options) const override {
     NloptSettings s = settings_of(SolveOptions{});
-    return option_table().apply(options, &s);
+    if (auto why = option_table().apply(options, &s); !why.empty()) return why;
+    // 0 is NLopt's "no limit" for both (nlopt_set_maxtime, nlopt_set_maxeval): kinbench's
+    // bounds hold on every solve, so it is refused rather than silently replaced.
+    const bool no_time_limit = options->count("maxtime") && s.maxtime == 0.0;
+    if (no_time_limit || (options->count("maxeval") && s.maxeval == 0)) {
+      const std::string key = no_time_limit ? "maxtime" : "maxeval";
+      return "NLopt option '" + key + "' = '" + options->at(key) +
+             "' is NLopt's 'no limit': kinbench's " +
+             (no_time_limit ? "time limit" : "evaluation cap") +
+             " holds on every solve (give a positive value at most it, or leave it out)";
+    }
+    // Settings this algorithm does not read would be silently ignored: only their default is
+    // accepted (what meta.json records).
+    const char* name = variant_name();
+    if (algorithm_ != nlopt::LD_LBFGS && s.vector_storage != 0) {
+      return std::string("NLopt option 'vector_storage' applies to nlopt:lbfgs only: ") + name +
+             " does not read it";
+    }
+    if (!derivative_free_ && s.initial_step != 0.0) {
+      return std::string("NLopt option 'initial_step' applies to nlopt:cobyla only: ") + name +
+             " does not read it";
+    }
+    return {};
+  }
+
+  // maxtime at most the time limit; maxeval at most the evaluation cap kinbench derives
+  // (SolveOptions::max_evaluations, or 10 × max_iterations; COBYLA's depends on the size and is
+  // held in solve()).
+  std::string check_limits(const BackendOptions& options,
+                           const SolveOptions& limits) const override {
+    std::vector<OptionBound> bounds = {time_bound("maxtime", limits)};
+    if (limits.max_evaluations > 0) {
+      bounds.push_back({"maxeval", static_cast<double>(limits.max_evaluations),
+                        "kinbench's evaluation cap, " + std::to_string(limits.max_evaluations)});
+    } else if (!derivative_free_) {
+      const std::int64_t cap = evaluation_cap(limits, 0);
+      bounds.push_back({"maxeval", static_cast<double>(cap),
+                        "kinbench's evaluation cap, " + std::to_string(cap) +
+                            " (10 × the iteration cap: kinbench solve --max-iterations, a "
+                            "suite's max_iterations)"});
+    }
+    return check_bounds("NLopt", options, bounds);
   }
 
   BackendOptions effective_options(const SolveOptions& options) const override {
     NloptSettings s = settings_of(options);
     BackendOptions native = options.backend_options;
     (void)option_table().apply(&native, &s);
-    // The cap solve() derives, where it does not depend on the size (COBYLA's does: 0).
-    if (s.maxeval <= 0 && !derivative_free_) {
-      s.maxeval = static_cast<int>(std::min<std::int64_t>(std::int64_t{options.max_iterations} * 10,
-                                                          std::numeric_limits<int>::max()));
+    s.maxtime = bounded_time(s.maxtime, options);
+    BackendOptions out;
+    // The cap solve() derives, where it does not depend on the size (COBYLA's does: left out).
+    if (!derivative_free_ || options.max_evaluations > 0) {
+      const std::int64_t cap = evaluation_cap(options, 0);
+      s.maxeval = static_cast<int>(s.maxeval > 0 ? std::min<std::int64_t>(s.maxeval, cap) : cap);
+      out = option_table().values(s);
+    } else {
+      out = option_table().values(s);
+      if (s.maxeval <= 0) out.erase("maxeval");
     }
-    return option_table().values(s);
+    return out;
   }
 
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
@@ -214,9 +269,7 @@ class NloptSolver final : public Solver {
     if (auto why = option_table().apply(&native, &settings); !why.empty()) {
       return invalid_options(why);
     }
-    const char* name = algorithm_ == nlopt::LD_LBFGS ? "nlopt:lbfgs"
-                       : derivative_free_            ? "nlopt:cobyla"
-                                                     : "nlopt";
+    const char* name = variant_name();
     if (auto why =
             decline_by_size(name, *size_model(problem.traits()), problem, options.time_limit_s);
         !why.empty()) {
@@ -224,6 +277,7 @@ class NloptSolver final : public Solver {
     }
     SolveResult result;
     const int n = problem.num_parameters(), m = problem.num_equalities();
+    bool evaluations_clamped = false;
     Callback cb{&problem, std::vector<double>(problem.num_residuals())};
     nlopt::opt opt(algorithm_, n);
     try {
@@ -242,18 +296,18 @@ class NloptSolver final : public Solver {
       opt.set_ftol_abs(settings.ftol_abs);
       opt.set_xtol_rel(settings.xtol_rel);
       opt.set_xtol_abs(settings.xtol_abs);
-      opt.set_maxtime(settings.maxtime);
+      // kinbench's bounds hold whatever the native options say (docs/backend-options.md,
+      // "Bounds"): the time limit, and the evaluation cap it derives.
+      opt.set_maxtime(bounded_time(settings.maxtime, options));
+      const std::int64_t cap = evaluation_cap(options, n);
+      const std::int64_t max_evaluations =
+          settings.maxeval > 0 ? std::min<std::int64_t>(settings.maxeval, cap) : cap;
+      evaluations_clamped = settings.maxeval > cap;
+      opt.set_maxeval(static_cast<int>(max_evaluations));
       if (settings.vector_storage > 0) {
-        opt.set_vector_storage(static_cast<unsigned>(settings.vector_storage));
+        opt.set_vector_storage(static_cast<unsigned>(
+            std::min<std::int64_t>(settings.vector_storage, storage_cap(n, max_evaluations))));
       }
-      std::int64_t max_evaluations = settings.maxeval;
-      if (max_evaluations <= 0) {
-        // A derivative-free method needs O(n) evaluations for what one gradient gives.
-        max_evaluations = derivative_free_ ? std::int64_t{options.max_iterations} * 5 * (n + 1)
-                                           : std::int64_t{options.max_iterations} * 10;
-      }
-      opt.set_maxeval(static_cast<int>(
-          std::min<std::int64_t>(max_evaluations, std::numeric_limits<int>::max())));
       if (derivative_free_) {
         // NLopt's default first step for a parameter starting at 0 stalls COBYLA (measured on
         // both Choo cases: 800000 evaluations, F0 2.6% high). Formulations keep parameters of
@@ -275,6 +329,11 @@ class NloptSolver final : public Solver {
       }
       result.solve_time_s = timer.seconds();
       map_result(opt.last_optimize_result(), cb, &result);
+      if (evaluations_clamped && result.status == Status::kMaxIterations) {
+        result.reason += " (kinbench's cap of " + std::to_string(cap) + " evaluations for " +
+                         std::to_string(n) +
+                         " parameters, below maxeval = " + std::to_string(settings.maxeval) + ")";
+      }
     } catch (const std::exception& e) {
       record_exception(e, &result);
       result.x.clear();
@@ -288,6 +347,25 @@ class NloptSolver final : public Solver {
   }
 
  private:
+  const char* variant_name() const {
+    return algorithm_ == nlopt::LD_LBFGS ? "nlopt:lbfgs"
+           : derivative_free_            ? "nlopt:cobyla"
+                                         : "nlopt";
+  }
+  // NLopt's maxtime within kinbench's time limit (0, NLopt's "none", is the limit itself).
+  static double bounded_time(double maxtime, const SolveOptions& options) {
+    return maxtime > 0.0 ? std::min(maxtime, options.time_limit_s) : options.time_limit_s;
+  }
+  // kinbench's evaluation cap on `n` parameters: SolveOptions::max_evaluations, or derived from
+  // the iteration cap (a derivative-free method needs O(n) evaluations for what one gradient
+  // gives). Within NLopt's int.
+  std::int64_t evaluation_cap(const SolveOptions& options, int n) const {
+    const std::int64_t cap = options.max_evaluations > 0 ? options.max_evaluations
+                             : derivative_free_ ? std::int64_t{options.max_iterations} * 5 * (n + 1)
+                                                : std::int64_t{options.max_iterations} * 10;
+    return std::min<std::int64_t>(cap, std::numeric_limits<int>::max());
+  }
+
   static void map_result(nlopt::result code, const Callback& cb, SolveResult* result) {
     if (cb.exception) {
       try {

@@ -60,23 +60,85 @@ inline bool parse_boolean(const std::string& text, bool* value) {
   return false;
 }
 
+// kinbench's bounds on every solve (docs/backend-options.md, "Bounds"): the time limit, the
+// iteration cap, and what one iteration may do or store. A native option may tighten them, never
+// lift them.
+//
+// An option that sizes the work or the storage inside one iteration (line-search steps,
+// linear-solver iterations, second-order corrections, an L-BFGS history) takes at most
+// max(100, 10 × the library's default): backends check the time limit between iterations,
+// and such an option could make one iteration outlast it (or allocate beyond the worker's
+// memory) however small the problem.
+inline constexpr int inner_work_cap(int library_default) {
+  return library_default * 10 > 100 ? library_default * 10 : 100;
+}
+inline std::string inner_work_why(int library_default) {
+  return "kinbench's cap on the work or storage of one iteration, max(100, 10 × the library's "
+         "default of " +
+         std::to_string(library_default) + "): the time limit is checked between iterations";
+}
+
+// An L-BFGS history (NLopt vector_storage, Ceres max_lbfgs_rank, Ipopt
+// limited_memory_max_history) is held at max(the library's default, 1310720 / n) vectors of n
+// parameters: 2·M·n doubles, at most 21 MB beyond the default's own (NLopt's rule for its
+// default, luksan_plis's MEMAVAIL), however many the option asks for. NLopt and Ceres allocate
+// the whole history before the first iteration, outside the time limit (Ipopt grows it): a
+// larger M could exhaust the worker's memory on a large problem.
+inline constexpr int kHistoryDoubles = 1310720;
+inline int history_cap(int library_default, int n) {
+  const int per_vector = kHistoryDoubles / (n > 0 ? n : 1);
+  return per_vector > library_default ? per_vector : library_default;
+}
+
+// The bound an option may not lift: its value, and what it is in words.
+struct OptionBound {
+  std::string key;  // the option
+  double bound;
+  std::string what;  // "kinbench's time limit, 1 s (--time-limit, a suite's time_limit_s)"
+};
+inline OptionBound time_bound(std::string key, const SolveOptions& limits) {
+  return {std::move(key), limits.time_limit_s,
+          "kinbench's time limit, " + shortest_text(limits.time_limit_s) +
+              " s (kinbench solve --time-limit, a suite's time_limit_s)"};
+}
+inline OptionBound iteration_bound(std::string key, const SolveOptions& limits) {
+  return {std::move(key), static_cast<double>(limits.max_iterations),
+          "kinbench's iteration cap, " + std::to_string(limits.max_iterations) +
+              " (kinbench solve --max-iterations, a suite's max_iterations)"};
+}
+
+// Empty when no option of `options` (canonical text) named by a bound is above it; else the
+// sentence refusing the first that is.
+inline std::string check_bounds(const std::string& library, const BackendOptions& options,
+                                const std::vector<OptionBound>& bounds) {
+  for (const auto& b : bounds) {
+    const auto it = options.find(b.key);
+    double v = 0.0;
+    if (it == options.end() || !parse_real(it->second, &v) || v <= b.bound) continue;
+    return library + " option '" + b.key + "' = '" + it->second + "' is above " + b.what +
+           ": a native option can tighten kinbench's bounds, not lift them";
+  }
+  return {};
+}
+
 template <class Settings>
 class OptionTable {
  public:
   // `library` names the backend's library in messages ("Ceres", "NLopt", ...).
   explicit OptionTable(std::string library) : library_(std::move(library)) {}
 
-  // A finite real in [lo, hi].
+  // A finite real in [lo, hi]; `why` (if any) follows the range in the refusal.
   OptionTable& real(std::string name, double Settings::*field,
                     double lo = -std::numeric_limits<double>::max(),
-                    double hi = std::numeric_limits<double>::max()) {
+                    double hi = std::numeric_limits<double>::max(), std::string why = {}) {
     entries_.push_back(
         {std::move(name),
-         [field, lo, hi](const std::string& text, Settings& s, std::string* canonical) {
+         [field, lo, hi, why](const std::string& text, Settings& s, std::string* canonical) {
            double v = 0.0;
            if (!parse_real(text, &v)) return std::string("is not a finite number");
            if (v < lo || v > hi) {
-             return "is outside [" + shortest_text(lo) + ", " + shortest_text(hi) + "]";
+             return "is outside [" + shortest_text(lo) + ", " + shortest_text(hi) + "]" +
+                    (why.empty() ? "" : ": " + why);
            }
            s.*field = v;
            *canonical = shortest_text(v);
@@ -86,17 +148,18 @@ class OptionTable {
     return *this;
   }
 
-  // An int in [lo, hi].
+  // An int in [lo, hi]; `why` (if any) follows the range in the refusal.
   OptionTable& integer(std::string name, int Settings::*field,
                        int lo = std::numeric_limits<int>::min(),
-                       int hi = std::numeric_limits<int>::max()) {
+                       int hi = std::numeric_limits<int>::max(), std::string why = {}) {
     entries_.push_back(
         {std::move(name),
-         [field, lo, hi](const std::string& text, Settings& s, std::string* canonical) {
+         [field, lo, hi, why](const std::string& text, Settings& s, std::string* canonical) {
            int v = 0;
            if (!parse_integer(text, &v)) return std::string("is not an integer");
            if (v < lo || v > hi) {
-             return "is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+             return "is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]" +
+                    (why.empty() ? "" : ": " + why);
            }
            s.*field = v;
            *canonical = std::to_string(v);

@@ -118,20 +118,22 @@ class TinyBackend final : public Solver {
     return option_table().apply(options, &o);
   }
 
+  // TinySolver has no clock (kinbench's is checked between chunks); its iteration cap is
+  // kinbench's at most.
+  std::string check_limits(const BackendOptions& options,
+                           const SolveOptions& limits) const override {
+    return check_bounds("TinySolver", options, {iteration_bound("max_num_iterations", limits)});
+  }
+
   BackendOptions effective_options(const SolveOptions& options) const override {
-    Tiny::Options o = tiny_options(options);
-    BackendOptions native = options.backend_options;
-    (void)option_table().apply(&native, &o);
-    return option_table().values(o);
+    return option_table().values(settings_of(options, nullptr));
   }
 
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
     if (auto why = unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
-    Tiny::Options settings = tiny_options(options);
-    BackendOptions native = options.backend_options;
-    if (auto why = option_table().apply(&native, &settings); !why.empty()) {
-      return invalid_options(why);
-    }
+    std::string bad;
+    const Tiny::Options settings = settings_of(options, &bad);
+    if (!bad.empty()) return invalid_options(bad);
     if (auto why = decline_dense("tiny", *size_model(problem.traits()), problem,
                                  options.time_limit_s, kMaxJacobianEntries);
         !why.empty()) {
@@ -153,6 +155,17 @@ class TinyBackend final : public Solver {
   }
 
  private:
+  // kinbench's settings, the native options over them, the iteration cap held (`why`: a bad
+  // option, when asked).
+  static Tiny::Options settings_of(const SolveOptions& options, std::string* why) {
+    Tiny::Options o = tiny_options(options);
+    BackendOptions native = options.backend_options;
+    std::string bad = option_table().apply(&native, &o);
+    if (why != nullptr) *why = std::move(bad);
+    o.max_num_iterations = std::min(o.max_num_iterations, options.max_iterations);
+    return o;
+  }
+
   // The chunked solve; throws what the model throws.
   void solve_with(const AnyProblem& problem, const SolveOptions& options,
                   const Tiny::Options& settings, TinyFunction* function_ptr,

@@ -1295,8 +1295,10 @@ namespace {
 
 // RunOptions::memory_limit_bytes (kinbench run --memory-limit): a solve that needs more memory
 // than its worker may have becomes an `error` row naming the failed allocation, and the run
-// goes on with the next job. Here Ceres is told to use dense QR on 2000 markers: a 12000 × 6006
-// Jacobian, 577 MB, against 300 MB allowed beyond what the worker starts with.
+// goes on with the next job. Here Ceres is told to use dense QR on 400 markers: a 2400 × 1206
+// Jacobian and its factorisation, more than 40 MB, against 10 MB allowed beyond what the worker
+// starts with. (On 2000 markers Ceres now declines a dense solver its size model says the
+// limit cannot hold, docs/backend-options.md, "Bounds".)
 TEST_F(Harness, AWorkerBeyondItsMemoryLimitIsARowNotASwapStorm) {
   const Suite s = suite(R"(
 repeats = 1
@@ -1305,7 +1307,7 @@ problem = "rigid_correction"
 solvers = [{ name = "ceres", label = "ceres:dense", options = { linear_solver_type = "DENSE_QR" } },
            "kabsch"]
 [group.generate]
-points = [2000, 6]
+points = [400, 6]
 noise = 0.01
 )");
 #if defined(__SANITIZE_ADDRESS__)
@@ -1313,7 +1315,7 @@ noise = 0.01
                   "limit is tested in the release build";
 #endif
   RunOptions o = options("out");
-  o.memory_limit_bytes = 300e6;
+  o.memory_limit_bytes = 10e6;
   const RunSummary summary = run_suite(s, o);
   ASSERT_EQ(summary.rows_written, 4);
   const auto records = csv_parse(slurp(summary.csv_path), nullptr);
@@ -1323,7 +1325,7 @@ noise = 0.01
   for (size_t i = 1; i < records.size(); ++i) {
     const auto& r = records[i];
     SCOPED_TRACE(r[solver] + " on " + r[points] + " markers: " + r[reason]);
-    if (r[solver] == "ceres:dense" && r[points] == "2000") {
+    if (r[solver] == "ceres:dense" && r[points] == "400") {
       EXPECT_EQ(r[status], "error");
       EXPECT_NE(r[reason].find("bad_alloc"), std::string::npos);
     } else {
