@@ -116,8 +116,12 @@ bool read_exact(int fd, void* data, size_t n) {
         if (instance.known_reference() != nullptr) continue;  // inherited, or computed here
         send_frame(out, 'F', std::to_string(k) + " " + instance.reference().to_json().dump());
       }
-      execute_job(job, settings.suite_name, settings.columns,
-                  [&](const std::string& row) { send_frame(out, 'R', row); });
+      const auto emit = [&](const std::string& row) { send_frame(out, 'R', row); };
+      if (settings.execute) {
+        settings.execute(job, emit);
+      } else {
+        execute_job(job, settings.suite_name, settings.columns, emit);
+      }
     } catch (const std::exception& e) {
       send_frame(out, 'E', e.what());
       _exit(3);
@@ -327,15 +331,17 @@ void Pool::finish(const Worker& w, int wait_status) {
   } else if (w.rows < job.rows.size()) {
     why = "the worker ended without all its rows";
   }
-  const CsvColumns& columns = settings_.columns;
+  const auto failure = [&](size_t k, Status s, const std::string& reason) {
+    return settings_.failure_text
+               ? settings_.failure_text(job, k, s, reason)
+               : failure_row(job, k, settings_.suite_name, s, reason, settings_.columns);
+  };
   for (size_t k = w.rows; k < job.rows.size(); ++k) {
     events_.row(job, k,
-                k == w.rows ? failure_row(job, k, settings_.suite_name, status, why, columns)
-                            : failure_row(job, k, settings_.suite_name, Status::kSkipped,
-                                          "not run: an earlier step of this trajectory ended "
-                                          "with " +
-                                              std::string(to_string(status)),
-                                          columns));
+                k == w.rows ? failure(k, status, why)
+                            : failure(k, Status::kSkipped,
+                                      "not run: an earlier step of this trajectory ended with " +
+                                          std::string(to_string(status))));
   }
 }
 

@@ -41,6 +41,13 @@ struct WorkerSettings {
   // corrupted process could blame on later jobs.
   int jobs_per_worker = 1000;
   double memory_limit_bytes = 0.0;  // RLIMIT_AS of each worker; 0: none (RunOptions)
+  // What a worker runs for a job instead of execute_job (kinbench solve: one solve, its JSON),
+  // emitting each row's text; and the text of a row the worker ended without (instead of the
+  // CSV failure row), from its status and reason. Empty: a run's.
+  std::function<void(const Job& job, const std::function<void(const std::string&)>& emit)> execute =
+      nullptr;
+  std::function<std::string(const Job& job, size_t k, Status status, const std::string& reason)>
+      failure_text = nullptr;
 };
 
 struct WorkerEvents {

@@ -30,6 +30,7 @@
 #include "bench/solve.h"
 #include "bench/submit.h"
 #include "bench/suite.h"
+#include "bench/worker_pool.h"
 #include "problems/registry.h"
 #include "problems/reproduction.h"
 #include "solvers/registry.h"
@@ -346,6 +347,75 @@ kb::SolveOptions options_of(const SolveArgs& a) {
   return o;
 }
 
+// Seconds a solve may run past its time limit before the watchdog stops it: kinbench run's
+// (RunOptions::grace_s).
+constexpr double kSolveGraceS = 5.0;
+
+// `solve` on `instance` in a forked worker under the watchdog, the machinery of `kinbench run`
+// (bench/worker_pool.h): a solve (or its reference) that outruns the time limit plus grace is
+// killed and printed as status `timeout`, a worker that dies as `crash`, in the same JSON.
+// Returns the JSON text; an exception the solve raised is raised again here (InputError: the
+// input, exit 2; anything else: exit 1).
+std::string isolated_solve(const kb::ProblemEntry& entry,
+                           const std::shared_ptr<const kb::Instance>& instance,
+                           const std::string& solver, const std::string& formulation,
+                           const kb::SolveOptions& options) {
+  std::vector<kb::Job> jobs(1);
+  kb::Job& job = jobs.front();
+  job.problem = &entry;
+  job.solver = job.backend = solver;
+  job.formulation = formulation.empty() ? std::string(kb::kClosedForm) : formulation;
+  job.backend_options = options.backend_options;
+  job.repeats = 0;  // one solve: the watchdog's budget is its time limit (plus grace)
+  job.time_limit_s = options.time_limit_s;
+  job.max_iterations = options.max_iterations;
+  job.target_gap = options.target_gap;
+  job.instances = {instance};
+  job.rows.resize(1);
+  // The worker's answer: 'O' and the JSON, or 'I' / 'X' and an exception's message.
+  const auto json = [&](const kb::Outcome& o) {
+    return "O" + outcome_json(entry, *instance, o, options.backend_options).dump(2) + "\n";
+  };
+  kb::WorkerSettings settings;
+  settings.suite_name = "solve";
+  settings.grace_s = kSolveGraceS;
+  settings.jobs_per_worker = 1;
+  settings.execute = [&](const kb::Job&, const std::function<void(const std::string&)>& emit) {
+    try {
+      emit(json(solve(*instance, solver, formulation, options)));
+    } catch (const kb::InputError& e) {
+      emit(std::string("I") + e.what());
+    } catch (const std::exception& e) {
+      emit(std::string("X") + e.what());
+    }
+  };
+  settings.failure_text = [&](const kb::Job& j, size_t, kb::Status status,
+                              const std::string& reason) {
+    kb::Outcome o;
+    o.solver = j.solver;
+    o.formulation = j.formulation;
+    o.result.status = status;
+    o.result.reason = reason;
+    o.result.setup_time_s = o.result.solve_time_s = NAN;
+    if (instance->known_reference() != nullptr) {  // computed before the solve ran out
+      o.reference = std::shared_ptr<const kb::Reference>(instance, instance->known_reference());
+    }
+    return json(o);
+  };
+  std::string answer;
+  kb::WorkerEvents events;
+  events.row = [&](const kb::Job&, size_t, const std::string& text) { answer = text; };
+  events.reference = [](const kb::Job&, const kb::Instance&) {};
+  events.stop = [] { return false; };
+  events.tick = [] {};
+  kb::run_workers(jobs, {0}, settings, events);
+  if (answer.empty()) throw std::runtime_error("the solve's worker ended without an answer");
+  const std::string text = answer.substr(1);
+  if (answer[0] == 'I') throw kb::InputError(text);
+  if (answer[0] != 'O') throw std::runtime_error(text);
+  return text;
+}
+
 int cmd_solve(const SolveArgs& a) {
   const auto& entry = problem_or_die(a.problem);
   const std::string solver = a.solver.empty() ? entry.direct_solvers.front().name : a.solver;
@@ -358,6 +428,9 @@ int cmd_solve(const SolveArgs& a) {
     check_formulation(entry, a.formulation);
   }
   const kb::BackendOptions backend_options = backend_options_of(entry, solver, a.options);
+  if (auto why = kb::check_solver_limits(solver, backend_options, options_of(a)); !why.empty()) {
+    throw UsageError{"--option", why};
+  }
   nlohmann::json overrides = nlohmann::json::object();
   for (const auto& given : a.instance_options) {
     // Not a structured binding: clang before 16 cannot capture one in the lambda below.
@@ -372,7 +445,7 @@ int cmd_solve(const SolveArgs& a) {
     if (!(*value > 0.0)) throw UsageError{option, "must be positive"};
     overrides[name] = *value;
   }
-  const auto instance = load_instance(entry, a.input, overrides);
+  const std::shared_ptr<const kb::Instance> instance = load_instance(entry, a.input, overrides);
   std::string formulation = a.formulation;
   if (formulation.empty() && !is_direct(entry, solver)) {
     formulation = default_formulation(entry, *instance, solver);
@@ -391,8 +464,7 @@ int cmd_solve(const SolveArgs& a) {
       throw UsageError{"--init", e.what()};
     }
   }
-  const kb::Outcome o = solve(*instance, solver, formulation, options);
-  kb::write_stdout(outcome_json(entry, *instance, o, options.backend_options).dump(2) + "\n");
+  kb::write_stdout(isolated_solve(entry, instance, solver, formulation, options));
   return 0;
 }
 

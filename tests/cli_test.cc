@@ -1,5 +1,7 @@
 // The kinbench CLI end to end: valid solves print one JSON object; every kind of invalid input
 // gives exit code 2, one line on stderr naming the file and the fault, nothing on stdout.
+#include "cli/cli.h"
+
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -9,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "tests/testing/faulty_solvers.h"
 #include "tests/testing/scratch.h"
 
 namespace {
@@ -86,6 +89,132 @@ TEST_F(Cli, OptionPassesNativeOptionsToTheBackend) {
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
     EXPECT_NE(r.err.find("--option"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find(words), std::string::npos) << r.err;
+  }
+}
+
+// Issue 27: a native option cannot lift kinbench's bounds. `--option maxtime=0` (NLopt's "no
+// limit") ran 41 s against --time-limit 1; now it, and every time or iteration option above
+// kinbench's, is one line on stderr, exit 2, before any solve. A value within is passed on.
+TEST_F(Cli, ANativeOptionCannotLiftKinbenchsBounds) {
+  const std::string solve = "solve --problem stewart_fk --input " KINBENCH_SOURCE_DIR
+                            "/problems/stewart_fk/instances/lee_shim2001_table1.json ";
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"--solver nlopt:cobyla --time-limit 1 --option maxtime=0", "'maxtime' = '0' is NLopt's"},
+      {"--solver nlopt --time-limit 1 --option maxtime=1.5", "above kinbench's time limit, 1 s"},
+      {"--solver nlopt --max-iterations 5 --option maxeval=51", "evaluation cap, 50"},
+      {"--solver ceres --time-limit 1 --option max_solver_time_in_seconds=1e9",
+       "'max_solver_time_in_seconds' = '1e+09' is above kinbench's time limit, 1 s"},
+      {"--solver ceres --max-iterations 5 --option max_num_iterations=6",
+       "above kinbench's iteration cap, 5"},
+      {"--solver ipopt --time-limit 1 --option max_cpu_time=2", "above kinbench's time limit"},
+      {"--solver ipopt --option resto.max_iter=1001", "'resto.max_iter' = '1001' is above"},
+      {"--solver tiny --max-iterations 5 --option max_num_iterations=6", "iteration cap, 5"},
+      {"--solver gsl --max-iterations 5 --option max_iterations=6", "iteration cap, 5"},
+      {"--solver ceres --option num_threads=8", "one thread per solve"},
+      // Build-dependent values: refused before any solve rather than failing every one.
+      {"--solver ipopt --option linear_solver=ma57", "MA57 not available"},
+      {"--solver ceres --option linear_solver_type=ITERATIVE_SCHUR "
+       "--option preconditioner_type=SUBSET",
+       "SUBSET"},
+  };
+  for (const auto& [args, words] : bad) {
+    const CliRun r = run(solve + args);
+    EXPECT_EQ(r.code, 2) << args;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_NE(r.err.find("kinbench: --option: solver '"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(words), std::string::npos) << args << ": " << r.err;
+  }
+  const CliRun within = run(solve + "--solver nlopt --time-limit 1 --option maxtime=0.5");
+  ASSERT_EQ(within.code, 0) << within.err;
+  EXPECT_EQ(nlohmann::json::parse(within.out)["solver_options"], "maxtime=0.5");
+}
+
+// A suite's solver table is refused up front the same way: exit 2, one line, nothing written.
+TEST_F(Cli, ASuitesSolverTableCannotLiftItsBounds) {
+  const fs::path suite = write("s.toml", R"(time_limit_s = 1
+[[group]]
+problem = "stewart_fk"
+files = [")" KINBENCH_SOURCE_DIR R"(/problems/stewart_fk/instances/lee_shim2001_table1.json"]
+solvers = [{ name = "nlopt", label = "nlopt:forever", options = { maxtime = 0 } }]
+)");
+  const CliRun r =
+      run("run --suite " + suite.string() + " --out " + (dir_ / "out").string() + " --no-progress");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find("'maxtime' = '0' is NLopt's 'no limit'"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "out" / "results.csv"));
+}
+
+// `kinbench solve` runs its solve in a forked worker under `run`'s watchdog (issue 27): a hang
+// is stopped at the time limit plus 5 s and printed as status `timeout`, a crash as `crash`, in
+// the JSON of every solve, exit 0. cli_main in a child process, with the test's faulty backends
+// registered (the kinbench binary has none).
+class CliWatchdog : public kinbench::testing::ScratchDirTest {
+ protected:
+  CliRun run_in_process(const std::vector<std::string>& args) {
+    const fs::path out = dir_ / "stdout", err = dir_ / "stderr";
+    std::fflush(nullptr);
+    const pid_t pid = fork();
+    if (pid == 0) {
+      if (!std::freopen(out.c_str(), "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) {
+        _exit(99);
+      }
+      kinbench::testing::register_faulty_solvers();
+      std::vector<std::string> words = {"kinbench"};
+      words.insert(words.end(), args.begin(), args.end());
+      std::vector<char*> argv;
+      for (auto& w : words) argv.push_back(w.data());
+      argv.push_back(nullptr);
+      const int code = kinbench::cli_main(static_cast<int>(words.size()), argv.data());
+      std::fflush(nullptr);
+      _exit(code);
+    }
+    int status = 0;
+    waitpid(pid, &status, 0);
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(out), slurp(err)};
+  }
+  std::vector<std::string> solve(const std::string& solver) const {
+    return {"solve",
+            "--problem",
+            "rigid_correction",
+            "--input",
+            KINBENCH_SOURCE_DIR "/problems/rigid_correction/instances/choo1983_case1.json",
+            "--solver",
+            solver,
+            "--formulation",
+            "reduced",
+            "--time-limit",
+            "0.2"};
+  }
+};
+
+TEST_F(CliWatchdog, AHangingOrCrashingSolveIsAResultInTheSameJson) {
+  const CliRun ok = run_in_process(solve("ceres"));
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  const auto normal = nlohmann::json::parse(ok.out);
+  EXPECT_EQ(normal["status"], "ok");
+  for (const auto& [solver, status, words] :
+       std::vector<std::tuple<std::string, std::string, std::string>>{
+           {"test:hang", "timeout", "outran the watchdog (5.2 s"},
+           {"test:crash", "crash", "the worker died of signal"}}) {
+    SCOPED_TRACE(solver);
+    const CliRun r = run_in_process(solve(solver));
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["status"], status);
+    EXPECT_NE(j["reason"].get<std::string>().find(words), std::string::npos) << j["reason"];
+    EXPECT_EQ(j["solver"], solver);
+    EXPECT_EQ(j["formulation"], "reduced");
+    EXPECT_EQ(j["problem"], "rigid_correction");
+    // The instance's reference, computed before the solve ran out, stays in the answer.
+    ASSERT_TRUE(j["reference"].is_object()) << r.out;
+    EXPECT_EQ(j["reference"]["objective"], normal["reference"]["objective"]);
+    // The same keys as any solve's.
+    std::vector<std::string> keys, normal_keys;
+    for (const auto& [k, v] : j.items()) keys.push_back(k);
+    for (const auto& [k, v] : normal.items()) normal_keys.push_back(k);
+    EXPECT_EQ(keys, normal_keys);
   }
 }
 
