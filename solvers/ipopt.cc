@@ -6,6 +6,10 @@
 // AnyProblem::lagrangian_hessian_sparse), `ipopt:lbfgs` lets Ipopt build its limited-memory
 // quasi-Newton approximation instead.
 #include <IpoptConfig.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <IpIpoptApplication.hpp>
 #include <IpJournalist.hpp>
@@ -14,10 +18,14 @@
 #include <IpTNLP.hpp>
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
+#include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdarg>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <map>
 
@@ -535,6 +543,86 @@ std::string try_options(BackendOptions all) {
   return {};
 }
 
+// try_options in a child process, its stdout and stderr captured: some of Ipopt's loaders end
+// the process instead of returning (linear_solver=ma97 without libhsl.so prints "Error loading
+// HSL dynamic library ... Abort..." and exits with code 1; before the trial, every row of such a
+// suite was "the worker exited with code 1", and kinbench solve itself exited 1). A trial that
+// does not end within 10 s is killed and refused.
+std::string try_options_isolated(BackendOptions all) {
+  int result[2], output[2];
+  if (pipe2(result, O_CLOEXEC) != 0)
+    return std::string("cannot try the options: pipe: ") + std::strerror(errno);
+  if (pipe2(output, O_CLOEXEC) != 0) {
+    ::close(result[0]), ::close(result[1]);
+    return std::string("cannot try the options: pipe: ") + std::strerror(errno);
+  }
+  std::fflush(nullptr);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    ::dup2(output[1], STDOUT_FILENO);
+    ::dup2(output[1], STDERR_FILENO);
+    const std::string why = try_options(std::move(all));
+    const std::string text = why.empty() ? "+" : "-" + why;
+    for (size_t done = 0; done < text.size();) {
+      const ssize_t n = ::write(result[1], text.data() + done, text.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) _exit(4);
+      done += static_cast<size_t>(n);
+    }
+    std::fflush(nullptr);
+    _exit(0);
+  }
+  ::close(result[1]);
+  ::close(output[1]);
+  if (pid < 0) {
+    ::close(result[0]), ::close(output[0]);
+    return std::string("cannot try the options: fork: ") + std::strerror(errno);
+  }
+  // What the child printed (bounded), until it closes its end: it exits, or is killed at 10 s.
+  std::string printed, answer;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  bool killed = false;
+  for (pollfd fds[] = {{output[0], POLLIN, 0}, {result[0], POLLIN, 0}};
+       fds[0].fd >= 0 || fds[1].fd >= 0;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) {
+      kill(pid, SIGKILL);
+      killed = true;
+      break;
+    }
+    if (::poll(fds, 2, static_cast<int>(left.count())) < 0 && errno != EINTR) break;
+    for (auto& f : fds) {
+      if (f.fd < 0 || !(f.revents & (POLLIN | POLLHUP | POLLERR))) continue;
+      char buffer[4096];
+      const ssize_t n = ::read(f.fd, buffer, sizeof buffer);
+      if (n > 0) {
+        std::string& into = f.fd == output[0] ? printed : answer;
+        if (into.size() < 65536) into.append(buffer, static_cast<size_t>(n));
+      } else if (n == 0 || errno != EINTR) {
+        ::close(f.fd);
+        f.fd = -1;
+      }
+    }
+  }
+  ::close(output[0]);
+  ::close(result[0]);
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (!killed && WIFEXITED(status) && WEXITSTATUS(status) == 0 && !answer.empty()) {
+    return answer[0] == '+' ? std::string() : answer.substr(1);
+  }
+  const std::string end =
+      killed ? "did not end within 10 s"
+      : WIFSIGNALED(status)
+          ? "died of signal " + std::to_string(WTERMSIG(status))
+          : "ended the process with exit code " + std::to_string(WEXITSTATUS(status));
+  const std::string words = one_line_message(printed);
+  return "Ipopt cannot run these options (a trial solve " + end +
+         (words.empty() ? "" : ": " + words) + ")";
+}
+
 // Whether this Ipopt has the linear solver `family` (kLinearSolverFamilies; ma28 is a
 // dependency detector): empty, or Ipopt's words. Tried once per process.
 const std::string& family_unavailable(const std::string& family) {
@@ -542,7 +630,7 @@ const std::string& family_unavailable(const std::string& family) {
   if (const auto it = known.find(family); it != known.end()) return it->second;
   BackendOptions trial = base_options(SolveOptions{}, false);
   trial[family == "ma28" ? "dependency_detector" : "linear_solver"] = family;
-  return known[family] = try_options(std::move(trial));
+  return known[family] = try_options_isolated(std::move(trial));
 }
 
 // kinbench's own rules for a native option (docs/backend-options.md, "Bounds"), after Ipopt's
@@ -606,7 +694,7 @@ class IpoptSolver final : public Solver {
     // What the registry cannot tell: whether this build runs them (linear_solver=ma57).
     SolveOptions trial;
     trial.backend_options = *options;
-    return try_options(run_options(trial, limited_memory_));
+    return try_options_isolated(run_options(trial, limited_memory_));
   }
 
   // max_iter and max_cpu_time (any prefix) at most the iteration cap and the time limit.

@@ -287,6 +287,9 @@ TEST(BackendBounds, OptionsThatEscapeTheBoundsOrTheBuildAreRefused) {
       {"ipopt", {{"linear_solver", "ma57"}}, "MA57 not available"},
       {"ipopt:lbfgs", {{"linear_solver", "pardiso"}}, "Pardiso not available"},
       {"ipopt", {{"linear_solver", "custom"}}, "CUSTOM not available"},
+      // Ipopt's loader of MA97 ends the process (exit 1) where libhsl.so is missing: the trial
+      // runs in a child, and says so.
+      {"ipopt", {{"linear_solver", "ma97"}}, "Ipopt cannot run these options (a trial solve"},
       {"ipopt", {{"dependency_detector", "ma28"}}, "MA28 not available"},
       {"ipopt", {{"linear_system_scaling", "mc19"}}, "Invalid_Option"},
       {"ipopt", {{"ma57_pivtol", "0.1"}}, "applies to the linear solver ma57"},

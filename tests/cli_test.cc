@@ -113,6 +113,7 @@ TEST_F(Cli, ANativeOptionCannotLiftKinbenchsBounds) {
       {"--solver ceres --option num_threads=8", "one thread per solve"},
       // Build-dependent values: refused before any solve rather than failing every one.
       {"--solver ipopt --option linear_solver=ma57", "MA57 not available"},
+      {"--solver ipopt --option linear_solver=ma97", "Ipopt cannot run these options"},
       {"--solver ceres --option linear_solver_type=ITERATIVE_SCHUR "
        "--option preconditioner_type=SUBSET",
        "SUBSET"},
