@@ -290,6 +290,10 @@ TEST(BackendBounds, OptionsThatEscapeTheBoundsOrTheBuildAreRefused) {
       // Ipopt's loader of MA97 ends the process (exit 1) where libhsl.so is missing: the trial
       // runs in a child, and says so.
       {"ipopt", {{"linear_solver", "ma97"}}, "Ipopt cannot run these options (a trial solve"},
+      {"ipopt", {{"nlp_scaling_method", "equilibration-based"}}, "exit code 1"},  // MC19
+      {"ipopt", {{"nlp_scaling_method", "user-scaling"}}, "get_scaling_parameters"},
+      {"ipopt", {{"warm_start_same_structure", "yes"}}, "Unrecoverable_Exception"},
+      {"ipopt", {{"alpha_for_y", "acceptor"}}, "not valid for this line search"},
       {"ipopt", {{"dependency_detector", "ma28"}}, "MA28 not available"},
       {"ipopt", {{"linear_system_scaling", "mc19"}}, "Invalid_Option"},
       {"ipopt", {{"ma57_pivtol", "0.1"}}, "applies to the linear solver ma57"},
