@@ -32,6 +32,33 @@ double default_memory_limit_bytes(int workers) {
   return 0.8 * physical_memory_bytes() / std::max(workers, 1);
 }
 
+WorkerMemory plan_worker_memory(double memory_limit_bytes, bool is_default) {
+  WorkerMemory m;
+  m.inherited = inherited_memory_limit();
+  const double left = m.inherited.left_bytes;  // +inf without an inherited limit
+  const double asked = memory_limit_bytes > 0.0 ? memory_limit_bytes : 0.0;
+  const bool given = asked > 0.0 && !is_default;
+  if (given && asked > left) {
+    throw SuiteError("--memory-limit: " + bytes_text(asked) + " per worker cannot be granted: " +
+                     m.inherited.text + "; ask for at most that, or raise the limit");
+  }
+  // The default, or none: what the inherited limit leaves must be worth running.
+  if (!given && left < kMinWorkerMemoryBytes) {
+    const bool data = m.inherited.text.find("ulimit -d") != std::string::npos;
+    throw SuiteError(std::string(data ? "ulimit -d: " : "ulimit -v: ") + m.inherited.text +
+                     ", less than the " + bytes_text(kMinWorkerMemoryBytes) +
+                     " a worker needs at least; raise the limit, or give --memory-limit");
+  }
+  m.clamped = asked > left;
+  m.allowance_bytes = std::min(asked, left);
+  m.effective_bytes = asked > 0.0 ? m.allowance_bytes : left;
+  m.text = std::isfinite(m.effective_bytes)
+               ? bytes_text(m.effective_bytes) + " beyond the worker's start" +
+                     (asked > 0.0 && !m.clamped ? "" : ", what the inherited limit leaves")
+               : "none set by kinbench";
+  return m;
+}
+
 std::string check_workers(int jobs, int cores, double physical_bytes) {
   if (jobs > cores) {
     return std::to_string(jobs) + " workers, but this process may run on " + std::to_string(cores) +
@@ -318,46 +345,6 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
   return meta;
 }
 
-// What the workers may allocate (RunOptions::memory_limit_bytes against the address-space
-// limit the process inherited), decided before anything is written.
-struct WorkerMemory {
-  double allowance_bytes = 0.0;    // RLIMIT_AS beyond the worker's start; 0: none of kinbench's
-  double effective_bytes = 0.0;    // what a worker can have beyond its start; +inf: unlimited
-  InheritedMemoryLimit inherited;  // ulimit -v and -d, and what they leave a worker
-  bool clamped = false;            // the default was lowered to fit the inherited limit
-  std::string text;                // the limit as out-of-memory rows name it
-};
-
-// Throws SuiteError when the workers cannot have what the run asks: a --memory-limit above what
-// an inherited `ulimit -v` or `ulimit -d` leaves, or (the default, or none) less than
-// kMinWorkerMemoryBytes.
-WorkerMemory plan_worker_memory(const RunOptions& options) {
-  WorkerMemory m;
-  m.inherited = inherited_memory_limit();
-  const double left = m.inherited.left_bytes;  // +inf without an inherited limit
-  const double asked = options.memory_limit_bytes > 0.0 ? options.memory_limit_bytes : 0.0;
-  const bool given = asked > 0.0 && !options.memory_limit_default;
-  if (given && asked > left) {
-    throw SuiteError("--memory-limit: " + bytes_text(asked) + " per worker cannot be granted: " +
-                     m.inherited.text + "; ask for at most that, or raise the limit");
-  }
-  // The default, or none: what the inherited limit leaves must be worth running.
-  if (!given && left < kMinWorkerMemoryBytes) {
-    const bool data = m.inherited.text.find("ulimit -d") != std::string::npos;
-    throw SuiteError(std::string(data ? "ulimit -d: " : "ulimit -v: ") + m.inherited.text +
-                     ", less than the " + bytes_text(kMinWorkerMemoryBytes) +
-                     " a worker needs at least; raise the limit, or give --memory-limit");
-  }
-  m.clamped = asked > left;
-  m.allowance_bytes = std::min(asked, left);
-  m.effective_bytes = asked > 0.0 ? m.allowance_bytes : left;
-  m.text = std::isfinite(m.effective_bytes)
-               ? bytes_text(m.effective_bytes) + " beyond the worker's start" +
-                     (asked > 0.0 && !m.clamped ? "" : ", what the inherited limit leaves")
-               : "none set by kinbench";
-  return m;
-}
-
 // meta.json "jobs": the workers, the jobs, and the memory limit the workers ran under.
 nlohmann::json jobs_meta(const RunOptions& options, const RunSummary& summary,
                          const WorkerMemory& memory) {
@@ -458,7 +445,8 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     return stopped_before_start();
   }
   // With the instances built: what each worker starts with, and the limit it can have.
-  const WorkerMemory memory = plan_worker_memory(options);
+  const WorkerMemory memory =
+      plan_worker_memory(options.memory_limit_bytes, options.memory_limit_default);
   if (interrupted()) return stopped_before_start();
   std::error_code ec;
   fs::create_directories(options.out_dir, ec);

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "bench/csv.h"  // merge_csv
+#include "bench/memory.h"
 #include "bench/suite.h"
 #include "bench/worker_pool.h"  // execute_job
 
@@ -46,6 +47,23 @@ struct RunOptions {
 // The default per-worker memory limit: 80 % of the machine's physical memory shared among
 // `workers`.
 double default_memory_limit_bytes(int workers);
+
+// What the workers may allocate (a memory limit against the address-space and data limits the
+// process inherited), decided before anything is written.
+struct WorkerMemory {
+  double allowance_bytes = 0.0;    // RLIMIT_AS beyond the worker's start; 0: none of kinbench's
+  double effective_bytes = 0.0;    // what a worker can have beyond its start; +inf: unlimited
+  InheritedMemoryLimit inherited;  // ulimit -v and -d, and what they leave a worker
+  bool clamped = false;            // the default was lowered to fit the inherited limit
+  std::string text;                // the limit as out-of-memory rows name it
+};
+
+// The plan for `memory_limit_bytes` per worker (0: none of kinbench's; `is_default`: kinbench's
+// default_memory_limit_bytes, not the user's). Throws SuiteError when the workers cannot have
+// it: a limit the user gave above what an inherited `ulimit -v` or `ulimit -d` leaves, or (the
+// default, or none) less than kMinWorkerMemoryBytes left. A default above what is left is
+// clamped to it.
+WorkerMemory plan_worker_memory(double memory_limit_bytes, bool is_default);
 
 // Why `jobs` workers are too many on a machine whose process may use `cores` cores and has
 // `physical_bytes` of memory (0: unknown): more workers than cores time each other's solves,

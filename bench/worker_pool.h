@@ -71,6 +71,13 @@ struct WorkerSettings {
   // What an out-of-memory row names as the limit when memory_limit_bytes is 0 (an inherited
   // `ulimit -v`, or none).
   std::string memory_limit_text = "none set by kinbench";
+  // What a worker runs for a job instead of execute_job (kinbench solve: one solve, its JSON),
+  // emitting each row's text; and the text of a row the worker ended without (instead of the
+  // CSV failure row), from its status and reason. Empty: a run's.
+  std::function<void(const Job& job, const std::function<void(const std::string&)>& emit)> execute =
+      nullptr;
+  std::function<std::string(const Job& job, size_t k, Status status, const std::string& reason)>
+      failure_text = nullptr;
 };
 
 struct WorkerEvents {

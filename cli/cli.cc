@@ -34,6 +34,7 @@
 #include "bench/solve.h"
 #include "bench/submit.h"
 #include "bench/suite.h"
+#include "bench/worker_pool.h"
 #include "problems/registry.h"
 #include "problems/reproduction.h"
 #include "solvers/registry.h"
@@ -321,6 +322,7 @@ struct SolveArgs {
   int max_iterations = 1000;
   double time_limit = 60.0;
   double target_gap = kb::kDefaultTargetGap;
+  double memory_limit_gb = -1.0;  // < 0: default_memory_limit_bytes(1), as run's one worker
 };
 
 // The --option key=value arguments as the solver's checked, canonical native options.
@@ -350,6 +352,83 @@ kb::SolveOptions options_of(const SolveArgs& a) {
   return o;
 }
 
+// Seconds a solve may run past its time limit before the watchdog stops it: kinbench run's
+// (RunOptions::grace_s).
+constexpr double kSolveGraceS = 5.0;
+
+// `solve` on `instance` in a forked worker under the watchdog, the machinery of `kinbench run`
+// (bench/worker_pool.h): a solve (or its reference) that outruns the time limit plus grace is
+// killed and printed as status `timeout`, a worker that dies as `crash`, in the same JSON.
+// Returns the JSON text; an exception the solve raised is raised again here (InputError: the
+// input, exit 2; anything else: exit 1).
+std::string isolated_solve(const kb::ProblemEntry& entry,
+                           const std::shared_ptr<const kb::Instance>& instance,
+                           const std::string& solver, const std::string& formulation,
+                           const kb::SolveOptions& options, const kb::WorkerMemory& memory) {
+  std::vector<kb::Job> jobs(1);
+  kb::Job& job = jobs.front();
+  job.problem = &entry;
+  job.solver = job.backend = solver;
+  job.formulation = formulation.empty() ? std::string(kb::kClosedForm) : formulation;
+  job.backend_options = options.backend_options;
+  job.repeats = 0;  // one solve: the watchdog's budget is its time limit (plus grace)
+  job.time_limit_s = options.time_limit_s;
+  job.max_iterations = options.max_iterations;
+  job.target_gap = options.target_gap;
+  job.instances = {instance};
+  job.rows.resize(1);
+  // The worker's answer: 'O' and the JSON, or 'I' / 'X' and an exception's message.
+  const auto json = [&](const kb::Outcome& o) {
+    return "O" + outcome_json(entry, *instance, o, options.backend_options).dump(2) + "\n";
+  };
+  kb::WorkerSettings settings;
+  settings.suite_name = "solve";
+  // The worker's memory limit as run's (--memory-limit, clamped to an inherited ulimit).
+  settings.memory_limit_bytes = memory.allowance_bytes;
+  settings.memory_limit_text = memory.text;
+  settings.grace_s = kSolveGraceS;
+  settings.jobs_per_worker = 1;
+  settings.execute = [&](const kb::Job&, const std::function<void(const std::string&)>& emit) {
+    try {
+      // A solve that ran out of memory (an inherited ulimit) is `error` "out of memory",
+      // whatever its solver then claimed (bench/memory.h), as in a worker of `run`.
+      kb::begin_allocation_step();
+      kb::Outcome o = solve(*instance, solver, formulation, options);
+      kb::mark_out_of_memory(o, kb::failed_allocations_in_step());
+      emit(json(o));
+    } catch (const kb::InputError& e) {
+      emit(std::string("I") + e.what());
+    } catch (const std::exception& e) {
+      emit(std::string("X") + e.what());
+    }
+  };
+  settings.failure_text = [&](const kb::Job& j, size_t, kb::Status status,
+                              const std::string& reason) {
+    kb::Outcome o;
+    o.solver = j.solver;
+    o.formulation = j.formulation;
+    o.result.status = status;
+    o.result.reason = reason;
+    o.result.setup_time_s = o.result.solve_time_s = NAN;
+    if (instance->known_reference() != nullptr) {  // computed before the solve ran out
+      o.reference = std::shared_ptr<const kb::Reference>(instance, instance->known_reference());
+    }
+    return json(o);
+  };
+  std::string answer;
+  kb::WorkerEvents events;
+  events.row = [&](const kb::Job&, size_t, const std::string& text) { answer = text; };
+  events.reference = [](const kb::Job&, const kb::Instance&) {};
+  events.stop = [] { return false; };
+  events.tick = [] {};
+  kb::run_workers(jobs, {0}, settings, events);
+  if (answer.empty()) throw std::runtime_error("the solve's worker ended without an answer");
+  const std::string text = answer.substr(1);
+  if (answer[0] == 'I') throw kb::InputError(text);
+  if (answer[0] != 'O') throw std::runtime_error(text);
+  return text;
+}
+
 int cmd_solve(const SolveArgs& a) {
   const auto& entry = problem_or_die(a.problem);
   const std::string solver = a.solver.empty() ? entry.direct_solvers.front().name : a.solver;
@@ -362,6 +441,9 @@ int cmd_solve(const SolveArgs& a) {
     check_formulation(entry, a.formulation);
   }
   const kb::BackendOptions backend_options = backend_options_of(entry, solver, a.options);
+  if (auto why = kb::check_solver_limits(solver, backend_options, options_of(a)); !why.empty()) {
+    throw UsageError{"--option", why};
+  }
   nlohmann::json overrides = nlohmann::json::object();
   for (const auto& given : a.instance_options) {
     // Not a structured binding: clang before 16 cannot capture one in the lambda below.
@@ -376,7 +458,7 @@ int cmd_solve(const SolveArgs& a) {
     if (!(*value > 0.0)) throw UsageError{option, "must be positive"};
     overrides[name] = *value;
   }
-  const auto instance = load_instance(entry, a.input, overrides);
+  const std::shared_ptr<const kb::Instance> instance = load_instance(entry, a.input, overrides);
   std::string formulation = a.formulation;
   if (formulation.empty() && !is_direct(entry, solver)) {
     formulation = default_formulation(entry, *instance, solver);
@@ -395,18 +477,16 @@ int cmd_solve(const SolveArgs& a) {
       throw UsageError{"--init", e.what()};
     }
   }
-  // A solve that ran out of memory (an inherited ulimit) is `error` "out of memory", whatever
-  // its solver then claimed (bench/memory.h), as in a worker of `run`.
-  const kb::InheritedMemoryLimit limit = kb::inherited_memory_limit();
-  kb::set_memory_limit_text(std::isfinite(limit.left_bytes)
-                                ? kb::bytes_text(limit.left_bytes) +
-                                      " beyond the process's start, what the inherited limit "
-                                      "leaves"
-                                : "none set by kinbench");
-  kb::begin_allocation_step();
-  kb::Outcome o = solve(*instance, solver, formulation, options);
-  kb::mark_out_of_memory(o, kb::failed_allocations_in_step());
-  kb::write_stdout(outcome_json(entry, *instance, o, options.backend_options).dump(2) + "\n");
+  // A limit that cannot be granted (an inherited ulimit leaves less) is the command's error.
+  kb::WorkerMemory memory;
+  try {
+    memory = kb::plan_worker_memory(a.memory_limit_gb < 0.0 ? kb::default_memory_limit_bytes(1)
+                                                            : a.memory_limit_gb * 1073741824.0,
+                                    a.memory_limit_gb < 0.0);
+  } catch (const kb::SuiteError& e) {
+    throw kb::InputError(e.what());
+  }
+  kb::write_stdout(isolated_solve(entry, instance, solver, formulation, options, memory));
   return 0;
 }
 
@@ -788,6 +868,12 @@ void define_solve(Commands& c) {
       ->check(kPositive);
   solve_cmd->add_option("--time-limit", solve.time_limit, "time limit per solve, seconds")
       ->check(kPositive);
+  solve_cmd
+      ->add_option("--memory-limit", solve.memory_limit_gb,
+                   "address space the solve's worker may add to what it starts with, GiB; a "
+                   "solve beyond it fails to allocate (an error row); 0: none (default: 80 % "
+                   "of the physical memory)")
+      ->check(CLI::Range(0.0, 1e6));
   solve_cmd->add_option("--init", solve.init,
                         "initial guess of iterative solvers: default, or the problem's kinds "
                         "(docs/instances.md)");
@@ -957,7 +1043,8 @@ int dispatch(Commands& c, int argc, char** argv) {
     c.run.sharded = c.run_cmd->count("--shard") > 0;
     // CLI11's number checks let NaN through (every comparison with NaN is false).
     require_finite("--time-limit", *c.solve_cmd ? c.solve.time_limit : c.run.time_limit);
-    require_finite("--memory-limit", c.run.memory_limit_gb);
+    require_finite("--memory-limit",
+                   *c.solve_cmd ? c.solve.memory_limit_gb : c.run.memory_limit_gb);
     for (const auto& [name, value] : c.solve.instance_options) {
       if (value) require_finite(("--" + name).c_str(), *value);
     }

@@ -714,30 +714,40 @@ TEST_F(Hardening, TheDefaultMemoryLimitIsAShareOfTheCgroupsLimit) {
   EXPECT_DOUBLE_EQ(jobs["memory_limit_bytes"].get<double>(), 0.8 * limit);
 }
 
-// `kinbench solve` under an inherited limit: a solve during which an allocation failed is
-// `error` "out of memory", whatever its solver then said (here Ceres' dense QR on 2000
-// markers, a 577 MB Jacobian, its bad_alloc caught by the backend); the claim stays in
-// raw_status. Before: "reason": "std::bad_alloc" (and an Ipopt or L-BFGS solve that lost an
-// allocation claimed `failed` or even `ok`).
+// `kinbench solve` runs its solve in one worker under run's memory limit: a solve during which
+// an allocation failed is `error` "out of memory", whatever its solver then said (here Ipopt on
+// Choo's case 1 with 2 MiB beyond the worker's start: MUMPS fails to allocate its workspace);
+// the claim stays in raw_status. Before: Ipopt claimed `failed` (Error_In_Step_Computation),
+// and a bad_alloc caught by a backend was "reason": "std::bad_alloc". An inherited `ulimit -v`
+// that leaves less than --memory-limit refuses the solve in one line.
 TEST_F(Hardening, ASolveThatRunsOutOfMemorySaysSo) {
 #if defined(__SANITIZE_ADDRESS__)
-  GTEST_SKIP() << "AddressSanitizer reserves terabytes of address space: no ulimit -v fits it";
+  GTEST_SKIP() << "AddressSanitizer's allocator aborts where malloc would return null";
 #endif
-  const CliRun made = run("generate --problem rigid_correction --set points=2000");
-  ASSERT_EQ(made.code, 0) << made.err;
-  const fs::path body = write("body.json", made.out);
-  const CliRun r = run_limited("ulimit -v 400000",
-                               "solve --problem rigid_correction --solver ceres --formulation "
-                               "reduced --option linear_solver_type=DENSE_QR --input " +
-                                   body.string());
+  const CliRun r =
+      run("solve --problem rigid_correction --solver ipopt --memory-limit "
+          "0.001953125 --input " +
+          kCase1);
   ASSERT_EQ(r.code, 0) << r.err;
   const auto o = nlohmann::json::parse(r.out);
   EXPECT_EQ(o["status"], "error");
-  EXPECT_EQ(o["reason"].get<std::string>().rfind("out of memory (limit ", 0), 0u) << o["reason"];
-  EXPECT_NE(o["reason"].get<std::string>().find("the solver then reported error: "),
-            std::string::npos)
+  EXPECT_EQ(o["reason"].get<std::string>().rfind(
+                "out of memory (limit 2 MiB beyond the worker's start): ", 0),
+            0u)
       << o["reason"];
-  EXPECT_EQ(o["raw_status"], "exception");
+  EXPECT_FALSE(o["raw_status"].get<std::string>().empty());
+
+  const CliRun refused =
+      run_limited("ulimit -v 2000000",
+                  "solve --problem rigid_correction --solver kabsch --memory-limit 100 "
+                  "--input " +
+                      kCase1);
+  EXPECT_EQ(refused.code, 2) << refused.err;
+  EXPECT_EQ(lines(refused.err), 1) << refused.err;
+  EXPECT_NE(refused.err.find("--memory-limit: 100 GiB per worker cannot be granted"),
+            std::string::npos)
+      << refused.err;
+  EXPECT_TRUE(refused.out.empty());
 }
 
 // Issue 27, item 2: --jobs beyond the cores this process may use is refused in one line (exit 2,
