@@ -64,7 +64,7 @@ TEST(LeeShimTable1, PaperRecoversTheStatedPose) {
   ASSERT_TRUE(s.ok) << s.reason;
   EXPECT_LT((s.p - kP).norm(), 1e-11);
   EXPECT_LT((s.c - kC).norm(), 1e-11);
-  ASSERT_EQ(s.polynomial.size(), 9u);
+  ASSERT_NE(s.polynomial[8], 0.0);  // degree 8: the roots below are all eight
 }
 
 // Table 2: c3 = 3 is a root ("2.99999999999999"). The other seven printed values are not roots

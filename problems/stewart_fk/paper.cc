@@ -319,7 +319,8 @@ bool polish_six_legs(const Geometry& d, Eigen::Vector3d& p, Eigen::Matrix3d& R) 
 }
 
 // Eq. 31: (p_x, p_y, q_x, q_y) from legs 2..5 with F at c.
-Eigen::Vector4d eq31(const Elimination& e, const LegRows& rows, const Eigen::Vector3d& c) {
+[[gnu::always_inline]] inline Eigen::Vector4d eq31(const Elimination& e, const LegRows& rows,
+                                                   const Eigen::Vector3d& c) {
   const double delta = 1.0 + c.squaredNorm();
   const Quadric monomials(1.0, c(2), c(2) * c(2), c(0) * c(0), c(0) * c(1), c(1) * c(1));
   const Eigen::Vector4d F = rows.f.topRows<4>() * monomials / delta;
@@ -400,32 +401,58 @@ Eigen::Vector4d eq31(const Elimination& e, const LegRows& rows, const Eigen::Vec
 // mean length); within the tolerance the candidate is still offered, and the score decides.
 constexpr double kTripleRootCluster = 1e-2;
 
-void triple_root_candidates(const Elimination& e, const LegRows& rows, const Geometry& d,
-                            const std::vector<std::complex<double>>& roots,
-                            std::vector<Candidate>* out) {
+// The roots within the tolerance of the real axis (chordally), by real part, each with 1 + |z|²
+// for the chordal distances (compared squared and multiplied out: no division where nothing is
+// near).
+struct NearRealRoots {
+  std::array<double, 8> x, y, q;  // real part, imaginary part, 1 + |z|²
+  int m = 0;
+};
+
+// The screen, on every solve: whether three consecutive near-real roots (cyclically: c3 = ±∞ is
+// one point, a half turn) have both gaps within the tolerance. Where not (Table 1), nothing
+// more is computed. Inlined, with plain arrays of the parts and each gap computed once: as a
+// function with arrays of std::complex it cost 537 instructions on Table 1 (2 % of
+// `core/paper_solve`).
+[[gnu::always_inline]] inline bool triple_root_possible(
+    const std::vector<std::complex<double>>& roots, NearRealRoots* r) {
   constexpr double tol2 = kTripleRootCluster * kTripleRootCluster;
-  // The roots within the tolerance of the real axis (chordally), by real part (an insertion sort
-  // of at most eight), each with 1 + |z|² for the chordal distances (compared squared and
-  // multiplied out: no division where nothing is near).
-  std::array<std::complex<double>, 8> z;
-  std::array<double, 8> qz;  // 1 + |z|²
   int m = 0;
   for (const auto& root : roots) {
-    const double q_root = 1.0 + std::norm(root), x = root.real();
-    if (m == 8 || !(root.imag() * root.imag() <= tol2 * q_root * (1.0 + x * x))) continue;
+    const double x = root.real(), y = root.imag(), x2 = x * x, y2 = y * y;
+    const double q_root = 1.0 + x2 + y2;
+    if (!(y2 <= tol2 * q_root * (1.0 + x2)) || m == 8) continue;
     int i = m++;
-    for (; i > 0 && z[i - 1].real() > x; --i) z[i] = z[i - 1], qz[i] = qz[i - 1];
-    z[i] = root, qz[i] = q_root;
+    for (; i > 0 && r->x[i - 1] > x; --i) {
+      r->x[i] = r->x[i - 1], r->y[i] = r->y[i - 1], r->q[i] = r->q[i - 1];
+    }
+    r->x[i] = x, r->y[i] = y, r->q[i] = q_root;
   }
-  if (m < 3) return;
-  const auto near = [&](int a, int b) { return std::norm(z[a] - z[b]) <= tol2 * qz[a] * qz[b]; };
-  // A triple is three consecutive roots (cyclically: c3 = ±∞ is one point, a half turn) with
-  // both gaps within the tolerance; where no two consecutive gaps are (Table 1), nothing more
-  // is computed.
-  bool possible = false;
-  for (int i = 0; i < m && !possible; ++i)
-    possible = near(i, (i + 1) % m) && near((i + 1) % m, (i + 2) % m);
-  if (!possible) return;
+  r->m = m;
+  if (m < 3) return false;
+  const auto near = [&](int a, int b) {
+    const double dx = r->x[a] - r->x[b], dy = r->y[a] - r->y[b];
+    return dx * dx + dy * dy <= tol2 * r->q[a] * r->q[b];
+  };
+  const bool first_gap = near(0, 1);
+  bool previous_gap = first_gap;
+  for (int i = 1; i < m; ++i) {
+    const bool gap = near(i, i + 1 < m ? i + 1 : 0);
+    if (previous_gap && gap) return true;
+    previous_gap = gap;
+  }
+  return previous_gap && first_gap;
+}
+
+// Sec. 3.5's candidates from the near-real roots that passed the screen.
+[[gnu::noinline]] void triple_root_candidates(const Elimination& e, const LegRows& rows,
+                                              const Geometry& d, const NearRealRoots& r,
+                                              std::vector<Candidate>* out) {
+  constexpr double tol2 = kTripleRootCluster * kTripleRootCluster;
+  const int m = r.m;
+  std::array<std::complex<double>, 8> z;
+  std::array<double, 8> qz;
+  for (int i = 0; i < m; ++i) z[i] = {r.x[i], r.y[i]}, qz[i] = r.q[i];
   const auto chordal2 = [&](int a, int b) { return std::norm(z[a] - z[b]) / (qz[a] * qz[b]); };
   std::array<bool, 8> used{};
   for (;;) {
@@ -503,7 +530,7 @@ PaperSolution solve_once(const Data& in) {
   const LegRows rows = leg_rows(n.d);
   Elimination e;
   if (!eliminate(rows, &e, &out.reason)) return out;
-  out.polynomial.assign(e.s.a.begin(), e.s.a.end());
+  std::copy(e.s.a.begin(), e.s.a.end(), out.polynomial.begin());
   double biggest = 0.0;
   for (double v : out.polynomial) biggest = std::max(biggest, std::abs(v));
   if (!(std::abs(e.s.a[8]) > 1e-12 * biggest)) {
@@ -513,9 +540,7 @@ PaperSolution solve_once(const Data& in) {
     return out;
   }
 
-  std::array<double, 9> coefficients;
-  std::copy(e.s.a.begin(), e.s.a.end(), coefficients.begin());
-  out.roots = polynomial_roots(coefficients);
+  out.roots = polynomial_roots(out.polynomial);
   if (out.roots.empty()) {
     out.reason = "the QR iteration for the roots of Eq. 28 did not converge";
     return out;
@@ -530,7 +555,9 @@ PaperSolution solve_once(const Data& in) {
     }
     candidates_at_root(e, rows, l1sq, root, &out.candidates);
   }
-  triple_root_candidates(e, rows, n.d, out.roots, &out.candidates);
+  if (NearRealRoots near_real; triple_root_possible(out.roots, &near_real)) {
+    triple_root_candidates(e, rows, n.d, near_real, &out.candidates);
+  }
   if (out.candidates.empty()) {
     out.reason = "no real candidate pose: every real root gave complex c1 or c2";
     return out;

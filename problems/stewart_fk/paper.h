@@ -61,7 +61,9 @@ struct PaperSolution {
   // it (near a pure rotation about z, where those equations lose p_z: paper.cc).
   bool six_leg_polish = false;
   double pre_rotation = 0.0;  // radians about z applied to the platform frame (see paper_solve)
-  std::vector<double> polynomial;           // s_0..s_8 of Eq. 28, lengths in units of their mean
+  // s_0..s_8 of Eq. 28, lengths in units of their mean (zeros where the elimination failed); an
+  // array, not a vector: one heap allocation less per solve.
+  std::array<double, 9> polynomial{};
   std::vector<std::complex<double>> roots;  // all eight c3 roots
   std::vector<Candidate> candidates;        // real, p_z > 0 (in the data's frame), unpolished
 };
