@@ -4,6 +4,7 @@
 #include <memory>
 #include <string>
 
+#include "core/outcome.h"
 #include "solvers/registry.h"
 
 namespace kinbench {
@@ -32,6 +33,21 @@ SolveResult no_such_solver(std::string_view solver) {
   return result;
 }
 
+// A backend's words about its options quote keys and values whole; one given at length (a
+// 3000-character value) is echoed as an excerpt (core/outcome.h, kMaxEchoedChars), as every
+// other error of kinbench echoes what it was given (issue 27).
+std::string shorten_echoes(std::string why, const BackendOptions& given) {
+  const auto shorten = [&](const std::string& text) {
+    if (text.size() <= kMaxEchoedChars) return;
+    const std::string shown = excerpt(text);
+    for (size_t i = 0; (i = why.find(text, i)) != std::string::npos; i += shown.size()) {
+      why.replace(i, text.size(), shown);
+    }
+  };
+  for (const auto& [key, value] : given) shorten(key), shorten(value);
+  return why;
+}
+
 }  // namespace
 
 SolveResult run_backend(std::string_view solver, const AnyProblem& problem,
@@ -51,9 +67,10 @@ std::string check_solver_options(const ProblemEntry& entry, std::string_view sol
     }
   }
   const SolverEntry* backend = find_solver(solver);
-  if (backend == nullptr) return "no solver named '" + std::string(solver) + "'";
+  if (backend == nullptr) return "no solver named '" + excerpt(solver) + "'";
+  const BackendOptions given = *options;
   if (auto why = backend->make()->check_options(options); !why.empty()) {
-    return "solver '" + backend->name + "': " + why;
+    return "solver '" + backend->name + "': " + shorten_echoes(std::move(why), given);
   }
   return {};
 }
@@ -63,7 +80,7 @@ std::string check_solver_limits(std::string_view solver, const BackendOptions& o
   const SolverEntry* backend = find_solver(solver);
   if (backend == nullptr || options.empty()) return {};
   if (auto why = backend->make()->check_limits(options, limits); !why.empty()) {
-    return "solver '" + backend->name + "': " + why;
+    return "solver '" + backend->name + "': " + shorten_echoes(std::move(why), options);
   }
   return {};
 }

@@ -718,6 +718,15 @@ TEST_F(CliInput, EchoedValuesAreExcerptsOf80Characters) {
   // A command-line value (100 kB: below the kernel's limit on one argument).
   expect_one_short_line(run(solve + case1_ + " --solver " + std::string(100000, 's')),
                         "unknown solver", "--solver");
+  // A backend's native option, key or value: each backend quotes what it refuses, and a long
+  // one as an excerpt. Before: the whole value, capped at 2000 characters by the line's bound.
+  const std::string value(3000, 'v'), shown = std::string(80, 'v') + "\u2026";
+  for (const std::string& option :
+       {"ipopt --option linear_solver=" + value, "nlopt:lbfgs --option vector_storage=" + value,
+        "ceres --option linear_solver_type=" + value, "ceres --option " + value + "=1",
+        "ipopt --option max_cpu_time=" + value}) {
+    expect_one_short_line(run(solve + case1_ + " --solver " + option), shown, option.substr(0, 40));
+  }
 }
 
 // Garbage that was accepted silently: an option given as '', NaN, a key given twice.
