@@ -49,7 +49,11 @@ OPTIONAL_STRING_COLUMNS = ["raw_status"]
 # where every field is one, else kept as text: columns are read by name, extra ones tolerated.
 NUMBER_COLUMNS = ["trial", "iterations", "evaluations", "jacobian_evaluations", "setup_time_s",
                   "solve_time_s", "solve_time_min_s", "repeats", "objective",
-                  "reference_objective", "reference_certified", "reference_hits"]
+                  "reference_objective", "reference_certified", "reference_hits",
+                  "objective_floor", "target_gap", "time_limit_s", "max_iterations"]
+# The settings a row ran under (issue 28), which CSVs written before them lack: then the
+# run's (meta.json's target_gap) stands for every row, and the floor is recovered from the rows.
+ROW_SETTING_COLUMNS = ["objective_floor", "target_gap", "time_limit_s", "max_iterations"]
 
 
 # The text columns kinbench escapes against spreadsheet formulas (docs/csv-schema.md, "Format"):
@@ -362,9 +366,10 @@ NAME_COLUMNS = ["suite", "problem", "instance", "formulation", "solver", "solver
 CONTROL = r"[\x00-\x1f\x7f]"
 # Numeric columns whose values are counts (integers ≥ 0), and those that are never negative.
 COUNT_COLUMNS = ["trial", "iterations", "evaluations", "jacobian_evaluations", "repeats",
-                 "reference_certified", "reference_hits"]
+                 "reference_certified", "reference_hits", "max_iterations"]
 NONNEGATIVE_COLUMNS = COUNT_COLUMNS + ["setup_time_s", "solve_time_s", "solve_time_min_s",
-                                       "objective", "reference_objective"]
+                                       "objective", "reference_objective", "objective_floor",
+                                       "target_gap", "time_limit_s"]
 # The columns the analysis derives (add_derived): a CSV's own column of that name is refused.
 DERIVED_COLUMNS = ["config", "case", "ok", "gap_best", "noise_value"]
 # A problem id: a folder name (problems/<id>/), also the stem of the report's figure files.
@@ -593,14 +598,25 @@ def best_known(frame: pd.DataFrame, target: float = 1e-6) -> pd.Series:
     ref = frame.groupby("case")["reference_objective"].min()
     if "objective" not in frame or "metric_objective_gap" not in frame:
         return ref
-    better = frame[(frame["status"] == "ok") & (frame["metric_objective_gap"] < -target)]
+    better = frame[(frame["status"] == "ok") & (frame["metric_objective_gap"] < -row_target(frame, target))]
     return pd.concat([ref, better.groupby("case")["objective"].min()], axis=1).min(axis=1)
 
 
+def row_target(frame: pd.DataFrame, target: float) -> pd.Series | float:
+    """Each row's verdict target: its own target_gap column (issue 28: a group's override is
+    judged and analysed with one value), else `target` (the run's, for older CSVs)."""
+    if "target_gap" not in frame:
+        return target
+    return pd.to_numeric(frame["target_gap"], errors="coerce").fillna(target)
+
+
 def case_floors(frame: pd.DataFrame) -> pd.Series:
-    """Per case, the objective floor the C++ divided by where it exceeds the reference,
-    recovered from the rows as (objective − reference) / objective_gap; 0 where no row shows
-    it (the reference was above the floor)."""
+    """Per case, the objective floor the C++ divided by where it exceeds the reference: the
+    rows' objective_floor column where they have it, else recovered from the rows as
+    (objective − reference) / objective_gap; 0 where no row shows it (the reference was above
+    the floor)."""
+    if "objective_floor" in frame and frame["objective_floor"].notna().any():
+        return frame.groupby("case")["objective_floor"].max().fillna(0.0)
     denom = (frame["objective"] - frame["reference_objective"]) / frame["metric_objective_gap"]
     active = denom.where(np.isfinite(denom) & (denom > frame["reference_objective"] * (1 + 1e-6)))
     return active.groupby(frame["case"]).max().fillna(0.0)
@@ -643,9 +659,13 @@ def ecdf(frame: pd.DataFrame, budgets, targets=None) -> dict:
 
 
 def charged_times(frame: pd.DataFrame, time_limit_s: float) -> pd.Series:
-    """Solve time of successful rows; every other row is charged the time limit."""
-    times = frame["solve_time_s"].where(frame["ok"], time_limit_s)
-    return times.fillna(time_limit_s)
+    """Solve time of successful rows; every other row is charged its time limit: the row's
+    own time_limit_s column (issue 28), else `time_limit_s` (the run's, for older CSVs)."""
+    limit = time_limit_s
+    if "time_limit_s" in frame:
+        limit = pd.to_numeric(frame["time_limit_s"], errors="coerce").fillna(time_limit_s)
+    times = frame["solve_time_s"].where(frame["ok"], limit)
+    return times.fillna(limit)
 
 
 def shifted_geometric_mean(times, shift: float = DEFAULT_SHIFT_S) -> float:

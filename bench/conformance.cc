@@ -429,7 +429,7 @@ class Checker {
   std::unique_ptr<Solver> backend_;
   std::vector<ConformanceCheck> checks_;
   std::vector<double> last_x_;
-  int solved_ = 0;  // formulations of the current problem that passed reaches-reference
+  int solved_ = 0;       // formulations of the current problem that passed reaches-reference
   int near_misses_ = 0;  // ... and those where it was inaccurate (a warning)
 };
 

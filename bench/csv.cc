@@ -60,7 +60,11 @@ const std::vector<std::string>& csv_fixed_columns() {
                                                    "objective",
                                                    "reference_objective",
                                                    "reference_certified",
-                                                   "reference_hits"};
+                                                   "reference_hits",
+                                                   "objective_floor",
+                                                   "target_gap",
+                                                   "time_limit_s",
+                                                   "max_iterations"};
   return columns;
 }
 
@@ -132,7 +136,11 @@ std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& 
       !o.reference             ? ""
       : o.reference->certified ? "1"
                                : "0",
-      o.reference && o.reference->best_hits > 0 ? std::to_string(o.reference->best_hits) : ""};
+      o.reference && o.reference->best_hits > 0 ? std::to_string(o.reference->best_hits) : "",
+      number(o.objective_floor),
+      number(timing.target_gap),
+      number(timing.time_limit_s),
+      timing.max_iterations > 0 ? std::to_string(timing.max_iterations) : ""};
   std::string line;
   const auto& names = csv_fixed_columns();
   for (size_t i = 0; i < fields.size(); ++i) {

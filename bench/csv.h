@@ -2,6 +2,7 @@
 // included; the fixed columns first, then one metric_<name> column per metric of the problem.
 #pragma once
 
+#include <limits>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -26,6 +27,11 @@ std::string csv_header(const CsvColumns& columns);
 struct RowTiming {
   int repeats = 1;
   double solve_time_min_s = 0.0;
+  // The settings the row ran under (issue 28: every verdict and gap recomputable from its row
+  // alone): NaN / 0 where not known (written empty).
+  double time_limit_s = std::numeric_limits<double>::quiet_NaN();
+  int max_iterations = 0;
+  double target_gap = std::numeric_limits<double>::quiet_NaN();
 };
 
 // One row: the suite, the row's identity (its nine key columns, docs/csv-schema.md), its

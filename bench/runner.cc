@@ -287,8 +287,10 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
       meta["earlier_runs"] = "unreadable";
     }
   }
-  meta["suite"] = {
-      {"name", utf8_escaped(suite.name)}, {"file", utf8_escaped(suite.path)}, {"hash", suite.hash}};
+  meta["suite"] = {{"name", utf8_escaped(suite.name)},
+                   {"file", utf8_escaped(suite.path)},
+                   {"hash", suite.hash},
+                   {"overrides", suite.overrides.to_json()}};
   meta["inputs"] = inputs;
   meta["command_line"] = utf8_escaped(options.command_line);
   meta["started"] = utc_now();
@@ -297,6 +299,7 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
   meta["repeats"] = suite.repeats;
   meta["time_limit_s"] = suite.time_limit_s;
   meta["target_gap"] = suite.target_gap;
+  meta["max_iterations"] = suite.max_iterations;
   nlohmann::json seeds = nlohmann::json::array();
   for (size_t g = 0; g < suite.groups.size(); ++g) {
     if (suite.groups[g].generated) {

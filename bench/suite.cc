@@ -162,7 +162,17 @@ std::string RowId::key() const {
          std::to_string(trial) + sep + seed + sep + noise + sep + init;
 }
 
-Suite read_suite(const std::string& name_or_path, const std::string& suites_dir) {
+nlohmann::json SuiteOverrides::to_json() const {
+  nlohmann::json j = nlohmann::json::object();
+  if (repeats) j["repeats"] = *repeats;
+  if (time_limit_s) j["time_limit_s"] = *time_limit_s;
+  if (max_iterations) j["max_iterations"] = *max_iterations;
+  if (target_gap) j["target_gap"] = *target_gap;
+  return j;
+}
+
+Suite read_suite(const std::string& name_or_path, const std::string& suites_dir,
+                 const SuiteOverrides& overrides) {
   std::string path = name_or_path;
   if (name_or_path.find('/') == std::string::npos && fs::path(name_or_path).extension().empty()) {
     for (const char* ext : {".toml", ".json"}) {
@@ -201,9 +211,12 @@ Suite read_suite(const std::string& name_or_path, const std::string& suites_dir)
   } else {
     throw SuiteError(path + ": a suite is a .toml or .json file");
   }
-  Suite suite = suite_from_json(doc, path, fs::path(path).parent_path().string());
+  Suite suite = suite_from_json(doc, path, fs::path(path).parent_path().string(), overrides);
   suite.path = path;
-  suite.hash = "fnv1a64:" + fnv1a64(text);
+  // The overrides decide rows as the file does: part of the suite's identity.
+  suite.hash =
+      "fnv1a64:" +
+      fnv1a64(overrides.empty() ? text : text + "\n# overrides " + overrides.to_json().dump());
   if (suite.name.empty()) suite.name = fs::path(path).stem().string();
   return suite;
 }
@@ -412,7 +425,8 @@ void read_solvers(const nlohmann::json& g, const ProblemEntry& entry, const std:
 
 // One [[group]] (the `index`-th, from 1): its problem, solvers, formulations, inits, sources.
 SuiteGroup read_group(const nlohmann::json& g, int index, const std::string& where,
-                      const std::string& base_dir, const Suite& suite) {
+                      const std::string& base_dir, const Suite& suite,
+                      const SuiteOverrides& overrides) {
   const std::string at = where + ": group " + std::to_string(index);
   if (!g.is_object()) throw SuiteError(at + ": not a table");
   check_keys(g,
@@ -444,6 +458,9 @@ SuiteGroup read_group(const nlohmann::json& g, int index, const std::string& whe
   }
   group.repeats = integer(g, "repeats", 0, 1, 1000, pat);
   group.time_limit_s = number(g, "time_limit_s", 0.0, 1e-3, 86400, pat);
+  // A command-line override replaces the group's value too (0: the suite's, which it set).
+  if (overrides.repeats) group.repeats = 0;
+  if (overrides.time_limit_s) group.time_limit_s = 0.0;
   // A solver table's native options may tighten the group's bounds, never lift them
   // (docs/backend-options.md, "Bounds"): refused here, before anything runs.
   SolveOptions limits;
@@ -455,6 +472,7 @@ SuiteGroup read_group(const nlohmann::json& g, int index, const std::string& whe
     }
   }
   group.target_gap = number(g, "target_gap", 0.0, 1e-15, 1e3, pat);
+  if (overrides.target_gap) group.target_gap = 0.0;
   if (g.contains("generate")) read_generate(g["generate"], *entry, pat, group);
   if (group.files.empty() && !group.generated) {
     throw SuiteError(pat + ": neither 'files' nor 'generate'");
@@ -470,7 +488,7 @@ SuiteGroup read_group(const nlohmann::json& g, int index, const std::string& whe
 }  // namespace
 
 Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
-                      const std::string& base_dir) {
+                      const std::string& base_dir, const SuiteOverrides& overrides) {
   if (!doc.is_object()) throw SuiteError(where + ": a suite is a table (object)");
   check_keys(
       doc,
@@ -492,12 +510,17 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
   suite.time_limit_s = number(doc, "time_limit_s", suite.time_limit_s, 1e-3, 86400, where);
   suite.max_iterations = integer(doc, "max_iterations", suite.max_iterations, 1, 10000000, where);
   suite.target_gap = number(doc, "target_gap", suite.target_gap, 1e-15, 1e3, where);
+  suite.overrides = overrides;
+  if (overrides.repeats) suite.repeats = *overrides.repeats;
+  if (overrides.time_limit_s) suite.time_limit_s = *overrides.time_limit_s;
+  if (overrides.max_iterations) suite.max_iterations = *overrides.max_iterations;
+  if (overrides.target_gap) suite.target_gap = *overrides.target_gap;
   if (!doc.contains("group") || !doc["group"].is_array() || doc["group"].empty()) {
     throw SuiteError(where + ": no [[group]] (a suite needs at least one)");
   }
   int index = 0;
   for (const auto& g : doc["group"]) {
-    suite.groups.push_back(read_group(g, ++index, where, base_dir, suite));
+    suite.groups.push_back(read_group(g, ++index, where, base_dir, suite, overrides));
   }
   return suite;
 }

@@ -9,6 +9,7 @@
 #include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -61,6 +62,20 @@ struct SuiteGroup {
 
 inline constexpr std::int64_t kDefaultMaxJobs = 200000;
 
+// What `kinbench run --suite` overrides (--repeats, --time-limit, --max-iterations,
+// --target-gap): each one given replaces the suite's value and every group's, before the
+// groups' solver tables are checked against the bounds. Recorded in meta.json
+// (suite.overrides) and in the suite's hash, so that --resume and merge keep runs with other
+// settings apart.
+struct SuiteOverrides {
+  std::optional<int> repeats;
+  std::optional<double> time_limit_s;
+  std::optional<int> max_iterations;
+  std::optional<double> target_gap;
+  bool empty() const { return !repeats && !time_limit_s && !max_iterations && !target_gap; }
+  nlohmann::json to_json() const;  // {"repeats": 1, ...}: the ones given
+};
+
 struct Suite {
   std::string name;
   std::string path;  // the file it was read from ("" for an ad hoc suite)
@@ -73,15 +88,17 @@ struct Suite {
   // the default suite has 5752 jobs; a million take about a minute and 2.4 GB to expand here.
   std::int64_t max_jobs = kDefaultMaxJobs;
   std::vector<SuiteGroup> groups;
+  SuiteOverrides overrides;  // what the command line replaced (applied above and in groups)
 };
 
 // Reads a .toml or .json suite. `name_or_path` is a path, or the name of a shipped suite
 // (bench/suites/<name>.toml or .json under `suites_dir`). Throws SuiteError.
-Suite read_suite(const std::string& name_or_path, const std::string& suites_dir);
+Suite read_suite(const std::string& name_or_path, const std::string& suites_dir,
+                 const SuiteOverrides& overrides = {});
 // Validates and resolves a suite given as JSON (the TOML reader converts to this);
 // `base_dir` resolves relative instance paths.
 Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
-                      const std::string& base_dir);
+                      const std::string& base_dir, const SuiteOverrides& overrides = {});
 
 // The identity of a row (the resume and merge key, docs/csv-schema.md).
 struct RowId {

@@ -30,6 +30,17 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// A row's settings from its job, no timed solve yet.
+RowTiming row_settings(const Job& job) {
+  RowTiming t;
+  t.repeats = 0;
+  t.solve_time_min_s = NAN;
+  t.time_limit_s = job.time_limit_s;
+  t.max_iterations = job.max_iterations;
+  t.target_gap = job.target_gap;
+  return t;
+}
+
 // The row of a solve that produced no outcome of its own (crash, timeout, worker error, not
 // run after an earlier step's failure).
 std::string failure_row(const Job& job, size_t k, const std::string& suite, Status status,
@@ -51,7 +62,7 @@ std::string failure_row(const Job& job, size_t k, const std::string& suite, Stat
   o.result.raw_status = raw_status;
   o.result.solve_time_s = NAN;
   o.result.setup_time_s = NAN;
-  return csv_row(suite, id, RowTiming{0, NAN}, o, job.params, columns);
+  return csv_row(suite, id, row_settings(job), o, job.params, columns);
 }
 
 // Frames from a worker: 'R' (a row), 'F' (a reference), 'E' (a failure outside a solve), 'O' (an
@@ -524,7 +535,7 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
     options.solution_details = false;  // the CSV has no solution
     Outcome o;
     bool have_outcome = false;
-    RowTiming timing{0, NAN};
+    RowTiming timing = row_settings(job);
     Status failure = Status::kError;  // without an outcome: its status and reason
     std::string why, raw;
     bool out_of_memory = false;

@@ -233,7 +233,7 @@ std::string default_formulation(const kb::ProblemEntry& entry, const kb::Instanc
 }
 
 nlohmann::json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& instance,
-                            const kb::Outcome& o, const kb::BackendOptions& options) {
+                            const kb::Outcome& o, const kb::SolveOptions& options) {
   nlohmann::json metrics = nlohmann::json::object();
   for (const auto& [k, v] : o.metrics) metrics[k] = std::isfinite(v) ? nlohmann::json(v) : nullptr;
   return {{"problem", entry.name},
@@ -242,7 +242,7 @@ nlohmann::json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& i
           {"reason", o.result.reason},
           {"raw_status", o.result.raw_status},
           {"solver", o.solver},
-          {"solver_options", kb::canonical_options(options)},
+          {"solver_options", kb::canonical_options(options.backend_options)},
           {"formulation", o.formulation},
           {"solution", o.solution},
           {"metrics", metrics},
@@ -253,7 +253,13 @@ nlohmann::json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& i
           {"evaluations", o.result.evaluations},
           {"jacobian_evaluations", o.result.jacobian_evaluations},
           {"setup_time_s", o.result.setup_time_s},
-          {"time_s", o.result.solve_time_s}};
+          {"time_s", o.result.solve_time_s},
+          // What the verdict and the gap were computed with (as a results row's columns).
+          {"objective_floor", std::isfinite(o.objective_floor) ? nlohmann::json(o.objective_floor)
+                                                               : nlohmann::json(nullptr)},
+          {"target_gap", options.target_gap},
+          {"time_limit_s", options.time_limit_s},
+          {"max_iterations", options.max_iterations}};
 }
 
 int cmd_list(const std::string& problem_filter) {
@@ -379,7 +385,7 @@ std::string isolated_solve(const kb::ProblemEntry& entry,
   job.rows.resize(1);
   // The worker's answer: 'O' and the JSON, or 'I' / 'X' and an exception's message.
   const auto json = [&](const kb::Outcome& o) {
-    return "O" + outcome_json(entry, *instance, o, options.backend_options).dump(2) + "\n";
+    return "O" + outcome_json(entry, *instance, o, options).dump(2) + "\n";
   };
   kb::WorkerSettings settings;
   settings.suite_name = "solve";
@@ -499,8 +505,10 @@ struct RunArgs {
   // Ad hoc: a one-group suite from the command line.
   std::string problem;
   std::vector<std::string> inputs, solvers;
-  int repeats = 5;
-  double time_limit = 10.0;
+  // The settings of the rows: an ad hoc suite's, or (given) overrides of a --suite's values
+  // and its groups' (kb::SuiteOverrides). Defaults: kb::Suite's.
+  std::optional<int> repeats, max_iterations;
+  std::optional<double> time_limit, target_gap;
   std::int64_t max_jobs = kb::kDefaultMaxJobs;
 };
 
@@ -530,7 +538,12 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
         throw UsageError{"--suite",
                          "takes no --problem, --input or --solver (the suite names them)"};
       }
-      suite = kb::read_suite(a.suite, data_dir() + "/bench/suites");
+      kb::SuiteOverrides overrides;
+      overrides.repeats = a.repeats;
+      overrides.time_limit_s = a.time_limit;
+      overrides.max_iterations = a.max_iterations;
+      overrides.target_gap = a.target_gap;
+      suite = kb::read_suite(a.suite, data_dir() + "/bench/suites", overrides);
     } else {
       if (a.problem.empty() || a.inputs.empty()) {
         throw UsageError{"run", "needs --suite, or --problem with --input files"};
@@ -549,10 +562,11 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
       for (const auto& f : a.inputs) files.push_back(std::filesystem::absolute(f).string());
       group["files"] = files;
       if (!a.solvers.empty()) group["solvers"] = a.solvers;
-      const nlohmann::json doc = {{"name", "adhoc"},
-                                  {"repeats", a.repeats},
-                                  {"time_limit_s", a.time_limit},
-                                  {"group", nlohmann::json::array({group})}};
+      nlohmann::json doc = {{"name", "adhoc"}, {"group", nlohmann::json::array({group})}};
+      if (a.repeats) doc["repeats"] = *a.repeats;
+      if (a.time_limit) doc["time_limit_s"] = *a.time_limit;
+      if (a.max_iterations) doc["max_iterations"] = *a.max_iterations;
+      if (a.target_gap) doc["target_gap"] = *a.target_gap;
       suite = kb::suite_from_json(doc, "the command line", ".");
       // (replace: a path need not be UTF-8, and the hash only has to tell runs apart)
       suite.hash = "fnv1a64:" +
@@ -923,10 +937,24 @@ void define_run(Commands& c) {
   run_cmd->add_option("--problem", run.problem, "ad hoc: problem id");
   run_cmd->add_option("--input", run.inputs, "ad hoc: instance JSON files");
   run_cmd->add_option("--solver", run.solvers, "ad hoc: solvers or globs (default: all)");
-  run_cmd->add_option("--repeats", run.repeats, "ad hoc: timed solves after one warm-up")
-      ->check(kPositive);
-  run_cmd->add_option("--time-limit", run.time_limit, "ad hoc: time limit per solve, seconds")
-      ->check(kPositive);
+  // The rows' settings: with --suite, each one given replaces the suite's and its groups'.
+  run_cmd
+      ->add_option("--repeats", run.repeats,
+                   "timed solves after one warm-up (default: the suite's; ad hoc 5)")
+      ->check(CLI::Range(1, 1000));
+  run_cmd
+      ->add_option("--time-limit", run.time_limit,
+                   "time limit per solve, seconds (default: the suite's; ad hoc 10)")
+      ->check(CLI::Range(1e-3, 86400.0));
+  run_cmd
+      ->add_option("--max-iterations", run.max_iterations,
+                   "iteration cap (default: the suite's; ad hoc 1000)")
+      ->check(CLI::Range(1, 10000000));
+  run_cmd
+      ->add_option("--target-gap", run.target_gap,
+                   "verdict target (default: the suite's; ad hoc 1e-6; docs/design.md, "
+                   "Verdicts)")
+      ->check(CLI::Range(1e-15, 1e3));
 }
 
 void define_merge(Commands& c) {
@@ -1042,13 +1070,15 @@ int dispatch(Commands& c, int argc, char** argv) {
     refuse_empty_values(c.app);
     c.run.sharded = c.run_cmd->count("--shard") > 0;
     // CLI11's number checks let NaN through (every comparison with NaN is false).
-    require_finite("--time-limit", *c.solve_cmd ? c.solve.time_limit : c.run.time_limit);
+    require_finite("--time-limit",
+                   *c.solve_cmd ? c.solve.time_limit : c.run.time_limit.value_or(1.0));
     require_finite("--memory-limit",
                    *c.solve_cmd ? c.solve.memory_limit_gb : c.run.memory_limit_gb);
     for (const auto& [name, value] : c.solve.instance_options) {
       if (value) require_finite(("--" + name).c_str(), *value);
     }
-    require_finite("--target-gap", c.solve.target_gap);
+    require_finite("--target-gap",
+                   *c.solve_cmd ? c.solve.target_gap : c.run.target_gap.value_or(1.0));
     if (*c.list) return cmd_list(c.list_problem);
     if (*c.solve_cmd) return cmd_solve(c.solve);
     if (*c.run_cmd) {

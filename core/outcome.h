@@ -40,6 +40,9 @@ struct Outcome {
   std::shared_ptr<const Reference> reference;           // the instance's, whatever the status
   nlohmann::json solution;                              // problem-specific fields, or null
   std::vector<std::pair<std::string, double>> metrics;  // objective_gap and the problem's own
+  // The floor objective_gap divided by where the reference is below it (core/verdict.h), in the
+  // user's units; NaN where the answer was not judged.
+  double objective_floor = std::numeric_limits<double>::quiet_NaN();
 };
 
 // The formulation column of direct solvers, which solve no AnyProblem.

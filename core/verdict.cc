@@ -333,6 +333,7 @@ void assess(const VerdictContext& c, Judgement j, Outcome* out) {
   out->objective = j.objective;
   for (auto& [key, value] : j.solution.items()) out->solution[key] = std::move(value);
   const double gap = objective_gap(j.objective, ref.objective, c.floor);
+  out->objective_floor = c.floor;
   const bool feasible = j.infeasible.empty();
   out->metrics.reserve(out->metrics.size() + 2 + j.metrics.size());
   out->metrics.insert(out->metrics.begin(),

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "bench/csv.h"
 #include "tests/testing/faulty_solvers.h"
 #include "tests/testing/scratch.h"
 
@@ -145,6 +146,70 @@ solvers = [{ name = "nlopt", label = "nlopt:forever", options = { maxtime = 0 } 
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   EXPECT_NE(r.err.find("'maxtime' = '0' is NLopt's 'no limit'"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir_ / "out" / "results.csv"));
+}
+
+// Issue 28: `run --suite` honours --repeats, --time-limit, --max-iterations and --target-gap
+// as overrides of the suite's values and its groups', records them in meta.json and in the
+// suite's hash, and checks the solver tables against the overridden bounds. Before: `run
+// --suite paper --repeats 1 --time-limit 1` ran every row with 5 repeats and a 10 s limit.
+TEST_F(Cli, RunSuiteOverridesReplaceTheSuitesAndTheGroupsSettings) {
+  const std::string table1 =
+      KINBENCH_SOURCE_DIR "/problems/stewart_fk/instances/lee_shim2001_table1.json";
+  const fs::path suite = write("o.toml", R"(repeats = 2
+time_limit_s = 5
+[[group]]
+problem = "stewart_fk"
+repeats = 3
+time_limit_s = 4
+target_gap = 1e-3
+files = [")" + table1 + R"("]
+solvers = ["paper", { name = "nlopt", label = "nlopt:short", options = { maxtime = 2 } }]
+)");
+  const auto run_suite = [&](const std::string& out, const std::string& flags) {
+    return run("run --suite " + suite.string() + " --no-progress --out " + (dir_ / out).string() +
+               flags);
+  };
+  const CliRun plain = run_suite("plain", "");
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  const CliRun over =
+      run_suite("over", " --repeats 1 --time-limit 2.5 --max-iterations 50 --target-gap 1e-5");
+  ASSERT_EQ(over.code, 0) << over.err;
+  const auto meta = [&](const std::string& out) {
+    return nlohmann::json::parse(slurp(dir_ / out / "meta.json"));
+  };
+  const auto m = meta("over");
+  EXPECT_EQ(m["repeats"], 1);
+  EXPECT_EQ(m["time_limit_s"], 2.5);
+  EXPECT_EQ(m["max_iterations"], 50);
+  EXPECT_EQ(m["target_gap"], 1e-5);
+  EXPECT_EQ(
+      m["suite"]["overrides"],
+      nlohmann::json(
+          {{"repeats", 1}, {"time_limit_s", 2.5}, {"max_iterations", 50}, {"target_gap", 1e-5}}));
+  EXPECT_EQ(meta("plain")["suite"]["overrides"], nlohmann::json::object());
+  EXPECT_NE(m["suite"]["hash"], meta("plain")["suite"]["hash"]);
+  // Every row of the overridden run was timed once; the plain run's rows three times (the
+  // group's value).
+  for (const auto& [out, repeats] : {std::pair{"over", "1"}, std::pair{"plain", "3"}}) {
+    size_t complete = 0;
+    const auto records = kinbench::csv_parse(slurp(dir_ / out / "results.csv"), &complete);
+    // The header, paper, nlopt:short on cayley and on rotvec.
+    ASSERT_EQ(records.size(), 4u) << out;
+    const auto& cols = records[0];
+    const auto at = std::find(cols.begin(), cols.end(), "repeats") - cols.begin();
+    ASSERT_LT(static_cast<size_t>(at), cols.size());
+    for (size_t i = 1; i < records.size(); ++i) EXPECT_EQ(records[i][at], repeats) << out;
+  }
+  // A solver table's option is checked against the overridden bound: maxtime = 2 lifts a 1 s
+  // limit (exit 2, one line, nothing written).
+  const CliRun lifted = run_suite("lifted", " --time-limit 1");
+  EXPECT_EQ(lifted.code, 2) << lifted.err;
+  EXPECT_EQ(std::count(lifted.err.begin(), lifted.err.end(), '\n'), 1) << lifted.err;
+  EXPECT_NE(lifted.err.find("maxtime"), std::string::npos) << lifted.err;
+  EXPECT_FALSE(fs::exists(dir_ / "lifted"));
+  // A resume with other overrides is another suite: refused.
+  const CliRun resumed = run_suite("over", " --resume --repeats 2");
+  EXPECT_EQ(resumed.code, 2) << resumed.err;
 }
 
 // `kinbench solve` runs its solve in a forked worker under `run`'s watchdog (issue 27): a hang
@@ -604,7 +669,8 @@ TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
             "reason,raw_status,"
             "iterations,evaluations,jacobian_evaluations,setup_time_s,solve_time_s,solve_time_min_"
             "s,repeats,objective,"
-            "reference_objective,reference_certified,reference_hits,param_points,param_size,param_"
+            "reference_objective,reference_certified,reference_hits,objective_floor,target_gap,"
+            "time_limit_s,max_iterations,param_points,param_size,param_"
             "rotation_deg,param_translation,"
             "metric_objective_gap,metric_feasible,metric_sum_delta,metric_f0,"
             "metric_max_distance_mismatch,metric_point_error,metric_rotation_error_deg");

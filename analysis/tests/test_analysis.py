@@ -271,6 +271,32 @@ def test_report_refuses_unusable_input_with_one_line(tmp_path):
 # Problem analysis plug-ins, and generator parameters as data
 
 
+def test_each_row_is_analysed_with_its_own_settings(frame):
+    # Issue 28: a row carries the target gap, time limit and objective floor it was judged
+    # with (a group's override); the analysis reads them from the row, never one run-wide
+    # value. Two groups: ceres' trial-1 row was judged with target 0.1, so beating the
+    # reference by 0.05 is within its target and improves nothing; with 1e-6 (the run's) it
+    # does.
+    f = frame.copy()
+    row = (f["solver"] == "ceres") & (f["trial"] == 1)
+    f.loc[row, "objective"] = 0.19
+    f.loc[row, "metric_objective_gap"] = -0.05
+    case = f.loc[row, "case"].iloc[0]
+    f["target_gap"] = 1e-6
+    f["time_limit_s"] = 10.0
+    assert kb.best_known(f)[case] == pytest.approx(0.19)
+    f.loc[f["trial"] == 1, "target_gap"] = 0.1
+    assert kb.best_known(f)[case] == pytest.approx(0.2)
+    assert kb.best_known(f, target=1e-6)[case] == pytest.approx(0.2)  # the row's, not the run's
+    # Failures are charged their own row's limit.
+    paper = f[f["solver"] == "paper"].copy()
+    paper["time_limit_s"] = [10.0, 3.0]
+    assert list(kb.charged_times(paper, 60.0)) == [2e-06, 3.0]
+    # The floor: the row's column when present.
+    f["objective_floor"] = 0.5
+    assert (kb.case_floors(f) == 0.5).all()
+
+
 def fixture_with(tmp_path, name, edit):
     """A results directory holding the fixture's lines passed through edit(header, rows)."""
     lines = (FIXTURE / "results.csv").read_text().splitlines()
