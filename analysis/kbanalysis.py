@@ -274,7 +274,9 @@ def check_json(value, spec, path, where: str = "") -> None:
 # key is optional (the report says `?` for a missing one), but one that is there has its type.
 META_SCHEMA = {
     "target_gap": "positive", "time_limit_s": "positive", "wall_time_s": "nonnegative?",
-    "rows_written": "count?", "repeats": "count?", "status": "text?", "started": "text?",
+    "rows_written": "count?", "csv_rows": "count?", "repeats": "count?", "status": "text?",
+    "started": "text?",
+    "totals": {"sessions": "count?", "rows_written": "count?", "wall_time_s": "nonnegative?"},
     "compiler": "text?", "flags": "text?", "build_type": "text?", "os": "text?",
     "git": {"commit": "text?", "dirty": "flag?"},
     "versions": {"*": "text?"},
@@ -766,10 +768,10 @@ def read_reproduction(results_dir: str | Path) -> pd.DataFrame | None:
     return frame
 
 
-# Goals of the anchors (issue 15): kinbench/reference at most this per case, and for the cases
-# named here their own.
+# Goal of the anchors (issue 15): kinbench/reference at most this per case, unless the
+# anchor's kinbench benchmark sets its own as the user counter "goal" (issue 28: nothing
+# generic names a case).
 ANCHOR_GOAL = 1.10
-ANCHOR_GOALS = {"newton_stewart": 1.5}
 TIME_UNITS = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}
 # What the report uses of micro.json (Google Benchmark's JSON): the name of every benchmark;
 # of an anchor's, its times (anchor_time).
@@ -807,12 +809,16 @@ def read_anchors(results_dir: str | Path) -> pd.DataFrame | None:
     check_json(doc, MICRO_SCHEMA, path)
     medians: dict[tuple[str, str], float] = {}
     runs: dict[tuple[str, str], list[float]] = {}
+    goals: dict[str, float] = {}
     for i, b in enumerate(doc.get("benchmarks", [])):
         name = b.get("run_name", b.get("name", ""))
         parts = (name or "").split("/")
         if len(parts) < 3 or parts[0] != "anchor":
             continue
         key, where = (parts[1], parts[2]), f"benchmarks[{i}] ({shown(name, 80)})"
+        if parts[2] == "kinbench" and "goal" in b:
+            check_json(b["goal"], "positive", path, where + ".goal")
+            goals[parts[1]] = float(b["goal"])
         if b.get("run_type") == "aggregate" or "aggregate_name" in b:
             if b.get("aggregate_name", "median") != "median":
                 continue
@@ -829,7 +835,7 @@ def read_anchors(results_dir: str | Path) -> pd.DataFrame | None:
         if side != "kinbench" or (case, "reference") not in medians:
             continue
         ref = medians[(case, "reference")]
-        goal = ANCHOR_GOALS.get(case, ANCHOR_GOAL)
+        goal = goals.get(case, ANCHOR_GOAL)
         rows.append({"case": case, "kinbench_s": t, "reference_s": ref, "ratio": t / ref,
                      "goal": goal})
     return pd.DataFrame(rows, columns=["case", "kinbench_s", "reference_s", "ratio", "goal"])

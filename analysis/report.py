@@ -57,11 +57,18 @@ def machine_section(meta: dict) -> str:
     v = meta.get("versions", {})
     cpu = meta.get("cpu", {})
     suite = meta.get("suite", {})
-    wall = meta.get("wall_time_s")
+    # The whole run, over its sessions (a --resume is one more; issue 28): every row the CSV
+    # holds and the sum of the sessions' wall times, not the last session's alone.
+    totals = meta.get("totals") if isinstance(meta.get("totals"), dict) else {}
+    wall = totals.get("wall_time_s", meta.get("wall_time_s"))
+    rows = meta.get("csv_rows", meta.get("rows_written", "?"))
+    sessions = totals.get("sessions", 1)
+    in_sessions = (f" in {sessions} sessions" if isinstance(sessions, int) and sessions > 1
+                   else "")
     lines = [
         f"* suite `{suite.get('name', '?')}` ({suite.get('hash', '?')}), "
-        f"{meta.get('rows_written', '?')} rows, status {meta.get('status', '?')}, "
-        f"wall time {fmt(wall, 3) if isinstance(wall, (int, float)) else '?'} s, "
+        f"{rows} rows, status {meta.get('status', '?')}, "
+        f"wall time {fmt(wall, 3) if isinstance(wall, (int, float)) else '?'} s{in_sessions}, "
         f"started {meta.get('started', '?')}",
         f"* commit `{str(git.get('commit'))[:12]}`{' (dirty tree)' if git.get('dirty') else ''}, "
         f"{meta.get('compiler', '?')}, `{str(meta.get('flags', '')).strip()}`, "

@@ -17,14 +17,11 @@
 namespace kinbench {
 namespace {
 
-std::size_t g_max_input_bytes = 0;  // 0: not set (the environment, else the default)
-
 std::string reason() { return std::strerror(errno); }
 
 }  // namespace
 
 std::size_t max_input_bytes() {
-  if (g_max_input_bytes > 0) return g_max_input_bytes;
   if (const char* mb = std::getenv("KINBENCH_MAX_INPUT_MB")) {
     // Strictly: a value that does not parse is an error naming it, not the default.
     const std::string_view text(mb);
@@ -39,8 +36,6 @@ std::size_t max_input_bytes() {
   }
   return kDefaultMaxInputBytes;
 }
-
-void set_max_input_bytes(std::size_t bytes) { g_max_input_bytes = bytes; }
 
 void write_all(int fd, std::string_view bytes, const std::string& what) {
   size_t done = 0;

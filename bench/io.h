@@ -16,11 +16,10 @@ class IoError : public std::runtime_error {
 };
 
 // The default cap on an instance or suite file (64 MiB: a million 3-D points in JSON is about
-// 60 MB); KINBENCH_MAX_INPUT_MB (a number of MiB in (0, 1e9]) and set_max_input_bytes override
-// it. A KINBENCH_MAX_INPUT_MB that is set but not such a number throws IoError naming it.
+// 60 MB); KINBENCH_MAX_INPUT_MB (a number of MiB in (0, 1e9]) overrides it. A
+// KINBENCH_MAX_INPUT_MB that is set but not such a number throws IoError naming it.
 inline constexpr std::size_t kDefaultMaxInputBytes = std::size_t{64} << 20;
 std::size_t max_input_bytes();
-void set_max_input_bytes(std::size_t bytes);
 
 // Writes every byte to `fd` (retrying EINTR and short writes); throws IoError "`what`: <reason>".
 void write_all(int fd, std::string_view bytes, const std::string& what);

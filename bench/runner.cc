@@ -128,7 +128,9 @@ class InterruptHandlers {
 };
 
 // An exclusive lock on `path` (flock, not blocking) holding the owner's pid; SuiteError naming
-// the holder when another process has it.
+// the holder when another process has it. The file stays when the run ends (git ignores it):
+// unlinking it would let a run that opened it just before lock a deleted file while the next
+// one creates and locks a new one of the same name, both writing the CSV.
 class OutputLock {
  public:
   explicit OutputLock(const std::string& path)
@@ -266,6 +268,54 @@ class ReferenceLedger {
 // meta.json at the start of a run: build and machine, the suite and its inputs, the shard, and
 // (after --resume) what the earlier runs into this CSV recorded, since they may have been on
 // another machine or build.
+
+// One session of a run (issue 28: meta.json accumulates): when it started and ended, its wall
+// time, the rows it wrote, its workers, its status and command line.
+nlohmann::json session_record(const nlohmann::json& meta) {
+  nlohmann::json r = nlohmann::json::object();
+  for (const char* key : {"started", "finished", "status", "command_line"}) {
+    if (meta.contains(key) && meta[key].is_string()) r[key] = meta[key];
+  }
+  if (meta.contains("wall_time_s") && meta["wall_time_s"].is_number()) {
+    r["wall_time_s"] = meta["wall_time_s"];
+  }
+  if (meta.contains("rows_written") && meta["rows_written"].is_number_integer()) {
+    r["rows_written"] = meta["rows_written"];
+  }
+  if (meta.contains("/jobs/workers"_json_pointer) && meta["jobs"]["workers"].is_number_integer()) {
+    r["workers"] = meta["jobs"]["workers"];
+  }
+  return r;
+}
+
+// The sessions a meta file records: its own list (each entry re-read field by field: a
+// tampered file passes on nothing else), or, from a kinbench before the list, the one session
+// its top level describes.
+nlohmann::json earlier_sessions(const nlohmann::json& old) {
+  nlohmann::json out = nlohmann::json::array();
+  if (old.contains("sessions") && old["sessions"].is_array()) {
+    for (const auto& s : old["sessions"]) {
+      if (s.is_object()) out.push_back(session_record(s));
+    }
+  } else if (old.contains("started")) {
+    nlohmann::json s = old;
+    if (s.contains("jobs") && !s["jobs"].is_object()) s.erase("jobs");
+    out.push_back(session_record(s));
+  }
+  return out;
+}
+
+// meta.json's totals over its sessions: how many, the rows they wrote, their wall time.
+nlohmann::json session_totals(const nlohmann::json& sessions) {
+  std::int64_t rows = 0;
+  double wall = 0.0;
+  for (const auto& s : sessions) {
+    if (s.contains("rows_written")) rows += s["rows_written"].get<std::int64_t>();
+    if (s.contains("wall_time_s")) wall += s["wall_time_s"].get<double>();
+  }
+  return {{"sessions", sessions.size()}, {"rows_written", rows}, {"wall_time_s", wall}};
+}
+
 nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
                           const std::string& meta_path, const nlohmann::json& inputs,
                           const nlohmann::json& jobs) {
@@ -278,7 +328,10 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
       if (!old.is_object()) throw InputError("not an object");
       nlohmann::json history = old.value("earlier_runs", nlohmann::json::array());
       if (!history.is_array()) history = nlohmann::json::array();
+      meta["sessions"] = earlier_sessions(old);
       old.erase("earlier_runs");
+      old.erase("sessions");
+      old.erase("totals");
       history.push_back(old);
       meta["earlier_runs"] = history;
     } catch (const InputError&) {
@@ -290,7 +343,8 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
   meta["suite"] = {{"name", utf8_escaped(suite.name)},
                    {"file", utf8_escaped(suite.path)},
                    {"hash", suite.hash},
-                   {"overrides", suite.overrides.to_json()}};
+                   {"overrides", suite.overrides.to_json()},
+                   {"filters", suite.filters.to_json()}};
   meta["inputs"] = inputs;
   meta["command_line"] = utf8_escaped(options.command_line);
   meta["started"] = utc_now();
@@ -412,8 +466,6 @@ void hold_interrupts() {
   sigemptyset(&action.sa_mask);
   for (int sig : kInterruptSignals) sigaction(sig, &action, nullptr);
 }
-
-bool interrupt_received() { return g_interrupted != 0; }
 
 std::string results_name(const RunOptions& o) {
   if (!o.sharded && o.shards <= 1) return "results.csv";
@@ -538,6 +590,12 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   meta["csv_rows"] = rows_before + static_cast<size_t>(summary.rows_written);
   meta["references"] = references.json();
   meta["jobs"] = jobs_meta(options, summary, memory);
+  // This session after the earlier ones (a --resume's), and the totals the report quotes.
+  if (!meta.contains("sessions") || !meta["sessions"].is_array()) {
+    meta["sessions"] = nlohmann::json::array();
+  }
+  meta["sessions"].push_back(session_record(meta));
+  meta["totals"] = session_totals(meta["sessions"]);
   const std::string error = !csv.failed().empty() ? csv.failed() : worker_error;
   if (!error.empty()) {
     meta[!csv.failed().empty() ? "write_error" : "error"] = utf8_escaped(error);

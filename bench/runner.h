@@ -87,8 +87,6 @@ struct RunSummary {
 // meta.json cannot kill the program before it exits (run_suite itself handles them while it
 // runs, and restores what was there before). A signal before run_suite starts interrupts it.
 void hold_interrupts();
-// Whether one of them has arrived since the program started.
-bool interrupt_received();
 
 // Throws SuiteError for what the user must fix (the output exists without --resume, its
 // header differs, the directory cannot be written, too many --jobs, a memory limit that cannot

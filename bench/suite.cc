@@ -171,6 +171,20 @@ nlohmann::json SuiteOverrides::to_json() const {
   return j;
 }
 
+nlohmann::json SuiteFilters::to_json() const {
+  nlohmann::json j = nlohmann::json::object();
+  if (!problems.empty()) j["problem"] = problems;
+  if (!solvers.empty()) j["solver"] = solvers;
+  if (!instances.empty()) j["instance"] = instances;
+  return j;
+}
+
+void apply_filters(Suite* suite, const SuiteFilters& filters) {
+  if (filters.empty()) return;
+  suite->filters = filters;
+  suite->hash = "fnv1a64:" + fnv1a64(suite->hash + "\n# filters " + filters.to_json().dump());
+}
+
 Suite read_suite(const std::string& name_or_path, const std::string& suites_dir,
                  const SuiteOverrides& overrides) {
   std::string path = name_or_path;
@@ -711,8 +725,23 @@ std::vector<Job> expand(const Suite& suite, const std::function<bool()>& stop) {
   }
   std::vector<Job> jobs;
   std::set<std::string> seen;
+  // The command line's selection: each glob must select something (a typo is an error, not a
+  // smaller run).
+  const SuiteFilters& filters = suite.filters;
+  std::vector<bool> problem_used(filters.problems.size()), solver_used(filters.solvers.size()),
+      instance_used(filters.instances.size());
+  const auto selects = [](const std::vector<std::string>& globs, const std::string& name,
+                          std::vector<bool>* used) {
+    if (globs.empty()) return true;
+    bool any = false;
+    for (size_t i = 0; i < globs.size(); ++i) {
+      if (glob_match(globs[i], name)) any = (*used)[i] = true;
+    }
+    return any;
+  };
   for (size_t gi = 0; gi < suite.groups.size(); ++gi) {
     const SuiteGroup& g = suite.groups[gi];
+    if (!selects(filters.problems, g.problem, &problem_used)) continue;
     const ProblemEntry& entry = *find_problem(g.problem);
     const std::string at = (suite.path.empty() ? std::string("the command line") : suite.path) +
                            ": group " + std::to_string(gi + 1);
@@ -725,7 +754,14 @@ std::vector<Job> expand(const Suite& suite, const std::function<bool()>& stop) {
     std::map<std::string, std::string> init_ok;
     for (const Source& source : sources_of(g, entry, at, stop)) {
       check_stop(stop);
+      if (!filters.instances.empty()) {
+        bool any = false;  // a trajectory is selected whole, by any of its steps' names
+        for (const auto& name : source.names)
+          any = selects(filters.instances, name, &instance_used) || any;
+        if (!any) continue;
+      }
       for (const auto& config : solvers) {
+        if (!selects(filters.solvers, config.label, &solver_used)) continue;
         const std::string& solver = config.name;
         const NamedItem* direct = direct_solver(entry, solver);
         std::vector<std::pair<std::string, std::string>> runs;  // formulation, init
@@ -809,6 +845,24 @@ std::vector<Job> expand(const Suite& suite, const std::function<bool()>& stop) {
                          "' fits none of the group's instances: " + why);
       }
     }
+  }
+  const std::string where = suite.path.empty() ? std::string("the suite") : suite.path;
+  for (const auto& [flag, globs, used] :
+       {std::tuple{"--problem", &filters.problems, &problem_used},
+        std::tuple{"--solver", &filters.solvers, &solver_used},
+        std::tuple{"--instance", &filters.instances, &instance_used}}) {
+    for (size_t i = 0; i < globs->size(); ++i) {
+      if (!(*used)[i]) {
+        throw SuiteError(std::string(flag) + ": '" + excerpt((*globs)[i]) +
+                         "' selects nothing of " + where +
+                         (flag == std::string("--instance") || filters.problems.empty()
+                              ? ""
+                              : " (within the selected problems)"));
+      }
+    }
+  }
+  if (!filters.empty() && jobs.empty()) {
+    throw SuiteError("--problem, --solver and --instance together select no row of " + where);
   }
   return jobs;
 }

@@ -76,6 +76,16 @@ struct SuiteOverrides {
   nlohmann::json to_json() const;  // {"repeats": 1, ...}: the ones given
 };
 
+// What `kinbench run --suite` selects of a suite (--problem, --solver, --instance): globs
+// (fnmatch) over the groups' problems, the solver labels and the rows' instance names; empty:
+// everything. A glob that selects nothing of the suite is refused (SuiteError), never an empty
+// or silently smaller run. Recorded in meta.json (suite.filters) and in the suite's hash.
+struct SuiteFilters {
+  std::vector<std::string> problems, solvers, instances;
+  bool empty() const { return problems.empty() && solvers.empty() && instances.empty(); }
+  nlohmann::json to_json() const;  // {"problem": [...], ...}: the ones given
+};
+
 struct Suite {
   std::string name;
   std::string path;  // the file it was read from ("" for an ad hoc suite)
@@ -89,6 +99,7 @@ struct Suite {
   std::int64_t max_jobs = kDefaultMaxJobs;
   std::vector<SuiteGroup> groups;
   SuiteOverrides overrides;  // what the command line replaced (applied above and in groups)
+  SuiteFilters filters;      // what the command line selected (applied by expand)
 };
 
 // Reads a .toml or .json suite. `name_or_path` is a path, or the name of a shipped suite
@@ -99,6 +110,9 @@ Suite read_suite(const std::string& name_or_path, const std::string& suites_dir,
 // `base_dir` resolves relative instance paths.
 Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
                       const std::string& base_dir, const SuiteOverrides& overrides = {});
+
+// Sets the command line's selection of `suite` and folds it into the suite's hash.
+void apply_filters(Suite* suite, const SuiteFilters& filters);
 
 // The identity of a row (the resume and merge key, docs/csv-schema.md).
 struct RowId {

@@ -502,9 +502,10 @@ struct RunArgs {
   bool resume = false, no_progress = false;
   int jobs = 1;
   double memory_limit_gb = -1.0;  // < 0: default_memory_limit_bytes
-  // Ad hoc: a one-group suite from the command line.
-  std::string problem;
-  std::vector<std::string> inputs, solvers;
+  // Ad hoc: a one-group suite from the command line (one --problem, --input files, --solver
+  // names or globs). With --suite: --problem, --solver and --instance select of the suite
+  // (globs; kb::SuiteFilters).
+  std::vector<std::string> problems, inputs, solvers, instances;
   // The settings of the rows: an ad hoc suite's, or (given) overrides of a --suite's values
   // and its groups' (kb::SuiteOverrides). Defaults: kb::Suite's.
   std::optional<int> repeats, max_iterations;
@@ -534,9 +535,11 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
   kb::Suite suite;
   try {
     if (!a.suite.empty()) {
-      if (!a.problem.empty() || !a.inputs.empty() || !a.solvers.empty()) {
-        throw UsageError{"--suite",
-                         "takes no --problem, --input or --solver (the suite names them)"};
+      if (!a.inputs.empty()) {
+        throw UsageError{"--input",
+                         "applies to an ad hoc run (--problem with --input files), "
+                         "not to --suite (the suite names its instances; --instance "
+                         "selects among them)"};
       }
       kb::SuiteOverrides overrides;
       overrides.repeats = a.repeats;
@@ -544,11 +547,21 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
       overrides.max_iterations = a.max_iterations;
       overrides.target_gap = a.target_gap;
       suite = kb::read_suite(a.suite, data_dir() + "/bench/suites", overrides);
+      kb::apply_filters(&suite, {a.problems, a.solvers, a.instances});
     } else {
-      if (a.problem.empty() || a.inputs.empty()) {
+      if (a.problems.empty() || a.inputs.empty()) {
         throw UsageError{"run", "needs --suite, or --problem with --input files"};
       }
-      problem_or_die(a.problem);
+      if (a.problems.size() > 1) {
+        throw UsageError{"--problem", "an ad hoc run is of one problem (--suite runs several)"};
+      }
+      if (!a.instances.empty()) {
+        throw UsageError{"--instance",
+                         "selects among a --suite's instances; an ad hoc run "
+                         "runs every --input file"};
+      }
+      const std::string& problem = a.problems.front();
+      problem_or_die(problem);
       for (const auto* list : {&a.inputs, &a.solvers}) {
         for (size_t i = 0; i < list->size(); ++i) {
           if (std::find(list->begin(), list->begin() + i, (*list)[i]) != list->begin() + i) {
@@ -557,7 +570,7 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
           }
         }
       }
-      nlohmann::json group = {{"problem", a.problem}};
+      nlohmann::json group = {{"problem", problem}};
       std::vector<std::string> files;
       for (const auto& f : a.inputs) files.push_back(std::filesystem::absolute(f).string());
       group["files"] = files;
@@ -934,9 +947,15 @@ void define_run(Commands& c) {
       ->add_option("--max-jobs", run.max_jobs,
                    "refuse a suite of more jobs or instances than this (default 200000)")
       ->check(CLI::Range(std::int64_t{1}, std::int64_t{1} << 40));
-  run_cmd->add_option("--problem", run.problem, "ad hoc: problem id");
+  run_cmd->add_option("--problem", run.problems,
+                      "ad hoc: the problem id; with --suite: only the groups of these problems "
+                      "(globs)");
   run_cmd->add_option("--input", run.inputs, "ad hoc: instance JSON files");
-  run_cmd->add_option("--solver", run.solvers, "ad hoc: solvers or globs (default: all)");
+  run_cmd->add_option("--solver", run.solvers,
+                      "ad hoc: solvers or globs (default: all); with --suite: only these solver "
+                      "labels (globs)");
+  run_cmd->add_option("--instance", run.instances,
+                      "with --suite: only the rows of these instance names (globs)");
   // The rows' settings: with --suite, each one given replaces the suite's and its groups'.
   run_cmd
       ->add_option("--repeats", run.repeats,

@@ -1,8 +1,8 @@
 // The backend interface: a Solver minimises ½‖r(x)‖² subject to h(x) = 0 on any AnyProblem,
 // knowing nothing of the problem behind it.
 //
-//   const Solver* s = find_solver("ipopt");
-//   SolveResult res = s->solve(problem, SolveOptions{});
+//   const SolverEntry* entry = find_solver("ipopt");  // solvers/registry.h
+//   SolveResult res = entry->make()->solve(problem, SolveOptions{});
 //   if (res.status == Status::kOk) use(res.x);
 //
 // Every backend maps its native termination onto Status and keeps its own words in

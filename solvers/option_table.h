@@ -3,8 +3,8 @@
 // checks and canonicalises user options with apply(), and lists its effective defaults with
 // values(); the table is the one place an option is named.
 //
-//   OptionTable<ceres::Solver::Options> t;
-//   t.real("function_tolerance", &ceres::Solver::Options::function_tolerance);
+//   OptionTable<ceres::Solver::Options> t("Ceres");
+//   t.real("function_tolerance", &ceres::Solver::Options::function_tolerance, 0.0);
 //   std::string why = t.apply(&user_options, &ceres_options);  // "" when all were valid
 #pragma once
 

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "bench/csv.h"
@@ -210,6 +211,75 @@ solvers = ["paper", { name = "nlopt", label = "nlopt:short", options = { maxtime
   // A resume with other overrides is another suite: refused.
   const CliRun resumed = run_suite("over", " --resume --repeats 2");
   EXPECT_EQ(resumed.code, 2) << resumed.err;
+}
+
+// Issue 28: `run --suite` selects with --problem, --solver and --instance (globs); a glob that
+// selects nothing is refused in one line, as is a flag that cannot apply. Before: --problem and
+// --solver with --suite were refused, --instance did not exist.
+TEST_F(Cli, RunSuiteSelectsProblemsSolversAndInstances) {
+  const std::string out = (dir_ / "sel").string();
+  const CliRun r =
+      run("run --suite paper --problem 'stewart*' --solver 'paper*' --instance "
+          "lee_shim2001_table1 --repeats 1 --no-progress --out " +
+          out);
+  ASSERT_EQ(r.code, 0) << r.err;
+  size_t complete = 0;
+  const auto records = kinbench::csv_parse(slurp(fs::path(out) / "results.csv"), &complete);
+  ASSERT_GE(records.size(), 3u);  // the header, paper, paper:corrected
+  const auto& cols = records[0];
+  const auto col = [&](const char* name) {
+    return std::find(cols.begin(), cols.end(), name) - cols.begin();
+  };
+  std::set<std::string> solvers;
+  for (size_t i = 1; i < records.size(); ++i) {
+    EXPECT_EQ(records[i][col("problem")], "stewart_fk");
+    EXPECT_EQ(records[i][col("instance")], "lee_shim2001_table1");
+    solvers.insert(records[i][col("solver")]);
+  }
+  EXPECT_EQ(solvers, (std::set<std::string>{"paper", "paper:corrected"}));
+  const auto meta = nlohmann::json::parse(slurp(fs::path(out) / "meta.json"));
+  EXPECT_EQ(meta["suite"]["filters"], nlohmann::json({{"problem", {"stewart*"}},
+                                                      {"solver", {"paper*"}},
+                                                      {"instance", {"lee_shim2001_table1"}}}));
+  for (const auto& [args, words] : std::vector<std::pair<std::string, std::string>>{
+           {"--suite paper --solver cerse", "--solver: 'cerse' selects nothing of "},
+           {"--suite paper --instance nothing_like_it", "--instance: 'nothing_like_it' selects"},
+           {"--suite paper --input x.json", "--input: applies to an ad hoc run"},
+           {"--problem rigid_correction --input x.json --instance a", "--instance: selects"},
+           {"--problem rigid_correction --problem circle_fit --input x.json",
+            "--problem: an ad hoc run is of one problem"}}) {
+    const CliRun bad = run("run " + args + " --no-progress --out " + (dir_ / "bad").string());
+    EXPECT_EQ(bad.code, 2) << args << ": " << bad.err;
+    EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+    EXPECT_NE(bad.err.find(words), std::string::npos) << args << ": " << bad.err;
+    EXPECT_FALSE(fs::exists(dir_ / "bad")) << args;
+  }
+}
+
+// Issue 28: meta.json accumulates a run's sessions. Before: a --resume that had nothing left to
+// do overwrote meta.json, and the report's header said "0 rows, wall time 0.195 s".
+TEST_F(Cli, AResumeAppendsItsSessionToMetaJson) {
+  const std::string args =
+      "run --problem rigid_correction --solver kabsch --solver paper --repeats 1 --no-progress "
+      "--input " KINBENCH_SOURCE_DIR
+      "/problems/rigid_correction/instances/choo1983_case1.json --out " +
+      (dir_ / "out").string();
+  ASSERT_EQ(run(args).code, 0);
+  const CliRun again = run(args + " --resume");
+  ASSERT_EQ(again.code, 0) << again.err;
+  const auto meta = nlohmann::json::parse(slurp(dir_ / "out" / "meta.json"));
+  ASSERT_TRUE(meta["sessions"].is_array()) << meta.dump();
+  ASSERT_EQ(meta["sessions"].size(), 2u);
+  EXPECT_EQ(meta["sessions"][0]["rows_written"], 2);
+  EXPECT_EQ(meta["sessions"][1]["rows_written"], 0);
+  EXPECT_EQ(meta["sessions"][1]["status"], "complete");
+  EXPECT_EQ(meta["totals"]["sessions"], 2);
+  EXPECT_EQ(meta["totals"]["rows_written"], 2);
+  EXPECT_EQ(meta["csv_rows"], 2);
+  EXPECT_DOUBLE_EQ(meta["totals"]["wall_time_s"].get<double>(),
+                   meta["sessions"][0]["wall_time_s"].get<double>() +
+                       meta["sessions"][1]["wall_time_s"].get<double>());
+  EXPECT_EQ(meta["rows_written"], 0);  // the last session's own count, as before
 }
 
 // `kinbench solve` runs its solve in a forked worker under `run`'s watchdog (issue 27): a hang

@@ -505,9 +505,10 @@ def test_report_has_the_framework_overhead_table_from_the_anchors(tmp_path):
     data.mkdir()
     shutil.copy(FIXTURE / "results.csv", data / "results.csv")
     # Google Benchmark's JSON with --benchmark_report_aggregates_only: medians per run_name.
-    def agg(run_name, ns, unit="ns", aggregate="median"):
+    def agg(run_name, ns, unit="ns", aggregate="median", **counters):
         return {"name": f"{run_name}_{aggregate}", "run_name": run_name, "run_type": "aggregate",
-                "aggregate_name": aggregate, "real_time": ns, "cpu_time": ns, "time_unit": unit}
+                "aggregate_name": aggregate, "real_time": ns, "cpu_time": ns, "time_unit": unit,
+                **counters}
     micro = {"benchmarks": [
         agg("anchor/ceres_stewart/kinbench", 105.0, "us"),
         agg("anchor/ceres_stewart/reference", 100.0, "us"),
@@ -515,7 +516,7 @@ def test_report_has_the_framework_overhead_table_from_the_anchors(tmp_path):
         agg("anchor/ceres_stewart/reference_dynamic", 120.0, "us"),  # no kinbench twin
         agg("anchor/kabsch_n100/kinbench/manual_time", 4.6, "us"),
         agg("anchor/kabsch_n100/reference/manual_time", 2.0, "us"),
-        agg("anchor/newton_stewart/kinbench/manual_time", 1400.0),
+        agg("anchor/newton_stewart/kinbench/manual_time", 1400.0, goal=1.5),  # its own goal
         agg("anchor/newton_stewart/reference/manual_time", 1000.0),
         agg("stewart_fk/lee_shim2001_table1/core/paper_solve", 4000.0),
     ]}
@@ -930,3 +931,15 @@ def test_analysis_code_names_no_solver():
     for path in files:
         for n, line in enumerate(path.read_text().splitlines(), 1):
             assert not quoted.search(line), f"{path.name}:{n}: {line.strip()}"
+
+
+def test_the_report_header_counts_every_session_of_a_resumed_run():
+    # Issue 28: a --resume appends its session to meta.json; the header quotes the CSV's rows
+    # and the sessions' total wall time, not the last (no-op) session's "0 rows, 0.195 s".
+    meta = {"rows_written": 0, "csv_rows": 7285, "wall_time_s": 0.195, "status": "complete",
+            "totals": {"sessions": 2, "rows_written": 7285, "wall_time_s": 283.0}}
+    line = report.machine_section(meta).splitlines()[0]
+    assert "7285 rows" in line and "wall time 283 s in 2 sessions" in line, line
+    # A meta.json from before the sessions: its own figures.
+    old = report.machine_section({"rows_written": 12, "wall_time_s": 1.5}).splitlines()[0]
+    assert "12 rows" in old and "wall time 1.5 s," in old, old

@@ -187,6 +187,10 @@ void register_anchors() {
       }
     }
     s.counters["iterations"] = iterations;
+    // The report's goal for kinbench / reference (its "Framework overhead" table; 1.10 for an
+    // anchor without one): 1.5, this anchor's since the table was first written, for a solve
+    // of a few µs.
+    s.counters["goal"] = 1.5;
   })->UseManualTime();
   const Model& seven = dynamic_cast<const kb::ModelProblem<Model>&>(*problem).model();
   const kb::stewart::SixLegRotvecFormulation six{seven.legs, seven.x0};
