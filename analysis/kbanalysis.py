@@ -816,12 +816,13 @@ def read_anchors(results_dir: str | Path) -> pd.DataFrame | None:
         if len(parts) < 3 or parts[0] != "anchor":
             continue
         key, where = (parts[1], parts[2]), f"benchmarks[{i}] ({shown(name, 80)})"
+        aggregate = b.get("run_type") == "aggregate" or "aggregate_name" in b
+        if aggregate and b.get("aggregate_name", "median") != "median":
+            continue  # a mean, stddev or cv: of a constant counter like goal, 0 for the last two
         if parts[2] == "kinbench" and "goal" in b:
             check_json(b["goal"], "positive", path, where + ".goal")
             goals[parts[1]] = float(b["goal"])
-        if b.get("run_type") == "aggregate" or "aggregate_name" in b:
-            if b.get("aggregate_name", "median") != "median":
-                continue
+        if aggregate:
             if key in medians:
                 raise UnusableInput(f"{path}: {where}: a second median of {'/'.join(parts[:3])}")
             medians[key] = anchor_time(b, path, where)

@@ -517,6 +517,8 @@ def test_report_has_the_framework_overhead_table_from_the_anchors(tmp_path):
         agg("anchor/kabsch_n100/kinbench/manual_time", 4.6, "us"),
         agg("anchor/kabsch_n100/reference/manual_time", 2.0, "us"),
         agg("anchor/newton_stewart/kinbench/manual_time", 1400.0, goal=1.5),  # its own goal
+        # (Google Benchmark aggregates a constant counter too: its stddev is 0.)
+        agg("anchor/newton_stewart/kinbench/manual_time", 3.0, "ns", "stddev", goal=0.0),
         agg("anchor/newton_stewart/reference/manual_time", 1000.0),
         agg("stewart_fk/lee_shim2001_table1/core/paper_solve", 4000.0),
     ]}
