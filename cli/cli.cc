@@ -318,6 +318,12 @@ int cmd_check_backend(const std::string& solver, const std::string& problem, dou
   return kb::all_passed(checks) ? 0 : 1;
 }
 
+// A --memory-limit in GiB as bytes per worker; < 0 (not given): kinbench's default for
+// `workers` workers (kb::default_memory_limit_bytes).
+double memory_limit_bytes(double gib, int workers) {
+  return gib < 0.0 ? kb::default_memory_limit_bytes(workers) : gib * 1073741824.0;
+}
+
 struct SolveArgs {
   std::string problem, input, solver, formulation;
   // The problems' instance options (ProblemEntry::instance_options, e.g. circle_fit's step),
@@ -486,9 +492,8 @@ int cmd_solve(const SolveArgs& a) {
   // A limit that cannot be granted (an inherited ulimit leaves less) is the command's error.
   kb::WorkerMemory memory;
   try {
-    memory = kb::plan_worker_memory(a.memory_limit_gb < 0.0 ? kb::default_memory_limit_bytes(1)
-                                                            : a.memory_limit_gb * 1073741824.0,
-                                    a.memory_limit_gb < 0.0);
+    memory =
+        kb::plan_worker_memory(memory_limit_bytes(a.memory_limit_gb, 1), a.memory_limit_gb < 0.0);
   } catch (const kb::SuiteError& e) {
     throw kb::InputError(e.what());
   }
@@ -598,8 +603,7 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
     options.sharded = true;
   }
   options.jobs = a.jobs;
-  options.memory_limit_bytes = a.memory_limit_gb < 0.0 ? kb::default_memory_limit_bytes(a.jobs)
-                                                       : a.memory_limit_gb * 1073741824.0;
+  options.memory_limit_bytes = memory_limit_bytes(a.memory_limit_gb, a.jobs);
   options.memory_limit_default = a.memory_limit_gb < 0.0;
   options.command_line = command_line;
   options.progress = !a.no_progress;

@@ -55,6 +55,20 @@ void point_residuals(const T* q, const T* c, const T* n, const T& R, T* r) {
   r[1] = sqrt(dot3(w, w) + lift<T>(1e-24)) - R;
 }
 
+// The reduced families' frame at angle phi: the plane's unit normal n = cos φ e1 + sin φ e2
+// and the bisector's direction v = u × n in that plane.
+template <class T>
+void plane_frame(const T& phi, const std::array<double, 3>& e1, const std::array<double, 3>& e2,
+                 T* n, T* v) {
+  using std::cos;
+  using std::sin;
+  const T cp = cos(phi), sp = sin(phi);
+  for (int k = 0; k < 3; ++k) {
+    n[k] = cp * lift<T>(e1[k]) + sp * lift<T>(e2[k]);
+    v[k] = cp * lift<T>(e2[k]) - sp * lift<T>(e1[k]);  // u × n
+  }
+}
+
 }  // namespace detail
 
 struct ReducedFormulation {
@@ -75,12 +89,8 @@ struct ReducedFormulation {
     using std::cos;
     using std::sin;
     using std::sqrt;
-    const T cp = cos(x[0]), sp = sin(x[0]);
     T n[3], v[3];
-    for (int k = 0; k < 3; ++k) {
-      n[k] = cp * lift<T>(e1[k]) + sp * lift<T>(e2[k]);
-      v[k] = cp * lift<T>(e2[k]) - sp * lift<T>(e1[k]);  // u × n
-    }
+    detail::plane_frame(x[0], e1, e2, n, v);
     const T& s = x[1];
     const T R = sqrt(lift<T>(eta * eta) + s * s);
     for (size_t i = 0; i < between.size(); ++i) {
@@ -129,12 +139,8 @@ struct LineSafeFormulation {
     using std::cos;
     using std::sin;
     using std::sqrt;
-    const T cp = cos(x[0]), sp = sin(x[0]);
     T n[3], v[3];
-    for (int k = 0; k < 3; ++k) {
-      n[k] = cp * lift<T>(e1[k]) + sp * lift<T>(e2[k]);
-      v[k] = cp * lift<T>(e2[k]) - sp * lift<T>(e1[k]);  // u × n
-    }
+    detail::plane_frame(x[0], e1, e2, n, v);
     const T k = cos(x[1]) / lift<T>(eta), ss = sin(x[1]);
     for (size_t i = 0; i < between.size(); ++i) {
       const T q[3] = {lift<T>(between[i][0]), lift<T>(between[i][1]), lift<T>(between[i][2])};
