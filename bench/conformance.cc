@@ -487,7 +487,8 @@ bool write_all(int fd, const std::string& text) {
 
 std::vector<ConformanceCheck> check_backend_isolated(std::string_view solver,
                                                      const ConformanceOptions& options,
-                                                     double grace_s) {
+                                                     double grace_s,
+                                                     const IsolationLimits& limits) {
   // Names are checked here, so that a typo is the caller's exception, not a dead child.
   (void)Checker(solver, options);  // throws for an unknown backend
   if (!options.problem.empty() && find_problem(options.problem) == nullptr) {
@@ -495,17 +496,24 @@ std::vector<ConformanceCheck> check_backend_isolated(std::string_view solver,
   }
   int fds[2];
   if (::pipe(fds) != 0) throw std::runtime_error(std::string("pipe: ") + std::strerror(errno));
+  AllocationCounters* const counters = map_shared_counters();
+  if (counters == nullptr) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    throw std::runtime_error(std::string("mmap: ") + std::strerror(errno));
+  }
   std::fflush(nullptr);  // nothing buffered is written twice
+  const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) {
     ::close(fds[0]);
     ::close(fds[1]);
+    unmap_shared_counters(counters);
     throw std::runtime_error(std::string("fork: ") + std::strerror(errno));
   }
   if (pid == 0) {
     // The child: the checks, each start and each result one JSON line on the pipe.
     ::close(fds[0]);
-    ConformanceOptions child = options;
     const auto send = [fd = fds[1]](const char* type, const ConformanceCheck& c) {
       nlohmann::json j = check_json(c);
       j["type"] = type;
@@ -513,8 +521,33 @@ std::vector<ConformanceCheck> check_backend_isolated(std::string_view solver,
       const std::string line = j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
       if (!write_all(fd, line + "\n")) ::_exit(3);
     };
-    child.on_start = [&](const ConformanceCheck& c) { send("start", c); };
-    child.on_check = [&](const ConformanceCheck& c) { send("check", c); };
+    if (const std::string why = isolate_child(parent, counters, limits); !why.empty()) {
+      send("check",
+           ConformanceCheck{.name = "conformance",
+                            .ran = true,
+                            .verdict = Verdict::kFailed,
+                            .why = "the checks' process cannot have its memory limit: " + why});
+      send("end", ConformanceCheck{});
+      ::_exit(0);
+    }
+    ConformanceOptions child = options;
+    child.on_start = [&](const ConformanceCheck& c) {
+      begin_allocation_step();
+      send("start", c);
+    };
+    child.on_check = [&](const ConformanceCheck& c) {
+      // A check during which an allocation failed ran out of memory, whatever it then saw.
+      if (const std::uint64_t failed = failed_allocations_in_step(); failed > 0) {
+        ConformanceCheck oom = c;
+        oom.verdict = Verdict::kFailed;
+        oom.status = Status::kError;
+        oom.why = out_of_memory_text(failed) + "; the check then said: " +
+                  (c.why.empty() ? std::string(to_string(c.verdict)) : c.why);
+        send("check", oom);
+        return;
+      }
+      send("check", c);
+    };
     try {
       (void)check_backend(solver, child);
     } catch (const std::exception& e) {
@@ -532,6 +565,7 @@ std::vector<ConformanceCheck> check_backend_isolated(std::string_view solver,
   struct Child {
     pid_t pid;
     int fd;
+    AllocationCounters* counters;
     bool reaped = false;
     int wait() {
       int status = 0;
@@ -546,8 +580,9 @@ std::vector<ConformanceCheck> check_backend_isolated(std::string_view solver,
         ::kill(pid, SIGKILL);
         wait();
       }
+      unmap_shared_counters(counters);
     }
-  } child{pid, fds[0]};
+  } child{pid, fds[0], counters};
   std::vector<ConformanceCheck> checks;
   ConformanceCheck current;  // the check the child last started
   bool started = false;
@@ -599,6 +634,15 @@ std::vector<ConformanceCheck> check_backend_isolated(std::string_view solver,
       c.why = "the solve ran past its time limit of " + shortest_text(options.time_limit_s) +
               " s by " + shortest_text(grace_s) +
               " s and was killed; the checks after it did not run";
+    } else if (const std::uint64_t failed = counters->failed.load() - counters->at_step.load();
+               failed > 0) {
+      // An allocation failed in the check it did not finish: out of memory, whatever followed
+      // (a library that aborts, a bad_alloc that escaped).
+      c.status = Status::kError;
+      c.why = child_out_of_memory_text(limits, failed) + "; then the process " +
+              (WIFSIGNALED(wstatus) ? "died of signal " + std::to_string(WTERMSIG(wstatus))
+                                    : "exited with code " + std::to_string(WEXITSTATUS(wstatus))) +
+              " in this check; the checks after it did not run";
     } else {
       c.status = Status::kCrash;
       c.why = WIFSIGNALED(wstatus)

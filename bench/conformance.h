@@ -37,6 +37,7 @@
 #include <string_view>
 #include <vector>
 
+#include "bench/isolation.h"
 #include "core/solver.h"
 
 namespace kinbench {
@@ -67,7 +68,7 @@ struct ConformanceOptions {
   std::string problem;  // only this problem's checks ("" every registered problem)
   // Time limit of each solve (the probes are small: every in-tree backend needs well under
   // 1 s); a solve that reaches it fails its check as a timeout.
-  double time_limit_s = 20.0;
+  double time_limit_s = kCheckBackendTimeLimit;
   // Called after each check, as soon as it is made (the CLI prints it then).
   std::function<void(const ConformanceCheck&)> on_check = {};
   // Called before each check's solve, with its name, problem and formulation set.
@@ -79,14 +80,23 @@ struct ConformanceOptions {
 std::vector<ConformanceCheck> check_backend(std::string_view solver,
                                             const ConformanceOptions& options);
 
+// Seconds a check's solve may run past its time limit before the child is killed.
+inline constexpr double kCheckGraceS = 10.0;
+
 // The same in a forked process, so that a backend that crashes or hangs is a failed check, not
 // the end of the caller: a child dying of a signal is the check it was in, failed with status
 // crash; a solve that runs past options.time_limit_s + grace_s is killed, its check failed
 // with status timeout. Either way the checks after it do not run. `on_check` is called in this
-// process as each check arrives (`on_start` is the child's). `kinbench check-backend` uses it.
+// process as each check arrives (`on_start` is the child's). The child is isolated as every
+// kinbench worker is (bench/isolation.h: it dies with its parent, runs under `limits`' memory
+// limit and counts its failed allocations): a check during which an allocation failed is
+// failed, status error "out of memory (limit ...)", whatever the backend then said. A child
+// that cannot have its limit fails the check "conformance" and runs none. `kinbench
+// check-backend` uses it.
 std::vector<ConformanceCheck> check_backend_isolated(std::string_view solver,
                                                      const ConformanceOptions& options,
-                                                     double grace_s = 10.0);
+                                                     double grace_s = kCheckGraceS,
+                                                     const IsolationLimits& limits = {});
 
 // True when no check failed (n/a and warnings are not failures).
 bool all_passed(const std::vector<ConformanceCheck>& checks);

@@ -36,37 +36,7 @@ bool is_text_column(std::string_view name) {
 
 }  // namespace
 
-const std::vector<std::string>& csv_fixed_columns() {
-  static const std::vector<std::string> columns = {"suite",
-                                                   "problem",
-                                                   "instance",
-                                                   "formulation",
-                                                   "solver",
-                                                   "solver_options",
-                                                   "trial",
-                                                   "seed",
-                                                   "noise",
-                                                   "init",
-                                                   "status",
-                                                   "reason",
-                                                   "raw_status",
-                                                   "iterations",
-                                                   "evaluations",
-                                                   "jacobian_evaluations",
-                                                   "setup_time_s",
-                                                   "solve_time_s",
-                                                   "solve_time_min_s",
-                                                   "repeats",
-                                                   "objective",
-                                                   "reference_objective",
-                                                   "reference_certified",
-                                                   "reference_hits",
-                                                   "objective_floor",
-                                                   "target_gap",
-                                                   "time_limit_s",
-                                                   "max_iterations"};
-  return columns;
-}
+const std::vector<std::string>& csv_fixed_columns() { return row_record_keys(); }
 
 std::string csv_text_cell(const std::string& text) {
   return needs_apostrophe(text) ? "'" + text : text;
@@ -109,44 +79,23 @@ std::string csv_header(const CsvColumns& columns) {
 
 std::string csv_row(const std::string& suite, const RowId& id, const RowTiming& timing,
                     const Outcome& o, const nlohmann::json& params, const CsvColumns& columns) {
-  const SolveResult& r = o.result;
-  const std::vector<std::string> fields = {
-      suite,
-      id.problem,
-      id.instance,
-      id.formulation,
-      id.solver,
-      id.solver_options,
-      std::to_string(id.trial),
-      id.seed,
-      id.noise,
-      id.init,
-      std::string(to_string(r.status)),
-      r.reason,
-      r.raw_status,
-      std::to_string(r.iterations),
-      std::to_string(r.evaluations),
-      std::to_string(r.jacobian_evaluations),
-      number(r.setup_time_s),
-      number(r.solve_time_s),
-      number(timing.solve_time_min_s),
-      std::to_string(timing.repeats),
-      number(o.objective),
-      number(o.reference ? o.reference->objective : NAN),
-      !o.reference             ? ""
-      : o.reference->certified ? "1"
-                               : "0",
-      o.reference && o.reference->best_hits > 0 ? std::to_string(o.reference->best_hits) : "",
-      number(o.objective_floor),
-      number(timing.target_gap),
-      number(timing.time_limit_s),
-      timing.max_iterations > 0 ? std::to_string(timing.max_iterations) : ""};
   std::string line;
-  const auto& names = csv_fixed_columns();
-  for (size_t i = 0; i < fields.size(); ++i) {
-    if (i > 0) line += ',';
-    // Text cells escaped against spreadsheet formulas (docs/csv-schema.md, "Format").
-    line += csv_escape(is_text_column(names[i]) ? csv_text_cell(fields[i]) : fields[i]);
+  const nlohmann::ordered_json record = row_record(suite, id, timing, o);
+  for (const auto& [name, value] : record.items()) {
+    if (!line.empty()) line += ',';
+    std::string cell;
+    if (value.is_string()) {
+      // Text cells escaped against spreadsheet formulas (docs/csv-schema.md, "Format").
+      const auto& text = value.get_ref<const std::string&>();
+      cell = is_text_column(name) ? csv_text_cell(text) : text;
+    } else if (value.is_boolean()) {
+      cell.push_back(value.get<bool>() ? '1' : '0');
+    } else if (value.is_number_integer()) {
+      cell = std::to_string(value.get<std::int64_t>());
+    } else if (value.is_number()) {
+      cell = number(value.get<double>());
+    }
+    line += csv_escape(cell);
   }
   for (const auto& name : columns.params) {
     line += ",";

@@ -7,7 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "bench/suite.h"  // RowId
+#include "bench/record.h"  // RowTiming
+#include "bench/suite.h"   // RowId
 #include "problems/instance.h"
 
 namespace kinbench {
@@ -22,17 +23,6 @@ struct CsvColumns {
 };
 
 std::string csv_header(const CsvColumns& columns);
-
-// The timed solves behind a row's solve_time_s (their median): how many, and the fastest.
-struct RowTiming {
-  int repeats = 1;
-  double solve_time_min_s = 0.0;
-  // The settings the row ran under (issue 28: every verdict and gap recomputable from its row
-  // alone): NaN / 0 where not known (written empty).
-  double time_limit_s = std::numeric_limits<double>::quiet_NaN();
-  int max_iterations = 0;
-  double target_gap = std::numeric_limits<double>::quiet_NaN();
-};
 
 // One row: the suite, the row's identity (its nine key columns, docs/csv-schema.md), its
 // timing, the Outcome's status, times, objective, reference and metrics, and the generator

@@ -343,17 +343,14 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
   meta["suite"] = {{"name", utf8_escaped(suite.name)},
                    {"file", utf8_escaped(suite.path)},
                    {"hash", suite.hash},
-                   {"overrides", suite.overrides.to_json()},
+                   {"overrides", settings_json(suite.overrides)},
                    {"filters", suite.filters.to_json()}};
   meta["inputs"] = inputs;
   meta["command_line"] = utf8_escaped(options.command_line);
   meta["started"] = utc_now();
   meta["shard"] = {{"k", options.shard}, {"n", options.shards}};
   meta["jobs"] = jobs;
-  meta["repeats"] = suite.repeats;
-  meta["time_limit_s"] = suite.time_limit_s;
-  meta["target_gap"] = suite.target_gap;
-  meta["max_iterations"] = suite.max_iterations;
+  meta.update(settings_json(suite.settings));
   nlohmann::json seeds = nlohmann::json::array();
   for (size_t g = 0; g < suite.groups.size(); ++g) {
     if (suite.groups[g].generated) {
@@ -367,9 +364,7 @@ nlohmann::json start_meta(const Suite& suite, const RunOptions& options,
   // Every backend's effective native settings at the suite's iteration cap and time limit (a
   // group's own time limit replaces the time entries; a row's own options are in its
   // solver_options column, over these), and the suite's solver tables.
-  SolveOptions suite_options;
-  suite_options.max_iterations = suite.max_iterations;
-  suite_options.time_limit_s = suite.time_limit_s;
+  const SolveOptions suite_options = options_for(suite.settings);
   nlohmann::json backends = nlohmann::json::object();
   for (const auto& entry : solver_registry()) {
     nlohmann::json defaults = nlohmann::json::object();
@@ -472,9 +467,10 @@ std::string results_name(const RunOptions& o) {
   return "results.shard-" + std::to_string(o.shard) + "-of-" + std::to_string(o.shards) + ".csv";
 }
 
-RunSummary run_suite(const Suite& suite, const RunOptions& options) {
-  const auto started = Clock::now();
-  RunSummary summary;
+namespace {
+
+// The run's shard and workers as asked: SuiteError when they cannot be.
+void check_run_options(const RunOptions& options) {
   if (options.shards < 1 || options.shard < 1 || options.shard > options.shards) {
     throw SuiteError("--shard: expected K/N with 1 <= K <= N");
   }
@@ -483,6 +479,43 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
       !why.empty()) {
     throw SuiteError("--jobs: " + why);
   }
+}
+
+// meta.json at the end of a session: when and how it ended, the rows it wrote and the CSV
+// holds (earlier runs' included: merge --require-complete checks the CSV it describes against
+// it, a complete meta beside a truncated CSV is no whole run), and this session after the
+// earlier ones (a --resume's) with the totals the report quotes.
+void finish_meta(nlohmann::json* meta, const RunSummary& summary, size_t rows_before,
+                 const char* status) {
+  nlohmann::json& m = *meta;
+  m["finished"] = utc_now();
+  m["wall_time_s"] = summary.wall_s;
+  m["status"] = status;
+  m["rows_written"] = summary.rows_written;
+  m["csv_rows"] = rows_before + static_cast<size_t>(summary.rows_written);
+  if (!m.contains("sessions") || !m["sessions"].is_array()) m["sessions"] = nlohmann::json::array();
+  m["sessions"].push_back(session_record(m));
+  m["totals"] = session_totals(m["sessions"]);
+}
+
+WorkerSettings worker_settings(const std::string& suite_name, const CsvColumns& columns,
+                               const RunOptions& options, const WorkerMemory& memory) {
+  WorkerSettings settings{suite_name,
+                          columns,
+                          options.jobs,
+                          options.grace_s,
+                          options.jobs_per_worker,
+                          memory.allowance_bytes};
+  settings.memory_limit_text = memory.text;
+  return settings;
+}
+
+}  // namespace
+
+RunSummary run_suite(const Suite& suite, const RunOptions& options) {
+  const auto started = Clock::now();
+  RunSummary summary;
+  check_run_options(options);
   const InterruptHandlers interrupts;
   // The suite is expanded (its instances built and checked) before anything is written: a suite
   // that cannot run leaves no output directory behind, and an interrupt meanwhile stops the
@@ -556,13 +589,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   };
   events.stop = [&] { return g_interrupted != 0 || !csv.failed().empty(); };
   events.tick = [&] { progress.report(false); };
-  WorkerSettings settings{suite.name,
-                          columns,
-                          options.jobs,
-                          options.grace_s,
-                          options.jobs_per_worker,
-                          memory.allowance_bytes};
-  settings.memory_limit_text = memory.text;
+  const WorkerSettings settings = worker_settings(suite.name, columns, options, memory);
   // The workers could not run (WorkerError), or the harness itself failed: meta.json says
   // "failed" with the error before the error goes on to the caller.
   std::string worker_error;
@@ -578,24 +605,13 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   csv.close();
 
   summary.wall_s = std::chrono::duration<double>(Clock::now() - started).count();
-  meta["finished"] = utc_now();
-  meta["wall_time_s"] = summary.wall_s;
-  meta["status"] = !csv.failed().empty()   ? "write_failed"
-                   : !worker_error.empty() ? "failed"
-                   : summary.interrupted   ? "interrupted"
-                                           : "complete";
-  meta["rows_written"] = summary.rows_written;
-  // Every data row the CSV holds now, earlier runs' included: merge --require-complete checks
-  // the CSV it describes against it (a complete meta beside a truncated CSV is no whole run).
-  meta["csv_rows"] = rows_before + static_cast<size_t>(summary.rows_written);
+  finish_meta(&meta, summary, rows_before,
+              !csv.failed().empty()   ? "write_failed"
+              : !worker_error.empty() ? "failed"
+              : summary.interrupted   ? "interrupted"
+                                      : "complete");
   meta["references"] = references.json();
   meta["jobs"] = jobs_meta(options, summary, memory);
-  // This session after the earlier ones (a --resume's), and the totals the report quotes.
-  if (!meta.contains("sessions") || !meta["sessions"].is_array()) {
-    meta["sessions"] = nlohmann::json::array();
-  }
-  meta["sessions"].push_back(session_record(meta));
-  meta["totals"] = session_totals(meta["sessions"]);
   const std::string error = !csv.failed().empty() ? csv.failed() : worker_error;
   if (!error.empty()) {
     meta[!csv.failed().empty() ? "write_error" : "error"] = utf8_escaped(error);

@@ -83,6 +83,23 @@ int integer(const nlohmann::json& table, const std::string& key, int fallback, i
   return static_cast<int>(x);
 }
 
+// The repeats, time_limit_s, max_iterations and target_gap a suite or a group sets, each
+// checked in its range (docs/suites.md).
+RowSettingsLayer read_settings(const nlohmann::json& table, const std::string& where) {
+  RowSettingsLayer l;
+  if (table.contains("repeats")) l.repeats = integer(table, "repeats", 0, 1, 1000, where);
+  if (table.contains("time_limit_s")) {
+    l.time_limit_s = number(table, "time_limit_s", 0.0, 1e-3, 86400, where);
+  }
+  if (table.contains("max_iterations")) {
+    l.max_iterations = integer(table, "max_iterations", 0, 1, 10000000, where);
+  }
+  if (table.contains("target_gap")) {
+    l.target_gap = number(table, "target_gap", 0.0, 1e-15, 1e3, where);
+  }
+  return l;
+}
+
 // The problem's solvers, direct ones first, in their registry order.
 std::vector<std::string> all_solvers(const ProblemEntry& entry) {
   std::vector<std::string> out;
@@ -162,13 +179,24 @@ std::string RowId::key() const {
          std::to_string(trial) + sep + seed + sep + noise + sep + init;
 }
 
-nlohmann::json SuiteOverrides::to_json() const {
+nlohmann::json settings_json(const RowSettingsLayer& layer) {
   nlohmann::json j = nlohmann::json::object();
-  if (repeats) j["repeats"] = *repeats;
-  if (time_limit_s) j["time_limit_s"] = *time_limit_s;
-  if (max_iterations) j["max_iterations"] = *max_iterations;
-  if (target_gap) j["target_gap"] = *target_gap;
+  if (layer.repeats) j["repeats"] = *layer.repeats;
+  if (layer.time_limit_s) j["time_limit_s"] = *layer.time_limit_s;
+  if (layer.max_iterations) j["max_iterations"] = *layer.max_iterations;
+  if (layer.target_gap) j["target_gap"] = *layer.target_gap;
   return j;
+}
+
+nlohmann::json settings_json(const RowSettings& s) {
+  return {{"repeats", s.repeats},
+          {"time_limit_s", s.time_limit_s},
+          {"max_iterations", s.max_iterations},
+          {"target_gap", s.target_gap}};
+}
+
+RowSettings job_settings(const Suite& suite, const SuiteGroup& group) {
+  return suite.overrides.over(group.settings).over(suite.settings);
 }
 
 nlohmann::json SuiteFilters::to_json() const {
@@ -230,7 +258,7 @@ Suite read_suite(const std::string& name_or_path, const std::string& suites_dir,
   // The overrides decide rows as the file does: part of the suite's identity.
   suite.hash =
       "fnv1a64:" +
-      fnv1a64(overrides.empty() ? text : text + "\n# overrides " + overrides.to_json().dump());
+      fnv1a64(overrides.empty() ? text : text + "\n# overrides " + settings_json(overrides).dump());
   if (suite.name.empty()) suite.name = fs::path(path).stem().string();
   return suite;
 }
@@ -445,7 +473,7 @@ SuiteGroup read_group(const nlohmann::json& g, int index, const std::string& whe
   if (!g.is_object()) throw SuiteError(at + ": not a table");
   check_keys(g,
              {"problem", "solvers", "formulations", "init", "files", "generate", "repeats",
-              "time_limit_s", "target_gap"},
+              "time_limit_s", "max_iterations", "target_gap"},
              at);
   SuiteGroup group;
   if (!g.contains("problem") || !g["problem"].is_string()) {
@@ -470,23 +498,19 @@ SuiteGroup read_group(const nlohmann::json& g, int index, const std::string& whe
   for (const auto& f : string_list(g, "files", pat)) {
     for (auto& file : resolve_files(f, base_dir, pat)) group.files.push_back(std::move(file));
   }
-  group.repeats = integer(g, "repeats", 0, 1, 1000, pat);
-  group.time_limit_s = number(g, "time_limit_s", 0.0, 1e-3, 86400, pat);
-  // A command-line override replaces the group's value too (0: the suite's, which it set).
-  if (overrides.repeats) group.repeats = 0;
-  if (overrides.time_limit_s) group.time_limit_s = 0.0;
-  // A solver table's native options may tighten the group's bounds, never lift them
-  // (docs/backend-options.md, "Bounds"): refused here, before anything runs.
+  group.settings = read_settings(g, pat);
+  // A solver table's native options may tighten the group's bounds (after the command line's
+  // overrides), never lift them (docs/backend-options.md, "Bounds"): refused here, before
+  // anything runs.
+  const RowSettings rows = overrides.over(group.settings).over(suite.settings);
   SolveOptions limits;
-  limits.time_limit_s = group.time_limit_s > 0 ? group.time_limit_s : suite.time_limit_s;
-  limits.max_iterations = suite.max_iterations;
+  limits.time_limit_s = rows.time_limit_s;
+  limits.max_iterations = rows.max_iterations;
   for (const auto& c : group.solver_tables) {
     if (auto why = check_solver_limits(c.name, c.options, limits); !why.empty()) {
       throw SuiteError(pat + ": solver table '" + c.label + "': " + why);
     }
   }
-  group.target_gap = number(g, "target_gap", 0.0, 1e-15, 1e3, pat);
-  if (overrides.target_gap) group.target_gap = 0.0;
   if (g.contains("generate")) read_generate(g["generate"], *entry, pat, group);
   if (group.files.empty() && !group.generated) {
     throw SuiteError(pat + ": neither 'files' nor 'generate'");
@@ -520,15 +544,8 @@ Suite suite_from_json(const nlohmann::json& doc, const std::string& where,
   if (doc.contains("description") && !doc["description"].is_string()) {
     throw SuiteError(where + ": 'description' is not a string");
   }
-  suite.repeats = integer(doc, "repeats", suite.repeats, 1, 1000, where);
-  suite.time_limit_s = number(doc, "time_limit_s", suite.time_limit_s, 1e-3, 86400, where);
-  suite.max_iterations = integer(doc, "max_iterations", suite.max_iterations, 1, 10000000, where);
-  suite.target_gap = number(doc, "target_gap", suite.target_gap, 1e-15, 1e3, where);
   suite.overrides = overrides;
-  if (overrides.repeats) suite.repeats = *overrides.repeats;
-  if (overrides.time_limit_s) suite.time_limit_s = *overrides.time_limit_s;
-  if (overrides.max_iterations) suite.max_iterations = *overrides.max_iterations;
-  if (overrides.target_gap) suite.target_gap = *overrides.target_gap;
+  suite.settings = overrides.over(read_settings(doc, where)).over(RowSettings{});
   if (!doc.contains("group") || !doc["group"].is_array() || doc["group"].empty()) {
     throw SuiteError(where + ": no [[group]] (a suite needs at least one)");
   }
@@ -621,15 +638,11 @@ std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
   while (true) {
     nlohmann::json params = nlohmann::json::object();
     std::string label = g.steps > 0 ? "trajectory" : "synthetic";
-    std::string noise;
     for (size_t k = 0; k < g.grid.size(); ++k) {
       const double v = g.grid[k].second[at_index[k]];
       params[g.grid[k].first] = v;
-      if (g.grid[k].first == "noise") {
-        noise = shortest_text(v);
-      } else {
-        label += ":" + g.grid[k].first + "=" + shortest_text(v);
-      }
+      // The noise is the row's noise column, not part of the instance's name.
+      if (g.grid[k].first != "noise") label += ":" + g.grid[k].first + "=" + shortest_text(v);
     }
     for (int t = 0; t < g.trials; ++t) {
       check_stop(stop);
@@ -637,7 +650,6 @@ std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
       s.trial = t;
       const std::uint64_t seed = g.seed + static_cast<std::uint64_t>(t);
       s.seed = std::to_string(seed);
-      s.noise = noise;
       params["seed"] = static_cast<double>(seed);
       const std::string where = at + ": generate " + params.dump();
       s.input = at + ": the generated instances";
@@ -645,6 +657,11 @@ std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
         s.params = checked_generator_params(entry, params);
       } catch (const InputError& e) {
         throw SuiteError(where + ": " + e.what());
+      }
+      // The noise column is the noise the instance was made with: the checked parameter (a
+      // default the grid leaves out included), not the grid's text.
+      if (s.params.is_object() && s.params.contains("noise") && s.params["noise"].is_number()) {
+        s.noise = shortest_text(s.params["noise"].get<double>());
       }
       try {
         std::string docs;
@@ -710,9 +727,11 @@ SuiteSize suite_size(const Suite& suite) {
   return size;
 }
 
-std::vector<Job> expand(const Suite& suite, const std::function<bool()>& stop) {
-  // Counted before anything is built: a grid of 1e11 jobs is refused at once, not after it has
-  // filled the memory.
+namespace {
+
+// Refuses a suite of more jobs or instances than suite.max_jobs, counted before anything is
+// built: a grid of 1e11 jobs is refused at once, not after it has filled the memory.
+void check_size(const Suite& suite) {
   const SuiteSize size = suite_size(suite);
   if (size.jobs > static_cast<double>(suite.max_jobs) ||
       size.instances > static_cast<double>(suite.max_jobs)) {
@@ -723,29 +742,100 @@ std::vector<Job> expand(const Suite& suite, const std::function<bool()>& stop) {
                      ", above the limit of " + std::to_string(suite.max_jobs) +
                      " (kinbench run --max-jobs N raises it)");
   }
-  std::vector<Job> jobs;
-  std::set<std::string> seen;
-  // The command line's selection: each glob must select something (a typo is an error, not a
-  // smaller run).
-  const SuiteFilters& filters = suite.filters;
-  std::vector<bool> problem_used(filters.problems.size()), solver_used(filters.solvers.size()),
-      instance_used(filters.instances.size());
-  const auto selects = [](const std::vector<std::string>& globs, const std::string& name,
-                          std::vector<bool>* used) {
+}
+
+// The command line's selection (SuiteFilters) and which of its globs selected something: each
+// must (a typo is an error, not a smaller run).
+struct Selection {
+  const SuiteFilters& filters;
+  std::vector<bool> problem_used, solver_used, instance_used;
+  explicit Selection(const SuiteFilters& f)
+      : filters(f),
+        problem_used(f.problems.size()),
+        solver_used(f.solvers.size()),
+        instance_used(f.instances.size()) {}
+  static bool selects(const std::vector<std::string>& globs, const std::string& name,
+                      std::vector<bool>* used) {
     if (globs.empty()) return true;
     bool any = false;
     for (size_t i = 0; i < globs.size(); ++i) {
       if (glob_match(globs[i], name)) any = (*used)[i] = true;
     }
     return any;
-  };
+  }
+  bool problem(const std::string& name) { return selects(filters.problems, name, &problem_used); }
+  bool solver(const std::string& label) { return selects(filters.solvers, label, &solver_used); }
+  // A trajectory is selected whole, by any of its steps' names.
+  bool source(const std::vector<std::string>& names) {
+    if (filters.instances.empty()) return true;
+    bool any = false;
+    for (const auto& name : names) any = selects(filters.instances, name, &instance_used) || any;
+    return any;
+  }
+  void check_all_used(const std::string& where, bool no_jobs) const {
+    for (const auto& [flag, globs, used] :
+         {std::tuple{"--problem", &filters.problems, &problem_used},
+          std::tuple{"--solver", &filters.solvers, &solver_used},
+          std::tuple{"--instance", &filters.instances, &instance_used}}) {
+      for (size_t i = 0; i < globs->size(); ++i) {
+        if (!(*used)[i]) {
+          throw SuiteError(std::string(flag) + ": '" + excerpt((*globs)[i]) +
+                           "' selects nothing of " + where +
+                           (flag == std::string("--instance") || filters.problems.empty()
+                                ? ""
+                                : " (within the selected problems)"));
+        }
+      }
+    }
+    if (!filters.empty() && no_jobs) {
+      throw SuiteError("--problem, --solver and --instance together select no row of " + where);
+    }
+  }
+};
+
+// The (formulation, init) pairs one solver configuration runs on the group's instances: a
+// direct solver once (per init kind when it takes a guess), an iterative one on every
+// formulation it takes by structure (as `kinbench list`: a backend that cannot take
+// equalities gets no job; one that skips an instance for its size writes a `skipped` row).
+std::vector<std::pair<std::string, std::string>> runs_of(
+    const SuiteGroup& g, const ProblemEntry& entry, const std::vector<std::string>& formulations,
+    const NamedItem* direct, const std::string& solver) {
+  std::vector<std::pair<std::string, std::string>> runs;
+  if (direct != nullptr) {
+    if (direct->uses_initial_guess()) {
+      for (const auto& init : g.inits) runs.emplace_back(kClosedForm, init);
+    } else {
+      runs.emplace_back(kClosedForm, "none");
+    }
+    return runs;
+  }
+  const auto backend = find_solver(solver)->make();
+  for (const auto& f : formulations) {
+    FormulationTraits traits;
+    for (const auto& info : entry.formulations) {
+      if (info.name == f) traits.has_equalities = info.has_equalities;
+    }
+    if (!backend->unsupported_reason(traits).empty()) continue;
+    for (const auto& init : g.inits) runs.emplace_back(f, init);
+  }
+  return runs;
+}
+
+}  // namespace
+
+std::vector<Job> expand(const Suite& suite, const std::function<bool()>& stop) {
+  check_size(suite);
+  std::vector<Job> jobs;
+  std::set<std::string> seen;
+  Selection selection(suite.filters);
   for (size_t gi = 0; gi < suite.groups.size(); ++gi) {
     const SuiteGroup& g = suite.groups[gi];
-    if (!selects(filters.problems, g.problem, &problem_used)) continue;
+    if (!selection.problem(g.problem)) continue;
     const ProblemEntry& entry = *find_problem(g.problem);
     const std::string at = (suite.path.empty() ? std::string("the command line") : suite.path) +
                            ": group " + std::to_string(gi + 1);
     const std::vector<SolverConfig> solvers = group_solvers(g, entry);
+    const RowSettings settings = job_settings(suite, g);
     std::vector<std::string> formulations = g.formulations;
     if (formulations.empty()) {
       for (const auto& f : entry.formulations) formulations.push_back(f.name);
@@ -754,37 +844,12 @@ std::vector<Job> expand(const Suite& suite, const std::function<bool()>& stop) {
     std::map<std::string, std::string> init_ok;
     for (const Source& source : sources_of(g, entry, at, stop)) {
       check_stop(stop);
-      if (!filters.instances.empty()) {
-        bool any = false;  // a trajectory is selected whole, by any of its steps' names
-        for (const auto& name : source.names)
-          any = selects(filters.instances, name, &instance_used) || any;
-        if (!any) continue;
-      }
+      if (!selection.source(source.names)) continue;
       for (const auto& config : solvers) {
-        if (!selects(filters.solvers, config.label, &solver_used)) continue;
-        const std::string& solver = config.name;
-        const NamedItem* direct = direct_solver(entry, solver);
-        std::vector<std::pair<std::string, std::string>> runs;  // formulation, init
-        if (direct != nullptr) {
-          if (direct->uses_initial_guess()) {
-            for (const auto& init : g.inits) runs.emplace_back(kClosedForm, init);
-          } else {
-            runs.emplace_back(kClosedForm, "none");
-          }
-        } else {
-          const auto backend = find_solver(solver)->make();
-          for (const auto& f : formulations) {
-            // Structure only (as `kinbench list`): a backend that cannot take equalities gets
-            // no job; one that skips an instance for its size writes a `skipped` row.
-            FormulationTraits traits;
-            for (const auto& info : entry.formulations) {
-              if (info.name == f) traits.has_equalities = info.has_equalities;
-            }
-            if (!backend->unsupported_reason(traits).empty()) continue;
-            for (const auto& init : g.inits) runs.emplace_back(f, init);
-          }
-        }
-        for (const auto& [formulation, init] : runs) {
+        if (!selection.solver(config.label)) continue;
+        const NamedItem* direct = direct_solver(entry, config.name);
+        for (const auto& [formulation, init] :
+             runs_of(g, entry, formulations, direct, config.name)) {
           // An init kind this instance cannot provide (truth-perturbed without a truth) is
           // no solve of it: no job, no row (docs/suites.md).
           const std::string guess_formulation =
@@ -802,15 +867,12 @@ std::vector<Job> expand(const Suite& suite, const std::function<bool()>& stop) {
           job.group = static_cast<int>(gi);
           job.problem = &entry;
           job.solver = config.label;
-          job.backend = solver;
+          job.backend = config.name;
           job.backend_options = config.options;
           job.formulation = formulation;
           job.guess_formulation = guess_formulation;
           job.init = init;
-          job.repeats = g.repeats > 0 ? g.repeats : suite.repeats;
-          job.time_limit_s = g.time_limit_s > 0 ? g.time_limit_s : suite.time_limit_s;
-          job.max_iterations = suite.max_iterations;
-          job.target_gap = g.target_gap > 0 ? g.target_gap : suite.target_gap;
+          job.settings = settings;
           job.instances = source.instances;
           job.input = source.input;
           job.input_hash = source.hash;
@@ -846,24 +908,8 @@ std::vector<Job> expand(const Suite& suite, const std::function<bool()>& stop) {
       }
     }
   }
-  const std::string where = suite.path.empty() ? std::string("the suite") : suite.path;
-  for (const auto& [flag, globs, used] :
-       {std::tuple{"--problem", &filters.problems, &problem_used},
-        std::tuple{"--solver", &filters.solvers, &solver_used},
-        std::tuple{"--instance", &filters.instances, &instance_used}}) {
-    for (size_t i = 0; i < globs->size(); ++i) {
-      if (!(*used)[i]) {
-        throw SuiteError(std::string(flag) + ": '" + excerpt((*globs)[i]) +
-                         "' selects nothing of " + where +
-                         (flag == std::string("--instance") || filters.problems.empty()
-                              ? ""
-                              : " (within the selected problems)"));
-      }
-    }
-  }
-  if (!filters.empty() && jobs.empty()) {
-    throw SuiteError("--problem, --solver and --instance together select no row of " + where);
-  }
+  selection.check_all_used(suite.path.empty() ? std::string("the suite") : suite.path,
+                           jobs.empty());
   return jobs;
 }
 

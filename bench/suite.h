@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "core/settings.h"
 #include "problems/instance.h"
 #include "problems/registry.h"
 
@@ -55,9 +56,8 @@ struct SuiteGroup {
   std::uint64_t seed = 1;
   std::vector<std::pair<std::string, std::vector<double>>> grid;  // generator parameter lists
   int steps = 0;                                                  // > 0: trajectories
-  int repeats = 0;                                                // 0: the suite's
-  double time_limit_s = 0.0;                                      // 0: the suite's
-  double target_gap = 0.0;                                        // 0: the suite's
+  // The group's own repeats, time_limit_s, max_iterations, target_gap; the rest is the suite's.
+  RowSettingsLayer settings;
 };
 
 inline constexpr std::int64_t kDefaultMaxJobs = 200000;
@@ -67,14 +67,11 @@ inline constexpr std::int64_t kDefaultMaxJobs = 200000;
 // groups' solver tables are checked against the bounds. Recorded in meta.json
 // (suite.overrides) and in the suite's hash, so that --resume and merge keep runs with other
 // settings apart.
-struct SuiteOverrides {
-  std::optional<int> repeats;
-  std::optional<double> time_limit_s;
-  std::optional<int> max_iterations;
-  std::optional<double> target_gap;
-  bool empty() const { return !repeats && !time_limit_s && !max_iterations && !target_gap; }
-  nlohmann::json to_json() const;  // {"repeats": 1, ...}: the ones given
-};
+using SuiteOverrides = RowSettingsLayer;
+// What a layer of settings sets, {"repeats": 1, ...} (meta.json's suite.overrides).
+nlohmann::json settings_json(const RowSettingsLayer& layer);
+// A row's settings as meta.json and the solve JSON write them.
+nlohmann::json settings_json(const RowSettings& settings);
 
 // What `kinbench run --suite` selects of a suite (--problem, --solver, --instance): globs
 // (fnmatch) over the groups' problems, the solver labels and the rows' instance names; empty:
@@ -90,10 +87,10 @@ struct Suite {
   std::string name;
   std::string path;  // the file it was read from ("" for an ad hoc suite)
   std::string hash;  // of the file's bytes ("fnv1a64:<hex>")
-  int repeats = 5;
-  double time_limit_s = 10.0;
-  int max_iterations = 1000;
-  double target_gap = 1e-6;  // the verdict target (core/verdict.h)
+  // The command line's overrides over the file's top-level keys over the defaults
+  // (core/settings.h); a group's rows have the group's own keys over these, the overrides
+  // still first (job_settings).
+  RowSettings settings;
   // expand() refuses a suite of more jobs, or instances, than this (`kinbench run --max-jobs`):
   // the default suite has 5752 jobs; a million take about a minute and 2.4 GB to expand here.
   std::int64_t max_jobs = kDefaultMaxJobs;
@@ -133,10 +130,8 @@ struct Job {
   // The formulation its initial guesses are parameters of: `formulation`, or a direct solver's
   // NamedItem::guess_formulation ("" for one that takes no guess).
   std::string guess_formulation;
-  int repeats = 1;
-  double time_limit_s = 10.0;
-  int max_iterations = 1000;
-  double target_gap = 1e-6;
+  // Everything else that decides its rows (resolved once: job_settings).
+  RowSettings settings;
   // The instances in order (one, or the steps of a trajectory) and their row ids.
   std::vector<std::shared_ptr<const Instance>> instances;
   std::vector<RowId> rows;
@@ -149,6 +144,10 @@ struct Job {
   // param_<key> columns); null for an instance file.
   nlohmann::json params;
 };
+
+// A group's rows' settings: the command line's overrides, then the group's keys, then the
+// suite's (which already hold the overrides and the defaults).
+RowSettings job_settings(const Suite& suite, const SuiteGroup& group);
 
 // An upper bound of the jobs and instances a suite expands to (init kinds an instance cannot
 // provide are counted), computed without building anything; doubles, so that no grid

@@ -22,6 +22,7 @@
 
 #include "bench/csv.h"
 #include "bench/io.h"
+#include "bench/isolation.h"
 #include "bench/memory.h"
 #include "bench/solve.h"
 
@@ -29,41 +30,6 @@ namespace kinbench {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-// A row's settings from its job, no timed solve yet.
-RowTiming row_settings(const Job& job) {
-  RowTiming t;
-  t.repeats = 0;
-  t.solve_time_min_s = NAN;
-  t.time_limit_s = job.time_limit_s;
-  t.max_iterations = job.max_iterations;
-  t.target_gap = job.target_gap;
-  return t;
-}
-
-// The row of a solve that produced no outcome of its own (crash, timeout, worker error, not
-// run after an earlier step's failure).
-std::string failure_row(const Job& job, size_t k, const std::string& suite, Status status,
-                        const std::string& reason, const CsvColumns& columns,
-                        const std::string& raw_status = "") {
-  const RowId& id = job.rows[k];
-  Outcome o;
-  // The instance's reference stays in the row: analysis counts it as a target not reached.
-  // Only a known one: the parent never computes a reference (a worker that timed out while
-  // computing it must not hang the harness now).
-  if (k < job.instances.size() && job.instances[k]->known_reference() != nullptr) {
-    o.reference =
-        std::shared_ptr<const Reference>(job.instances[k], job.instances[k]->known_reference());
-  }
-  o.solver = job.solver;
-  o.formulation = job.formulation;
-  o.result.status = status;
-  o.result.reason = reason;
-  o.result.raw_status = raw_status;
-  o.result.solve_time_s = NAN;
-  o.result.setup_time_s = NAN;
-  return csv_row(suite, id, row_settings(job), o, job.params, columns);
-}
 
 // Frames from a worker: 'R' (a row), 'F' (a reference), 'E' (a failure outside a solve), 'O' (an
 // allocation failed in this job: retire me after it), 'D' (the job is done), 'X' (the worker
@@ -95,13 +61,7 @@ bool next_frame(std::string& buffer, char* type, std::string* payload) {
 
 double job_budget_s(const Job& job) {
   // Warm-up plus repeats, each under the solve time limit (backends stop themselves there).
-  return (job.repeats + 1) * job.time_limit_s;
-}
-
-// The median of the timed solves (the row's solve_time_s); `times` is sorted.
-double median(const std::vector<double>& times) {
-  const size_t mid = times.size() / 2;
-  return times.size() % 2 ? times[mid] : 0.5 * (times[mid - 1] + times[mid]);
+  return (job.settings.repeats + 1) * job.settings.time_limit_s;
 }
 
 // Reads exactly `n` bytes; false at end of file or on an error.
@@ -203,6 +163,9 @@ class Pool {
   void receive(Worker& w, bool* eof);
   void take_frame(Worker& w, char type, const std::string& payload);
   void finish(const Worker& w, int wait_status);
+  IsolationLimits limits() const {
+    return {settings_.memory_limit_bytes, settings_.memory_limit_text};
+  }
   std::string watchdog_text(const Job& job) const {
     return shortest_text(job_budget_s(job) + settings_.grace_s);
   }
@@ -215,7 +178,7 @@ class Pool {
 };
 
 void release_counters(Worker& w) {
-  if (w.counters != nullptr) ::munmap(w.counters, sizeof(AllocationCounters));
+  unmap_shared_counters(w.counters);
   w.counters = nullptr;
 }
 
@@ -237,33 +200,29 @@ void Pool::launch() {
     ::close(pipe_fds[1]);
     throw WorkerError(std::string("socketpair: ") + std::strerror(errno));
   }
-  void* page = ::mmap(nullptr, sizeof(AllocationCounters), PROT_READ | PROT_WRITE,
-                      MAP_SHARED | MAP_ANONYMOUS, -1, 0);
-  if (page == MAP_FAILED) {
+  AllocationCounters* counters = map_shared_counters();
+  if (counters == nullptr) {
+    const std::string why = std::strerror(errno);
     for (int fd : {pipe_fds[0], pipe_fds[1], job_fds[0], job_fds[1]}) ::close(fd);
-    throw WorkerError(std::string("mmap: ") + std::strerror(errno));
+    throw WorkerError("mmap: " + why);
   }
-  auto* counters = new (page) AllocationCounters;
   std::fflush(nullptr);
   const pid_t parent = ::getpid();
   const pid_t pid = fork();
   if (pid < 0) {
     const std::string why = std::strerror(errno);
     for (int fd : {pipe_fds[0], pipe_fds[1], job_fds[0], job_fds[1]}) ::close(fd);
-    ::munmap(page, sizeof(AllocationCounters));
+    unmap_shared_counters(counters);
     throw WorkerError("fork: " + why);
   }
   if (pid == 0) {
-    // Interrupts are the parent's to handle (it kills the workers with SIGKILL).
-    for (int sig : kInterruptSignals) signal(sig, SIG_IGN);
-    // A write that fails (a backend printing to a closed pipe) is the write's failure, not
-    // the worker's death: whatever the parent's program set.
-    for (int sig : kWriteFailureSignals) signal(sig, SIG_IGN);
-    // A worker dies with its parent: a killed harness (kill -9, an out-of-memory kill) leaves
-    // no solver running on. The check after the call covers a parent that died before it.
-    prctl(PR_SET_PDEATHSIG, SIGKILL);
-    if (::getppid() != parent) _exit(5);
-    use_allocation_counters(counters);
+    // The isolation of every kinbench child (bench/isolation.h); a worker that cannot have its
+    // memory limit stops the run.
+    const std::string why = isolate_child(parent, counters, limits());
+    if (!why.empty()) {
+      send_frame(pipe_fds[1], 'X', "a worker cannot have its memory limit: " + why);
+      _exit(6);
+    }
     // The other workers' channels are not this one's: a copy of their job socket here would
     // keep them from seeing the parent close it.
     for (auto& other : running_) {
@@ -273,19 +232,6 @@ void Pool::launch() {
     }
     ::close(pipe_fds[0]);
     ::close(job_fds[0]);
-    if (settings_.memory_limit_bytes > 0.0) {
-      // Beyond the address space the worker starts with: the parent's mappings (and, under
-      // AddressSanitizer, its terabytes of reserved shadow) are not the solve's to pay for.
-      double granted = 0.0;
-      const std::string why = limit_worker_address_space(settings_.memory_limit_bytes, &granted);
-      if (!why.empty()) {
-        send_frame(pipe_fds[1], 'X', "a worker cannot have its memory limit: " + why);
-        _exit(6);
-      }
-      set_memory_limit_text(bytes_text(granted) + " beyond the worker's start");
-    } else {
-      set_memory_limit_text(settings_.memory_limit_text);
-    }
     worker_loop(jobs_, settings_, job_fds[1], pipe_fds[1]);
   }
   ::close(pipe_fds[1]);
@@ -404,15 +350,8 @@ void Pool::finish(const Worker& w, int wait_status) {
   if (w.counters != nullptr) {
     const std::uint64_t failed = w.counters->failed.load() - w.counters->at_step.load();
     if (failed > 0 && w.rows < job.rows.size()) {
-      // (The worker set its limit's text after fork; the parent has the same words.)
-      const std::string limit = settings_.memory_limit_bytes > 0.0
-                                    ? "out of memory (limit " +
-                                          bytes_text(settings_.memory_limit_bytes) +
-                                          " beyond the worker's start): "
-                                    : "out of memory (limit " + settings_.memory_limit_text + "): ";
       raw = why;
-      why = limit + std::to_string(failed) + (failed == 1 ? " allocation" : " allocations") +
-            " failed; then " + why;
+      why = child_out_of_memory_text(limits(), failed) + "; then " + why;
       status = Status::kError;
     }
   }
@@ -505,104 +444,6 @@ void Pool::stop_all() {
 }
 
 }  // namespace
-
-void mark_out_of_memory(Outcome& o, std::uint64_t failed) {
-  if (failed == 0) return;
-  SolveResult& r = o.result;
-  const std::string claim =
-      std::string(to_string(r.status)) + (r.reason.empty() ? "" : ": " + r.reason);
-  if (r.raw_status.empty()) r.raw_status = to_string(r.status);
-  r.status = Status::kError;
-  r.reason = out_of_memory_text(failed) + "; the solver then reported " + claim;
-}
-
-std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
-                                     const CsvColumns& columns,
-                                     const std::function<void(const std::string&)>& emit) {
-  std::vector<std::string> rows;
-  const bool direct = job.formulation == kClosedForm;
-  // Under init `previous`, the x the solver found for the step before (in the job's
-  // guess_formulation), or empty when that step gave no answer.
-  std::vector<double> previous;
-  for (size_t k = 0; k < job.instances.size(); ++k) {
-    const Instance& instance = *job.instances[k];
-    const RowId& id = job.rows[k];
-    SolveOptions options;
-    options.max_iterations = job.max_iterations;
-    options.time_limit_s = job.time_limit_s;
-    options.target_gap = job.target_gap;
-    options.backend_options = job.backend_options;
-    options.solution_details = false;  // the CSV has no solution
-    Outcome o;
-    bool have_outcome = false;
-    RowTiming timing = row_settings(job);
-    Status failure = Status::kError;  // without an outcome: its status and reason
-    std::string why, raw;
-    bool out_of_memory = false;
-    begin_allocation_step();
-    try {
-      if (job.init == "previous") {
-        // The first step (and one after a step without an answer) starts where the problem
-        // says a start near the truth is; each later one from the step before.
-        options.initial_guess =
-            previous.empty()
-                ? instance.initial_guess(job.guess_formulation, job.problem->near_truth_init)
-                : previous;
-      } else if (job.init != "none" && job.init != "default") {
-        options.initial_guess = instance.initial_guess(job.guess_formulation, job.init);
-      }
-      const std::string formulation = direct ? "" : job.formulation;
-      std::vector<double> times;
-      o = solve_timed(instance, job.backend, formulation, options, job.repeats, &times);
-      timing.repeats = static_cast<int>(times.size());
-      if (!times.empty()) {
-        std::sort(times.begin(), times.end());
-        o.result.solve_time_s = median(times);
-        timing.solve_time_min_s = times.front();
-      }
-      // The key columns are the row's id; the Outcome (Instance::solve: closed_form for a
-      // direct solver) must agree with it, never be overwritten.
-      if (o.formulation != id.formulation || o.solver != job.backend) {
-        throw std::logic_error("the outcome's " + o.solver + " on " + o.formulation +
-                               " is not the row's " + job.backend + " on " + id.formulation);
-      }
-      have_outcome = true;
-    } catch (const InputError& e) {
-      failure = Status::kInvalidInput;
-      why = e.what();
-    } catch (const std::exception& e) {
-      why = std::string("exception: ") + e.what();
-    }
-    // An allocation failed during the row's solves (or its reference, its judgement): the
-    // row is out of memory, whatever the solver then claimed; the claim stays in the reason
-    // and in raw_status (the backend's own, else the claimed status or the exception).
-    if (const std::uint64_t failed = failed_allocations_in_step(); failed > 0) {
-      out_of_memory = true;
-      if (have_outcome) {
-        mark_out_of_memory(o, failed);
-      } else {
-        raw = why;
-        why = out_of_memory_text(failed) + "; then " + why;
-        failure = Status::kError;
-      }
-    }
-    try {
-      rows.push_back(have_outcome ? csv_row(suite_name, id, timing, o, job.params, columns)
-                                  : failure_row(job, k, suite_name, failure, why, columns, raw));
-    } catch (const std::exception& e) {
-      rows.push_back(failure_row(job, k, suite_name, Status::kError,
-                                 std::string("exception: ") + e.what(), columns));
-      have_outcome = false;
-    }
-    if (emit) emit(rows.back());
-    // An answer the problem judged (its objective is set; NaN without an answer) whose
-    // parameters are the guess formulation's: the solver's own x, passed on as it is.
-    const bool answered =
-        have_outcome && !out_of_memory && std::isfinite(o.objective) && !o.result.x.empty();
-    previous = answered ? o.result.x : std::vector<double>{};
-  }
-  return rows;
-}
 
 void run_workers(const std::vector<Job>& jobs, const std::vector<size_t>& queue,
                  const WorkerSettings& settings, const WorkerEvents& events) {

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "bench/csv.h"  // CsvColumns
+#include "bench/row.h"  // execute_job, failure_row
 #include "bench/suite.h"
 #include "core/outcome.h"
 
@@ -38,20 +39,6 @@ class WorkerError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
-
-// Runs one job in this process and returns its CSV rows (what a worker does); `emit` sees each
-// row as soon as it is made. A row during whose solves an allocation failed (bench/memory.h) is
-// `error` "out of memory (limit ...)", whatever the solver then claimed: the claim is in its
-// reason and raw_status.
-std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
-                                     const CsvColumns& columns,
-                                     const std::function<void(const std::string&)>& emit = nullptr);
-
-// An Outcome during whose solves `failed` allocations failed (bench/memory.h): `error`
-// "out of memory (limit ...): N allocations failed; the solver then reported <its status>:
-// <its reason>"; raw_status keeps the backend's own status (the claimed status where it has
-// none). No-op when `failed` is 0. execute_job and `kinbench solve` apply it.
-void mark_out_of_memory(Outcome& outcome, std::uint64_t failed);
 
 struct WorkerSettings {
   std::string suite_name;

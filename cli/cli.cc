@@ -30,6 +30,7 @@
 #include "bench/io.h"
 #include "bench/memory.h"
 #include "bench/meta.h"
+#include "bench/record.h"
 #include "bench/runner.h"
 #include "bench/solve.h"
 #include "bench/submit.h"
@@ -232,34 +233,35 @@ std::string default_formulation(const kb::ProblemEntry& entry, const kb::Instanc
   return entry.formulations.front().name;
 }
 
-nlohmann::json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& instance,
-                            const kb::Outcome& o, const kb::SolveOptions& options) {
-  nlohmann::json metrics = nlohmann::json::object();
-  for (const auto& [k, v] : o.metrics) metrics[k] = std::isfinite(v) ? nlohmann::json(v) : nullptr;
-  return {{"problem", entry.name},
-          {"instance", instance.name()},
-          {"status", kb::to_string(o.result.status)},
-          {"reason", o.result.reason},
-          {"raw_status", o.result.raw_status},
-          {"solver", o.solver},
-          {"solver_options", kb::canonical_options(options.backend_options)},
-          {"formulation", o.formulation},
-          {"solution", o.solution},
-          {"metrics", metrics},
-          {"objective",
-           std::isfinite(o.objective) ? nlohmann::json(o.objective) : nlohmann::json(nullptr)},
-          {"reference", o.reference ? o.reference->to_json() : nlohmann::json(nullptr)},
-          {"iterations", o.result.iterations},
-          {"evaluations", o.result.evaluations},
-          {"jacobian_evaluations", o.result.jacobian_evaluations},
-          {"setup_time_s", o.result.setup_time_s},
-          {"time_s", o.result.solve_time_s},
-          // What the verdict and the gap were computed with (as a results row's columns).
-          {"objective_floor", std::isfinite(o.objective_floor) ? nlohmann::json(o.objective_floor)
-                                                               : nlohmann::json(nullptr)},
-          {"target_gap", options.target_gap},
-          {"time_limit_s", options.time_limit_s},
-          {"max_iterations", options.max_iterations}};
+// `kinbench solve`'s answer: the row record of bench/record.h (the results CSV's columns, under
+// the same names, in their order; a suite's suite, trial, seed and noise left out), then what a
+// CSV row has no room for: the metrics by name, the reference as an object, the solution.
+nlohmann::ordered_json outcome_json(const kb::ProblemEntry& entry, const kb::Instance& instance,
+                                    const kb::Outcome& o, const kb::SolveOptions& options,
+                                    const std::string& init) {
+  const kb::RowId id{entry.name,
+                     instance.name(),
+                     o.formulation,
+                     o.solver,
+                     kb::canonical_options(options.backend_options),
+                     0,
+                     "",
+                     "",
+                     init};
+  // One solve, its one sample: repeats 1 and the fastest is it.
+  const kb::RowTiming timing{1,
+                             o.result.solve_time_s,
+                             {1, options.time_limit_s, options.max_iterations, options.target_gap}};
+  nlohmann::ordered_json j = kb::row_record("", id, timing, o);
+  for (const char* key : {"suite", "trial", "seed", "noise"}) j.erase(key);
+  nlohmann::ordered_json metrics = nlohmann::ordered_json::object();
+  for (const auto& [k, v] : o.metrics) {
+    metrics[k] = std::isfinite(v) ? nlohmann::ordered_json(v) : nullptr;
+  }
+  j["metrics"] = metrics;
+  j["reference"] = o.reference ? nlohmann::ordered_json(o.reference->to_json()) : nullptr;
+  j["solution"] = o.solution;
+  return j;
 }
 
 int cmd_list(const std::string& problem_filter) {
@@ -310,8 +312,17 @@ int cmd_check_backend(const std::string& solver, const std::string& problem, dou
     kb::print_check(c, line);
     kb::write_stdout(line.str());
   };
-  // In a child process: a backend that crashes or hangs is a failed check in the table.
-  const auto checks = kb::check_backend_isolated(solver, options);
+  // In a child process, isolated as run's one worker is (its default memory limit, clamped
+  // to an inherited one): a backend that crashes, hangs or runs out of memory is a failed
+  // check in the table.
+  kb::WorkerMemory memory;
+  try {
+    memory = kb::plan_worker_memory(kb::default_memory_limit_bytes(1), true);
+  } catch (const kb::SuiteError& e) {
+    throw kb::InputError(e.what());
+  }
+  const auto checks = kb::check_backend_isolated(solver, options, kb::kCheckGraceS,
+                                                 {memory.allowance_bytes, memory.text});
   std::ostringstream summary;
   kb::print_check_summary(checks, solver, summary);
   kb::write_stdout(summary.str());
@@ -331,9 +342,9 @@ struct SolveArgs {
   std::map<std::string, std::optional<double>> instance_options;
   std::string init;  // initial-guess kind for iterative solvers (Instance::initial_guess)
   std::vector<std::string> options;  // --option key=value, the backend's native options
-  int max_iterations = 1000;
-  double time_limit = 60.0;
-  double target_gap = kb::kDefaultTargetGap;
+  // One solve (repeats 0) under kinbench solve's time limit (core/settings.h).
+  kb::RowSettings settings{0, kb::kSolveTimeLimit, kb::kDefaultMaxIterations,
+                           kb::kDefaultTargetGap};
   double memory_limit_gb = -1.0;  // < 0: default_memory_limit_bytes(1), as run's one worker
 };
 
@@ -356,13 +367,7 @@ kb::BackendOptions backend_options_of(const kb::ProblemEntry& entry, const std::
   return options;
 }
 
-kb::SolveOptions options_of(const SolveArgs& a) {
-  kb::SolveOptions o;
-  o.max_iterations = a.max_iterations;
-  o.time_limit_s = a.time_limit;
-  o.target_gap = a.target_gap;
-  return o;
-}
+kb::SolveOptions options_of(const SolveArgs& a) { return kb::options_for(a.settings); }
 
 // Seconds a solve may run past its time limit before the watchdog stops it: kinbench run's
 // (RunOptions::grace_s).
@@ -376,22 +381,21 @@ constexpr double kSolveGraceS = 5.0;
 std::string isolated_solve(const kb::ProblemEntry& entry,
                            const std::shared_ptr<const kb::Instance>& instance,
                            const std::string& solver, const std::string& formulation,
-                           const kb::SolveOptions& options, const kb::WorkerMemory& memory) {
+                           const kb::SolveOptions& options, const std::string& init,
+                           const kb::WorkerMemory& memory) {
   std::vector<kb::Job> jobs(1);
   kb::Job& job = jobs.front();
   job.problem = &entry;
   job.solver = job.backend = solver;
   job.formulation = formulation.empty() ? std::string(kb::kClosedForm) : formulation;
   job.backend_options = options.backend_options;
-  job.repeats = 0;  // one solve: the watchdog's budget is its time limit (plus grace)
-  job.time_limit_s = options.time_limit_s;
-  job.max_iterations = options.max_iterations;
-  job.target_gap = options.target_gap;
+  // One solve: the watchdog's budget is its time limit (plus grace).
+  job.settings = {0, options.time_limit_s, options.max_iterations, options.target_gap};
   job.instances = {instance};
   job.rows.resize(1);
   // The worker's answer: 'O' and the JSON, or 'I' / 'X' and an exception's message.
   const auto json = [&](const kb::Outcome& o) {
-    return "O" + outcome_json(entry, *instance, o, options).dump(2) + "\n";
+    return "O" + outcome_json(entry, *instance, o, options, init).dump(2) + "\n";
   };
   kb::WorkerSettings settings;
   settings.suite_name = "solve";
@@ -497,7 +501,13 @@ int cmd_solve(const SolveArgs& a) {
   } catch (const kb::SuiteError& e) {
     throw kb::InputError(e.what());
   }
-  kb::write_stdout(isolated_solve(entry, instance, solver, formulation, options, memory));
+  // The row's init column: the kind given, else the formulation's default start ("none" for
+  // a direct solver that takes no guess).
+  const kb::NamedItem* direct = direct_solver(entry, solver);
+  const std::string init = !a.init.empty()                                      ? a.init
+                           : direct != nullptr && !direct->uses_initial_guess() ? "none"
+                                                                                : "default";
+  kb::write_stdout(isolated_solve(entry, instance, solver, formulation, options, init, memory));
   return 0;
 }
 
@@ -512,9 +522,8 @@ struct RunArgs {
   // (globs; kb::SuiteFilters).
   std::vector<std::string> problems, inputs, solvers, instances;
   // The settings of the rows: an ad hoc suite's, or (given) overrides of a --suite's values
-  // and its groups' (kb::SuiteOverrides). Defaults: kb::Suite's.
-  std::optional<int> repeats, max_iterations;
-  std::optional<double> time_limit, target_gap;
+  // and its groups' (kb::SuiteOverrides). Defaults: core/settings.h.
+  kb::RowSettingsLayer settings;
   std::int64_t max_jobs = kb::kDefaultMaxJobs;
 };
 
@@ -546,12 +555,7 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
                          "not to --suite (the suite names its instances; --instance "
                          "selects among them)"};
       }
-      kb::SuiteOverrides overrides;
-      overrides.repeats = a.repeats;
-      overrides.time_limit_s = a.time_limit;
-      overrides.max_iterations = a.max_iterations;
-      overrides.target_gap = a.target_gap;
-      suite = kb::read_suite(a.suite, data_dir() + "/bench/suites", overrides);
+      suite = kb::read_suite(a.suite, data_dir() + "/bench/suites", a.settings);
       kb::apply_filters(&suite, {a.problems, a.solvers, a.instances});
     } else {
       if (a.problems.empty() || a.inputs.empty()) {
@@ -581,10 +585,7 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
       group["files"] = files;
       if (!a.solvers.empty()) group["solvers"] = a.solvers;
       nlohmann::json doc = {{"name", "adhoc"}, {"group", nlohmann::json::array({group})}};
-      if (a.repeats) doc["repeats"] = *a.repeats;
-      if (a.time_limit) doc["time_limit_s"] = *a.time_limit;
-      if (a.max_iterations) doc["max_iterations"] = *a.max_iterations;
-      if (a.target_gap) doc["target_gap"] = *a.target_gap;
+      doc.update(kb::settings_json(a.settings));
       suite = kb::suite_from_json(doc, "the command line", ".");
       // (replace: a path need not be UTF-8, and the hash only has to tell runs apart)
       suite.hash = "fnv1a64:" +
@@ -864,7 +865,7 @@ struct Commands {
   GenerateArgs gen{};
   CLI::App* gen_cmd = nullptr;
   std::string check_solver{}, check_problem{};
-  double check_time_limit = 20.0;
+  double check_time_limit = kb::kCheckBackendTimeLimit;
   CLI::App* check_cmd = nullptr;
 };
 
@@ -875,7 +876,8 @@ void define_check_backend(Commands& c) {
       "one fails");
   cmd->add_option("solver", c.check_solver, "backend name (kinbench list)")->required();
   cmd->add_option("--problem", c.check_problem, "only this problem's checks (and the models')");
-  cmd->add_option("--time-limit", c.check_time_limit, "time limit per solve, seconds (default 20)")
+  cmd->add_option("--time-limit", c.check_time_limit, "time limit per solve, seconds")
+      ->capture_default_str()
       ->check(kPositive);
 }
 
@@ -895,9 +897,12 @@ void define_solve(Commands& c) {
   solve_cmd->add_option("--solver", solve.solver, "solver name (default: the paper's method)");
   solve_cmd->add_option("--formulation", solve.formulation,
                         "formulation for iterative backends (default: the first they take)");
-  solve_cmd->add_option("--max-iterations", solve.max_iterations, "iteration cap")
+  solve_cmd->add_option("--max-iterations", solve.settings.max_iterations, "iteration cap")
+      ->capture_default_str()
       ->check(kPositive);
-  solve_cmd->add_option("--time-limit", solve.time_limit, "time limit per solve, seconds")
+  solve_cmd
+      ->add_option("--time-limit", solve.settings.time_limit_s, "time limit per solve, seconds")
+      ->capture_default_str()
       ->check(kPositive);
   solve_cmd
       ->add_option("--memory-limit", solve.memory_limit_gb,
@@ -909,9 +914,10 @@ void define_solve(Commands& c) {
                         "initial guess of iterative solvers: default, or the problem's kinds "
                         "(docs/instances.md)");
   solve_cmd
-      ->add_option("--target-gap", solve.target_gap,
+      ->add_option("--target-gap", solve.settings.target_gap,
                    "verdict target: ok when (objective - reference) / max(reference, "
-                   "floor) is at most this (default 1e-6; docs/design.md, Verdicts)")
+                   "floor) is at most this (docs/design.md, Verdicts)")
+      ->capture_default_str()
       ->check(kPositive);
   solve_cmd->add_option("--option", solve.options,
                         "key=value: a native option of the backend (repeatable; "
@@ -961,22 +967,27 @@ void define_run(Commands& c) {
   run_cmd->add_option("--instance", run.instances,
                       "with --suite: only the rows of these instance names (globs)");
   // The rows' settings: with --suite, each one given replaces the suite's and its groups'.
+  // The defaults a suite that sets none runs with (core/settings.h), in the help.
+  const kb::RowSettings d;
+  const auto by_default = [](const std::string& what, const std::string& value) {
+    return what + " (default: the suite's; one that sets none, and ad hoc, " + value + ")";
+  };
   run_cmd
-      ->add_option("--repeats", run.repeats,
-                   "timed solves after one warm-up (default: the suite's; ad hoc 5)")
+      ->add_option("--repeats", run.settings.repeats,
+                   by_default("timed solves after one warm-up", std::to_string(d.repeats)))
       ->check(CLI::Range(1, 1000));
   run_cmd
-      ->add_option("--time-limit", run.time_limit,
-                   "time limit per solve, seconds (default: the suite's; ad hoc 10)")
+      ->add_option("--time-limit", run.settings.time_limit_s,
+                   by_default("time limit per solve, seconds", kb::shortest_text(d.time_limit_s)))
       ->check(CLI::Range(1e-3, 86400.0));
   run_cmd
-      ->add_option("--max-iterations", run.max_iterations,
-                   "iteration cap (default: the suite's; ad hoc 1000)")
+      ->add_option("--max-iterations", run.settings.max_iterations,
+                   by_default("iteration cap", std::to_string(d.max_iterations)))
       ->check(CLI::Range(1, 10000000));
   run_cmd
-      ->add_option("--target-gap", run.target_gap,
-                   "verdict target (default: the suite's; ad hoc 1e-6; docs/design.md, "
-                   "Verdicts)")
+      ->add_option(
+          "--target-gap", run.settings.target_gap,
+          by_default("verdict target (docs/design.md, Verdicts)", kb::shortest_text(d.target_gap)))
       ->check(CLI::Range(1e-15, 1e3));
 }
 
@@ -1093,15 +1104,15 @@ int dispatch(Commands& c, int argc, char** argv) {
     refuse_empty_values(c.app);
     c.run.sharded = c.run_cmd->count("--shard") > 0;
     // CLI11's number checks let NaN through (every comparison with NaN is false).
-    require_finite("--time-limit",
-                   *c.solve_cmd ? c.solve.time_limit : c.run.time_limit.value_or(1.0));
+    require_finite("--time-limit", *c.solve_cmd ? c.solve.settings.time_limit_s
+                                                : c.run.settings.time_limit_s.value_or(1.0));
     require_finite("--memory-limit",
                    *c.solve_cmd ? c.solve.memory_limit_gb : c.run.memory_limit_gb);
     for (const auto& [name, value] : c.solve.instance_options) {
       if (value) require_finite(("--" + name).c_str(), *value);
     }
-    require_finite("--target-gap",
-                   *c.solve_cmd ? c.solve.target_gap : c.run.target_gap.value_or(1.0));
+    require_finite("--target-gap", *c.solve_cmd ? c.solve.settings.target_gap
+                                                : c.run.settings.target_gap.value_or(1.0));
     if (*c.list) return cmd_list(c.list_problem);
     if (*c.solve_cmd) return cmd_solve(c.solve);
     if (*c.run_cmd) {

@@ -38,6 +38,14 @@ std::optional<Status> status_from_string(std::string_view text) {
   return std::nullopt;
 }
 
+SolveOptions options_for(const RowSettings& settings) {
+  SolveOptions o;
+  o.max_iterations = settings.max_iterations;
+  o.time_limit_s = settings.time_limit_s;
+  o.target_gap = settings.target_gap;
+  return o;
+}
+
 std::vector<double> starting_point(const AnyProblem& problem, const SolveOptions& options) {
   if (options.initial_guess.empty()) return problem.initial_guess();
   if (static_cast<int>(options.initial_guess.size()) != problem.num_parameters()) {

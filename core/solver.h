@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "core/problem.h"
+#include "core/settings.h"
 #include "core/size_model.h"
 
 namespace kinbench {
@@ -74,16 +75,16 @@ struct SolveOptions {
   double parameter_tolerance = 1e-12;
   double gradient_tolerance = 1e-12;
   double constraint_tolerance = 1e-11;
-  int max_iterations = 1000;
+  int max_iterations = kDefaultMaxIterations;
   // Cap on model evaluations for backends that count evaluations rather than iterations
   // (NLopt); 0 lets the backend derive one from max_iterations and the problem size.
   int max_evaluations = 0;
-  double time_limit_s = 60.0;
+  double time_limit_s = kSolveTimeLimit;
   // Empty: the formulation's default initial guess.
   std::vector<double> initial_guess;
   // kinbench's verdict target, not a backend option: an answer is `ok` when its objective gap
   // to the instance's reference is at most this (core/verdict.h).
-  double target_gap = 1e-6;
+  double target_gap = kDefaultTargetGap;
   // kinbench's, not a backend option: whether a backend's judged outcome carries the problem's
   // solution fields (a circle's center and sampled arc path, a pose: ProblemInstance::
   // solution_fields). `kinbench solve` prints them; the harness, whose CSV has no solution,
@@ -156,6 +157,10 @@ class Solver {
     return options.backend_options;
   }
 };
+
+// Options under a row's settings (its iteration cap, time limit and verdict target), the rest
+// as SolveOptions' defaults.
+SolveOptions options_for(const RowSettings& settings);
 
 // The initial guess a solve starts from: options.initial_guess, or the formulation's.
 // Throws std::invalid_argument when the given guess has the wrong size.

@@ -34,6 +34,7 @@
 #include <vector>
 
 #include "core/problem.h"
+#include "core/settings.h"  // kDefaultTargetGap
 
 namespace kinbench {
 
@@ -51,8 +52,6 @@ inline double rounding_floor(int terms, double reach) {
   const double u = 1e3 * 16.0 * std::numeric_limits<double>::epsilon() * reach;
   return terms * u * u;
 }
-// The default verdict target (suite key target_gap, `kinbench solve --target-gap`).
-inline constexpr double kDefaultTargetGap = 1e-6;
 // An answer from which the polish reaches the reference is `inaccurate` (in its basin) only when
 // it is near: within this distance of the polished point in the polish formulation's
 // normalised parameters (lengths in units of the data's scale, angles in radians: 10 % of the

@@ -52,8 +52,34 @@ TEST_F(Cli, SolvesThePaperCaseAndPrintsOneJsonObject) {
   // Choo 1983 Sec. V: the exact optimum of case 2 has Σδ = 0.115532.
   EXPECT_NEAR(j["metrics"]["sum_delta"].get<double>(), 0.115532, 5e-7);
   for (const char* key : {"pose1", "pose2", "R", "t"}) EXPECT_TRUE(j["solution"].contains(key));
-  EXPECT_TRUE(j.contains("time_s"));
   EXPECT_TRUE(j.contains("iterations"));
+}
+
+// Issue 28: `solve`'s JSON is the results row's record (bench/record.h): the CSV's columns under
+// the same names, in the same order (time_s was solve_time_s in the CSV), status first after
+// the row's identity; then metrics, reference and solution.
+TEST_F(Cli, SolvesJsonIsTheRowsRecordUnderTheCsvsNames) {
+  const CliRun r = run("solve --problem rigid_correction --input " KINBENCH_SOURCE_DIR
+                       "/problems/rigid_correction/instances/choo1983_case2.json --solver ceres "
+                       "--time-limit 7 --max-iterations 90 --target-gap 1e-4");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::ordered_json::parse(r.out);
+  std::vector<std::string> keys;
+  for (const auto& [k, v] : j.items()) keys.push_back(k);
+  std::vector<std::string> expected;
+  for (const auto& c : kinbench::csv_fixed_columns()) {
+    if (c != "suite" && c != "trial" && c != "seed" && c != "noise") expected.push_back(c);
+  }
+  for (const char* extra : {"metrics", "reference", "solution"}) expected.push_back(extra);
+  EXPECT_EQ(keys, expected);
+  EXPECT_EQ(j["init"], "default");
+  EXPECT_EQ(j["repeats"], 1);
+  EXPECT_EQ(j["solve_time_min_s"], j["solve_time_s"]);
+  EXPECT_EQ(j["time_limit_s"], 7.0);
+  EXPECT_EQ(j["max_iterations"], 90);
+  EXPECT_EQ(j["target_gap"], 1e-4);
+  EXPECT_EQ(j["reference_objective"], j["reference"]["objective"]);
+  EXPECT_TRUE(j["reference_certified"].is_boolean());
 }
 
 TEST_F(Cli, DefaultFormulationIsOneTheBackendTakes) {

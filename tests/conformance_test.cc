@@ -3,11 +3,13 @@
 #include "bench/conformance.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
 #include <algorithm>
 #include <set>
 #include <sstream>
 
+#include "bench/memory.h"
 #include "solvers/registry.h"
 #include "tests/testing/faulty_solvers.h"
 #include "tests/testing/outcomes.h"
@@ -197,6 +199,57 @@ TEST(ConformanceIsolated, ABackendThatCrashesFailsTheCheckItWasIn) {
   EXPECT_EQ(last.problem + "/" + last.formulation, "rigid_correction/reduced");
   EXPECT_NE(last.why.find("signal"), std::string::npos) << last.why;
   EXPECT_FALSE(all_passed(checks));
+}
+
+// Issue 28: check-backend's child is isolated as a run's worker is (bench/isolation.h): under
+// its memory limit, with its failed allocations counted. A backend that catches a failed
+// allocation and claims success fails the check it was in as "out of memory"; one that aborts
+// after it is out of memory too, not a plain crash. Before: the child had no memory limit and
+// no accounting; test:oom's claim of success stood.
+TEST(ConformanceIsolated, ACheckThatRunsOutOfMemorySaysSo) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer's allocator aborts where malloc would return null (and "
+                  "kinbench counts no failed allocation under it): tested in the release build";
+#endif
+  testing::register_faulty_solvers();
+  ConformanceOptions options;
+  options.problem = "rigid_correction";
+  options.time_limit_s = 2.0;
+  const IsolationLimits limits{300e6, ""};  // test:oom asks for 1 TiB
+  for (const char* solver : {"test:oom", "test:oom-abort"}) {
+    SCOPED_TRACE(solver);
+    const auto checks = check_backend_isolated(solver, options, 2.0, limits);
+    ASSERT_FALSE(checks.empty());
+    const auto oom = std::find_if(checks.begin(), checks.end(), [](const ConformanceCheck& c) {
+      return c.why.find("out of memory (limit 286 MiB beyond the worker's start): ") !=
+             std::string::npos;
+    });
+    ASSERT_NE(oom, checks.end()) << checks.back().name << ": " << checks.back().why;
+    EXPECT_EQ(oom->verdict, ConformanceCheck::Verdict::kFailed);
+    EXPECT_EQ(oom->status, Status::kError);
+    EXPECT_FALSE(all_passed(checks));
+  }
+}
+
+// A limit the child cannot have (less than the least a worker needs) runs no check.
+TEST(ConformanceIsolated, AChildThatCannotHaveItsMemoryLimitRunsNoCheck) {
+  ConformanceOptions options;
+  options.problem = "rigid_correction";
+  struct rlimit old {};
+  ASSERT_EQ(getrlimit(RLIMIT_AS, &old), 0);
+  const auto checks = [&] {
+    // The child inherits a soft limit just above what it maps: kinbench's 256 MiB cannot fit.
+    struct rlimit tight = old;
+    tight.rlim_cur = static_cast<rlim_t>(address_space_bytes() + 64.0 * 1024 * 1024);
+    EXPECT_EQ(setrlimit(RLIMIT_AS, &tight), 0);
+    auto out = check_backend_isolated("ceres", options, 2.0, {kMinWorkerMemoryBytes, ""});
+    EXPECT_EQ(setrlimit(RLIMIT_AS, &old), 0);
+    return out;
+  }();
+  ASSERT_EQ(checks.size(), 1u);
+  EXPECT_EQ(checks[0].name, "conformance");
+  EXPECT_EQ(checks[0].verdict, ConformanceCheck::Verdict::kFailed);
+  EXPECT_NE(checks[0].why.find("cannot have its memory limit"), std::string::npos) << checks[0].why;
 }
 
 TEST(ConformanceIsolated, ABackendThatNeverReturnsIsKilledAfterItsLimit) {

@@ -98,7 +98,7 @@ sweep_deg = [60, 120, 240]
 noise = 0.01
 )");
   EXPECT_EQ(s.name, "t");
-  EXPECT_EQ(s.repeats, 2);
+  EXPECT_EQ(s.settings.repeats, 2);
   const auto jobs = expand(s);
   // 2 × 3 grid points × 3 trials = 18 instances; direct (1) + ceres, ceres:dogleg on the
   // unconstrained formulation only (the constrained one has equalities): 3 jobs each.
@@ -109,7 +109,7 @@ noise = 0.01
     instances.insert(j.rows[0].instance);
     seeds.insert(j.rows[0].seed);
     EXPECT_EQ(j.rows[0].noise, "0.01");
-    EXPECT_EQ(j.repeats, 2);
+    EXPECT_EQ(j.settings.repeats, 2);
   }
   EXPECT_EQ(instances.size(), 6u);
   EXPECT_TRUE(instances.count("synthetic:points=9:sweep_deg=240")) << *instances.begin();
@@ -118,6 +118,66 @@ noise = 0.01
   const auto again = expand(s);
   ASSERT_EQ(again.size(), jobs.size());
   for (size_t i = 0; i < jobs.size(); ++i) EXPECT_EQ(jobs[i].rows[0].key(), again[i].rows[0].key());
+}
+
+// Issue 28: a row's settings are resolved once, for its job: the command line's overrides, then
+// its group's keys, then the suite's, then the defaults (core/settings.h). A group may set
+// max_iterations too. And the noise column is the noise the instance was generated with (the
+// checked parameter, its default where the grid leaves it out): before, a grid without noise
+// gave rows an empty noise column though rigid_correction's generator added sigma 0.01.
+TEST_F(Harness, EachJobHasItsGroupsSettingsAndItsInstancesNoise) {
+  const std::string text = R"(
+repeats = 2
+time_limit_s = 3
+[[group]]
+problem = "rigid_correction"
+solvers = ["kabsch"]
+repeats = 4
+max_iterations = 7
+target_gap = 1e-3
+[group.generate]
+points = 5
+[[group]]
+problem = "circle_fit"
+solvers = ["direct"]
+time_limit_s = 0.5
+[group.generate]
+points = 6
+noise = 0.002
+)";
+  const auto by_group = [](const std::vector<Job>& jobs) {
+    std::map<int, Job> first;
+    for (const auto& j : jobs) first.emplace(j.group, j);
+    return first;
+  };
+  auto jobs = by_group(expand(suite(text)));
+  ASSERT_EQ(jobs.size(), 2u);
+  const RowSettings& a = jobs.at(0).settings;
+  EXPECT_EQ(a.repeats, 4);
+  EXPECT_EQ(a.time_limit_s, 3.0);
+  EXPECT_EQ(a.max_iterations, 7);
+  EXPECT_EQ(a.target_gap, 1e-3);
+  const RowSettings& b = jobs.at(1).settings;
+  EXPECT_EQ(b.repeats, 2);
+  EXPECT_EQ(b.time_limit_s, 0.5);
+  EXPECT_EQ(b.max_iterations, kDefaultMaxIterations);
+  EXPECT_EQ(b.target_gap, kDefaultTargetGap);
+  // The generator's default noise (rigid_correction: 0.01), checked, is the row's noise.
+  EXPECT_EQ(jobs.at(0).rows[0].noise, "0.01");
+  EXPECT_EQ(jobs.at(0).params["noise"].get<double>(), 0.01);
+  EXPECT_EQ(jobs.at(1).rows[0].noise, "0.002");
+  // Overrides replace the group's keys and the suite's.
+  SuiteOverrides over;
+  over.repeats = 1;
+  over.target_gap = 1e-8;
+  const Suite overridden = read_suite(write("suite.toml", text).string(), dir_.string(), over);
+  jobs = by_group(expand(overridden));
+  for (const auto& [g, j] : jobs) {
+    EXPECT_EQ(j.settings.repeats, 1) << g;
+    EXPECT_EQ(j.settings.target_gap, 1e-8) << g;
+  }
+  EXPECT_EQ(jobs.at(0).settings.max_iterations, 7);
+  EXPECT_EQ(jobs.at(1).settings.time_limit_s, 0.5);
 }
 
 // Issue 14: a generated row carries its generator's parameters as data (param_<key>, every
@@ -793,8 +853,8 @@ TEST(Csv, ReasonAndRawStatusHoldAnyText) {
   o.result.raw_status = "FAILURE: \"x\", y\r\nz,";
   const RowId id{"rigid_correction", "case", "reduced", "ceres", "", 0, "", "", "default"};
   const CsvColumns columns{{}, {"objective_gap"}};
-  const std::string text =
-      csv_header(columns) + "\n" + csv_row("t", id, RowTiming{1, 0.0}, o, nullptr, columns) + "\n";
+  const std::string text = csv_header(columns) + "\n" +
+                           csv_row("t", id, RowTiming{1, 0.0, {}}, o, nullptr, columns) + "\n";
   size_t complete = 0;
   const auto records = csv_parse(text, &complete);
   EXPECT_EQ(complete, text.size());
@@ -824,8 +884,8 @@ TEST(Csv, TextCellsAreEscapedAgainstFormulasAndReadBackAsTheirValues) {
                  "",
                  "\tinit"};
   const CsvColumns columns{{}, {"objective_gap"}};
-  const std::string text =
-      csv_header(columns) + "\n" + csv_row("'quoted", id, RowTiming{1, 0.0}, o, nullptr, columns);
+  const std::string text = csv_header(columns) + "\n" +
+                           csv_row("'quoted", id, RowTiming{1, 0.0, {}}, o, nullptr, columns);
   const auto records = csv_parse(text + "\n", nullptr);
   ASSERT_EQ(records.size(), 2u);
   const auto& h = records[0];
