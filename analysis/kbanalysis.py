@@ -521,7 +521,7 @@ def script_main(main: Callable[[], int]) -> int:
         return 130
 
 
-def add_derived(frame: pd.DataFrame, target: float = 1e-6) -> pd.DataFrame:
+def add_derived(frame: pd.DataFrame, target: float = DEFAULT_TARGET_GAP) -> pd.DataFrame:
     """Columns the analysis groups by: the solver configuration, the instance key, the gap to
     the best known objective (verdict target `target`) and the noise as a number. The
     generator parameters are the CSV's own param_<key> columns (numbers, NaN for instance
@@ -591,7 +591,7 @@ def best_per_solver(rows: pd.DataFrame, keys=CONFIG_KEYS) -> pd.DataFrame:
     return pd.concat(picked)
 
 
-def best_known(frame: pd.DataFrame, target: float = 1e-6) -> pd.Series:
+def best_known(frame: pd.DataFrame, target: float = DEFAULT_TARGET_GAP) -> pd.Series:
     """Per case, the best objective known (COCO's best-known value): the instance's reference,
     or a lower objective that an `ok` row of this run reached beyond the verdict target (a
     solver that improved a reference kinbench could not certify; its reason says so)."""
@@ -620,11 +620,12 @@ def case_floors(frame: pd.DataFrame) -> pd.Series:
     if "objective_floor" in frame and frame["objective_floor"].notna().any():
         return frame.groupby("case")["objective_floor"].max().fillna(0.0)
     denom = (frame["objective"] - frame["reference_objective"]) / frame["metric_objective_gap"]
+    # (1e-6: a relative margin above the reference, not the verdict target)
     active = denom.where(np.isfinite(denom) & (denom > frame["reference_objective"] * (1 + 1e-6)))
     return active.groupby(frame["case"]).max().fillna(0.0)
 
 
-def gap_to_best_known(frame: pd.DataFrame, target: float = 1e-6) -> pd.Series:
+def gap_to_best_known(frame: pd.DataFrame, target: float = DEFAULT_TARGET_GAP) -> pd.Series:
     """Each row's objective gap to the best known value of its case: the CSV's objective_gap
     where the reference is the best known, else (objective − best) / max(best, floor), the
     floor recovered from the rows (case_floors)."""

@@ -102,7 +102,7 @@ def verdict_section(frame: pd.DataFrame, meta: dict) -> str:
         improved = 0
         if "reference_objective" in cases:
             reference = cases.groupby("case")["reference_objective"].min()
-            improved = int((kb.best_known(cases, meta.get("target_gap", 1e-6)) < reference).sum())
+            improved = int((kb.best_known(cases, meta.get("target_gap", kb.DEFAULT_TARGET_GAP)) < reference).sum())
         if r:
             ref_rows.append([p, str(r.get("instances", "?")), str(r.get("certified", "?")),
                              fmt_time(r.get("mean_time_s", math.nan)),

@@ -3,21 +3,24 @@
 // the model's units and the measured seconds per unit. Run on an idle machine with
 //   kinbench_size_model --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 //                       --benchmark_out=size_model.json --benchmark_out_format=json
-// and set each backend's constant to the largest s_per_unit_model of its rows (conservative:
+// (the sizes: bench/micro/size_model.toml, a suite; --suite=PATH another) and set each
+// backend's constant to the largest s_per_unit_model of its rows (conservative:
 // the model then over- rather than under-estimates). docs/benchmarking.md, "Size models".
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <string>
 
-#include "problems/registry.h"
+#include "bench/suite.h"
 #include "solvers/registry.h"
 
 namespace kb = kinbench;
 
 namespace {
 
-void first_iteration(benchmark::State& state, std::shared_ptr<kb::Instance> instance,
+void first_iteration(benchmark::State& state, std::shared_ptr<const kb::Instance> instance,
                      std::string solver, std::string formulation) {
   const auto problem = instance->formulation(formulation);
   const auto backend = kb::find_solver(solver)->make();
@@ -59,42 +62,22 @@ void first_iteration(benchmark::State& state, std::shared_ptr<kb::Instance> inst
   state.SetLabel(std::string(kb::to_string(last.status)));
 }
 
-void register_all() {
-  struct Size {
-    const char* problem;
-    const char* key;
-    std::vector<int> values;
-  };
-  const Size sizes[] = {{"rigid_correction", "points", {25, 50, 100, 200, 400}},
-                        {"circle_fit", "points", {10000, 100000, 1000000}}};
-  // Beyond these sizes a first iteration takes minutes (COBYLA's linear models, SLSQP and the
-  // nested-Jet Hessian with equalities): the smaller sizes calibrate them.
-  const auto too_slow = [](const std::string& solver, const std::string& formulation, int v) {
-    if (solver == "nlopt:cobyla") return v > 50;
-    if (solver == "ipopt" || (solver == "nlopt" && formulation == "constrained")) return v > 200;
-    return false;
-  };
-  for (const auto& size : sizes) {
-    const kb::ProblemEntry& entry = *kb::find_problem(size.problem);
-    for (const int v : size.values) {
-      nlohmann::json params = {{size.key, v}, {"noise", 0.01}, {"seed", 1}};
-      const std::shared_ptr<kb::Instance> instance =
-          entry.from_json(kb::generate_instance(entry, params));
-      for (const auto& f : entry.formulations) {
-        const auto problem = instance->formulation(f.name);
-        for (const auto& s : kb::solver_registry()) {
-          const auto backend = s.make();
-          if (!backend->unsupported_reason(problem->traits()).empty()) continue;
-          if (too_slow(s.name, f.name, v)) continue;
-          benchmark::RegisterBenchmark((std::string(size.problem) + "/" + f.name + "/" + s.name +
-                                        "/" + size.key + ":" + std::to_string(v))
-                                           .c_str(),
-                                       first_iteration, instance, s.name, f.name)
-              ->UseManualTime()
-              ->Iterations(1)
-              ->Unit(benchmark::kMillisecond);
-        }
-      }
+// One benchmark per job of the calibration suite (bench/micro/size_model.toml, or the file given
+// as --suite=PATH): the job's backend on its formulation of its instance. Direct solvers have
+// no iterations and are left out.
+void register_all(const std::string& suite_path) {
+  const kb::Suite suite = kb::read_suite(suite_path, "");
+  for (const kb::Job& job : kb::expand(suite)) {
+    if (job.formulation == kb::kClosedForm) continue;
+    for (size_t k = 0; k < job.instances.size(); ++k) {
+      const std::shared_ptr<const kb::Instance>& instance = job.instances[k];
+      benchmark::RegisterBenchmark((job.problem->name + "/" + job.formulation + "/" + job.solver +
+                                    "/" + job.rows[k].instance)
+                                       .c_str(),
+                                   first_iteration, instance, job.backend, job.formulation)
+          ->UseManualTime()
+          ->Iterations(1)
+          ->Unit(benchmark::kMillisecond);
     }
   }
 }
@@ -103,7 +86,22 @@ void register_all() {
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
-  register_all();
+  std::string suite = KINBENCH_SOURCE_DIR "/bench/micro/size_model.toml";
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg.rfind("--suite=", 0) == 0) {
+      suite = arg.substr(8);
+    } else {
+      std::fprintf(stderr, "kinbench_size_model: unknown argument '%s'\n", argv[i]);
+      return 2;
+    }
+  }
+  try {
+    register_all(suite);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "kinbench_size_model: %s\n", e.what());
+    return 2;
+  }
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;
