@@ -3,9 +3,18 @@
 // builds itself. It ships with the install, so a backend written outside kinbench gets the
 // same checks as the in-tree ones (tests/backends_test.cc runs it on every registered backend).
 //
-//   const auto checks = check_backend("gsl", {});
-//   print_checks(checks, std::cout);
-//   return all_passed(checks) ? 0 : 1;
+// Example (compiled by tests/header_examples.cmake):
+//
+//   #include <iostream>
+//
+//   // GSL's checks as `kinbench check-backend gsl` prints them; 0 when none failed.
+//   int check_gsl() {
+//     const auto checks = kinbench::check_backend("gsl", {});
+//     kinbench::print_check_header(std::cout);
+//     for (const auto& c : checks) kinbench::print_check(c, std::cout);
+//     kinbench::print_check_summary(checks, "gsl", std::cout);
+//     return kinbench::all_passed(checks) ? 0 : 1;
+//   }
 //
 // The checks, per problem and formulation the backend takes (on the problem's conformance
 // probe, ProblemEntry::probe, a generated instance with ground truth):

@@ -1,9 +1,19 @@
 // The backend interface: a Solver minimises ½‖r(x)‖² subject to h(x) = 0 on any AnyProblem,
 // knowing nothing of the problem behind it.
 //
-//   const SolverEntry* entry = find_solver("ipopt");  // solvers/registry.h
-//   SolveResult res = entry->make()->solve(problem, SolveOptions{});
-//   if (res.status == Status::kOk) use(res.x);
+// Example (compiled by tests/header_examples.cmake):
+//
+//   #include "solvers/registry.h"  // a backend by name
+//
+//   // The answer of Ipopt on `problem` under a 5 s limit, empty unless the backend claims
+//   // success (a claim kinbench's verdict then checks: bench/solve.h).
+//   std::vector<double> ipopt_answer(const kinbench::AnyProblem& problem) {
+//     kinbench::SolveOptions options = kinbench::options_for(kinbench::RowSettings{});
+//     options.time_limit_s = 5.0;
+//     const kinbench::SolverEntry* entry = kinbench::find_solver("ipopt");
+//     const kinbench::SolveResult res = entry->make()->solve(problem, options);
+//     return res.status == kinbench::Status::kOk ? res.x : std::vector<double>{};
+//   }
 //
 // Every backend maps its native termination onto Status and keeps its own words in
 // `raw_status`, so a failure is a result with a reason, never a crash.

@@ -3,9 +3,16 @@
 // checks and canonicalises user options with apply(), and lists its effective defaults with
 // values(); the table is the one place an option is named.
 //
-//   OptionTable<ceres::Solver::Options> t("Ceres");
-//   t.real("function_tolerance", &ceres::Solver::Options::function_tolerance, 0.0);
-//   std::string why = t.apply(&user_options, &ceres_options);  // "" when all were valid
+// Example (compiled by tests/header_examples.cmake):
+//
+//   #include <ceres/solver.h>
+//
+//   // The user's options applied over Ceres' settings; "" when all were valid, else why not.
+//   std::string apply_ceres_options(kinbench::BackendOptions* user, ceres::Solver::Options* o) {
+//     kinbench::OptionTable<ceres::Solver::Options> t("Ceres");
+//     t.real("function_tolerance", &ceres::Solver::Options::function_tolerance, 0.0);
+//     return t.apply(user, o);
+//   }
 #pragma once
 
 #include <cerrno>

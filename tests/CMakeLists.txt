@@ -56,3 +56,4 @@ endif()
 # The layers see only downward (scripts/check-layers; docs/design.md, "Layout").
 add_test(NAME layers COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layers ${PROJECT_SOURCE_DIR})
 include(docs_examples.cmake)
+include(header_examples.cmake)
