@@ -8,12 +8,15 @@ target_link_libraries(kinbench_problems PUBLIC kinbench_core)
 
 # kinbench_problem(<id> SOURCES ... [MICRO ...]): called by problems/<id>/CMakeLists.txt. Its
 # sources join kinbench_problems; it must define `ProblemEntry <id>_entry()`, which the
-# registry lists; MICRO sources join the kinbench_micro benchmarks (bench/CMakeLists.txt).
+# registry lists; MICRO sources join the kinbench_micro benchmarks (bench/CMakeLists.txt). The
+# folder's tests/*_test.cc become tests (tests/CMakeLists.txt), its tests/bad/ corpus is checked by
+# tests/bad_input_test.cc and its fuzz/ seeds feed the fuzzer (.ci/run): all found by glob.
 function(kinbench_problem id)
   cmake_parse_arguments(P "" "" "SOURCES;MICRO" ${ARGN})
   list(TRANSFORM P_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
   target_sources(kinbench_problems PRIVATE ${P_SOURCES})
   set_property(GLOBAL APPEND PROPERTY KINBENCH_PROBLEM_IDS ${id})
+  set_property(GLOBAL APPEND PROPERTY KINBENCH_PROBLEM_DIRS ${CMAKE_CURRENT_SOURCE_DIR})
   list(TRANSFORM P_MICRO PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
   set_property(GLOBAL APPEND PROPERTY KINBENCH_MICRO_SOURCES ${P_MICRO})
 endfunction()

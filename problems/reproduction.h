@@ -1,7 +1,8 @@
 // Every figure the papers print, beside kinbench's value: the reproduction table of
 // the report (`kinbench reproduce` writes it as results/reproduction.csv; analysis/report.py
 // reads it). The tests pin each verdict (tests/reproduction_test.cc), and the detailed
-// reproduction tests (tests/*_paper_test.cc, stewart_fk_test.cc) explain the readings.
+// reproduction tests (problems/<id>/tests/: *_paper_test.cc, stewart_fk_test.cc) explain the
+// readings.
 #pragma once
 
 #include <cmath>

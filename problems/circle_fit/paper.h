@@ -13,7 +13,8 @@
 // along the sphere's normal onto the sphere (the nearer root of Eq. 52); the projected points
 // joined are the path, not a circle.
 //
-// What the method does, measured rather than hidden (tests/circle_fit_test.cc, CirclePaper):
+// What the method does, measured rather than hidden (problems/circle_fit/tests/circle_fit_test.cc,
+// CirclePaper):
 // * The endpoints are two rows of a least-squares system, not constraints: the sphere, and so
 //   the circle, miss start and end whenever the system is inconsistent (`endpoint_error`).
 // * Points on one circle are coplanar and lie on infinitely many spheres: A is rank deficient

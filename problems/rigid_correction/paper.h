@@ -13,7 +13,7 @@
 // Step 6  both corrected triangles back to 3-D through their plane frames.
 //
 // Readings of the printed text (each checked against Table 1 and Appendix II, which the
-// appendix's Fortran printed; tests/rigid_correction_paper_test.cc):
+// appendix's Fortran printed; problems/rigid_correction/tests/rigid_correction_paper_test.cc):
 // * Eq. 10 prints SL with the pose-1 coordinates (PB1, PC1). The Fortran (CORRECT, DO 20)
 //   sums pose 2 (BM), which is also what Eq. 8 gives when Eq. 7 is differentiated; with pose 1
 //   Σδ would be 0.2114238 and 0.1155529 instead of the printed 0.211375 and 0.115525.

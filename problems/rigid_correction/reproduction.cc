@@ -28,7 +28,8 @@ std::vector<Figure> rigid_correction_figures(const std::string& dir) {
   using namespace rigid;
   std::vector<Figure> out;
   const std::string p = "rigid_correction";
-  // Appendix II: the program's output, 6 decimals (tests/rigid_correction_paper_test.cc).
+  // Appendix II: the program's output, 6 decimals
+  // (problems/rigid_correction/tests/rigid_correction_paper_test.cc).
   struct Case {
     const char* file;
     const char* run;

@@ -35,9 +35,9 @@ Quadric delta_f(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double k) {
 //   ∂r_i/∂p = 2 (R b_i − a_i)ᵀ,   ∂r_i/∂ω = 2 ((R b_i) × (p − a_i))ᵀ.
 // The elimination's rounding is not backward stable: on some instances whose leg Jacobian is
 // well conditioned its pose misses the legs by up to 3e-7 of the size (2000 seeded random
-// geometries; tests/stewart_fk_test.cc names three). Newton's method on the same equations
-// converges to the same root, so the method's answer is unchanged, only computed to rounding:
-// it stops as soon as |r| is at rounding level (most instances: no step at all).
+// geometries; problems/stewart_fk/tests/stewart_fk_test.cc names three). Newton's method on the
+// same equations converges to the same root, so the method's answer is unchanged, only computed to
+// rounding: it stops as soon as |r| is at rounding level (most instances: no step at all).
 int polish(const Eigen::Matrix<double, 3, 7>& a, const Eigen::Matrix<double, 3, 7>& b,
            const Eigen::Matrix<double, 7, 1>& L, Eigen::Vector3d& p, Eigen::Matrix3d& R,
            bool* converged) {
@@ -288,9 +288,9 @@ double seven_leg_residual(const Geometry& d, const Eigen::Vector3d& p, const Eig
 // pose to rounding; near one, where the three roots are still within the tolerance but Eq. 30–32
 // divide by a c1 or c2 of the tilt's size and lose the pose, it reaches the pose that the exact
 // arithmetic of Sec. 3 would give. Measured on exact lengths, tilts of 1e-10 to 3e-2 rad about a
-// horizontal axis, 1000 poses each (tests/stewart_fk_test.cc, NearPureYawTiltsAreRecovered):
-// every pose to 1e-8 of the mean length (worst 9.2e-9). Returns whether the six legs are met to
-// rounding; only then are p and R replaced.
+// horizontal axis, 1000 poses each (problems/stewart_fk/tests/stewart_fk_test.cc,
+// NearPureYawTiltsAreRecovered): every pose to 1e-8 of the mean length (worst 9.2e-9). Returns
+// whether the six legs are met to rounding; only then are p and R replaced.
 bool polish_six_legs(const Geometry& d, Eigen::Vector3d& p, Eigen::Matrix3d& R) {
   const auto& a = d.base;
   const auto& b = d.platform;

@@ -26,7 +26,7 @@
 // Misprints: Eq. 22 writes G_1 = g_1 + g_2 c_3 + g_3 c_3² for g_11 + g_12 c3 + g_13 c3²;
 // Eq. 36's denominator prints D(L̄7) − D(L̄7) for D(L̄7') − D(L̄7) (Eq. 39 computes the latter).
 // Table 1 prints L_6 = 17.2568826848884, a copy of L_4: the stated pose p = [1, 2, 10],
-// c = [1, 2, 3] gives L_6 = 12.6806939873179 (tests/stewart_fk_test.cc).
+// c = [1, 2, 3] gives L_6 = 12.6806939873179 (problems/stewart_fk/tests/stewart_fk_test.cc).
 #pragma once
 
 #include <Eigen/Core>

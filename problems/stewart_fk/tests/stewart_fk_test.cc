@@ -5,11 +5,13 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <random>
 
 #include "bench/solve.h"
 #include "core/verdict.h"
 #include "problems/registry.h"
+#include "problems/reproduction.h"
 #include "problems/rotation.h"
 #include "problems/stewart_fk/paper.h"
 #include "solvers/registry.h"
@@ -592,3 +594,27 @@ TEST(StewartScale, SameRelativePoseAndVerdictsAt1eMinus6And1e6) {
 
 }  // namespace
 }  // namespace kinbench::stewart
+
+// This problem's rows of the reproduction table (problems/reproduction.h): how many of its
+// printed figures agree and disagree with kinbench's values (tests/reproduction_test.cc checks
+// each figure's verdict against its note, for every problem).
+namespace kinbench {
+namespace {
+
+TEST(LeeShimReproduction, TableAgreesExceptL6AndTable2sOtherRoots) {
+  const ProblemEntry& entry = *find_problem("stewart_fk");
+  ASSERT_TRUE(entry.figures);
+  std::map<std::string, int> count;
+  for (const auto& f : entry.figures(std::string(KINBENCH_SOURCE_DIR) + "/problems")) {
+    EXPECT_EQ(f.problem, "stewart_fk");
+    ++count[f.verdict()];
+  }
+  // Lee & Shim: 6 lengths, p0, c0, the true root, p̄, c̄, D, p̄', c̄', D', L7'', p̄'', c̄'',
+  // the converged L7; L6 and Table 2's other seven roots disagree.
+  EXPECT_EQ(count["agree"], 6 + 6 + 1 + 6 + 1 + 6 + 1 + 1 + 6 + 1);
+  EXPECT_EQ(count["disagree"], 1 + 7);
+  EXPECT_EQ(count["n/a"], 0);
+}
+
+}  // namespace
+}  // namespace kinbench

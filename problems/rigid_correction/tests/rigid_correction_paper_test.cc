@@ -8,9 +8,11 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "bench/solve.h"
 #include "problems/registry.h"
+#include "problems/reproduction.h"
 #include "problems/rigid_correction/kabsch.h"
 #include "problems/rigid_correction/metrics.h"
 #include "problems/rigid_correction/paper.h"
@@ -187,3 +189,26 @@ TEST(ChooPaper, ProblemInterfaceReportsStatuses) {
 
 }  // namespace
 }  // namespace kinbench::rigid
+
+// This problem's rows of the reproduction table (problems/reproduction.h): how many of its
+// printed figures agree and disagree with kinbench's values (tests/reproduction_test.cc checks
+// each figure's verdict against its note, for every problem).
+namespace kinbench {
+namespace {
+
+TEST(ChooPaper, ReproductionTableAgreesExceptTheFourMisprints) {
+  const ProblemEntry& entry = *find_problem("rigid_correction");
+  ASSERT_TRUE(entry.figures);
+  std::map<std::string, int> count;
+  for (const auto& f : entry.figures(std::string(KINBENCH_SOURCE_DIR) + "/problems")) {
+    EXPECT_EQ(f.problem, "rigid_correction");
+    ++count[f.verdict()];
+  }
+  // Choo: 2 × Σδ, 36 Appendix II coordinates, the exact optimum; 4 Table 1 OCR misprints.
+  EXPECT_EQ(count["agree"], 39);
+  EXPECT_EQ(count["disagree"], 4);
+  EXPECT_EQ(count["n/a"], 0);
+}
+
+}  // namespace
+}  // namespace kinbench

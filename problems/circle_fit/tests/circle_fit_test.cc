@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <fstream>
 #include <iostream>
+#include <map>
 
 #include "bench/solve.h"
 #include "core/verdict.h"
@@ -14,6 +15,7 @@
 #include "problems/circle_fit/model.h"
 #include "problems/circle_fit/paper.h"
 #include "problems/registry.h"
+#include "problems/reproduction.h"
 #include "solvers/registry.h"
 #include "tests/testing/derivative_check.h"
 #include "tests/testing/outcomes.h"
@@ -635,3 +637,26 @@ TEST(CircleFit, ScaledDataGiveTheSameRelativeResults) {
 
 }  // namespace
 }  // namespace kinbench::circle
+
+// This problem's rows of the reproduction table (problems/reproduction.h): how many of its
+// printed figures agree and disagree with kinbench's values (tests/reproduction_test.cc checks
+// each figure's verdict against its note, for every problem).
+namespace kinbench {
+namespace {
+
+TEST(CirclePaper, ReproductionTableHasFourFiguresOnly) {
+  const ProblemEntry& entry = *find_problem("circle_fit");
+  ASSERT_TRUE(entry.figures);
+  std::map<std::string, int> count;
+  for (const auto& f : entry.figures(std::string(KINBENCH_SOURCE_DIR) + "/problems")) {
+    EXPECT_EQ(f.problem, "circle_fit");
+    ++count[f.verdict()];
+  }
+  // Kim et al. print figures only: kinbench's values stand alone.
+  EXPECT_EQ(count["n/a"], 4);
+  EXPECT_EQ(count["agree"], 0);
+  EXPECT_EQ(count["disagree"], 0);
+}
+
+}  // namespace
+}  // namespace kinbench
