@@ -1,22 +1,30 @@
 // libFuzzer target (issue #7): the instance reader and the closed-form solve path of every
-// problem. The first byte picks the problem, the rest is the instance file's text. Whatever
-// the bytes, kinbench must answer with an InputError or an Outcome: never crash, hang, leak
-// or touch memory it does not own (the target is built with AddressSanitizer and UBSan).
-//   cmake --preset fuzz && cmake --build --preset fuzz
-//   build/fuzz/fuzz/instance_fuzzer -max_total_time=60 fuzz/corpus
+// problem. An input is a problem id, a newline, and the instance file's text: the id routes it
+// (problems/<id>/fuzz/ holds each problem's seeds, each beginning "<id>\n"), so a seed means the
+// same problem whatever problems are added, anywhere in the registry. An input whose first line
+// names no problem is skipped. Whatever the bytes, kinbench must answer with an InputError or an
+// Outcome: never crash, hang, leak or touch memory it does not own (the target is built with
+// AddressSanitizer and UBSan).
+//   cmake --preset fuzz && cmake --build --preset fuzz && mkdir -p /tmp/corpus
+//   build/fuzz/fuzz/instance_fuzzer -max_total_time=60 /tmp/corpus problems/*/fuzz
+// (new inputs go to the first folder; the seed folders are only read).
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "bench/solve.h"
 #include "problems/instance.h"
 #include "problems/registry.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  if (size < 1) return 0;
-  const auto& problems = kinbench::problem_registry();
-  const kinbench::ProblemEntry& entry = problems[data[0] % problems.size()];
-  const std::string text(reinterpret_cast<const char*>(data) + 1, size - 1);
+  const std::string_view input(reinterpret_cast<const char*>(data), size);
+  const std::size_t newline = input.find('\n');
+  if (newline == std::string_view::npos) return 0;
+  const kinbench::ProblemEntry* found = kinbench::find_problem(input.substr(0, newline));
+  if (found == nullptr) return 0;  // not a problem id: nothing of kinbench to exercise
+  const kinbench::ProblemEntry& entry = *found;
+  const std::string text(input.substr(newline + 1));
   nlohmann::json doc;
   try {
     doc = kinbench::parse_json_strict(text);  // the CLI's reader: depth-bounded, no key twice
