@@ -81,6 +81,12 @@ class Instance {
   }
 };
 
+struct FormulationInfo {
+  std::string name;
+  std::string description;
+  bool has_equalities = false;  // what `kinbench list` needs to know before any instance
+};
+
 // The base of every problem's instance: the one solve → assess path. A problem supplies its
 // pieces for its own answer type (a corrected body, a circle, a pose): direct solvers,
 // decoding of backend parameters, the judgement of an answer, the reference, and a polish
@@ -190,6 +196,56 @@ class ProblemInstance : public Instance {
     }
     return std::nullopt;
   }
+  // A problem's formulations are one table in its instance class too (a static
+  // `formulations()`): each row is the formulation's entry (name, description), the member
+  // function that builds its model for this instance and the one that decodes its parameters
+  // into an answer. The ProblemEntry's formulations are read off it (formulation_entries) and
+  // has_equalities is the model type's (HasEqualities, core/problem.h), never written by hand;
+  // formulation() and decode() look the name up in it (make_formulation, decode_formulation).
+  template <class Self>
+  struct Formulation {
+    FormulationInfo info;
+    std::function<std::unique_ptr<AnyProblem>(const Self&)> make;
+    std::optional<Answer> (Self::*decode)(const std::vector<double>&) const;
+  };
+  // A row of that table: `model` returns the formulation's model (it may throw
+  // FormulationUnavailable), make_problem names it `name`.
+  template <class Self, class Model>
+  static Formulation<Self> formulation_row(
+      std::string name, std::string description, Model (Self::*model)() const,
+      std::optional<Answer> (Self::*decode)(const std::vector<double>&) const) {
+    FormulationInfo info{.name = name,
+                         .description = std::move(description),
+                         .has_equalities = HasEqualities<Model>};
+    return {.info = std::move(info),
+            .make = [model, name](const Self& self) { return make_problem(name, (self.*model)()); },
+            .decode = decode};
+  }
+  // The formulation of `table` named `name` for `self`; InputError naming the problem and the
+  // formulations it has when none is so named.
+  template <class Self>
+  static std::unique_ptr<AnyProblem> make_formulation(const std::vector<Formulation<Self>>& table,
+                                                      const Self& self, std::string_view problem,
+                                                      std::string_view name) {
+    std::string names;
+    for (const auto& f : table) {
+      if (f.info.name == name) return f.make(self);
+      names += (names.empty() ? "" : ", ") + f.info.name;
+    }
+    throw InputError(std::string(problem) + " has no formulation '" + excerpt(name) + "' (" +
+                     names + ")");
+  }
+  // Parameters of the formulation of `table` named `formulation` as an answer; nullopt when the
+  // table has no such formulation or the row's decode gives none.
+  template <class Self>
+  static std::optional<Answer> decode_formulation(const std::vector<Formulation<Self>>& table,
+                                                  const Self& self, std::string_view formulation,
+                                                  const std::vector<double>& x) {
+    for (const auto& f : table) {
+      if (f.info.name == formulation) return (self.*f.decode)(x);
+    }
+    return std::nullopt;
+  }
   // A closed form's result before it runs: raw status "closed form", status ok (a method that
   // fails says so with fail()).
   static Direct closed_form_direct() {
@@ -285,12 +341,6 @@ class ProblemInstance : public Instance {
   mutable std::atomic<bool> reference_ready_{false};
 };
 
-struct FormulationInfo {
-  std::string name;
-  std::string description;
-  bool has_equalities = false;  // what `kinbench list` needs to know before any instance
-};
-
 // One parameter of a problem's seeded generator: the range it must lie in, checked once for
 // every problem by checked_generator_params before the generator sees it.
 struct GeneratorParam {
@@ -355,6 +405,13 @@ template <class Methods>
 std::vector<NamedItem> direct_solver_entries(const Methods& methods) {
   std::vector<NamedItem> entries;
   for (const auto& m : methods) entries.push_back(m.info);
+  return entries;
+}
+// The ProblemEntry's formulations, read off an instance class's formulations() table.
+template <class Formulations>
+std::vector<FormulationInfo> formulation_entries(const Formulations& formulations) {
+  std::vector<FormulationInfo> entries;
+  for (const auto& f : formulations) entries.push_back(f.info);
   return entries;
 }
 

@@ -54,19 +54,39 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
   const std::string& name() const override { return data_.name; }
 
   std::unique_ptr<AnyProblem> formulation(std::string_view name) const override {
-    if (name != "reduced" && name != "constrained") {
-      throw InputError("circle_fit has no formulation '" + excerpt(name) +
-                       "' (reduced, constrained)");
-    }
-    if (!direct_.ok) {
-      // Without the direct fit there is no start point to give the backends.
-      throw FormulationUnavailable("no initial guess: " + direct_.reason);
-    }
-    // Normalised about the chord's midpoint (model.h); the start is the direct fit.
+    return make_formulation(formulations(), *this, "circle_fit", name);
+  }
+
+  // The formulations, declared once (the first is the problem's default; has_equalities is
+  // each model's).
+  static const std::vector<Formulation<CircleInstance>>& formulations() {
+    static const std::vector<Formulation<CircleInstance>> table = {
+        formulation_row("reduced",
+                        "plane angle about the chord and centre offset (2); through start and end "
+                        "by construction",
+                        &CircleInstance::reduced_from_direct, &CircleInstance::decode_reduced),
+        formulation_row("constrained",
+                        "centre, normal, radius (7) with 5 equalities: start and end on the circle",
+                        &CircleInstance::constrained, &CircleInstance::decode_constrained),
+    };
+    return table;
+  }
+
+ private:
+  // Without the direct fit there is no start point to give the backends.
+  void require_start() const {
+    if (!direct_.ok) throw FormulationUnavailable("no initial guess: " + direct_.reason);
+  }
+  // Normalised about the chord's midpoint (model.h); the start is the direct fit.
+  ReducedFormulation reduced_from_direct() const {
+    require_start();
+    return reduced(0.0, direct_.s / scale_);
+  }
+  ConstrainedFormulation constrained() const {
+    require_start();
     const ChordFrame& f = frame();
     const double L = scale_;
     const double s0 = direct_.s;
-    if (name == "reduced") return reduced(0.0, s0 / L);
     ConstrainedFormulation m;
     m.between = between();
     m.start = arr((data_.start() - f.mid) / L);
@@ -79,7 +99,20 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
             f.e1(1),
             f.e1(2),
             std::sqrt(f.half_chord * f.half_chord + s0 * s0) / L};
-    return make_problem("constrained", m);
+    return m;
+  }
+
+  std::optional<CircleAnswer> decode_reduced(const std::vector<double>& x) const {
+    return CircleAnswer{circle_of(x[0], x[1]), std::nullopt};
+  }
+  std::optional<CircleAnswer> decode_constrained(const std::vector<double>& x) const {
+    const double L = scale_;
+    const Eigen::Vector3d n(x[3], x[4], x[5]);
+    if (!(n.norm() > 0.0)) return std::nullopt;
+    const ChordFrame& f = frame();
+    return CircleAnswer{
+        Circle{f.mid + L * Eigen::Vector3d(x[0], x[1], x[2]), n.normalized(), L * std::abs(x[6])},
+        std::nullopt};
   }
 
  protected:
@@ -162,14 +195,7 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
  protected:
   std::optional<CircleAnswer> decode(std::string_view formulation,
                                      const std::vector<double>& x) const override {
-    const double L = scale_;
-    if (formulation == "reduced") return CircleAnswer{circle_of(x[0], x[1]), std::nullopt};
-    const Eigen::Vector3d n(x[3], x[4], x[5]);
-    if (!(n.norm() > 0.0)) return std::nullopt;
-    const ChordFrame& f = frame();
-    return CircleAnswer{
-        Circle{f.mid + L * Eigen::Vector3d(x[0], x[1], x[2]), n.normalized(), L * std::abs(x[6])},
-        std::nullopt};
+    return decode_formulation(formulations(), *this, formulation, x);
   }
 
   Judgement judge(const CircleAnswer& answer) const override {
@@ -362,10 +388,10 @@ class CircleInstance final : public ProblemInstance<CircleAnswer> {
                                                          arr(f.u), f.half_chord / scale_});
   }
 
-  std::unique_ptr<AnyProblem> reduced(double phi0, double sigma0, int stride = 1) const {
+  ReducedFormulation reduced(double phi0, double sigma0, int stride = 1) const {
     const ChordFrame& f = frame();
-    return make_problem("reduced", ReducedFormulation{between(stride), arr(f.e1), arr(f.e2),
-                                                      f.half_chord / scale_, phi0, sigma0});
+    return ReducedFormulation{between(stride),       arr(f.e1), arr(f.e2),
+                              f.half_chord / scale_, phi0,      sigma0};
   }
 
   // The circle of the reduced parameters: plane angle φ about the chord, centre offset σ = s/L.
@@ -440,51 +466,71 @@ namespace kinbench {
 std::vector<Figure> circle_fit_figures(const std::string& problems_dir);
 
 ProblemEntry circle_fit_entry() {
-  ProblemEntry entry{
-      "circle_fit",
-      "Kim et al.: circle through exact start and end points fitting the taught points between",
-      {{"reduced",
-        "plane angle about the chord and centre offset (2); through start and end by "
-        "construction",
-        false},
-       {"constrained", "centre, normal, radius (7) with 5 equalities: start and end on the circle",
-        true}},
-      direct_solver_entries(circle::CircleInstance::direct_methods()),
-      circle::metric_names(),
-      [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
+  return {
+      .name = "circle_fit",
+      .description =
+          "Kim et al.: circle through exact start and end points fitting the taught points between",
+      .formulations = formulation_entries(circle::CircleInstance::formulations()),
+      .direct_solvers = direct_solver_entries(circle::CircleInstance::direct_methods()),
+      .metrics = circle::metric_names(),
+      .from_json = [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
         auto instance = std::make_unique<circle::CircleInstance>(circle::from_json(doc));
         if (doc.contains("reference")) {
           instance->adopt_file_reference(read_reference(doc.at("reference"), 7));
         }
         return instance;
       },
-      {
-          {"points", 9, 3, 1e6, false, false, true, "", "taught points, start and end included"},
-          {"radius", 1, 0, 1e50, true, false, false, "", "circle radius"},
-          {"sweep_deg", 120, 5, 355, false, false, false, "", "arc from start to end"},
-          {"noise", 0, 0, 10, false, false, false, "radius",
-           "Gaussian sigma on every coordinate of the points between"},
-          {"seed", 1, 0, 9007199254740992.0, false, false, true, "", "generator seed"},
-      },
-      [](const nlohmann::json& params) {  // checked by checked_generator_params
-        circle::GeneratorParams p;
-        p.num_points = static_cast<int>(params.at("points").get<double>());
-        p.radius = params.at("radius").get<double>();
-        p.sweep_deg = params.at("sweep_deg").get<double>();
-        p.noise = params.at("noise").get<double>();
-        p.seed = static_cast<std::uint64_t>(params.at("seed").get<double>());
-        return circle::to_json(circle::generate(p));
-      },
-      {},  // no trajectories
+      .generator_params =
+          {
+              {.name = "points",
+               .fallback = 9,
+               .min = 3,
+               .max = 1e6,
+               .integer = true,
+               .meaning = "taught points, start and end included"},
+              {.name = "radius",
+               .fallback = 1,
+               .min = 0,
+               .max = 1e50,
+               .min_open = true,
+               .meaning = "circle radius"},
+              {.name = "sweep_deg",
+               .fallback = 120,
+               .min = 5,
+               .max = 355,
+               .meaning = "arc from start to end"},
+              {.name = "noise",
+               .fallback = 0,
+               .min = 0,
+               .max = 10,
+               .relative_to = "radius",
+               .meaning = "Gaussian sigma on every coordinate of the points between"},
+              {.name = "seed",
+               .fallback = 1,
+               .min = 0,
+               .max = 9007199254740992.0,
+               .integer = true,
+               .meaning = "generator seed"},
+          },
+      .generate =
+          [](const nlohmann::json& params) {  // checked by checked_generator_params
+            circle::GeneratorParams p;
+            p.num_points = static_cast<int>(params.at("points").get<double>());
+            p.radius = params.at("radius").get<double>();
+            p.sweep_deg = params.at("sweep_deg").get<double>();
+            p.noise = params.at("noise").get<double>();
+            p.seed = static_cast<std::uint64_t>(params.at("seed").get<double>());
+            return circle::to_json(circle::generate(p));
+          },
+      .generate_trajectory = {},  // no trajectories
+      .probe = {.params = {{"points", 9}, {"sweep_deg", 150}, {"noise", 0.0}, {"seed", 3}},
+                .error_metric = "rms_distance",
+                .tolerance = 1e-6},
+      .instance_options = {{.name = "step",
+                            .meaning = "arc length between path points (default: the instance's "
+                                       "\"step\", else about 1 degree of arc)"}},
+      .figures = circle_fit_figures,
   };
-  entry.probe = {
-      {{"points", 9}, {"sweep_deg", 150}, {"noise", 0.0}, {"seed", 3}}, "rms_distance", 1e-6};
-  entry.instance_options = {
-      {"step",
-       "arc length between path points (default: the instance's \"step\", else about "
-       "1 degree of arc)"}};
-  entry.figures = circle_fit_figures;
-  return entry;
 }
 
 }  // namespace kinbench

@@ -89,25 +89,24 @@ class RigidInstance final : public ProblemInstance<Correction> {
   const std::string& name() const override { return data_.name; }
 
   std::unique_ptr<AnyProblem> formulation(std::string_view name) const override {
-    const int n = data_.num_points();
-    if (name == "constrained") {
-      if (!(anchors_.height > kAnchorHeight * norm_.scale)) {
-        throw FormulationUnavailable(
-            "the points are collinear: the anchor frame of the constrained formulation is "
-            "undefined (use reduced)");
-      }
-      return make_problem(
-          "constrained",
-          ConstrainedFormulation{n, norm_.flatten(data_.pose1, norm_.center1),
-                                 norm_.flatten(data_.pose2, norm_.center2), anchors_.index});
-    }
-    if (name == "reduced") {
-      return make_problem("reduced",
-                          ReducedFormulation{n, norm_.flatten(data_.pose1, norm_.center1),
-                                             norm_.flatten(data_.pose2, norm_.center2)});
-    }
-    throw InputError("rigid_correction has no formulation '" + excerpt(name) +
-                     "' (constrained, reduced)");
+    return make_formulation(formulations(), *this, "rigid_correction", name);
+  }
+
+  // The formulations, declared once (the first is the problem's default; has_equalities is
+  // each model's).
+  static const std::vector<Formulation<RigidInstance>>& formulations() {
+    static const std::vector<Formulation<RigidInstance>> table = {
+        formulation_row(
+            "reduced",
+            "rotation vector, translation, corrected pose-1 points (6 + 3n); rigid by construction",
+            &RigidInstance::reduced, &RigidInstance::decode_reduced),
+        formulation_row(
+            "constrained",
+            "all corrected points (6n) with 3n - 6 equalities: the body's shape (anchor distances, "
+            "coordinates in the anchor frame) equal in both poses",
+            &RigidInstance::constrained, &RigidInstance::decode_constrained),
+    };
+    return table;
   }
 
  protected:
@@ -159,23 +158,7 @@ class RigidInstance final : public ProblemInstance<Correction> {
  protected:
   std::optional<Correction> decode(std::string_view formulation,
                                    const std::vector<double>& x) const override {
-    const int n = data_.num_points();
-    Correction c;
-    if (formulation == "constrained") {
-      c.pose1 = norm_.unflatten(x.data(), n, norm_.center1);
-      c.pose2 = norm_.unflatten(x.data() + 3 * n, n, norm_.center2);
-      c.motion = fit_rigid_transform(c.pose1, c.pose2);
-    } else {
-      const double s = ReducedFormulation{n, {}, {}}.motion_scale();
-      const Eigen::Matrix3d R = rotation_matrix(Eigen::Vector3d(x[0], x[1], x[2]) / s);
-      const Eigen::Vector3d t = Eigen::Vector3d(x[3], x[4], x[5]) / s;
-      c.pose1 = norm_.unflatten(x.data() + 6, n, norm_.center1);
-      // Y2 = c2 + L (R y1 + t')  and  Y1 = c1 + L y1  give  Y2 = R Y1 + (c2 + L t' − R c1).
-      c.motion.R = R;
-      c.motion.t = norm_.center2 + norm_.scale * t - R * norm_.center1;
-      c.pose2 = (R * c.pose1).colwise() + c.motion.t;
-    }
-    return c;
+    return decode_formulation(formulations(), *this, formulation, x);
   }
 
   void solution_fields(const Correction& c, nlohmann::json* solution) const override {
@@ -251,6 +234,42 @@ class RigidInstance final : public ProblemInstance<Correction> {
     return {w(0), w(1), w(2), t(0), t(1), t(2)};
   }
 
+  ReducedFormulation reduced() const {
+    return {data_.num_points(), norm_.flatten(data_.pose1, norm_.center1),
+            norm_.flatten(data_.pose2, norm_.center2)};
+  }
+  ConstrainedFormulation constrained() const {
+    if (!(anchors_.height > kAnchorHeight * norm_.scale)) {
+      throw FormulationUnavailable(
+          "the points are collinear: the anchor frame of the constrained formulation is "
+          "undefined (use reduced)");
+    }
+    return {data_.num_points(), norm_.flatten(data_.pose1, norm_.center1),
+            norm_.flatten(data_.pose2, norm_.center2), anchors_.index};
+  }
+
+  std::optional<Correction> decode_reduced(const std::vector<double>& x) const {
+    const int n = data_.num_points();
+    Correction c;
+    const double s = ReducedFormulation{n, {}, {}}.motion_scale();
+    const Eigen::Matrix3d R = rotation_matrix(Eigen::Vector3d(x[0], x[1], x[2]) / s);
+    const Eigen::Vector3d t = Eigen::Vector3d(x[3], x[4], x[5]) / s;
+    c.pose1 = norm_.unflatten(x.data() + 6, n, norm_.center1);
+    // Y2 = c2 + L (R y1 + t')  and  Y1 = c1 + L y1  give  Y2 = R Y1 + (c2 + L t' − R c1).
+    c.motion.R = R;
+    c.motion.t = norm_.center2 + norm_.scale * t - R * norm_.center1;
+    c.pose2 = (R * c.pose1).colwise() + c.motion.t;
+    return c;
+  }
+  std::optional<Correction> decode_constrained(const std::vector<double>& x) const {
+    const int n = data_.num_points();
+    Correction c;
+    c.pose1 = norm_.unflatten(x.data(), n, norm_.center1);
+    c.pose2 = norm_.unflatten(x.data() + 3 * n, n, norm_.center2);
+    c.motion = fit_rigid_transform(c.pose1, c.pose2);
+    return c;
+  }
+
   Data data_;
   Normalization norm_;
   Anchors anchors_;
@@ -265,52 +284,77 @@ namespace kinbench {
 std::vector<Figure> rigid_correction_figures(const std::string& problems_dir);
 
 ProblemEntry rigid_correction_entry() {
-  ProblemEntry entry{
-      "rigid_correction",
-      "Choo 1983: correct markers measured in two poses so the body is rigid (least squares)",
-      {{"reduced",
-        "rotation vector, translation, corrected pose-1 points (6 + 3n); rigid by construction",
-        false},
-       {"constrained",
-        "all corrected points (6n) with 3n - 6 equalities: the body's shape (anchor distances, "
-        "coordinates in the anchor frame) equal in both poses",
-        true}},
-      direct_solver_entries(rigid::RigidInstance::direct_methods()),
-      rigid::metric_names(),
-      [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
+  return {
+      .name = "rigid_correction",
+      .description =
+          "Choo 1983: correct markers measured in two poses so the body is rigid (least squares)",
+      .formulations = formulation_entries(rigid::RigidInstance::formulations()),
+      .direct_solvers = direct_solver_entries(rigid::RigidInstance::direct_methods()),
+      .metrics = rigid::metric_names(),
+      .from_json = [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
         auto instance = std::make_unique<rigid::RigidInstance>(rigid::from_json(doc));
         if (doc.contains("reference")) {
           instance->adopt_file_reference(read_reference(doc.at("reference"), 6));
         }
         return instance;
       },
-      {
-          {"points", 6, 3, 1e6, false, false, true, "", "number of markers"},
-          {"size", 1, 0, 1e50, true, false, false, "", "edge of the cube the markers lie in"},
-          {"rotation_deg", 30, 0, 180, false, false, false, "",
-           "rotation angle between the poses, about a random axis"},
-          {"translation", 1, 0, 1e50, false, false, false, "", "length of the translation"},
-          {"noise", 0.01, 0, 10, false, false, false, "size",
-           "Gaussian sigma on every coordinate of both poses"},
-          {"seed", 1, 0, 9007199254740992.0, false, false, true, "", "generator seed"},
-      },
-      [](const nlohmann::json& params) {  // checked by checked_generator_params
-        rigid::GeneratorParams p;
-        p.num_points = static_cast<int>(params.at("points").get<double>());
-        p.size = params.at("size").get<double>();
-        p.rotation_deg = params.at("rotation_deg").get<double>();
-        p.translation = params.at("translation").get<double>();
-        p.noise = params.at("noise").get<double>();
-        p.seed = static_cast<std::uint64_t>(params.at("seed").get<double>());
-        return rigid::to_json(rigid::generate(p));
-      },
-      {},  // no trajectories
+      .generator_params =
+          {
+              {.name = "points",
+               .fallback = 6,
+               .min = 3,
+               .max = 1e6,
+               .integer = true,
+               .meaning = "number of markers"},
+              {.name = "size",
+               .fallback = 1,
+               .min = 0,
+               .max = 1e50,
+               .min_open = true,
+               .meaning = "edge of the cube the markers lie in"},
+              {.name = "rotation_deg",
+               .fallback = 30,
+               .min = 0,
+               .max = 180,
+               .meaning = "rotation angle between the poses, about a random axis"},
+              {.name = "translation",
+               .fallback = 1,
+               .min = 0,
+               .max = 1e50,
+               .meaning = "length of the translation"},
+              {.name = "noise",
+               .fallback = 0.01,
+               .min = 0,
+               .max = 10,
+               .relative_to = "size",
+               .meaning = "Gaussian sigma on every coordinate of both poses"},
+              {.name = "seed",
+               .fallback = 1,
+               .min = 0,
+               .max = 9007199254740992.0,
+               .integer = true,
+               .meaning = "generator seed"},
+          },
+      .generate =
+          [](const nlohmann::json& params) {  // checked by checked_generator_params
+            rigid::GeneratorParams p;
+            p.num_points = static_cast<int>(params.at("points").get<double>());
+            p.size = params.at("size").get<double>();
+            p.rotation_deg = params.at("rotation_deg").get<double>();
+            p.translation = params.at("translation").get<double>();
+            p.noise = params.at("noise").get<double>();
+            p.seed = static_cast<std::uint64_t>(params.at("seed").get<double>());
+            return rigid::to_json(rigid::generate(p));
+          },
+      .generate_trajectory = {},  // no trajectories
+      // Noisy, so the optimum is not zero: on a zero-residual body NLopt's L-BFGS stops at its
+      // own absolute gradient tolerance (backends_test,
+      // NloptLbfgsStopsAtItsFixedGradientTolerance).
+      .probe = {.params = {{"points", 5}, {"noise", 0.001}, {"seed", 3}},
+                .error_metric = "max_distance_mismatch",
+                .tolerance = 1e-9},
+      .figures = rigid_correction_figures,
   };
-  // Noisy, so the optimum is not zero: on a zero-residual body NLopt's L-BFGS stops at its own
-  // absolute gradient tolerance (backends_test, NloptLbfgsStopsAtItsFixedGradientTolerance).
-  entry.probe = {{{"points", 5}, {"noise", 0.001}, {"seed", 3}}, "max_distance_mismatch", 1e-9};
-  entry.figures = rigid_correction_figures;
-  return entry;
 }
 
 }  // namespace kinbench

@@ -43,7 +43,21 @@ class StewartInstance final : public ProblemInstance<Pose> {
   const std::string& name() const override { return data_.name; }
 
   std::unique_ptr<AnyProblem> formulation(std::string_view name) const override {
-    return formulation_with(name, 7);
+    return make_formulation(formulations(), *this, "stewart_fk", name);
+  }
+
+  // The formulations, declared once (the first is the problem's default; has_equalities is
+  // each model's).
+  static const std::vector<Formulation<StewartInstance>>& formulations() {
+    static const std::vector<Formulation<StewartInstance>> table = {
+        formulation_row("cayley",
+                        "position and Cayley vector (6), the paper's parameters; 7 length "
+                        "residuals",
+                        &StewartInstance::cayley, &StewartInstance::decode_cayley),
+        formulation_row("rotvec", "position and rotation vector (6); 7 length residuals",
+                        &StewartInstance::rotvec, &StewartInstance::decode_rotvec),
+    };
+    return table;
   }
 
   std::vector<double> initial_guess(std::string_view formulation,
@@ -152,10 +166,7 @@ class StewartInstance final : public ProblemInstance<Pose> {
  protected:
   std::optional<Pose> decode(std::string_view formulation,
                              const std::vector<double>& x) const override {
-    const Eigen::Vector3d p = scale_ * Eigen::Vector3d(x[0], x[1], x[2]);
-    const Eigen::Vector3d r(x[3], x[4], x[5]);
-    if (formulation == "cayley") return Pose{p, cayley_rotation(r)};
-    return Pose{p, rotation_matrix(r)};
+    return decode_formulation(formulations(), *this, formulation, x);
   }
 
   void solution_fields(const Pose& pose, nlohmann::json* solution) const override {
@@ -219,7 +230,7 @@ class StewartInstance final : public ProblemInstance<Pose> {
     for (const Pose& pose : poses) from_paper += pose.p.allFinite() && pose.R.allFinite();
     if (data_.truth) poses.push_back({data_.truth->p, cayley_rotation(data_.truth->c)});
     poses.push_back(home());
-    const auto problem = formulation_with("rotvec", 7);
+    const auto problem = formulation("rotvec");
     const double floor = objective_floor(), zero = kZeroObjective * floor;
     Reference ref;
     std::vector<double> ends;
@@ -291,9 +302,7 @@ class StewartInstance final : public ProblemInstance<Pose> {
                 rotation_matrix(Eigen::Vector3d(x[3], x[4], x[5]))};
   }
 
-  std::unique_ptr<AnyProblem> polish_formulation() const override {
-    return formulation_with("rotvec", 7);
-  }
+  std::unique_ptr<AnyProblem> polish_formulation() const override { return formulation("rotvec"); }
 
   double scale() const override { return scale_; }
   double objective_floor() const override {
@@ -332,20 +341,23 @@ class StewartInstance final : public ProblemInstance<Pose> {
     return l;
   }
 
-  std::unique_ptr<AnyProblem> formulation_with(std::string_view name, int legs) const {
-    if (name != "cayley" && name != "rotvec") {
-      throw InputError("stewart_fk has no formulation '" + excerpt(name) + "' (cayley, rotvec)");
-    }
-    const Legs l = normalised_legs();
-    const auto x0 = parameters(name, home());
+  // The start of a formulation's backends: home, in that formulation's parameters.
+  std::array<double, 6> home_start(std::string_view formulation) const {
+    const auto x0 = parameters(formulation, home());
     std::array<double, 6> start{};
     std::copy(x0.begin(), x0.end(), start.begin());
-    if (legs == 6) {  // newton's square system (rotation vector)
-      if (name != "rotvec") throw std::logic_error("stewart_fk: six legs only in rotvec");
-      return make_problem("rotvec", SixLegRotvecFormulation{l, start});
-    }
-    if (name == "cayley") return make_problem("cayley", CayleyFormulation{l, start});
-    return make_problem("rotvec", RotvecFormulation{l, start});
+    return start;
+  }
+  CayleyFormulation cayley() const { return {normalised_legs(), home_start("cayley")}; }
+  RotvecFormulation rotvec() const { return {normalised_legs(), home_start("rotvec")}; }
+
+  std::optional<Pose> decode_cayley(const std::vector<double>& x) const {
+    return Pose{scale_ * Eigen::Vector3d(x[0], x[1], x[2]),
+                cayley_rotation(Eigen::Vector3d(x[3], x[4], x[5]))};
+  }
+  std::optional<Pose> decode_rotvec(const std::vector<double>& x) const {
+    return Pose{scale_ * Eigen::Vector3d(x[0], x[1], x[2]),
+                rotation_matrix(Eigen::Vector3d(x[3], x[4], x[5]))};
   }
 
   // Plain Newton–Raphson on legs 1..6 (the paper's named alternative), rotation vector; no line
@@ -516,43 +528,71 @@ namespace kinbench {
 std::vector<Figure> stewart_fk_figures(const std::string& problems_dir);
 
 ProblemEntry stewart_fk_entry() {
-  ProblemEntry entry{
-      "stewart_fk",
-      "Lee & Shim 2001: 6-6 Stewart platform (planar) pose from 6 legs and 1 extra length sensor",
-      {{"cayley", "position and Cayley vector (6), the paper's parameters; 7 length residuals",
-        false},
-       {"rotvec", "position and rotation vector (6); 7 length residuals", false}},
-      direct_solver_entries(stewart::StewartInstance::direct_methods()),
-      {"leg_rms", "leg_max", "num_real_candidates", "position_error", "rotation_error_deg"},
-      [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
+  return {
+      .name = "stewart_fk",
+      .description =
+          "Lee & Shim 2001: 6-6 Stewart platform (planar) pose from 6 legs and 1 extra "
+          "length sensor",
+      .formulations = formulation_entries(stewart::StewartInstance::formulations()),
+      .direct_solvers = direct_solver_entries(stewart::StewartInstance::direct_methods()),
+      .metrics = {"leg_rms", "leg_max", "num_real_candidates", "position_error",
+                  "rotation_error_deg"},
+      .from_json = [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
         auto instance = std::make_unique<stewart::StewartInstance>(stewart::from_json(doc));
         if (doc.contains("reference")) {
           instance->adopt_file_reference(read_reference(doc.at("reference"), 6));
         }
         return instance;
       },
-      {
-          {"seed", 1, 0, 9007199254740992.0, false, false, true, "", "generator seed"},
-          {"noise", 0, 0, 0.25, false, false, false, "radius",
-           "Gaussian sigma on the sensor length (and the legs with noise_all = 1)"},
-          {"noise_all", 0, 0, 1, false, false, true, "", "1: noise on the six legs too"},
-          {"rotation_deg", 30, 0, 180, false, true, false, "",
-           "largest rotation from home, about a random axis"},
-          {"radius", 1, 0, 1e50, true, false, false, "", "base joint circle radius"},
-      },
-      [](const nlohmann::json& params) { return stewart::to_json(stewart::generate(params)); },
-      [](const nlohmann::json& params, int steps) {
-        std::vector<nlohmann::json> out;
-        for (const auto& d : stewart::generate_trajectory(params, steps)) {
-          out.push_back(stewart::to_json(d));
-        }
-        return out;
-      },
+      .generator_params =
+          {
+              {.name = "seed",
+               .fallback = 1,
+               .min = 0,
+               .max = 9007199254740992.0,
+               .integer = true,
+               .meaning = "generator seed"},
+              {.name = "noise",
+               .fallback = 0,
+               .min = 0,
+               .max = 0.25,
+               .relative_to = "radius",
+               .meaning = "Gaussian sigma on the sensor length (and the legs with noise_all = 1)"},
+              {.name = "noise_all",
+               .fallback = 0,
+               .min = 0,
+               .max = 1,
+               .integer = true,
+               .meaning = "1: noise on the six legs too"},
+              {.name = "rotation_deg",
+               .fallback = 30,
+               .min = 0,
+               .max = 180,
+               .max_open = true,
+               .meaning = "largest rotation from home, about a random axis"},
+              {.name = "radius",
+               .fallback = 1,
+               .min = 0,
+               .max = 1e50,
+               .min_open = true,
+               .meaning = "base joint circle radius"},
+          },
+      .generate =
+          [](const nlohmann::json& params) { return stewart::to_json(stewart::generate(params)); },
+      .generate_trajectory =
+          [](const nlohmann::json& params, int steps) {
+            std::vector<nlohmann::json> out;
+            for (const auto& d : stewart::generate_trajectory(params, steps)) {
+              out.push_back(stewart::to_json(d));
+            }
+            return out;
+          },
+      .near_truth_init = "truth-perturbed",
+      .probe = {.params = {{"seed", 3}, {"noise", 0.0}},
+                .error_metric = "position_error",
+                .tolerance = 1e-6},
+      .figures = stewart_fk_figures,
   };
-  entry.near_truth_init = "truth-perturbed";
-  entry.probe = {{{"seed", 3}, {"noise", 0.0}}, "position_error", 1e-6};
-  entry.figures = stewart_fk_figures;
-  return entry;
 }
 
 }  // namespace kinbench
