@@ -393,25 +393,26 @@ void assess(const VerdictContext& c, Judgement j, Outcome* out) {
   const double polished_gap = objective_gap(polished, ref.objective, c.floor);
   const std::string where = "objective " + short_number(j.objective) + ", " + reference_text(ref);
   // Descending to the reference (or below it) makes an answer inaccurate only when it is near:
-  // within kBasinDistance of the polished point in the polish formulation's normalised
-  // parameters, or within kBasinGap in objective. A solution of another assembly mode, from
-  // which a descent happens to lead to the optimum, is not an answer that stopped short.
-  const bool near = distance <= kBasinDistance || gap <= kBasinGap;
+  // within the basin distance (kBasinDistance unless the problem sets its own) of the polished
+  // point in the polish formulation's normalised parameters, or within kBasinGap in objective. A
+  // solution of another assembly mode, from which a descent happens to lead to the optimum, is not
+  // an answer that stopped short.
+  const bool near = distance <= c.basin_distance || gap <= kBasinGap;
   const bool below = polished_gap < -c.target_gap && !ref.certified;
   const bool reaches = below || polished_gap <= std::max(c.target_gap, 1e-9);
   // The reason names the test that decided: near by distance or by objective, or far by both.
   const std::string distance_text = short_number(distance) + " of the data's size";
-  const std::string basin = short_number(kBasinDistance);
+  const std::string basin = short_number(c.basin_distance);
   const std::string basin_gap = short_number(kBasinGap);
   if (reaches && near) {
     r.status = Status::kInaccurate;
-    r.reason =
-        "objective gap " + short_number(gap) + " > target " + short_number(c.target_gap) + ": " +
-        where + "; a local polish from the answer " +
-        (below ? "goes below the reference, to " + short_number(polished)
-               : std::string("reaches the reference")) +
-        (distance <= kBasinDistance ? " (near it: " + distance_text + " away, within " + basin + ")"
-                                    : " (near it: objective gap within " + basin_gap + ")");
+    r.reason = "objective gap " + short_number(gap) + " > target " + short_number(c.target_gap) +
+               ": " + where + "; a local polish from the answer " +
+               (below ? "goes below the reference, to " + short_number(polished)
+                      : std::string("reaches the reference")) +
+               (distance <= c.basin_distance
+                    ? " (near it: " + distance_text + " away, within " + basin + ")"
+                    : " (near it: objective gap within " + basin_gap + ")");
   } else if (reaches) {
     r.status = Status::kWrongSolution;
     r.reason = "far from the reference (" + distance_text + " away, beyond " + basin +

@@ -168,6 +168,8 @@ struct VerdictContext {
   // polish_parameters), likewise only when needed.
   std::function<std::vector<double>()> make_polish_x;
   double objective_scale = 1.0;
+  // The problem's kBasinDistance (ProblemEntry::basin_distance): the distance test of "near".
+  double basin_distance = kBasinDistance;
 };
 
 // The one verdict step: sets the outcome's objective, adds the objective_gap and feasible (1 or

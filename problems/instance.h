@@ -79,6 +79,13 @@ class Instance {
     if (init.empty() || init == "default") return this->formulation(formulation)->initial_guess();
     throw InputError("this problem has no initial guess '" + excerpt(init) + "' (default)");
   }
+  // The verdict's basin distance for this instance (ProblemEntry::basin_distance, which the
+  // registry's reader sets on every instance it makes; core/verdict.h, kBasinDistance).
+  double basin_distance() const { return basin_distance_; }
+  void set_basin_distance(double distance) { basin_distance_ = distance; }
+
+ private:
+  double basin_distance_ = kBasinDistance;
 };
 
 struct FormulationInfo {
@@ -302,6 +309,7 @@ class ProblemInstance : public Instance {
     context.make_polish = [this] { return polish_formulation(); };
     context.make_polish_x = [this, &answer] { return polish_parameters(*answer); };
     context.objective_scale = scale() * scale();
+    context.basin_distance = basin_distance();
     Judgement j = judge(*answer);
     if (!options.solution_details) j.solution = nullptr;
     assess(context, std::move(j), out);
@@ -398,6 +406,14 @@ struct ProblemEntry {
   // Optional: every figure the problem's paper prints beside kinbench's value (`kinbench
   // reproduce`, problems/reproduction.h), given the folder of the shipped instances.
   std::function<std::vector<Figure>(const std::string& problems_dir)> figures = {};
+  // Optional: the verdict's basin distance (core/verdict.h, kBasinDistance): an answer from
+  // which the polish reaches the reference is `inaccurate` when within this distance of the
+  // polished point in the polish formulation's normalised parameters (or within kBasinGap in
+  // objective), else `wrong_solution` ("far from the reference"). The registry sets it on every
+  // instance its reader makes (Instance::set_basin_distance). A problem whose normalised
+  // parameters are much larger or smaller than one unit of the data's size per unit may set its
+  // own (docs/adding-a-problem.md, "Objectives that mix units").
+  double basin_distance = kBasinDistance;
 };
 
 // The ProblemEntry's direct_solvers, read off an instance class's direct_methods() table.

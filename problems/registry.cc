@@ -1,5 +1,6 @@
 #include "problems/registry.h"
 
+#include <cmath>
 #include <stdexcept>
 
 namespace kinbench {
@@ -12,9 +13,27 @@ namespace kinbench {
 
 namespace {
 
+// The entry as the registry keeps it: its reader sets the entry's basin distance on every
+// instance it reads (ProblemEntry::basin_distance).
+ProblemEntry registered(ProblemEntry entry) {
+  if (!(entry.basin_distance > 0.0) || !std::isfinite(entry.basin_distance)) {
+    throw std::invalid_argument("register_problem: '" + entry.name +
+                                "' has a basin distance that is not a positive finite number");
+  }
+  if (entry.from_json) {
+    entry.from_json = [read = std::move(entry.from_json),
+                       distance = entry.basin_distance](const nlohmann::json& doc) {
+      std::unique_ptr<Instance> instance = read(doc);
+      if (instance) instance->set_basin_distance(distance);
+      return instance;
+    };
+  }
+  return entry;
+}
+
 std::vector<ProblemEntry>& registry() {
   static std::vector<ProblemEntry> entries = {
-#define KINBENCH_PROBLEM(id) id##_entry(),
+#define KINBENCH_PROBLEM(id) registered(id##_entry()),
 #include "problem_list.inc"
 #undef KINBENCH_PROBLEM
   };
@@ -30,7 +49,7 @@ void register_problem(ProblemEntry entry) {
     throw std::invalid_argument("register_problem: the name '" + entry.name +
                                 "' is empty or taken, or the entry has no reader");
   }
-  registry().push_back(std::move(entry));
+  registry().push_back(registered(std::move(entry)));
 }
 
 const ProblemEntry* find_problem(std::string_view name) {

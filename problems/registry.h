@@ -11,7 +11,8 @@ namespace kinbench {
 
 const std::vector<ProblemEntry>& problem_registry();
 // Adds a problem (before any suite or solve uses the registry: it may move the entries; not
-// thread-safe). Throws std::invalid_argument for an empty or taken name.
+// thread-safe). Throws std::invalid_argument for an empty or taken name, or a basin distance
+// that is not a positive finite number.
 void register_problem(ProblemEntry entry);
 // nullptr when no problem has that name.
 const ProblemEntry* find_problem(std::string_view name);

@@ -138,26 +138,40 @@ class WellInstance final : public ProblemInstance<double> {
   std::vector<double> starts_;
 };
 
-const bool kRegistered = [] {
-  ProblemEntry e;
-  e.name = "test_well";
-  e.description = "a tilted double well (tests/verdict_test.cc)";
-  e.formulations = {{"well", "x (1)", false}};
-  e.direct_solvers = {{"exact", ""},  {"approx", ""},  {"local", ""},
-                      {"midway", ""}, {"outside", ""}, {"gave_up", ""}};
-  e.metrics = {"x"};
-  e.from_json = [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
-    auto instance = std::make_unique<WellInstance>(doc);
-    if (doc.contains("reference"))
-      instance->adopt_file_reference(read_reference(doc["reference"], 1));
-    return instance;
+ProblemEntry well_entry(std::string name, double basin_distance) {
+  return {
+      .name = std::move(name),
+      .description = "a tilted double well (tests/verdict_test.cc)",
+      .formulations = {{.name = "well", .description = "x (1)", .has_equalities = false}},
+      .direct_solvers = {{"exact", ""},
+                         {"approx", ""},
+                         {"local", ""},
+                         {"midway", ""},
+                         {"outside", ""},
+                         {"gave_up", ""}},
+      .metrics = {"x"},
+      .from_json = [](const nlohmann::json& doc) -> std::unique_ptr<Instance> {
+        auto instance = std::make_unique<WellInstance>(doc);
+        if (doc.contains("reference"))
+          instance->adopt_file_reference(read_reference(doc["reference"], 1));
+        return instance;
+      },
+      .generator_params = {},
+      .generate = {},
+      .generate_trajectory = {},
+      .basin_distance = basin_distance,
   };
-  register_problem(e);
+}
+
+// The same problem twice: with the default basin distance, and with a wider one of its own.
+const bool kRegistered = [] {
+  register_problem(well_entry("test_well", kBasinDistance));
+  register_problem(well_entry("test_well_wide_basin", 1.0));
   return true;
 }();
 
-std::unique_ptr<Instance> well(nlohmann::json doc) {
-  return find_problem("test_well")->from_json(doc);
+std::unique_ptr<Instance> well(nlohmann::json doc, const std::string& problem = "test_well") {
+  return find_problem(problem)->from_json(doc);
 }
 
 using testing::metric;
@@ -281,6 +295,26 @@ TEST(Verdict, BeatingAnUncertifiedReferenceIsOkAndSaysSo) {
   EXPECT_EQ(both->reference().distinct_minima, 2);
   EXPECT_NEAR(both->reference().minima_spread, f(local_minimum_near_minus_one(), 0.1) - 0.01,
               1e-12);
+}
+
+// A problem's own basin distance (ProblemEntry::basin_distance) decides "near by distance": x =
+// 0.2, 0.8 from the polished point, is far beyond the default 0.1 and near within 1.0, and the
+// reason quotes the problem's value. A basin distance that is not positive is refused.
+TEST(Verdict, AProblemsBasinDistanceDecidesNearByDistance) {
+  ASSERT_TRUE(kRegistered);
+  const nlohmann::json doc = {{"c", 0.1}, {"reference_by", "search"}, {"starts", {-2.0}}};
+  const auto narrow = well(doc);
+  EXPECT_EQ(narrow->basin_distance(), kBasinDistance);
+  EXPECT_EQ(solve(*narrow, "far", "", {}).result.status, Status::kWrongSolution);
+  const auto wide = well(doc, "test_well_wide_basin");
+  EXPECT_EQ(wide->basin_distance(), 1.0);
+  const Outcome far = solve(*wide, "far", "", {});
+  EXPECT_EQ(far.result.status, Status::kInaccurate) << far.result.reason;
+  EXPECT_NE(far.result.reason.find("(near it: 0.8 of the data's size away, within 1)"),
+            std::string::npos)
+      << far.result.reason;
+  EXPECT_THROW(register_problem(well_entry("test_well_no_basin", 0.0)), std::invalid_argument);
+  EXPECT_EQ(find_problem("test_well_no_basin"), nullptr);
 }
 
 // A search's confidence (issue 27, item 9): every end counts as a hit of the minimum it reached.
