@@ -627,22 +627,16 @@ PaperSolution solve_once(const Data& in) {
   return roots;
 }
 
-}  // namespace
+// The pieces of polynomial_roots's fast path; it is flattened, so they are inlined into it.
+using C = std::complex<double>;
+using A8 = Eigen::Array<double, 8, 1>;
 
-// Flattened so that the Eigen array expressions of a sweep are inlined into packets.
-[[gnu::flatten]] std::vector<std::complex<double>> polynomial_roots(const std::array<double, 9>& s,
-                                                                    bool force_companion) {
-  if (force_companion) return companion_roots(s);
-  using C = std::complex<double>;
-  // Starts (Bini 1996): the upper convex hull of the points (i, log|s_i|) splits the roots
-  // into groups by modulus. A hull edge from i to j says that j − i roots have moduli near
-  // (|s_i| / |s_j|)^(1/(j−i)); they start evenly on that circle, turned off the real axis (and
-  // from group to group) so that no start is real or symmetric.
-  std::array<double, 9> logs;
-  for (int i = 0; i < 9; ++i) {
-    logs[i] = s[i] != 0.0 ? std::log(std::abs(s[i])) : -std::numeric_limits<double>::infinity();
-  }
-  std::array<int, 9> hull;
+// Starts (Bini 1996): the upper convex hull of the points (i, log|s_i|) splits the roots
+// into groups by modulus. A hull edge from i to j says that j − i roots have moduli near
+// (|s_i| / |s_j|)^(1/(j−i)); they start evenly on that circle, turned off the real axis (and
+// from group to group) so that no start is real or symmetric.
+// The hull's vertices, increasing, into `hull`; returns their number.
+inline int upper_hull(const std::array<double, 9>& logs, std::array<int, 9>& hull) {
   int nh = 0;
   for (int i = 0; i < 9; ++i) {
     if (!std::isfinite(logs[i])) continue;
@@ -653,6 +647,17 @@ PaperSolution solve_once(const Data& in) {
     }
     hull[nh++] = i;
   }
+  return nh;
+}
+
+// The eight starts from the hull (upper_hull) of the points (i, log|s_i|).
+inline std::array<C, 8> starts(const std::array<double, 9>& s) {
+  std::array<double, 9> logs;
+  for (int i = 0; i < 9; ++i) {
+    logs[i] = s[i] != 0.0 ? std::log(std::abs(s[i])) : -std::numeric_limits<double>::infinity();
+  }
+  std::array<int, 9> hull;
+  const int nh = upper_hull(logs, hull);
   std::array<C, 8> z;
   int placed = 0;
   if (hull[0] > 0) {  // s_0 = 0: zero roots (a start at 0 is returned at once below)
@@ -684,108 +689,135 @@ PaperSolution solve_once(const Data& in) {
       y = x * ts + y * tc, x = nx;
     }
   }
-  // Real and imaginary parts held apart, as Eigen arrays of the eight roots: every step below
-  // runs on all eight at once in SIMD packets (std::complex's operators would guard against
-  // overflow and NaN, which these dimensionless values never approach). Each sweep updates all
-  // roots from the previous sweep's values (Jacobi order), so the eight Horner chains are
-  // independent and run side by side. A converged root is frozen (the test below); the others
-  // keep iterating against it.
-  using A8 = Eigen::Array<double, 8, 1>;
-  A8 re, im;
-  for (int k = 0; k < 8; ++k) re[k] = z[k].real(), im[k] = z[k].imag();
-  // p(z_k) and p'(z_k) with real arithmetic only (the coefficients are real): divide p by the
-  // real quadratic D(t) = (t − z)(t − z̄) = t² − r t − q, r = 2x, q = −|z|² (Bairstow's
-  // recurrence b_i = s_i + r b_(i+1) + q b_(i+2)), p(t) = Q(t) D(t) + b_1 (t − r) + b_0, so
-  //   p(z) = b_1 (z − r) + b_0 = (b_0 − x b_1) + i y b_1,
-  //   p'(z) = Q(z) D'(z) + b_1 = 2iy Q(z) + b_1,
-  // and Q(z) the same way from Q's division by D (c_i = b_i + r c_(i+1) + q c_(i+2)):
-  //   Q(z) = (c_2 − x c_3) + i y c_3,  p'(z) = (b_1 − 2y² c_3) + 2iy (c_2 − x c_3).
-  // Half the operations of complex Horner for p and p'. At y = 0 this is two successive
-  // divisions by t − x, as stable as Horner's rule.
-  A8 pr, pi, dr, di;
-  auto evaluate = [&] {
-    const A8 r = 2.0 * re, q = -(re * re + im * im);
-    A8 b2 = A8::Constant(s[8]), b1 = s[7] + r * s[8];  // b_8, b_7
-    A8 c2 = b2, c1 = b1 + r * b2;                      // c_8, c_7
-    for (int i = 6; i >= 2; --i) {  // b_i and c_i; afterwards b1 = b_2, c1 = c_2, c2 = c_3
-      const A8 b = s[i] + r * b1 + q * b2;
-      b2 = b1, b1 = b;
-      const A8 c = b + r * c1 + q * c2;
-      c2 = c1, c1 = c;
-    }
-    const A8 bb1 = s[1] + r * b1 + q * b2;   // b_1
-    const A8 bb0 = s[0] + r * bb1 + q * b1;  // b_0
-    pr = bb0 - re * bb1, pi = im * bb1;
-    dr = bb1 - 2.0 * im * im * c2, di = 2.0 * im * (c1 - re * c2);
-  };
-  std::array<bool, 8> done{};
-  std::array<double, 8> previous_step2{};  // no history: the test below needs two steps
-  int remaining = 8;
-  for (int sweep = 0; sweep < 100 && remaining > 0; ++sweep) {
-    evaluate();
-    // Σ_j 1 / (z_k − z_j): one reciprocal per pair k < j, the 28 pairs' divisions in packets
-    // of their own (the division unit's throughput bounds the sweep), stored antisymmetrically
-    // in W and summed along rows.
-    static constexpr std::array<int, 28> kPairK = {0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 2,
-                                                   2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 5, 5, 6};
-    static constexpr std::array<int, 28> kPairJ = {1, 2, 3, 4, 5, 6, 7, 2, 3, 4, 5, 6, 7, 3,
-                                                   4, 5, 6, 7, 4, 5, 6, 7, 5, 6, 7, 6, 7, 7};
-    Eigen::Array<double, 28, 1> ur, ui;
-    for (int m = 0; m < 28; ++m) {
-      ur[m] = re[kPairK[m]] - re[kPairJ[m]], ui[m] = im[kPairK[m]] - im[kPairJ[m]];
-    }
-    const Eigen::Array<double, 28, 1> inv = (ur * ur + ui * ui).inverse();
-    const Eigen::Array<double, 28, 1> wr_pair = ur * inv, wi_pair = -ui * inv;
-    Eigen::Array<double, 8, 8> wr, wi;  // column j, row k: 1 / (z_k − z_j)
-    for (int k = 0; k < 8; ++k) wr(k, k) = 0.0, wi(k, k) = 0.0;
-    for (int m = 0; m < 28; ++m) {
-      const int k = kPairK[m], j = kPairJ[m];
-      wr(k, j) = wr_pair[m], wi(k, j) = wi_pair[m];
-      wr(j, k) = -wr_pair[m], wi(j, k) = -wi_pair[m];
-    }
-    const A8 sr = wr.rowwise().sum(), si = wi.rowwise().sum();
+  return z;
+}
 
-    // Aberth's correction (p/p') / (1 − (p/p') Σ) written as one division: p / (p' − p Σ).
-    const A8 er = dr - (pr * sr - pi * si), ei = di - (pr * si + pi * sr);
-    const A8 en = (er * er + ei * ei).inverse();
-    const A8 str = (pr * er + pi * ei) * en, sti = (pi * er - pr * ei) * en;
-    // Frozen when the step is below 1e-10 of the root, or when it is below 1e-4 and the last
-    // two steps show the cubic convergence of a simple root, h_n ≈ K h_(n−1)³ with K h_n³ =
-    // h_n⁴ / h_(n−1)³ below 1e-13 of the root (compared squared: h_n⁸ / h_(n−1)⁶). That saves
-    // the sweep that would only confirm convergence, but the error left is then h_n² times the
-    // other roots' errors rather than K h_n³ (Table 1: 2e-12 for −1.8996), so every root takes
-    // Newton steps after the last sweep (quadratic: that error squared, below). Linear convergence
-    // (a multiple root: h_n ≈ ρ h_(n−1)) gives ρ⁴ h_(n−1), not small, so such roots stop only
-    // at 1e-10. A NaN step (coinciding iterates) freezes too; the result is then not finite
-    // and the companion matrix answers instead (below).
-    // Frozen roots keep their value; an exact root (p = 0) takes no step and is frozen.
-    for (int k = 0; k < 8; ++k) {
-      if (done[k]) continue;
-      const bool exact = pr[k] == 0.0 && pi[k] == 0.0;
-      const double h2 = exact ? 0.0 : str[k] * str[k] + sti[k] * sti[k];
-      if (!exact) re[k] -= str[k], im[k] -= sti[k];
-      const double z2 = 1.0 + re[k] * re[k] + im[k] * im[k], p2 = previous_step2[k];
-      const double h4 = h2 * h2;
-      if (!(h2 > 1e-20 * z2) ||
-          (h2 < 1e-8 * z2 && p2 < 1e-2 * z2 && h4 * h4 < 1e-26 * z2 * p2 * p2 * p2)) {
-        done[k] = true, --remaining;
-      }
-      previous_step2[k] = h2;
-    }
+// p(z_k) and p'(z_k) with real arithmetic only (the coefficients are real): divide p by the
+// real quadratic D(t) = (t − z)(t − z̄) = t² − r t − q, r = 2x, q = −|z|² (Bairstow's
+// recurrence b_i = s_i + r b_(i+1) + q b_(i+2)), p(t) = Q(t) D(t) + b_1 (t − r) + b_0, so
+//   p(z) = b_1 (z − r) + b_0 = (b_0 − x b_1) + i y b_1,
+//   p'(z) = Q(z) D'(z) + b_1 = 2iy Q(z) + b_1,
+// and Q(z) the same way from Q's division by D (c_i = b_i + r c_(i+1) + q c_(i+2)):
+//   Q(z) = (c_2 − x c_3) + i y c_3,  p'(z) = (b_1 − 2y² c_3) + 2iy (c_2 − x c_3).
+// Half the operations of complex Horner for p and p'. At y = 0 this is two successive
+// divisions by t − x, as stable as Horner's rule.
+inline void evaluate(const std::array<double, 9>& s, const A8& re, const A8& im, A8& pr, A8& pi,
+                     A8& dr, A8& di) {
+  const A8 r = 2.0 * re, q = -(re * re + im * im);
+  A8 b2 = A8::Constant(s[8]), b1 = s[7] + r * s[8];  // b_8, b_7
+  A8 c2 = b2, c1 = b1 + r * b2;                      // c_8, c_7
+  for (int i = 6; i >= 2; --i) {  // b_i and c_i; afterwards b1 = b_2, c1 = c_2, c2 = c_3
+    const A8 b = s[i] + r * b1 + q * b2;
+    b2 = b1, b1 = b;
+    const A8 c = b + r * c1 + q * c2;
+    c2 = c1, c1 = c;
   }
-  if (remaining > 0) return companion_roots(s);
-  // Two Newton steps z − p/p' on all eight (an exact root, p = 0, stays). The sweeps' tests
-  // are relative to 1 + |z|, so a root near 0 may be frozen with an error of 1e-8 that is large
-  // beside the root: one step leaves K e² (K ≈ 1/separation: 1.7e-14 for c3 = −4.6e-4 among
-  // roots 6e-3 apart, seed 3007 of the default suite), the second rounding relative to the
-  // root itself.
+  const A8 bb1 = s[1] + r * b1 + q * b2;   // b_1
+  const A8 bb0 = s[0] + r * bb1 + q * b1;  // b_0
+  pr = bb0 - re * bb1, pi = im * bb1;
+  dr = bb1 - 2.0 * im * im * c2, di = 2.0 * im * (c1 - re * c2);
+}
+
+// Σ_j 1 / (z_k − z_j): one reciprocal per pair k < j, the 28 pairs' divisions in packets
+// of their own (the division unit's throughput bounds the sweep), stored antisymmetrically
+// in W and summed along rows.
+inline void reciprocal_sums(const A8& re, const A8& im, A8& sr, A8& si) {
+  static constexpr std::array<int, 28> kPairK = {0, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 2,
+                                                 2, 2, 2, 2, 3, 3, 3, 3, 4, 4, 4, 5, 5, 6};
+  static constexpr std::array<int, 28> kPairJ = {1, 2, 3, 4, 5, 6, 7, 2, 3, 4, 5, 6, 7, 3,
+                                                 4, 5, 6, 7, 4, 5, 6, 7, 5, 6, 7, 6, 7, 7};
+  Eigen::Array<double, 28, 1> ur, ui;
+  for (int m = 0; m < 28; ++m) {
+    ur[m] = re[kPairK[m]] - re[kPairJ[m]], ui[m] = im[kPairK[m]] - im[kPairJ[m]];
+  }
+  const Eigen::Array<double, 28, 1> inv = (ur * ur + ui * ui).inverse();
+  const Eigen::Array<double, 28, 1> wr_pair = ur * inv, wi_pair = -ui * inv;
+  Eigen::Array<double, 8, 8> wr, wi;  // column j, row k: 1 / (z_k − z_j)
+  for (int k = 0; k < 8; ++k) wr(k, k) = 0.0, wi(k, k) = 0.0;
+  for (int m = 0; m < 28; ++m) {
+    const int k = kPairK[m], j = kPairJ[m];
+    wr(k, j) = wr_pair[m], wi(k, j) = wi_pair[m];
+    wr(j, k) = -wr_pair[m], wi(j, k) = -wi_pair[m];
+  }
+  sr = wr.rowwise().sum(), si = wi.rowwise().sum();
+}
+
+// One Aberth sweep over the roots not yet frozen (`done`), `remaining` of them.
+inline void aberth_sweep(const std::array<double, 9>& s, A8& re, A8& im, std::array<bool, 8>& done,
+                         std::array<double, 8>& previous_step2, int& remaining) {
+  A8 pr, pi, dr, di, sr, si;
+  evaluate(s, re, im, pr, pi, dr, di);
+  reciprocal_sums(re, im, sr, si);
+
+  // Aberth's correction (p/p') / (1 − (p/p') Σ) written as one division: p / (p' − p Σ).
+  const A8 er = dr - (pr * sr - pi * si), ei = di - (pr * si + pi * sr);
+  const A8 en = (er * er + ei * ei).inverse();
+  const A8 str = (pr * er + pi * ei) * en, sti = (pi * er - pr * ei) * en;
+  // Frozen when the step is below 1e-10 of the root, or when it is below 1e-4 and the last
+  // two steps show the cubic convergence of a simple root, h_n ≈ K h_(n−1)³ with K h_n³ =
+  // h_n⁴ / h_(n−1)³ below 1e-13 of the root (compared squared: h_n⁸ / h_(n−1)⁶). That saves
+  // the sweep that would only confirm convergence, but the error left is then h_n² times the
+  // other roots' errors rather than K h_n³ (Table 1: 2e-12 for −1.8996), so every root takes
+  // Newton steps after the last sweep (quadratic: that error squared, newton_steps). Linear
+  // convergence (a multiple root: h_n ≈ ρ h_(n−1)) gives ρ⁴ h_(n−1), not small, so such roots
+  // stop only at 1e-10. A NaN step (coinciding iterates) freezes too; the result is then not
+  // finite and the companion matrix answers instead (polynomial_roots).
+  // Frozen roots keep their value; an exact root (p = 0) takes no step and is frozen.
+  for (int k = 0; k < 8; ++k) {
+    if (done[k]) continue;
+    const bool exact = pr[k] == 0.0 && pi[k] == 0.0;
+    const double h2 = exact ? 0.0 : str[k] * str[k] + sti[k] * sti[k];
+    if (!exact) re[k] -= str[k], im[k] -= sti[k];
+    const double z2 = 1.0 + re[k] * re[k] + im[k] * im[k], p2 = previous_step2[k];
+    const double h4 = h2 * h2;
+    if (!(h2 > 1e-20 * z2) ||
+        (h2 < 1e-8 * z2 && p2 < 1e-2 * z2 && h4 * h4 < 1e-26 * z2 * p2 * p2 * p2)) {
+      done[k] = true, --remaining;
+    }
+    previous_step2[k] = h2;
+  }
+}
+
+// Two Newton steps z − p/p' on all eight (an exact root, p = 0, stays). The sweeps' tests
+// are relative to 1 + |z|, so a root near 0 may be frozen with an error of 1e-8 that is large
+// beside the root: one step leaves K e² (K ≈ 1/separation: 1.7e-14 for c3 = −4.6e-4 among
+// roots 6e-3 apart, seed 3007 of the default suite), the second rounding relative to the
+// root itself.
+inline void newton_steps(const std::array<double, 9>& s, A8& re, A8& im) {
   for (int pass = 0; pass < 2; ++pass) {
-    evaluate();
+    A8 pr, pi, dr, di;
+    evaluate(s, re, im, pr, pi, dr, di);
     const A8 dn = (dr * dr + di * di).inverse();
     const auto moves = pr != 0.0 || pi != 0.0;
     re -= moves.select((pr * dr + pi * di) * dn, 0.0);
     im -= moves.select((pi * dr - pr * di) * dn, 0.0);
   }
+}
+
+}  // namespace
+
+// Flattened so that the Eigen array expressions of a sweep are inlined into packets (the
+// pieces above included).
+[[gnu::flatten]] std::vector<std::complex<double>> polynomial_roots(const std::array<double, 9>& s,
+                                                                    bool force_companion) {
+  if (force_companion) return companion_roots(s);
+  std::array<C, 8> z = starts(s);
+  // Real and imaginary parts held apart, as Eigen arrays of the eight roots: every step below
+  // runs on all eight at once in SIMD packets (std::complex's operators would guard against
+  // overflow and NaN, which these dimensionless values never approach). Each sweep updates all
+  // roots from the previous sweep's values (Jacobi order), so the eight Horner chains are
+  // independent and run side by side. A converged root is frozen (aberth_sweep's test); the
+  // others keep iterating against it.
+  A8 re, im;
+  for (int k = 0; k < 8; ++k) re[k] = z[k].real(), im[k] = z[k].imag();
+  std::array<bool, 8> done{};
+  std::array<double, 8> previous_step2{};  // no history: the freezing test needs two steps
+  int remaining = 8;
+  for (int sweep = 0; sweep < 100 && remaining > 0; ++sweep) {
+    aberth_sweep(s, re, im, done, previous_step2, remaining);
+  }
+  if (remaining > 0) return companion_roots(s);
+  newton_steps(s, re, im);
   if (!re.allFinite() || !im.allFinite()) return companion_roots(s);
   // Conjugate pairs are exact conjugates in exact arithmetic; real roots keep a rounding-size
   // imaginary part, which the caller's real test removes.
