@@ -1,9 +1,8 @@
 #include "core/verdict.h"
 
-#include <ceres/ceres.h>
-
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -232,26 +231,104 @@ bool newton_polish(const AnyProblem& problem, std::vector<double>* x, int max_it
   return false;
 }
 
+// Levenberg–Marquardt as Ceres' trust-region minimiser runs it with a dense QR linear solver
+// and its default options (what the polish called until issue 28, item 6, when core stopped
+// seeing Ceres; the same steps, so the same references and verdicts): Jacobi column scaling
+// fixed at the start, the LM diagonal diag(JᵀJ) clamped to [1e-6, 1e32] and reused after a
+// rejected step, the step from [J; sqrt(diag / radius)] by Householder QR, steps accepted at a
+// relative decrease above 1e-3, the radius from 1e4 updated as Nielsen's, and Ceres' stopping
+// tests (function, parameter and gradient tolerances, the radius floor, five invalid steps in
+// a row). Tolerances at rounding: the polish decides between two minima whose objectives may
+// differ by little, so it must not stop early on a slow approach. Returns true on convergence;
+// *x is the last accepted point; *iterations counts iterations as Ceres' summary does.
+bool levenberg_marquardt(const AnyProblem& problem, std::vector<double>* xs, int max_iterations,
+                         int* iterations) {
+  constexpr double kFunctionTolerance = 1e-15, kParameterTolerance = 1e-14;
+  constexpr double kGradientTolerance = 1e-14, kMinRelativeDecrease = 1e-3;
+  const int n = problem.num_parameters(), m = problem.num_residuals();
+  Eigen::Map<Eigen::VectorXd> x(xs->data(), n);
+  Eigen::VectorXd r(m), gradient(n), scale(n), diagonal(n), candidate(n), trial_r(m);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> row_jacobian(m, n);
+  Eigen::MatrixXd jacobian(m, n), augmented(m + n, n);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(m + n);
+  double cost = 0.0, gradient_max_norm = 0.0;
+  // r, the scaled Jacobian and the gradient at x; false where they are not finite.
+  auto linearize = [&](bool first) {
+    if (!problem.evaluate(x.data(), r.data(), row_jacobian.data())) return false;
+    if (!r.allFinite() || !row_jacobian.allFinite()) return false;
+    cost = 0.5 * r.squaredNorm();
+    jacobian = row_jacobian;
+    gradient = jacobian.transpose() * r;
+    gradient_max_norm = (x - (x - gradient)).lpNorm<Eigen::Infinity>();
+    if (first) scale = (1.0 + jacobian.colwise().norm().array()).inverse().transpose();
+    jacobian = jacobian * scale.asDiagonal();
+    return true;
+  };
+  *iterations = 0;
+  if (!linearize(true)) return false;
+  double radius = 1e4, decrease_factor = 2.0;
+  double x_norm = -1.0;  // as Ceres: unset until the first accepted step
+  bool reuse_diagonal = false, successful = true;
+  for (int iteration = 0, invalid = 0;; ++iteration) {
+    ++*iterations;  // the summary of the iteration just ended
+    if (iteration >= max_iterations) return false;
+    if (successful && gradient_max_norm <= kGradientTolerance) return true;
+    if (radius <= 1e-32) return true;
+    if (!reuse_diagonal) {
+      diagonal = jacobian.colwise().squaredNorm().transpose().cwiseMax(1e-6).cwiseMin(1e32);
+    }
+    reuse_diagonal = true;
+    augmented.topRows(m) = jacobian;
+    augmented.bottomRows(n) = (diagonal / radius).cwiseSqrt().asDiagonal();
+    rhs.head(m) = r;
+    Eigen::VectorXd step = -Eigen::VectorXd(augmented.householderQr().solve(rhs));
+    double model_cost_change = 0.0;
+    if (step.allFinite()) {
+      const Eigen::VectorXd model_residuals = jacobian * step;
+      model_cost_change = -model_residuals.dot(r + model_residuals / 2.0);
+    }
+    if (!(model_cost_change > 0.0)) {  // an invalid step: a smaller region
+      if (++invalid >= 5) return false;
+      radius /= decrease_factor;
+      decrease_factor *= 2.0;
+      successful = false;
+      continue;
+    }
+    invalid = 0;
+    candidate = x + step.cwiseProduct(scale);
+    double candidate_cost = std::numeric_limits<double>::max();
+    if (problem.evaluate(candidate.data(), trial_r.data(), nullptr) && trial_r.allFinite()) {
+      candidate_cost = 0.5 * trial_r.squaredNorm();
+    }
+    if ((x - candidate).norm() <= kParameterTolerance * (x_norm + kParameterTolerance)) {
+      return true;
+    }
+    if (std::abs(cost - candidate_cost) <= kFunctionTolerance * cost) return true;
+    const double quality = (cost - candidate_cost) / model_cost_change;
+    successful = quality > kMinRelativeDecrease;
+    if (!successful) {
+      radius /= decrease_factor;
+      decrease_factor *= 2.0;
+      continue;
+    }
+    const Eigen::VectorXd accepted = x;
+    x = candidate;
+    x_norm = x.norm();
+    if (!linearize(false)) {
+      x = accepted;  // Ceres keeps the last point whose iteration ended
+      return false;
+    }
+    radius = std::min(1e16, radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * quality - 1.0, 3)));
+    decrease_factor = 2.0;
+    reuse_diagonal = false;
+  }
+}
+
 }  // namespace
 
 LocalMinimum local_minimum(const AnyProblem& problem, std::vector<double> x, int max_iterations) {
   LocalMinimum out;
-  ceres::Problem p;
-  p.AddResidualBlock(problem.new_cost_function(), nullptr, x.data());
-  ceres::Solver::Options options;
-  options.linear_solver_type = ceres::DENSE_QR;
-  options.max_num_iterations = max_iterations;
-  // Tolerances at rounding: the polish decides between two minima whose objectives may differ
-  // by little, so it must not stop early on a slow approach.
-  options.function_tolerance = 1e-15;
-  options.parameter_tolerance = 1e-14;
-  options.gradient_tolerance = 1e-14;
-  options.num_threads = 1;
-  options.logging_type = ceres::SILENT;
-  ceres::Solver::Summary summary;
-  ceres::Solve(options, &p, &summary);
-  out.iterations = static_cast<int>(summary.iterations.size());
-  out.converged = summary.termination_type == ceres::CONVERGENCE;
+  out.converged = levenberg_marquardt(problem, &x, max_iterations, &out.iterations);
   // Where LM ran out of iterations, Newton on the exact Hessian finishes what LM approaches
   // only linearly. Small formulations only (dense n × n Hessian, nested Jets over every
   // residual: the costly part on large data, so not run where LM converged).

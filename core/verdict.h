@@ -14,9 +14,9 @@
 //                   beside the answer do not descend either), or not a minimum at all; or
 //                   the answer is far from the reference by both tests of "near" though the
 //                   polish reaches it.
-// The polish (local_minimum) is Ceres' Levenberg–Marquardt, then Newton steps on the exact
-// Hessian where LM ran out of iterations (it approaches only linearly where residuals stay
-// large).
+// The polish (local_minimum) is Levenberg–Marquardt as Ceres runs it (core's own, on the
+// AnyProblem's Jacobian: core sees no backend), then Newton steps on the exact Hessian where LM
+// ran out of iterations (it approaches only linearly where residuals stay large).
 // The backend's own claim stays in raw_status. A solver that ends below a reference kinbench
 // could not certify (a best-of-N-starts search) is `ok` and its reason says so.
 //
@@ -131,13 +131,14 @@ struct Judgement {
   std::string note;  // appended to the reason of a feasible answer (a fact kinbench checked)
 };
 
-// A local minimisation of ‖r‖² from x: Ceres' Levenberg–Marquardt (dense QR), then, where it
-// ran out of iterations and for up to 64 parameters, Newton's method on the exact Hessian
-// (nested Jets) with Levenberg damping.
+// A local minimisation of ‖r‖² from x: Levenberg–Marquardt with dense QR steps, step for step
+// Ceres' trust-region minimiser with its defaults and tolerances at rounding (core/verdict.cc,
+// levenberg_marquardt), then, where it ran out of iterations and for up to 64 parameters,
+// Newton's method on the exact Hessian (nested Jets) with Levenberg damping.
 struct LocalMinimum {
   std::vector<double> x;
   double squared_norm = std::numeric_limits<double>::quiet_NaN();  // ‖r(x)‖²
-  bool converged = false;  // Ceres stopped on a tolerance, not on the iteration cap
+  bool converged = false;  // LM stopped on a tolerance (or Newton converged), not on the cap
   int iterations = 0;
 };
 LocalMinimum local_minimum(const AnyProblem& problem, std::vector<double> x, int max_iterations);
