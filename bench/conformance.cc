@@ -36,7 +36,7 @@ double metric_of(const Outcome& o, const std::string& name) {
 }
 
 // The models of the model checks: small, with known answers, built with the same contract as a
-// problem's formulations (core/problem.h).
+// problem's formulations (core/model_problem.h).
 struct Rosenbrock {
   int num_parameters() const { return 2; }
   int num_residuals() const { return 2; }

@@ -21,7 +21,7 @@
 //   time-limit         a 1 ns time limit from the default start: timeout (the same n/a)
 //   wrong-size-guess   an initial guess of the wrong size: error
 //   declines           a formulation the backend does not take: skipped, with a reason
-// and once per backend on models kinbench constructs (core/problem.h), with known optima:
+// and once per backend on models kinbench constructs (core/model_problem.h), with known optima:
 //   model:rosenbrock                   Rosenbrock from (-1.2, 1): reaches x = (1, 1)
 //   model:rosenbrock-iteration-cap     the same with max_iterations = 1: max_iterations
 //   model:rosenbrock-time-limit        the same with a 1 ns limit: timeout

@@ -6,8 +6,8 @@
 #include <string_view>
 #include <vector>
 
+#include "core/any_problem.h"
 #include "core/outcome.h"
-#include "core/problem.h"
 #include "problems/instance.h"
 #include "problems/registry.h"
 

@@ -20,13 +20,13 @@
 //
 // Residual (and equality) rows are the blocks' outputs in the order `add` is called. The
 // functor is written once and evaluated with double, ceres::Jet and nested Jets as every model
-// (core/problem.h): ModelProblem builds from it the dense evaluation (for dense backends and
-// small problems), the sparse Jacobians and Lagrangian Hessian (triplets, one Jet pass over
-// each block's own parameters) and Ceres' residual blocks (AutoDiffCostFunction of exactly the
-// block's sizes). A formulation that declares no blocks is one dense block, as before.
+// (core/model.h): ModelProblem (core/model_problem.h) builds from it the dense evaluation (for
+// dense backends and small problems), the sparse Jacobians and Lagrangian Hessian (triplets, one
+// Jet pass over each block's own parameters) and one BlockFunction per block, the same Jet pass
+// (which the Ceres backend wraps as a cost function of exactly the block's sizes,
+// solvers/ceres_bridge.h). A formulation that declares no blocks is one dense block, as before.
 #pragma once
 
-#include <ceres/autodiff_cost_function.h>
 #include <ceres/jet.h>
 
 #include <array>
@@ -51,9 +51,6 @@ struct Block {
     for (int i = 0; i < kNumBlocks; ++i) o[i] = at, at += kSizes[i];
     return o;
   }();
-  // Ceres' cost function of exactly these sizes on functor F.
-  template <class F>
-  using CostFunction = ceres::AutoDiffCostFunction<F, R, Sizes...>;
 };
 
 template <class F>
@@ -111,6 +108,42 @@ bool block_jacobian(const F& f, const double* x, const int* offsets, const int* 
   for (int r = 0; r < R; ++r) {
     out[r] = y[r].a;
     for (int l = 0; l < L; ++l) jacobian[r * L + l] = y[r].v[l];
+  }
+  return true;
+}
+
+// The same pass on parameter blocks given by pointers (parameters[b]: block b's values), the
+// Jacobian split by block as Ceres' CostFunction::Evaluate asks (jacobians[b]: row-major R ×
+// kSizes[b], or null, as may be `jacobians`). Without Jacobians, one evaluation in double.
+template <class F, std::size_t... I>
+bool call_block_at(const F& f, double const* const* parameters, double* out,
+                   std::index_sequence<I...>) {
+  return f(parameters[I]..., out);
+}
+template <class F>
+bool block_jacobian_at(const F& f, double const* const* parameters, double* out,
+                       double** jacobians) {
+  constexpr int L = F::kNumLocal, R = F::kNumResiduals;
+  if (jacobians == nullptr) {
+    return call_block_at(f, parameters, out, std::make_index_sequence<F::kNumBlocks>{});
+  }
+  using J = ceres::Jet<double, L>;
+  std::array<J, L> local;
+  for (int b = 0, k = 0; b < F::kNumBlocks; ++b) {
+    for (int c = 0; c < F::kSizes[b]; ++c, ++k) {
+      local[k] = J(parameters[b][c]);
+      local[k].v[k] = 1.0;
+    }
+  }
+  std::array<J, R> y;
+  if (!call_block_local(f, local.data(), y.data())) return false;
+  for (int r = 0; r < R; ++r) out[r] = y[r].a;
+  for (int b = 0; b < F::kNumBlocks; ++b) {
+    if (jacobians[b] == nullptr) continue;
+    const int size = F::kSizes[b], offset = F::kOffsets[b];
+    for (int r = 0; r < R; ++r) {
+      for (int c = 0; c < size; ++c) jacobians[b][r * size + c] = y[r].v[offset + c];
+    }
   }
   return true;
 }

@@ -16,7 +16,7 @@
 #include <string>
 #include <string_view>
 
-#include "core/problem.h"
+#include "core/any_problem.h"
 
 namespace kinbench {
 

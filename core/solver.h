@@ -16,7 +16,7 @@
 #include <string_view>
 #include <vector>
 
-#include "core/problem.h"
+#include "core/any_problem.h"
 #include "core/size_model.h"
 
 namespace kinbench {

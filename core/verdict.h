@@ -33,7 +33,7 @@
 #include <utility>
 #include <vector>
 
-#include "core/problem.h"
+#include "core/any_problem.h"
 
 namespace kinbench {
 

@@ -1,7 +1,7 @@
 // Small scalar-generic 3-D helpers for residual models (double, Jet and nested Jet alike).
 #pragma once
 
-#include "core/problem.h"
+#include "core/model.h"
 
 namespace kinbench {
 

@@ -26,8 +26,8 @@
 #include <utility>
 #include <vector>
 
+#include "core/model_problem.h"
 #include "core/outcome.h"
-#include "core/problem.h"
 #include "core/solver.h"
 #include "core/timer.h"
 #include "core/verdict.h"

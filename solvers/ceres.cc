@@ -1,8 +1,8 @@
-// Backend `ceres` / `ceres:dogleg`: Ceres Solver's trust-region minimiser on the model's own
-// AutoDiffCostFunction (AnyProblem::add_residual_blocks: one per declared residual block, or
-// one on all parameters), the linear solver chosen by the structure (ceres_structure: dense QR
-// for small or dense problems, a Schur complement or sparse Cholesky for large block-sparse
-// ones), one thread; any Solver::Options field by name as a native option.
+// Backend `ceres` / `ceres:dogleg`: Ceres Solver's trust-region minimiser on cost functions of
+// the model's own Jet evaluation (add_residual_blocks, solvers/ceres_bridge.h: one per declared
+// residual block, or one on all parameters), the linear solver chosen by the structure
+// (ceres_structure: dense QR for small or dense problems, a Schur complement or sparse Cholesky for
+// large block-sparse ones), one thread; any Solver::Options field by name as a native option.
 #include <ceres/ceres.h>
 #include <ceres/version.h>
 
@@ -12,6 +12,7 @@
 #include <optional>
 
 #include "core/timer.h"
+#include "solvers/ceres_bridge.h"
 #include "solvers/ceres_settings.h"
 #include "solvers/option_table.h"
 #include "solvers/registry.h"
@@ -260,7 +261,7 @@ class CeresSolver final : public Solver {
       };
       auto run = std::make_optional<Run>();
       double* x = result.x.data();
-      problem.add_residual_blocks(&run->problem, x);
+      add_residual_blocks(problem, &run->problem, x);
       const std::vector<int>& offsets = problem.parameter_block_offsets();
       if (problem.has_bounds()) {
         const auto lo = problem.lower_bounds(), hi = problem.upper_bounds();

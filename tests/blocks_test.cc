@@ -7,7 +7,7 @@
 #include <random>
 #include <stdexcept>
 
-#include "core/problem.h"
+#include "core/model_problem.h"
 #include "problems/registry.h"
 #include "solvers/ceres_settings.h"
 #include "solvers/registry.h"

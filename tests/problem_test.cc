@@ -1,12 +1,11 @@
 // The residual-model contract: Jet evaluation, nested-Jet Hessians, the Ceres adapter and the
 // rotation helper, checked against closed forms.
-#include "core/problem.h"
-
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
 
+#include "core/model_problem.h"
 #include "problems/geometry.h"
 #include "tests/testing/derivative_check.h"
 

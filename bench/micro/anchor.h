@@ -9,7 +9,7 @@
 #include <memory>
 #include <string>
 
-#include "core/problem.h"
+#include "core/any_problem.h"
 #include "core/solver.h"
 #include "solvers/registry.h"
 

@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "bench/micro/anchor.h"
-#include "core/problem.h"
+#include "core/any_problem.h"
 #include "core/solver.h"
 #include "solvers/ipopt_settings.h"
 #include "solvers/registry.h"

@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "bench/micro/ipopt_reference.h"
-#include "core/problem.h"
+#include "core/model_problem.h"
 #include "problems/circle_fit/model.h"
 #include "problems/registry.h"
 #include "solvers/ceres_settings.h"

@@ -12,7 +12,7 @@
 #include <string>
 
 #include "bench/micro/ipopt_reference.h"
-#include "core/problem.h"
+#include "core/model_problem.h"
 #include "problems/registry.h"
 #include "problems/stewart_fk/instances.h"
 #include "problems/stewart_fk/model.h"

@@ -19,7 +19,8 @@
 #include <sstream>
 #include <vector>
 
-#include "core/problem.h"
+#include "core/model_problem.h"
+#include "solvers/ceres_bridge.h"
 
 namespace kinbench::testing {
 
@@ -90,9 +91,9 @@ inline ::testing::AssertionResult scatter(const Triplets& t, const std::vector<d
   return ::testing::AssertionSuccess();
 }
 
-// The sparse interface (core/problem.h, issue 16) against the dense one: the residual and
+// The sparse interface (core/any_problem.h, issue 16) against the dense one: the residual and
 // equality Jacobians' triplets, the Lagrangian Hessian's lower triangle, the O(nnz) gradient,
-// and Ceres' residual blocks (add_residual_blocks, evaluated by ceres::Problem::Evaluate).
+// and Ceres' residual blocks (solvers/ceres_bridge.h, evaluated by ceres::Problem::Evaluate).
 inline ::testing::AssertionResult sparse_matches_dense(const AnyProblem& p,
                                                        const std::vector<double>& x,
                                                        const std::vector<double>& lambda,
@@ -156,7 +157,7 @@ inline ::testing::AssertionResult sparse_matches_dense(const AnyProblem& p,
   // Ceres' residual blocks, columns in x's order.
   std::vector<double> xc = x;
   ceres::Problem problem;
-  p.add_residual_blocks(&problem, xc.data());
+  add_residual_blocks(p, &problem, xc.data());
   ceres::Problem::EvaluateOptions options;
   const std::vector<int>& offsets = p.parameter_block_offsets();
   for (int b = 0; b + 1 < static_cast<int>(offsets.size()); ++b) {
@@ -246,12 +247,12 @@ inline ::testing::AssertionResult derivatives_match(const AnyProblem& p,
 
 namespace kinbench::testing {
 
-// The Ceres cost function (Ceres's own Jets on the same model) gives the same residuals and
-// Jacobian as AnyProblem::evaluate, to rounding.
+// The Ceres cost function (solvers/ceres_bridge.h: Ceres' view of the problem's own Jet
+// evaluation) gives the same residuals and Jacobian as AnyProblem::evaluate, to rounding.
 inline ::testing::AssertionResult ceres_cost_matches(const AnyProblem& p,
                                                      const std::vector<double>& x) {
   const int n = p.num_parameters(), m = p.num_residuals();
-  std::unique_ptr<ceres::CostFunction> cost(p.new_cost_function());
+  std::unique_ptr<ceres::CostFunction> cost(new_cost_function(p));
   std::vector<double> r(m), jac(static_cast<size_t>(m) * n), rc(m), jc(static_cast<size_t>(m) * n);
   p.evaluate(x.data(), r.data(), jac.data());
   const double* params[] = {x.data()};

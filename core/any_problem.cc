@@ -1,6 +1,7 @@
-#include "core/problem.h"
+#include "core/any_problem.h"
 
 #include <cmath>
+#include <limits>
 
 namespace kinbench {
 
@@ -95,8 +96,33 @@ bool AnyProblem::cost_and_gradient(const double* x, double* cost, double* gradie
   return true;
 }
 
-void AnyProblem::add_residual_blocks(ceres::Problem* problem, double* x) const {
-  problem->AddResidualBlock(new_cost_function(), nullptr, x);
+namespace {
+
+// evaluate() on all of x, one parameter block.
+class DenseFunction final : public BlockFunction {
+ public:
+  explicit DenseFunction(const AnyProblem* problem)
+      : BlockFunction(problem->num_residuals(), {0}), problem_(problem) {}
+  bool evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    return problem_->evaluate(parameters[0], residuals,
+                              jacobians == nullptr ? nullptr : jacobians[0]);
+  }
+
+ private:
+  const AnyProblem* problem_;
+};
+
+}  // namespace
+
+std::unique_ptr<const BlockFunction> AnyProblem::dense_function() const {
+  return std::make_unique<DenseFunction>(this);
+}
+
+std::vector<std::unique_ptr<const BlockFunction>> AnyProblem::residual_block_functions() const {
+  std::vector<std::unique_ptr<const BlockFunction>> out;
+  out.push_back(dense_function());
+  return out;
 }
 
 }  // namespace kinbench
