@@ -102,7 +102,8 @@ namespace {
 class DenseFunction final : public BlockFunction {
  public:
   explicit DenseFunction(const AnyProblem* problem)
-      : BlockFunction(problem->num_residuals(), {0}), problem_(problem) {}
+      : BlockFunction(problem->num_residuals()), problem_(problem) {}
+  std::span<const int> parameter_blocks() const override { return kAll; }
   bool evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
     return problem_->evaluate(parameters[0], residuals,
@@ -110,6 +111,7 @@ class DenseFunction final : public BlockFunction {
   }
 
  private:
+  static constexpr int kAll[1] = {0};
   const AnyProblem* problem_;
 };
 

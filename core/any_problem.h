@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -34,17 +35,15 @@ struct FormulationTraits {
 // num_residuals() x (size of that block) Jacobian.
 class BlockFunction {
  public:
-  BlockFunction(int num_residuals, std::vector<int> parameter_blocks)
-      : num_residuals_(num_residuals), parameter_blocks_(std::move(parameter_blocks)) {}
+  explicit BlockFunction(int num_residuals) : num_residuals_(num_residuals) {}
   virtual ~BlockFunction() = default;
   int num_residuals() const { return num_residuals_; }
-  const std::vector<int>& parameter_blocks() const { return parameter_blocks_; }
+  virtual std::span<const int> parameter_blocks() const = 0;
   virtual bool evaluate(double const* const* parameters, double* residuals,
                         double** jacobians) const = 0;
 
  private:
   int num_residuals_;
-  std::vector<int> parameter_blocks_;
 };
 
 // The double-only, type-erased view of one formulation of one instance.

@@ -7,9 +7,11 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -24,19 +26,30 @@ namespace kinbench {
 
 // A block functor as a BlockFunction: value and Jacobians in one Jet pass over the block's own
 // parameters (block_jacobian_at), what Ceres' AutoDiffCostFunction of the block's sizes does.
+// Flattened (GCC, Clang): the functor's Jet arithmetic inlined into the pass, as Ceres' own
+// AutoDifferentiate gets it (measured on rigid_correction's markers: not inlined otherwise).
+#if defined(__GNUC__)
+#define KINBENCH_FLATTEN __attribute__((flatten))
+#else
+#define KINBENCH_FLATTEN
+#endif
 template <class F>
 class BlockFunctionOf final : public BlockFunction {
  public:
-  BlockFunctionOf(const F& f, const int* ids)
-      : BlockFunction(F::kNumResiduals, std::vector<int>(ids, ids + F::kNumBlocks)), f_(f) {}
-  bool evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override {
+  BlockFunctionOf(const F& f, const int* ids) : BlockFunction(F::kNumResiduals), f_(f) {
+    std::copy(ids, ids + F::kNumBlocks, ids_.begin());
+  }
+  std::span<const int> parameter_blocks() const override { return ids_; }
+  KINBENCH_FLATTEN bool evaluate(double const* const* parameters, double* residuals,
+                                 double** jacobians) const override {
     return block_jacobian_at(f_, parameters, residuals, jacobians);
   }
 
  private:
   F f_;
+  std::array<int, F::kNumBlocks> ids_;
 };
+#undef KINBENCH_FLATTEN
 
 template <ResidualModel Model>
 class ModelProblem final : public AnyProblem {
@@ -182,6 +195,7 @@ class ModelProblem final : public AnyProblem {
   std::vector<std::unique_ptr<const BlockFunction>> residual_block_functions() const override {
     if constexpr (HasResidualBlocks<Model>) {
       std::vector<std::unique_ptr<const BlockFunction>> out;
+      out.reserve(num_residual_blocks_);
       for_residual_blocks([&](const auto& f, const int* ids, int) {
         using F = std::decay_t<decltype(f)>;
         out.push_back(std::make_unique<BlockFunctionOf<F>>(f, ids));
@@ -438,6 +452,7 @@ class ModelProblem final : public AnyProblem {
           }
         }
         rows[which] = row + F::kNumResiduals;
+        num_residual_blocks_ += which == 0;
         counts_[which] += static_cast<std::int64_t>(F::kNumResiduals) * F::kNumLocal;
         counts_[2] += F::kNumLocal * (F::kNumLocal + 1) / 2;
       };
@@ -455,6 +470,7 @@ class ModelProblem final : public AnyProblem {
   Model model_;
   std::vector<int> offsets_;                // blocks only: where each parameter block starts
   std::int64_t counts_[3] = {0, 0, 0};      // blocks only: nonzeros (see jacobian_nonzeros)
+  std::size_t num_residual_blocks_ = 0;     // blocks only
   mutable std::vector<int> hessian_slots_;  // blocks only: block_hessians' entry → structure
 };
 
