@@ -26,8 +26,8 @@
 #include <utility>
 #include <vector>
 
+#include "core/model_problem.h"
 #include "core/outcome.h"
-#include "core/problem.h"
 #include "core/solver.h"
 #include "core/timer.h"
 #include "core/verdict.h"
@@ -207,7 +207,7 @@ class ProblemInstance : public Instance {
   // `formulations()`): each row is the formulation's entry (name, description), the member
   // function that builds its model for this instance and the one that decodes its parameters
   // into an answer. The ProblemEntry's formulations are read off it (formulation_entries) and
-  // has_equalities is the model type's (HasEqualities, core/problem.h), never written by hand;
+  // has_equalities is the model type's (HasEqualities, core/model.h), never written by hand;
   // formulation() and decode() look the name up in it (make_formulation, decode_formulation).
   template <class Self>
   struct Formulation {
