@@ -220,33 +220,8 @@ class CeresSolver final : public Solver {
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
     if (auto why = unsupported_reason(problem.traits()); !why.empty()) return skipped(why);
     const char* name = dogleg_ ? "ceres:dogleg" : "ceres";
-    // The linear solver in effect decides what a step costs: a native linear_solver_type may
-    // ask for a dense one where the structure chose a sparse one (DENSE_QR on rigid_correction
-    // `reduced` at 2000 markers: a 12000 × 6006 dense Jacobian, 577 MB and 3.8 s against a 1 s
-    // limit). Then the dense backends' decline holds (its size model, its largest Jacobian).
-    {
-      std::string why;
-      const CeresStructure structure = ceres_structure(problem);
-      const Options o = solver_options(options, dogleg_, &why, &structure);
-      const bool forced_dense = o.minimizer_type == ceres::TRUST_REGION &&
-                                is_dense(o.linear_solver_type) &&
-                                !is_dense(structure.linear_solver);
-      const std::string decline =
-          forced_dense
-              ? decline_dense(name, SizeModel{SizeModel::Work::kJacobianQr, kSecondsPerUnit},
-                              problem, options.time_limit_s, kMaxDenseJacobianEntries)
-              : decline_by_size(name, *size_model(problem.traits()), problem, options.time_limit_s);
-      if (!decline.empty()) return skipped(decline);
-      // Line search with (dense) BFGS keeps an n × n inverse Hessian: on 2000 markers (6006
-      // parameters, 288 MB) 7.8 s against a 1 s limit; on 20000, std::bad_alloc.
-      const double n = problem.num_parameters();
-      if (o.minimizer_type == ceres::LINE_SEARCH && o.line_search_direction_type == ceres::BFGS &&
-          n * n > kMaxDenseJacobianEntries) {
-        return skipped(std::string(name) + " declines: line_search_direction_type BFGS keeps a " +
-                       "dense n × n inverse Hessian, " + shortest_text(n * n) +
-                       " entries for n = " + shortest_text(n) + " (limit " +
-                       shortest_text(kMaxDenseJacobianEntries) + "); LBFGS keeps a few vectors");
-      }
+    if (const std::string decline = decline_by_cost(problem, options, name); !decline.empty()) {
+      return skipped(decline);
     }
     SolveResult result;
     try {
@@ -311,27 +286,7 @@ class CeresSolver final : public Solver {
       result.setup_time_s += clock.lap();
 
       result.raw_status = std::string(ceres::TerminationTypeToString(termination)) + ": " + message;
-      switch (termination) {
-        case ceres::CONVERGENCE:
-        case ceres::USER_SUCCESS:
-          result.status = Status::kOk;
-          break;
-        case ceres::NO_CONVERGENCE:
-          // Ceres reports both caps as NO_CONVERGENCE; only its message tells them apart.
-          if (message.find("time") != std::string::npos) {
-            result.status = Status::kTimeout;
-            result.reason = "Ceres reached the time limit";
-          } else {
-            result.status = Status::kMaxIterations;
-            result.reason = "Ceres reached the iteration limit";
-          }
-          break;
-        case ceres::FAILURE:
-        case ceres::USER_FAILURE:
-          result.status = Status::kFailed;
-          result.reason = message;
-          break;
-      }
+      map_termination(termination, message, &result);
     } catch (const std::exception& e) {
       // From the model (Ceres passes a cost function's exception on at num_threads = 1) or
       // from Ceres itself: no answer.
@@ -342,6 +297,63 @@ class CeresSolver final : public Solver {
   }
 
  private:
+  // Why this backend declines `problem` for what a step would cost (empty: it does not).
+  std::string decline_by_cost(const AnyProblem& problem, const SolveOptions& options,
+                              const char* name) const {
+    // The linear solver in effect decides what a step costs: a native linear_solver_type may
+    // ask for a dense one where the structure chose a sparse one (DENSE_QR on rigid_correction
+    // `reduced` at 2000 markers: a 12000 × 6006 dense Jacobian, 577 MB and 3.8 s against a 1 s
+    // limit). Then the dense backends' decline holds (its size model, its largest Jacobian).
+    std::string why;
+    const CeresStructure structure = ceres_structure(problem);
+    const Options o = solver_options(options, dogleg_, &why, &structure);
+    const bool forced_dense = o.minimizer_type == ceres::TRUST_REGION &&
+                              is_dense(o.linear_solver_type) && !is_dense(structure.linear_solver);
+    const std::string decline =
+        forced_dense
+            ? decline_dense(name, SizeModel{SizeModel::Work::kJacobianQr, kSecondsPerUnit}, problem,
+                            options.time_limit_s, kMaxDenseJacobianEntries)
+            : decline_by_size(name, *size_model(problem.traits()), problem, options.time_limit_s);
+    if (!decline.empty()) return decline;
+    // Line search with (dense) BFGS keeps an n × n inverse Hessian: on 2000 markers (6006
+    // parameters, 288 MB) 7.8 s against a 1 s limit; on 20000, std::bad_alloc.
+    const double n = problem.num_parameters();
+    if (o.minimizer_type == ceres::LINE_SEARCH && o.line_search_direction_type == ceres::BFGS &&
+        n * n > kMaxDenseJacobianEntries) {
+      return std::string(name) + " declines: line_search_direction_type BFGS keeps a " +
+             "dense n × n inverse Hessian, " + shortest_text(n * n) +
+             " entries for n = " + shortest_text(n) + " (limit " +
+             shortest_text(kMaxDenseJacobianEntries) + "); LBFGS keeps a few vectors";
+    }
+    return {};
+  }
+
+  // The status of a solve that ended with Ceres' `termination` and `message`.
+  static void map_termination(ceres::TerminationType termination, const std::string& message,
+                              SolveResult* result) {
+    switch (termination) {
+      case ceres::CONVERGENCE:
+      case ceres::USER_SUCCESS:
+        result->status = Status::kOk;
+        break;
+      case ceres::NO_CONVERGENCE:
+        // Ceres reports both caps as NO_CONVERGENCE; only its message tells them apart.
+        if (message.find("time") != std::string::npos) {
+          result->status = Status::kTimeout;
+          result->reason = "Ceres reached the time limit";
+        } else {
+          result->status = Status::kMaxIterations;
+          result->reason = "Ceres reached the iteration limit";
+        }
+        break;
+      case ceres::FAILURE:
+      case ceres::USER_FAILURE:
+        result->status = Status::kFailed;
+        result->reason = message;
+        break;
+    }
+  }
+
   bool dogleg_;
 };
 
