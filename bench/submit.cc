@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "bench/io.h"
+#include "core/outcome.h"  // shortest_text
 
 extern char** environ;
 
@@ -52,7 +53,7 @@ N=${SHARDS:-$SLURM_ARRAY_TASK_COUNT}  # set SHARDS when resubmitting some of the
 K=$SLURM_ARRAY_TASK_ID
 echo "shard $K/$N on $(hostname) at $(date -u +%FT%TZ), restart ${SLURM_RESTART_COUNT:-0}"
 "$KB" run --suite @SUITE@ --out @OUT@ --shard "$K/$N" --jobs "$SLURM_CPUS_PER_TASK" \
-  --resume --no-progress &
+  --resume --no-progress@SETTINGS@ &
 pid=$!
 forwarded=0
 trap 'forwarded=1; kill -TERM "$pid" 2>/dev/null' TERM  # to kinbench's main process only
@@ -85,6 +86,16 @@ std::string extra_lines(const SubmitSpec& spec) {
 }
 
 // Replaces every @NAME@ in one pass (a value that holds '@' is never read as a token).
+// The run flags of the overrides (" --repeats 1 --time-limit 2.5"), numbers in shortest text.
+std::string settings_flags(const RowSettingsLayer& s) {
+  std::string out;
+  if (s.repeats) out += " --repeats " + std::to_string(*s.repeats);
+  if (s.time_limit_s) out += " --time-limit " + shortest_text(*s.time_limit_s);
+  if (s.max_iterations) out += " --max-iterations " + std::to_string(*s.max_iterations);
+  if (s.target_gap) out += " --target-gap " + shortest_text(*s.target_gap);
+  return out;
+}
+
 std::string render(const std::string& text, const SubmitSpec& spec) {
   const std::map<std::string, std::string> values = {
       {"EXTRA", extra_lines(spec)},
@@ -94,7 +105,8 @@ std::string render(const std::string& text, const SubmitSpec& spec) {
       {"LEAD", std::to_string(signal_lead_seconds(slurm_time_seconds(spec.time)))},
       {"KB", shell_word(spec.kinbench)},
       {"SUITE", shell_word(spec.suite)},
-      {"OUT", spec.out_dir}};
+      {"OUT", spec.out_dir},
+      {"SETTINGS", settings_flags(spec.settings)}};
   std::string out;
   for (size_t i = 0; i < text.size();) {
     if (text[i] == '@') {

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "core/settings.h"
+
 namespace kinbench {
 
 struct SubmitSpec {
@@ -18,6 +20,9 @@ struct SubmitSpec {
   std::string time = "01:00:00";  // per task, in sbatch's --time formats
   std::string partition;          // empty: the cluster's default
   std::vector<std::string> sbatch_args;  // more #SBATCH options, for both jobs (--account=...)
+  // The rows' settings every task's `run` overrides (--repeats, --time-limit, ...; the suite's
+  // hash includes them, so that the shards and their merge agree).
+  RowSettingsLayer settings;
 };
 
 // sbatch's --time formats: M, M:S, H:M:S, D-H, D-H:M, D-H:M:S. Throws std::invalid_argument

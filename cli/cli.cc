@@ -714,6 +714,7 @@ struct SubmitArgs {
   int shards = 0, jobs = 1;
   std::vector<std::string> sbatch_args;
   bool dry_run = false;
+  kb::RowSettingsLayer settings;  // run's overrides, passed to every task
 };
 
 // A suite as a SLURM array (bench/submit.h): checks the suite here, so that a typo fails now
@@ -721,7 +722,9 @@ struct SubmitArgs {
 int cmd_submit(const SubmitArgs& a) {
   kb::Suite suite;
   try {
-    suite = kb::read_suite(a.suite, data_dir() + "/bench/suites");
+    // With the overrides, as every task reads it: a solver table they would put out of bounds
+    // is refused now.
+    suite = kb::read_suite(a.suite, data_dir() + "/bench/suites", a.settings);
   } catch (const kb::SuiteError& e) {
     std::cerr << "kinbench: " << one_line(e.what()) << "\n";
     return 2;
@@ -743,6 +746,7 @@ int cmd_submit(const SubmitArgs& a) {
   spec.time = a.time;
   spec.partition = a.partition;
   spec.sbatch_args = a.sbatch_args;
+  spec.settings = a.settings;
   try {
     kb::check_submit_spec(spec);
   } catch (const std::invalid_argument& e) {
@@ -932,6 +936,29 @@ void define_solve(Commands& c) {
   }
 }
 
+// --repeats, --time-limit, --max-iterations, --target-gap: each one given overrides a suite's
+// value and its groups' (run, submit), or sets an ad hoc run's.
+void add_settings_options(CLI::App* cmd, kb::RowSettingsLayer& settings) {
+  // The defaults a suite that sets none runs with (core/settings.h), in the help.
+  const kb::RowSettings d;
+  const auto by_default = [](const std::string& what, const std::string& value) {
+    return what + " (default: the suite's; one that sets none, and ad hoc, " + value + ")";
+  };
+  cmd->add_option("--repeats", settings.repeats,
+                  by_default("timed solves after one warm-up", std::to_string(d.repeats)))
+      ->check(CLI::Range(1, 1000));
+  cmd->add_option("--time-limit", settings.time_limit_s,
+                  by_default("time limit per solve, seconds", kb::shortest_text(d.time_limit_s)))
+      ->check(CLI::Range(1e-3, 86400.0));
+  cmd->add_option("--max-iterations", settings.max_iterations,
+                  by_default("iteration cap", std::to_string(d.max_iterations)))
+      ->check(CLI::Range(1, 10000000));
+  cmd->add_option(
+         "--target-gap", settings.target_gap,
+         by_default("verdict target (docs/design.md, Verdicts)", kb::shortest_text(d.target_gap)))
+      ->check(CLI::Range(1e-15, 1e3));
+}
+
 void define_run(Commands& c) {
   auto& run = c.run;
   auto* run_cmd = c.run_cmd = c.app.add_subcommand(
@@ -967,28 +994,7 @@ void define_run(Commands& c) {
   run_cmd->add_option("--instance", run.instances,
                       "with --suite: only the rows of these instance names (globs)");
   // The rows' settings: with --suite, each one given replaces the suite's and its groups'.
-  // The defaults a suite that sets none runs with (core/settings.h), in the help.
-  const kb::RowSettings d;
-  const auto by_default = [](const std::string& what, const std::string& value) {
-    return what + " (default: the suite's; one that sets none, and ad hoc, " + value + ")";
-  };
-  run_cmd
-      ->add_option("--repeats", run.settings.repeats,
-                   by_default("timed solves after one warm-up", std::to_string(d.repeats)))
-      ->check(CLI::Range(1, 1000));
-  run_cmd
-      ->add_option("--time-limit", run.settings.time_limit_s,
-                   by_default("time limit per solve, seconds", kb::shortest_text(d.time_limit_s)))
-      ->check(CLI::Range(1e-3, 86400.0));
-  run_cmd
-      ->add_option("--max-iterations", run.settings.max_iterations,
-                   by_default("iteration cap", std::to_string(d.max_iterations)))
-      ->check(CLI::Range(1, 10000000));
-  run_cmd
-      ->add_option(
-          "--target-gap", run.settings.target_gap,
-          by_default("verdict target (docs/design.md, Verdicts)", kb::shortest_text(d.target_gap)))
-      ->check(CLI::Range(1e-15, 1e3));
+  add_settings_options(run_cmd, run.settings);
 }
 
 void define_merge(Commands& c) {
@@ -1030,6 +1036,8 @@ void define_submit(Commands& c) {
       ->allow_extra_args(false);
   submit_cmd->add_flag("--dry-run", submit_args.dry_run,
                        "print the scripts; write and submit nothing");
+  // Passed to every task's run (and so in every shard's suite hash).
+  add_settings_options(submit_cmd, submit_args.settings);
 }
 
 void define_reproduce(Commands& c) {
@@ -1113,6 +1121,8 @@ int dispatch(Commands& c, int argc, char** argv) {
     }
     require_finite("--target-gap", *c.solve_cmd ? c.solve.settings.target_gap
                                                 : c.run.settings.target_gap.value_or(1.0));
+    require_finite("--time-limit", c.submit_args.settings.time_limit_s.value_or(1.0));
+    require_finite("--target-gap", c.submit_args.settings.target_gap.value_or(1.0));
     if (*c.list) return cmd_list(c.list_problem);
     if (*c.solve_cmd) return cmd_solve(c.solve);
     if (*c.run_cmd) {

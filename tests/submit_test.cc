@@ -89,6 +89,26 @@ TEST_F(Submit, TheDocsScriptIsTheTemplate) {
   EXPECT_FALSE(fs::exists(out)) << "--dry-run wrote " << out;
 }
 
+// Issue 28: submit takes run's overrides of the rows' settings and passes them to every task
+// (so every shard, and their merge, has the same suite hash). Before, submit had no such flags.
+TEST_F(Submit, PassesTheRowSettingsOverridesToEveryTask) {
+  const fs::path out = dir_ / "over";
+  const CliRun r = run("submit --suite paper --shards 2 --out " + out.string() +
+                       " --repeats 1 --time-limit 2.5 --max-iterations 40 --target-gap 1e-4"
+                       " --dry-run");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string script = section(r.out, out.string() + "/submit.sbatch");
+  EXPECT_NE(script.find("--resume --no-progress --repeats 1 --time-limit 2.5 --max-iterations 40 "
+                        "--target-gap 1e-04 &"),
+            std::string::npos)
+      << script;
+  // A value out of run's range is refused here, in one line.
+  const CliRun bad =
+      run("submit --suite paper --shards 2 --out " + out.string() + " --repeats 0 --dry-run");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--repeats"), std::string::npos) << bad.err;
+}
+
 TEST_F(Submit, TimeLimitsInSbatchFormats) {
   EXPECT_EQ(slurm_time_seconds("30"), 1800);
   EXPECT_EQ(slurm_time_seconds("1:30"), 90);
