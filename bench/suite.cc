@@ -139,13 +139,6 @@ std::vector<std::string> resolve_files(const std::string& pattern, const std::st
   return out;
 }
 
-const NamedItem* direct_solver(const ProblemEntry& entry, const std::string& name) {
-  for (const auto& d : entry.direct_solvers) {
-    if (d.name == name) return &d;
-  }
-  return nullptr;
-}
-
 }  // namespace
 
 std::vector<SolverConfig> group_solvers(const SuiteGroup& group, const ProblemEntry& entry) {
@@ -376,7 +369,7 @@ SolverConfig read_solver_table(const nlohmann::json& t, const ProblemEntry& entr
   SolverConfig c;
   c.name = t["name"].get<std::string>();
   const std::string at = pat + ": solver '" + excerpt(c.name) + "'";
-  if (direct_solver(entry, c.name) != nullptr) {
+  if (find_direct_solver(entry, c.name) != nullptr) {
     throw SuiteError(at +
                      " is a direct method of the problem: it has no options (list it by name)");
   }
@@ -616,19 +609,15 @@ std::vector<Source> sources_of(const SuiteGroup& g, const ProblemEntry& entry,
   std::vector<Source> out;
   for (const auto& file : g.files) {
     check_stop(stop);
-    nlohmann::json doc;
     const std::string text = read_file(file);
-    try {
-      doc = parse_json_strict(text);
-    } catch (const nlohmann::json::exception& e) {
-      throw SuiteError(file + ": malformed JSON: " + e.what());
-    } catch (const InputError& e) {
-      throw SuiteError(file + ": " + e.what());
-    }
     Source s;
     s.input = "instance file " + file;
     s.hash = fnv1a64(text);
-    s.instances.push_back(build(entry, doc, file));
+    try {
+      s.instances.push_back(read_instance(entry, text));
+    } catch (const InputError& e) {
+      throw SuiteError(file + ": " + e.what());
+    }
     s.names.push_back(s.instances.back()->name());
     out.push_back(std::move(s));
   }
@@ -705,7 +694,7 @@ SuiteSize suite_size(const Suite& suite) {
     double runs = 0.0;  // jobs per source
     for (const auto& config : group_solvers(g, entry)) {
       const std::string& name = config.name;
-      if (const NamedItem* direct = direct_solver(entry, name)) {
+      if (const NamedItem* direct = find_direct_solver(entry, name)) {
         runs += direct->uses_initial_guess() ? static_cast<double>(g.inits.size()) : 1.0;
         continue;
       }
@@ -847,7 +836,7 @@ std::vector<Job> expand(const Suite& suite, const std::function<bool()>& stop) {
       if (!selection.source(source.names)) continue;
       for (const auto& config : solvers) {
         if (!selection.solver(config.label)) continue;
-        const NamedItem* direct = direct_solver(entry, config.name);
+        const NamedItem* direct = find_direct_solver(entry, config.name);
         for (const auto& [formulation, init] :
              runs_of(g, entry, formulations, direct, config.name)) {
           // An init kind this instance cannot provide (truth-perturbed without a truth) is

@@ -161,32 +161,16 @@ std::unique_ptr<kb::Instance> load_instance(const kb::ProblemEntry& entry, const
     const std::string what = e.what();
     throw UsageError{path, what.substr(std::min(what.size(), path.size() + 2))};
   }
-  nlohmann::json doc;
   try {
-    // Malformed text, a key twice, nesting deeper than kb::kMaxJsonDepth.
-    doc = kb::parse_json_strict(text);
+    // Malformed text, a key twice, nesting deeper than kb::kMaxJsonDepth, the reader's refusal.
+    return kb::read_instance(entry, text, overrides);
   } catch (const kb::InputError& e) {
     throw UsageError{path, e.what()};
   }
-  if (overrides.is_object() && doc.is_object()) doc.update(overrides);
-  try {
-    return entry.from_json(doc);
-  } catch (const kb::InputError& e) {
-    throw UsageError{path, e.what()};
-  } catch (const nlohmann::json::exception& e) {
-    throw UsageError{path, std::string("unexpected JSON structure: ") + e.what()};
-  }
-}
-
-const kb::NamedItem* direct_solver(const kb::ProblemEntry& entry, const std::string& solver) {
-  for (const auto& d : entry.direct_solvers) {
-    if (d.name == solver) return &d;
-  }
-  return nullptr;
 }
 
 bool is_direct(const kb::ProblemEntry& entry, const std::string& solver) {
-  return direct_solver(entry, solver) != nullptr;
+  return kb::find_direct_solver(entry, solver) != nullptr;
 }
 
 // "circle_fit" or "a, b": the problems that declare the instance option `name`.
@@ -482,7 +466,7 @@ int cmd_solve(const SolveArgs& a) {
   kb::SolveOptions options = options_of(a);
   options.backend_options = backend_options;
   if (!a.init.empty()) {
-    const kb::NamedItem* direct = direct_solver(entry, solver);
+    const kb::NamedItem* direct = kb::find_direct_solver(entry, solver);
     if (direct != nullptr && !direct->uses_initial_guess()) {
       throw UsageError{"--init", "'" + solver + "' needs no initial guess"};
     }
@@ -503,7 +487,7 @@ int cmd_solve(const SolveArgs& a) {
   }
   // The row's init column: the kind given, else the formulation's default start ("none" for
   // a direct solver that takes no guess).
-  const kb::NamedItem* direct = direct_solver(entry, solver);
+  const kb::NamedItem* direct = kb::find_direct_solver(entry, solver);
   const std::string init = !a.init.empty()                                      ? a.init
                            : direct != nullptr && !direct->uses_initial_guess() ? "none"
                                                                                 : "default";

@@ -181,6 +181,24 @@ nlohmann::json parse_json_strict(const std::string& text) {
   }
 }
 
+std::unique_ptr<Instance> read_instance(const ProblemEntry& entry, const std::string& text,
+                                        const nlohmann::json& overrides) {
+  nlohmann::json doc = parse_json_strict(text);
+  if (overrides.is_object() && doc.is_object()) doc.update(overrides);
+  try {
+    return entry.from_json(doc);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(std::string("unexpected JSON structure: ") + e.what());
+  }
+}
+
+const NamedItem* find_direct_solver(const ProblemEntry& entry, const std::string& name) {
+  for (const auto& d : entry.direct_solvers) {
+    if (d.name == name) return &d;
+  }
+  return nullptr;
+}
+
 std::vector<std::array<double, 3>> read_points(const nlohmann::json& doc, const std::string& key) {
   if (!doc.contains(key)) throw InputError("missing key \"" + key + "\"");
   const auto& list = doc.at(key);

@@ -461,6 +461,15 @@ inline constexpr int kMaxJsonDepth = 64;
 // Every JSON file kinbench reads goes through it: instances, suites, meta.json.
 nlohmann::json parse_json_strict(const std::string& text);
 
+// The one reader of an instance file's text (`kinbench solve --input`, a suite's `files`):
+// parse_json_strict, the top-level keys of `overrides` over the file's (circle_fit's "step"),
+// then the problem's reader. Throws InputError: malformed JSON, the reader's refusal, or an
+// unexpected JSON structure; the caller names the file.
+std::unique_ptr<Instance> read_instance(const ProblemEntry& entry, const std::string& text,
+                                        const nlohmann::json& overrides = {});
+// The direct (closed-form) solver of `entry` named `name`; null when none is.
+const NamedItem* find_direct_solver(const ProblemEntry& entry, const std::string& name);
+
 // JSON readers shared by the problems' instance parsers; each throws InputError naming `what`.
 std::vector<std::array<double, 3>> read_points(const nlohmann::json& doc, const std::string& key);
 // obj[key] as a finite 3-vector; `where` names obj in the error ("\"truth\"").
