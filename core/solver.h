@@ -29,6 +29,7 @@
 #include "core/any_problem.h"
 #include "core/settings.h"
 #include "core/size_model.h"
+#include "core/trace.h"
 
 namespace kinbench {
 
@@ -103,6 +104,12 @@ struct SolveOptions {
   bool solution_details = true;
   // The backend's native options, already checked and canonical (Solver::check_options).
   BackendOptions backend_options;
+  // kinbench's, not a backend option: when set, the backend records its iterates into it
+  // through its library's own hook (core/trace.h): Trace::begin() where its solve clock starts,
+  // Trace::record() at each iterate, in the formulation's parameters. Set only on the untimed
+  // replay of a row (bench/trace_rows.h), never on a timed solve. Null: no recording, and no
+  // cost of it.
+  Trace* trace = nullptr;
 };
 
 struct SolveResult {
