@@ -213,9 +213,15 @@ std::vector<std::string> checked_record(const std::vector<std::string>& header,
                                         const std::string& where) {
   static const std::set<std::string, std::less<>> integers = {"trial", "iterations", "evaluations",
                                                               "jacobian_evaluations", "repeats"};
-  static const std::set<std::string, std::less<>> reals = {"noise",        "setup_time_s",
-                                                           "solve_time_s", "solve_time_min_s",
-                                                           "objective",    "reference_objective"};
+  static const std::set<std::string, std::less<>> reals = {"noise",
+                                                           "setup_time_s",
+                                                           "solve_time_s",
+                                                           "solve_time_min_s",
+                                                           "solve_time_q1_s",
+                                                           "solve_time_q3_s",
+                                                           "solve_time_max_s",
+                                                           "objective",
+                                                           "reference_objective"};
   std::vector<std::string> out = record;
   for (size_t k = 0; k < header.size() && k < record.size(); ++k) {
     const std::string& name = header[k];
@@ -235,6 +241,15 @@ std::vector<std::string> checked_record(const std::vector<std::string>& header,
       if (!cell.empty() && !whole_integer(cell, 0)) refuse("not a seed (a whole number >= 0)");
     } else if (reals.count(name) || name.rfind("param_", 0) == 0 || name.rfind("metric_", 0) == 0) {
       if (!cell.empty() && !whole_number(cell)) refuse("not a finite number");
+    } else if (name == "solve_times_s") {
+      size_t from = 0;
+      while (!cell.empty() && from <= cell.size()) {
+        const size_t to = std::min(cell.find(';', from), cell.size());
+        if (!whole_number(cell.substr(from, to - from))) {
+          refuse("not a ';'-separated list of finite numbers");
+        }
+        from = to + 1;
+      }
     }
   }
   return out;

@@ -1,6 +1,8 @@
 #include "bench/record.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace kinbench {
 namespace {
@@ -10,7 +12,25 @@ nlohmann::ordered_json real(double v) {
   return std::isfinite(v) ? nlohmann::ordered_json(v + 0.0) : nlohmann::ordered_json(nullptr);
 }
 
+// Every sample in its shortest round-trip text, ';'-separated ("" for none).
+std::string sample_list(const std::vector<double>& samples) {
+  std::string text;
+  for (double v : samples) {
+    if (!text.empty()) text += ';';
+    text += std::isfinite(v) ? shortest_text(v + 0.0) : std::string("nan");
+  }
+  return text;
+}
+
 }  // namespace
+
+double quantile(const std::vector<double>& sorted, double q) {
+  if (sorted.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const double at = q * static_cast<double>(sorted.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(at));
+  const size_t hi = std::min(lo + 1, sorted.size() - 1);
+  return sorted[lo] + (at - static_cast<double>(lo)) * (sorted[hi] - sorted[lo]);
+}
 
 nlohmann::ordered_json row_record(const std::string& suite, const RowId& id,
                                   const RowTiming& timing, const Outcome& o) {
@@ -35,8 +55,14 @@ nlohmann::ordered_json row_record(const std::string& suite, const RowId& id,
   j["jacobian_evaluations"] = r.jacobian_evaluations;
   j["setup_time_s"] = real(r.setup_time_s);
   j["solve_time_s"] = real(r.solve_time_s);
-  j["solve_time_min_s"] = real(timing.solve_time_min_s);
-  j["repeats"] = timing.repeats;
+  std::vector<double> sorted = timing.samples;
+  std::sort(sorted.begin(), sorted.end());
+  j["solve_time_min_s"] = real(quantile(sorted, 0.0));
+  j["solve_time_q1_s"] = real(quantile(sorted, 0.25));
+  j["solve_time_q3_s"] = real(quantile(sorted, 0.75));
+  j["solve_time_max_s"] = real(quantile(sorted, 1.0));
+  j["solve_times_s"] = sample_list(timing.samples);
+  j["repeats"] = static_cast<int>(timing.samples.size());
   j["objective"] = real(o.objective);
   j["reference_objective"] = ref ? real(ref->objective) : nullptr;
   j["reference_certified"] = ref ? nlohmann::ordered_json(ref->certified) : nullptr;

@@ -14,14 +14,18 @@
 
 namespace kinbench {
 
-// The timed solves behind a row's solve_time_s (their median): how many, and the fastest; and
-// the settings the row ran under (its job's), so that every verdict and gap can be recomputed
-// from the row alone.
+// The timed solves behind a row's solve_time_s (their median): every sample, in the order they
+// ran (the CSV's solve_times_s; its repeats, minimum, quartiles and maximum are read off them);
+// and the settings the row ran under (its job's), so that every verdict and gap can be
+// recomputed from the row alone.
 struct RowTiming {
-  int repeats = 1;
-  double solve_time_min_s = 0.0;
+  std::vector<double> samples;
   RowSettings settings;
 };
+
+// The q-quantile (0 <= q <= 1) of `sorted` with linear interpolation between order statistics
+// (numpy's default, Hyndman & Fan's type 7): the median is quantile(s, 0.5). NaN for none.
+double quantile(const std::vector<double>& sorted, double q);
 
 // The row's facts, in the CSV's fixed-column order: text columns as strings, counts as
 // integers, reals as numbers or null (NaN, ±inf: no value), reference_certified as a boolean

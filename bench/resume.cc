@@ -6,6 +6,7 @@
 
 #include "bench/csv.h"
 #include "bench/io.h"
+#include "bench/trace_rows.h"
 
 namespace kinbench {
 namespace {
@@ -125,6 +126,37 @@ std::set<std::string> rows_to_resume(const std::string& csv_path, const std::str
   }
   if (torn) write_file_atomic(csv_path, kept);
   return present;
+}
+
+void keep_traces_of(const std::string& traces_path, const std::set<std::string>& present) {
+  std::error_code ec;
+  if (!std::filesystem::exists(traces_path, ec)) return;
+  const std::string text = read_own_file(traces_path);
+  size_t complete = 0;
+  const auto records = csv_parse(text, &complete);
+  if (records.empty()) return;  // a header cut short: rewritten as a new file
+  if (csv_line(records.front()) != trace_csv_header()) {
+    throw SuiteError(traces_path +
+                     ": not a traces file of this kinbench (its header differs); "
+                     "choose another --out");
+  }
+  const IdColumns cols = id_columns(records.front(), traces_path);
+  std::string kept = trace_csv_header() + "\n";
+  bool changed = complete < text.size();
+  for (size_t i = 1; i < records.size(); ++i) {
+    std::string key;
+    try {
+      key = records[i].size() == records.front().size() ? row_key(records[i], cols) : "";
+    } catch (const SuiteError&) {
+      key.clear();
+    }
+    if (key.empty() || present.count(key) == 0) {
+      changed = true;
+      continue;
+    }
+    kept += csv_line(records[i]) + "\n";
+  }
+  if (changed) write_file_atomic(traces_path, kept);
 }
 
 }  // namespace kinbench

@@ -24,4 +24,11 @@ std::set<std::string> rows_to_resume(const std::string& csv_path, const std::str
                                      const Suite& suite, const std::string& header,
                                      const nlohmann::json& inputs, bool resume);
 
+// On a resume, the traces file `traces_path` (bench/trace_rows.h) keeps only the lines of the
+// rows in `present` (the rows its results CSV holds), and no torn last line: a run killed
+// between a row's trace and its row wrote a trace its rerun writes again. Nothing when the file
+// does not exist; a file that is not a traces CSV of this version (another header) is refused
+// (SuiteError), never overwritten.
+void keep_traces_of(const std::string& traces_path, const std::set<std::string>& present);
+
 }  // namespace kinbench

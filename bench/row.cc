@@ -10,17 +10,7 @@
 #include "bench/solve.h"
 
 namespace kinbench {
-namespace {
-
-// The median of the timed solves (the row's solve_time_s); `times` is sorted.
-double median(const std::vector<double>& times) {
-  const size_t mid = times.size() / 2;
-  return times.size() % 2 ? times[mid] : 0.5 * (times[mid - 1] + times[mid]);
-}
-
-}  // namespace
-
-RowTiming row_settings(const Job& job) { return {0, NAN, job.settings}; }
+RowTiming row_settings(const Job& job) { return {{}, job.settings}; }
 
 std::string failure_row(const Job& job, size_t k, const std::string& suite, Status status,
                         const std::string& reason, const CsvColumns& columns,
@@ -56,7 +46,8 @@ void mark_out_of_memory(Outcome& o, std::uint64_t failed) {
 
 std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
                                      const CsvColumns& columns,
-                                     const std::function<void(const std::string&)>& emit) {
+                                     const std::function<void(const std::string&)>& emit,
+                                     const TraceSink& trace) {
   std::vector<std::string> rows;
   const bool direct = job.formulation == kClosedForm;
   // Under init `previous`, the x the solver found for the step before (in the job's
@@ -73,6 +64,7 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
     RowTiming timing = row_settings(job);
     Status failure = Status::kError;  // without an outcome: its status and reason
     std::string why, raw;
+    std::vector<TraceRow> points;
     bool out_of_memory = false;
     begin_allocation_step();
     try {
@@ -88,12 +80,12 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
       }
       const std::string formulation = direct ? "" : job.formulation;
       std::vector<double> times;
-      o = solve_timed(instance, job.backend, formulation, options, job.settings.repeats, &times);
-      timing.repeats = static_cast<int>(times.size());
+      o = solve_timed(instance, job.backend, formulation, options, job.settings.repeats, &times,
+                      trace ? &points : nullptr);
       if (!times.empty()) {
+        timing.samples = times;
         std::sort(times.begin(), times.end());
-        o.result.solve_time_s = median(times);
-        timing.solve_time_min_s = times.front();
+        o.result.solve_time_s = quantile(times, 0.5);
       }
       // The key columns are the row's id; the Outcome (Instance::solve: closed_form for a
       // direct solver) must agree with it, never be overwritten.
@@ -129,6 +121,9 @@ std::vector<std::string> execute_job(const Job& job, const std::string& suite_na
                                  std::string("exception: ") + e.what(), columns));
       have_outcome = false;
     }
+    // A row without its own outcome (or out of memory) has no trace: its points, if any, are
+    // of a solve the row does not stand for.
+    if (trace) trace(have_outcome && !out_of_memory ? trace_csv_lines(suite_name, id, points) : "");
     if (emit) emit(rows.back());
     // An answer the problem judged (its objective is set; NaN without an answer) whose
     // parameters are the guess formulation's: the solver's own x, passed on as it is.

@@ -23,9 +23,16 @@ RowTiming row_settings(const Job& job);
 // row as soon as it is made. A row during whose solves an allocation failed (bench/memory.h) is
 // `error` "out of memory (limit ...)", whatever the solver then claimed: the claim is in its
 // reason and raw_status.
+//
+// With `trace` set, each row with an answer also gets its traced replay (bench/solve.h,
+// solve_timed), and `trace` sees the row's traces CSV lines (bench/trace_rows.h; "" for none)
+// just before `emit` sees the row: a run writes them before the row, so that a row in the
+// results CSV always has its whole trace.
+using TraceSink = std::function<void(const std::string& lines)>;
 std::vector<std::string> execute_job(const Job& job, const std::string& suite_name,
                                      const CsvColumns& columns,
-                                     const std::function<void(const std::string&)>& emit = nullptr);
+                                     const std::function<void(const std::string&)>& emit = nullptr,
+                                     const TraceSink& trace = nullptr);
 
 // The row of the job's `k`-th instance when its solve produced no outcome of its own (crash,
 // timeout, worker error, not run after an earlier step's failure): `status`, `reason`, the

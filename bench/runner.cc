@@ -24,6 +24,7 @@
 #include "bench/meta.h"
 #include "bench/progress.h"
 #include "bench/resume.h"
+#include "bench/trace_rows.h"
 #include "solvers/registry.h"
 
 namespace kinbench {
@@ -462,6 +463,19 @@ void hold_interrupts() {
   for (int sig : kInterruptSignals) sigaction(sig, &action, nullptr);
 }
 
+std::string traces_path_of(const std::string& results_path) {
+  const fs::path path(results_path);
+  const std::string name = path.filename().string();
+  std::string traces;
+  if (name.rfind("results", 0) == 0) {
+    traces = "traces" + name.substr(7);
+  } else {
+    const std::string stem = path.stem().string();
+    traces = (stem.empty() ? name : stem) + ".traces.csv";
+  }
+  return (path.parent_path() / traces).string();
+}
+
 std::string results_name(const RunOptions& o) {
   if (!o.sharded && o.shards <= 1) return "results.csv";
   return "results.shard-" + std::to_string(o.shard) + "-of-" + std::to_string(o.shards) + ".csv";
@@ -507,6 +521,7 @@ WorkerSettings worker_settings(const std::string& suite_name, const CsvColumns& 
                           options.jobs_per_worker,
                           memory.allowance_bytes};
   settings.memory_limit_text = memory.text;
+  settings.trace = options.trace;
   return settings;
 }
 
@@ -562,7 +577,21 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   for (size_t j : queue) {
     for (const auto& instance : all[j].instances) references.count(all[j], *instance);
   }
+  // The traces: on a resume, only those of the rows the results CSV holds (one killed between a
+  // row's trace and its row wrote a trace that its rerun writes again).
+  // A run that fails before it starts leaves neither file it created.
+  if (options.trace) {
+    summary.traces_path = traces_path_of(summary.csv_path);
+    keep_traces_of(summary.traces_path, present);
+  }
   CsvAppender csv(summary.csv_path, header);
+  std::optional<CsvAppender> traces;
+  try {
+    if (options.trace) traces.emplace(summary.traces_path, trace_csv_header());
+  } catch (const IoError&) {
+    csv.discard();
+    throw;
+  }
   nlohmann::json meta =
       start_meta(suite, options, summary.meta_path, inputs, jobs_meta(options, summary, memory));
   meta["references"] = references.json();  // filled in as the workers compute them
@@ -570,15 +599,29 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
     write_file_atomic(summary.meta_path, meta.dump(2) + "\n");
   } catch (const IoError&) {
     csv.discard();  // a new CSV with no row: the run never started
+    if (traces) traces->discard();
     throw;
   }
   summary.started = true;
 
   Progress progress(options.progress, rows_total, started);
   WorkerEvents events;
+  // A row's trace lines arrive just before the row (WorkerEvents::trace) and are written just
+  // before it: a row in the results CSV has its whole trace.
+  std::string pending_trace;
+  events.trace = [&](const Job&, size_t, const std::string& lines) { pending_trace = lines; };
+  const auto failed = [&]() -> const std::string& {
+    return traces && !traces->failed().empty() ? traces->failed() : csv.failed();
+  };
   events.row = [&](const Job& job, size_t k, const std::string& row) {
-    if (!csv.failed().empty()) return;
+    std::string lines;
+    lines.swap(pending_trace);
+    if (!failed().empty()) return;
     if (present.insert(job.rows[k].key()).second) {
+      if (traces && !lines.empty()) {
+        lines.pop_back();  // append() ends it
+        if (!traces->append(lines)) return;
+      }
       if (!csv.append(row)) return;
       ++summary.rows_written;
     }
@@ -587,7 +630,7 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   events.reference = [&](const Job& job, const Instance& instance) {
     references.count(job, instance);
   };
-  events.stop = [&] { return g_interrupted != 0 || !csv.failed().empty(); };
+  events.stop = [&] { return g_interrupted != 0 || !failed().empty(); };
   events.tick = [&] { progress.report(false); };
   const WorkerSettings settings = worker_settings(suite.name, columns, options, memory);
   // The workers could not run (WorkerError), or the harness itself failed: meta.json says
@@ -602,25 +645,29 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   }
   summary.interrupted = g_interrupted != 0;
   progress.report(true);
+  if (traces) traces->close();
   csv.close();
 
   summary.wall_s = std::chrono::duration<double>(Clock::now() - started).count();
+  const std::string write_error = failed();
   finish_meta(&meta, summary, rows_before,
-              !csv.failed().empty()   ? "write_failed"
+              !write_error.empty()    ? "write_failed"
               : !worker_error.empty() ? "failed"
               : summary.interrupted   ? "interrupted"
                                       : "complete");
   meta["references"] = references.json();
   meta["jobs"] = jobs_meta(options, summary, memory);
-  const std::string error = !csv.failed().empty() ? csv.failed() : worker_error;
+  meta["traces"] = traces ? nlohmann::json(fs::path(summary.traces_path).filename().string())
+                          : nlohmann::json(nullptr);
+  const std::string error = !write_error.empty() ? write_error : worker_error;
   if (!error.empty()) {
-    meta[!csv.failed().empty() ? "write_error" : "error"] = utf8_escaped(error);
+    meta[!write_error.empty() ? "write_error" : "error"] = utf8_escaped(error);
     try {
       write_file_atomic(summary.meta_path, meta.dump(2) + "\n");
     } catch (const IoError&) {
       // The disk that refused a row may refuse this too; the row's error is the one to report.
     }
-    if (!csv.failed().empty()) throw IoError(csv.failed());
+    if (!write_error.empty()) throw IoError(write_error);
     std::rethrow_exception(failure);
   }
   write_file_atomic(summary.meta_path, meta.dump(2) + "\n");

@@ -42,6 +42,9 @@ struct RunOptions {
   double memory_limit_bytes = 0.0;
   // memory_limit_bytes is kinbench's default (default_memory_limit_bytes), not the user's.
   bool memory_limit_default = false;
+  // Each row with an answer gets its traced replay, written to traces[.shard-K-of-N].csv
+  // beside the results CSV (docs/benchmarking.md, "Traces"); `kinbench run --no-trace` clears it.
+  bool trace = true;
 };
 
 // The default per-worker memory limit: 80 % of the machine's physical memory shared among
@@ -72,8 +75,9 @@ std::string check_workers(int jobs, int cores, double physical_bytes);
 
 struct RunSummary {
   std::string csv_path, meta_path;
-  int jobs_total = 0;    // in this shard
-  int jobs_resumed = 0;  // skipped: all their rows were already in the CSV
+  std::string traces_path;  // empty when the run records no traces
+  int jobs_total = 0;       // in this shard
+  int jobs_resumed = 0;     // skipped: all their rows were already in the CSV
   int rows_written = 0;
   bool interrupted = false;
   // meta.json was written: false when an interrupt came before the run started (while the
@@ -97,6 +101,9 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options);
 
 // The CSV file name of a run: results.csv, or results.shard-K-of-N.csv when sharded.
 std::string results_name(const RunOptions& options);
+// The traces file beside a results CSV: results[.shard-K-of-N].csv -> traces[...].csv; any other
+// name.csv -> name.traces.csv. `results_path` may have a directory.
+std::string traces_path_of(const std::string& results_path);
 
 // For a merge that must be a whole run (merge --require-complete): each CSV's meta file beside
 // it (results[.shard-K-of-N].csv -> meta[...].json) says "status": "complete" at its top level

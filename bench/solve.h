@@ -6,6 +6,7 @@
 #include <string_view>
 #include <vector>
 
+#include "bench/trace_rows.h"
 #include "core/any_problem.h"
 #include "core/outcome.h"
 #include "problems/instance.h"
@@ -41,7 +42,12 @@ Outcome solve(const Instance& instance, std::string_view solver, std::string_vie
 // and the instance layer (decoding, judging, metrics, a polish) runs once, on the last solve:
 // the warm-up and the other repeats are the backend's solve alone. `times` gets the timed
 // solves' solve_time_s, in order. A warm-up that is `skipped` is not repeated.
+// When `trace` is given it gets the row's trace (bench/trace_rows.h; docs/benchmarking.md,
+// "Traces"): a backend's from one more, untimed solve with SolveOptions::trace set, after the
+// timed ones (none for a row without an answer, or one that timed out or raised an error); a
+// direct solver's is its answer at the median time.
 Outcome solve_timed(const Instance& instance, std::string_view solver, std::string_view formulation,
-                    const SolveOptions& options, int repeats, std::vector<double>* times);
+                    const SolveOptions& options, int repeats, std::vector<double>* times,
+                    std::vector<TraceRow>* trace = nullptr);
 
 }  // namespace kinbench

@@ -31,7 +31,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Frames from a worker: 'R' (a row), 'F' (a reference), 'E' (a failure outside a solve), 'O' (an
+// Frames from a worker: 'R' (a row), 'T' (the traces CSV lines of the row it sends next), 'F' (a
+// reference), 'E' (a failure outside a solve), 'O' (an
 // allocation failed in this job: retire me after it), 'D' (the job is done), 'X' (the worker
 // cannot run as asked: the run stops), then the 8-byte length, then the bytes.
 // A worker that cannot reach its parent (the pipe is gone) has no one to work for: it exits.
@@ -103,10 +104,14 @@ bool read_exact(int fd, void* data, size_t n) {
         send_frame(out, 'F', std::to_string(k) + " " + text);
       }
       const auto emit = [&](const std::string& row) { send_frame(out, 'R', row); };
+      const TraceSink trace = [&](const std::string& lines) {
+        if (!lines.empty()) send_frame(out, 'T', lines);
+      };
       if (settings.execute) {
         settings.execute(job, emit);
       } else {
-        execute_job(job, settings.suite_name, settings.columns, emit);
+        execute_job(job, settings.suite_name, settings.columns, emit,
+                    settings.trace ? trace : TraceSink());
       }
     } catch (const std::exception& e) {
       send_frame(out, 'E', e.what());
@@ -133,6 +138,7 @@ struct Worker {
   int references_pending = 0;  // references it computes before its solves (sent as 'F')
   std::string buffer;          // bytes received, not yet a whole frame
   size_t rows = 0;             // rows received of the current job
+  std::string trace;           // a 'T' frame: the traces lines of the row that comes next
   bool done = false;           // its 'D' frame arrived
   std::string error;           // an 'E' frame: the worker failed outside a solve
   Clock::time_point deadline;
@@ -273,7 +279,11 @@ void Pool::retire(Worker& w) {
 
 void Pool::take_frame(Worker& w, char type, const std::string& payload) {
   const Job& job = jobs_[w.job];
-  if (type == 'R' && w.rows < job.rows.size()) {
+  if (type == 'T') {
+    w.trace = payload;
+  } else if (type == 'R' && w.rows < job.rows.size()) {
+    if (!w.trace.empty() && events_.trace) events_.trace(job, w.rows, w.trace);
+    w.trace.clear();
     events_.row(job, w.rows, payload);
     ++w.rows;
     renew_deadline(w);

@@ -65,12 +65,18 @@ struct WorkerSettings {
       nullptr;
   std::function<std::string(const Job& job, size_t k, Status status, const std::string& reason)>
       failure_text = nullptr;
+  // Each row with an answer gets its traced replay (execute_job's `trace`), and its traces
+  // lines reach WorkerEvents::trace just before the row reaches WorkerEvents::row.
+  bool trace = false;
 };
 
 struct WorkerEvents {
   // The row of job.rows[k]: the worker's own, or the failure row made for a worker that ended
   // without it (the first missing row says why; the rest of a trajectory are `skipped`).
   std::function<void(const Job& job, size_t k, const std::string& row)> row;
+  // The traces CSV lines (bench/trace_rows.h) of job.rows[k], from the worker, just before its
+  // row; never for a failure row the parent makes. May be empty (no traces).
+  std::function<void(const Job& job, size_t k, const std::string& lines)> trace;
   // The reference of `instance` arrived from a worker and was adopted (later jobs on the
   // instance fork with it).
   std::function<void(const Job& job, const Instance& instance)> reference;

@@ -233,8 +233,7 @@ nlohmann::ordered_json outcome_json(const kb::ProblemEntry& entry, const kb::Ins
                      "",
                      init};
   // One solve, its one sample: repeats 1 and the fastest is it.
-  const kb::RowTiming timing{1,
-                             o.result.solve_time_s,
+  const kb::RowTiming timing{{o.result.solve_time_s},
                              {1, options.time_limit_s, options.max_iterations, options.target_gap}};
   nlohmann::ordered_json j = kb::row_record("", id, timing, o);
   for (const char* key : {"suite", "trial", "seed", "noise"}) j.erase(key);
@@ -498,7 +497,7 @@ int cmd_solve(const SolveArgs& a) {
 struct RunArgs {
   std::string suite, out = "results", shard;  // no --shard: one whole run, results.csv
   bool sharded = false;                       // --shard was given
-  bool resume = false, no_progress = false;
+  bool resume = false, no_progress = false, no_trace = false;
   int jobs = 1;
   double memory_limit_gb = -1.0;  // < 0: default_memory_limit_bytes
   // Ad hoc: a one-group suite from the command line (one --problem, --input files, --solver
@@ -592,6 +591,7 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
   options.memory_limit_default = a.memory_limit_gb < 0.0;
   options.command_line = command_line;
   options.progress = !a.no_progress;
+  options.trace = !a.no_trace;
   kb::RunSummary s;
   try {
     s = kb::run_suite(suite, options);
@@ -662,13 +662,39 @@ int cmd_merge(const std::vector<std::string>& inputs, const std::string& out,
     std::cerr << "kinbench: " << one_line(e.what()) << "\n";
     return 2;
   }
+  // The traces beside the inputs (traces[.shard-K-of-N].csv) go beside --out: every input's,
+  // or none (a merged traces file that lacks some inputs' rows would look whole).
+  std::vector<std::string> traces;
+  for (const auto& input : inputs) {
+    const std::string path = kb::traces_path_of(input);
+    std::error_code ec;
+    if (std::filesystem::exists(path, ec)) traces.push_back(path);
+  }
+  std::string traces_text, traces_note;
+  if (!traces.empty() && out.empty()) {
+    traces_note = "; traces not merged (they go beside --out)";
+  } else if (!traces.empty() && traces.size() < inputs.size()) {
+    traces_note = "; traces not merged: " + std::to_string(inputs.size() - traces.size()) +
+                  " of the inputs have none beside them";
+  } else if (!traces.empty()) {
+    try {
+      traces_text = kb::merge_traces(traces);
+    } catch (const kb::SuiteError& e) {
+      std::cerr << "kinbench: " << one_line(e.what()) << "\n";
+      return 2;
+    }
+  }
   if (out.empty()) {
     kb::write_stdout(text);
   } else {
+    if (!traces_text.empty()) {
+      kb::write_file_atomic(kb::traces_path_of(out), traces_text);
+      traces_note = "; traces in " + kb::traces_path_of(out);
+    }
     kb::write_file_atomic(out, text);
   }
   std::cerr << "kinbench: merged " << inputs.size() << " files; " << duplicates
-            << " duplicate rows dropped\n";
+            << " duplicate rows dropped" << traces_note << "\n";
   return 0;
 }
 
@@ -964,6 +990,9 @@ void define_run(Commands& c) {
                    "of the physical memory, shared among --jobs)")
       ->check(CLI::Range(0.0, 1e6));
   run_cmd->add_flag("--no-progress", run.no_progress, "no progress on stderr");
+  run_cmd->add_flag("--no-trace", run.no_trace,
+                    "no traced replay of each row, no traces.csv (docs/benchmarking.md, "
+                    "\"Traces\")");
   run_cmd
       ->add_option("--max-jobs", run.max_jobs,
                    "refuse a suite of more jobs or instances than this (default 200000)")

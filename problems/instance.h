@@ -79,6 +79,17 @@ class Instance {
     if (init.empty() || init == "default") return this->formulation(formulation)->initial_guess();
     throw InputError("this problem has no initial guess '" + excerpt(init) + "' (default)");
   }
+  // kinbench's objective of a point a backend passed through (a traced iterate, core/trace.h):
+  // the parameters `x` of `formulation` decoded and judged as an answer, outside every solve's
+  // timing. nullopt when x is no answer (it cannot be decoded). `floor` is the objective floor
+  // of the instance's gaps (core/verdict.h, objective_gap).
+  struct PointValue {
+    double objective = std::numeric_limits<double>::quiet_NaN();
+    bool feasible = false;
+    double floor = 0.0;
+  };
+  virtual std::optional<PointValue> evaluate_point(std::string_view formulation,
+                                                   const std::vector<double>& x) const = 0;
   // The verdict's basin distance for this instance (ProblemEntry::basin_distance, which the
   // registry's reader sets on every instance it makes; core/verdict.h, kBasinDistance).
   double basin_distance() const { return basin_distance_; }
@@ -124,6 +135,15 @@ class ProblemInstance : public Instance {
       answer = decode(out->formulation, out->result.x);
     }
     finish(answer, options, out);
+  }
+
+  std::optional<PointValue> evaluate_point(std::string_view formulation,
+                                           const std::vector<double>& x) const final {
+    const std::optional<Answer> answer = decode(formulation, x);
+    if (!answer) return std::nullopt;
+    const Judgement j = judge(*answer);
+    return PointValue{
+        .objective = j.objective, .feasible = j.infeasible.empty(), .floor = objective_floor()};
   }
 
   const Reference& reference() const final { return *reference_ptr(); }

@@ -764,7 +764,7 @@ TEST_F(Cli, RunWritesTheCsvWithTheFixedColumnsFirst) {
             "suite,problem,instance,formulation,solver,solver_options,trial,seed,noise,init,status,"
             "reason,raw_status,"
             "iterations,evaluations,jacobian_evaluations,setup_time_s,solve_time_s,solve_time_min_"
-            "s,repeats,objective,"
+            "s,solve_time_q1_s,solve_time_q3_s,solve_time_max_s,solve_times_s,repeats,objective,"
             "reference_objective,reference_certified,reference_hits,objective_floor,target_gap,"
             "time_limit_s,max_iterations,param_points,param_size,param_"
             "rotation_deg,param_translation,"

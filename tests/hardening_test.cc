@@ -814,7 +814,8 @@ TEST_F(Hardening, AFileSizeLimitIsAFailedWriteNotASignal) {
   EXPECT_EQ(lines(r.err), 1) << r.err;
   EXPECT_NE(r.err.find("File too large"), std::string::npos) << r.err;
   EXPECT_EQ(nlohmann::json::parse(slurp(out + "/meta.json"))["status"], "write_failed");
-  EXPECT_EQ(files_in(out), (std::set<std::string>{"meta.json", "results.csv", "results.csv.lock"}));
+  EXPECT_EQ(files_in(out),
+            (std::set<std::string>{"meta.json", "results.csv", "results.csv.lock", "traces.csv"}));
   const CliRun resumed = run("run --suite " + suite + " --no-progress --resume --out " + out);
   EXPECT_EQ(resumed.code, 0) << resumed.err;
   EXPECT_EQ(lines(slurp(out + "/results.csv")), 121);

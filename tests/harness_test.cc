@@ -854,7 +854,7 @@ TEST(Csv, ReasonAndRawStatusHoldAnyText) {
   const RowId id{"rigid_correction", "case", "reduced", "ceres", "", 0, "", "", "default"};
   const CsvColumns columns{{}, {"objective_gap"}};
   const std::string text = csv_header(columns) + "\n" +
-                           csv_row("t", id, RowTiming{1, 0.0, {}}, o, nullptr, columns) + "\n";
+                           csv_row("t", id, RowTiming{{0.0}, {}}, o, nullptr, columns) + "\n";
   size_t complete = 0;
   const auto records = csv_parse(text, &complete);
   EXPECT_EQ(complete, text.size());
@@ -885,7 +885,7 @@ TEST(Csv, TextCellsAreEscapedAgainstFormulasAndReadBackAsTheirValues) {
                  "\tinit"};
   const CsvColumns columns{{}, {"objective_gap"}};
   const std::string text = csv_header(columns) + "\n" +
-                           csv_row("'quoted", id, RowTiming{1, 0.0, {}}, o, nullptr, columns);
+                           csv_row("'quoted", id, RowTiming{{0.0}, {}}, o, nullptr, columns);
   const auto records = csv_parse(text + "\n", nullptr);
   ASSERT_EQ(records.size(), 2u);
   const auto& h = records[0];
