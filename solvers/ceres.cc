@@ -8,7 +8,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <exception>
+#include <limits>
 #include <optional>
 
 #include "core/timer.h"
@@ -179,6 +181,34 @@ constexpr double kSparseSecondsPerUnit = 5e-8;
 // (32 MB, as TinySolver and GSL) it declines.
 constexpr double kMaxDenseJacobianEntries = 4e6;
 
+// A traced solve's hook (core/trace.h): Ceres calls it after each iteration (and once for the
+// start, iteration 0), with update_state_every_iteration set so that the parameter block `x`
+// holds the current accepted point. Only the start and successful steps are recorded: after a
+// rejected step the point is the one recorded before.
+class TraceCallback final : public ceres::IterationCallback {
+ public:
+  TraceCallback(Trace* trace, const EvaluationCount* count, const double* x, std::size_t n)
+      : trace_(trace), count_(count), x_(x), n_(n) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    if (summary.iteration == 0 || summary.step_is_successful) {
+      trace_->record({.iteration = summary.iteration,
+                      .evaluations = count_->evaluations,
+                      .jacobian_evaluations = count_->jacobian_evaluations,
+                      .gradient_norm = summary.gradient_max_norm,
+                      .step_norm = summary.iteration == 0 ? std::numeric_limits<double>::quiet_NaN()
+                                                          : summary.step_norm},
+                     x_, n_);
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  Trace* trace_;
+  const EvaluationCount* count_;
+  const double* x_;
+  std::size_t n_;
+};
+
 class CeresSolver final : public Solver {
  public:
   explicit CeresSolver(bool dogleg) : dogleg_(dogleg) {}
@@ -236,7 +266,11 @@ class CeresSolver final : public Solver {
       };
       auto run = std::make_optional<Run>();
       double* x = result.x.data();
-      add_residual_blocks(problem, &run->problem, x);
+      // A traced solve counts the evaluations as Ceres makes them (its Summary has them only
+      // at the end) and records through an IterationCallback; an untraced one has neither.
+      EvaluationCount count;
+      std::optional<TraceCallback> trace_callback;
+      add_residual_blocks(problem, &run->problem, x, options.trace ? &count : nullptr);
       const std::vector<int>& offsets = problem.parameter_block_offsets();
       if (problem.has_bounds()) {
         const auto lo = problem.lower_bounds(), hi = problem.upper_bounds();
@@ -267,9 +301,15 @@ class CeresSolver final : public Solver {
         }
         run->options.linear_solver_ordering = std::move(ordering);
       }
+      if (options.trace != nullptr) {
+        trace_callback.emplace(options.trace, &count, x, result.x.size());
+        run->options.update_state_every_iteration = true;
+        run->options.callbacks.push_back(&*trace_callback);
+      }
       result.setup_time_s = clock.lap();
       if (!why.empty()) return invalid_options(why);
 
+      if (options.trace != nullptr) options.trace->begin();
       ceres::Solve(run->options, &run->problem, &run->summary);
       result.solve_time_s = clock.lap();
 

@@ -39,9 +39,21 @@ class BlockCostFunction final : public ceres::CostFunction {
 // num_parameters(). It refers to `problem`, so it must not outlive it.
 ceres::CostFunction* new_cost_function(const AnyProblem& problem);
 
+// The model's evaluations as Ceres makes them, for a trace (core/trace.h): Ceres evaluates
+// every residual block once per evaluation of the whole problem, so the calls of one block are
+// SolveResult's evaluations, and those with Jacobians its jacobian_evaluations.
+struct EvaluationCount {
+  int evaluations = 0;
+  int jacobian_evaluations = 0;
+};
+
 // Adds r(x) to `ceres_problem` on the parameters `x` (which must outlive it): one residual
 // block per declared block, on the parameter blocks at parameter_block_offsets(); else one
 // cost function on all of x.
-void add_residual_blocks(const AnyProblem& problem, ceres::Problem* ceres_problem, double* x);
+//
+// With `count` (a traced solve only), the first residual block's cost function counts the
+// evaluations into it; without, the cost functions are exactly the uncounted ones.
+void add_residual_blocks(const AnyProblem& problem, ceres::Problem* ceres_problem, double* x,
+                         EvaluationCount* count = nullptr);
 
 }  // namespace kinbench

@@ -206,6 +206,32 @@ class ErrorHandlerOff {
   gsl_error_handler_t* previous_;
 };
 
+// A traced solve's record of the workspace's current point (core/trace.h) after kinbench's
+// loop made `iteration` iterations: GSL's own counts, ‖g‖∞ of its gradient g = Jᵀf and, after
+// an iteration, ‖dx‖₂ of its step.
+void record_iterate(Trace* trace, const gsl_multifit_nlinear_fdf& fdf,
+                    const gsl_multifit_nlinear_workspace& w, int iteration) {
+  double gradient = 0.0;
+  for (size_t i = 0; i < w.g->size; ++i) {
+    gradient = std::max(gradient, std::abs(gsl_vector_get(w.g, i)));
+  }
+  double step = std::numeric_limits<double>::quiet_NaN();
+  if (iteration > 0) {
+    step = 0.0;
+    for (size_t i = 0; i < w.dx->size; ++i) {
+      step += gsl_vector_get(w.dx, i) * gsl_vector_get(w.dx, i);
+    }
+    step = std::sqrt(step);
+  }
+  const gsl_vector* x = w.x;  // the workspace's own vector (gsl_vector_alloc): stride 1
+  trace->record({.iteration = iteration,
+                 .evaluations = static_cast<int>(fdf.nevalf + fdf.nevaldf),
+                 .jacobian_evaluations = static_cast<int>(fdf.nevaldf),
+                 .gradient_norm = gradient,
+                 .step_norm = step},
+                x->data, x->size);
+}
+
 class GslBackend final : public Solver {
  public:
   explicit GslBackend(bool dogleg) : dogleg_(dogleg) {}
@@ -300,9 +326,13 @@ class GslBackend final : public Solver {
     result->setup_time_s = setup.seconds();
 
     // The start's r and J (gsl_multifit_nlinear_init) are part of the solve, as in every backend.
+    if (options.trace != nullptr) options.trace->begin();
     Stopwatch timer;
     int code = gsl_multifit_nlinear_init(&x0.vector, &fdf, w.get());
     cb.started = true;
+    if (options.trace != nullptr && code == GSL_SUCCESS) {
+      record_iterate(options.trace, fdf, *w, 0);
+    }
     bool converged = false, out_of_time = false;
     int info = 0;
     while (code == GSL_SUCCESS && result->iterations < settings.max_iterations) {
@@ -314,6 +344,7 @@ class GslBackend final : public Solver {
       }
       if (code != GSL_SUCCESS) break;
       ++result->iterations;
+      if (options.trace != nullptr) record_iterate(options.trace, fdf, *w, result->iterations);
       if (gsl_multifit_nlinear_test(settings.xtol, settings.gtol, 0.0, &info, w.get()) ==
           GSL_SUCCESS) {
         converged = true;

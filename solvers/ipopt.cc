@@ -12,10 +12,14 @@
 #include <unistd.h>
 
 #include <IpIpoptApplication.hpp>
+#include <IpIpoptCalculatedQuantities.hpp>
+#include <IpIpoptData.hpp>
 #include <IpJournalist.hpp>
+#include <IpOrigIpoptNLP.hpp>
 #include <IpRegOptions.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
+#include <IpTNLPAdapter.hpp>
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -167,6 +171,34 @@ class Nlp final : public Ipopt::TNLP {
     objective_ = obj_value;
   }
 
+  // A traced solve's hook (core/trace.h). Ipopt 3.11 has no get_curr_iterate: the iterate is
+  // taken from Ipopt's own data, ip_data->curr()->x() unscaled by the OrigIpoptNLP's scaling
+  // and resorted into the TNLP's order (fixed variables put back) by its TNLPAdapter, the way
+  // Ipopt builds finalize_solution's x. In the restoration phase ip_cq belongs to the
+  // restoration NLP and no TNLPAdapter is reachable: those iterates are not recorded. inf_du is
+  // the gradient norm, d_norm (the primal step's ∞-norm) the step norm.
+  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number, Number inf_du,
+                             Number, Number d_norm, Number, Number, Number, Index,
+                             const Ipopt::IpoptData* ip_data,
+                             Ipopt::IpoptCalculatedQuantities* ip_cq) override {
+    if (trace_ == nullptr || ip_data == nullptr || ip_cq == nullptr) return true;
+    auto* orig = dynamic_cast<Ipopt::OrigIpoptNLP*>(Ipopt::GetRawPtr(ip_cq->GetIpoptNLP()));
+    if (orig == nullptr) return true;
+    auto* adapter = dynamic_cast<Ipopt::TNLPAdapter*>(Ipopt::GetRawPtr(orig->nlp()));
+    if (adapter == nullptr || Ipopt::IsNull(ip_data->curr())) return true;
+    trace_x_.resize(n_);
+    adapter->ResortX(*orig->NLP_scaling()->unapply_vector_scaling_x(ip_data->curr()->x()),
+                     trace_x_.data());
+    trace_->record({.iteration = iter,
+                    .evaluations = evaluations_,
+                    .jacobian_evaluations = jacobian_evaluations_,
+                    .gradient_norm = inf_du,
+                    .step_norm = iter == 0 ? std::numeric_limits<double>::quiet_NaN() : d_norm},
+                   trace_x_.data(), trace_x_.size());
+    return true;
+  }
+  void set_trace(Trace* trace) { trace_ = trace; }
+
   const std::vector<double>& x_final() const { return x_final_; }
   double objective() const { return objective_; }
   int evaluations() const { return evaluations_; }
@@ -199,7 +231,8 @@ class Nlp final : public Ipopt::TNLP {
   const AnyProblem& p_;
   const int n_, m_;
   const bool exact_hessian_;
-  std::vector<double> x0_, r_, h_, x_final_, f_x_, g_x_, gradient_;
+  std::vector<double> x0_, r_, h_, x_final_, f_x_, g_x_, gradient_, trace_x_;
+  Trace* trace_ = nullptr;
   double f_ = 0.0;
   bool f_ok_ = false, g_ok_ = false;
   int evaluations_ = 0, jacobian_evaluations_ = 0;
@@ -765,6 +798,10 @@ class IpoptSolver final : public Solver {
       if (auto why = set_options(*app, std::move(all)); !why.empty()) return invalid_options(why);
       result.setup_time_s = setup.seconds();
 
+      if (options.trace != nullptr) {
+        nlp_raw->set_trace(options.trace);
+        options.trace->begin();
+      }
       Stopwatch timer;
       const Ipopt::ApplicationReturnStatus code = app->OptimizeTNLP(nlp);
       result.solve_time_s = timer.seconds();

@@ -27,6 +27,7 @@ struct Callback {
   // wrapper would map it to a code (std::invalid_argument to INVALID_ARGS, anything else to
   // FAILURE) and lose its message.
   std::exception_ptr exception = nullptr;
+  Trace* trace = nullptr;  // a traced solve's (traced_objective)
 };
 
 // Runs `evaluate` for a callback: an exception from the model is kept and NLopt stopped.
@@ -67,6 +68,19 @@ double objective(unsigned n, const double* x, double* grad, void* data) {
     cb->evaluation_failed = cb->non_finite = true;
     throw nlopt::forced_stop();
   }
+  return f;
+}
+
+// A traced solve's objective (core/trace.h): NLopt has no iteration callback, so each
+// evaluation is recorded (iteration = evaluation count), at the x NLopt passed; NLopt reports
+// no gradient or step norm. An untraced solve runs on objective() itself.
+double traced_objective(unsigned n, const double* x, double* grad, void* data) {
+  const double f = objective(n, x, grad, data);  // throws forced_stop on a failed evaluation
+  auto* cb = static_cast<Callback*>(data);
+  cb->trace->record({.iteration = cb->evaluations,
+                     .evaluations = cb->evaluations,
+                     .jacobian_evaluations = cb->gradient_evaluations},
+                    x, n);
   return f;
 }
 
@@ -283,7 +297,8 @@ class NloptSolver final : public Solver {
     try {
       Stopwatch setup;
       result.x = starting_point(problem, options);
-      opt.set_min_objective(objective, &cb);
+      cb.trace = options.trace;
+      opt.set_min_objective(options.trace ? traced_objective : objective, &cb);
       if (m > 0) {
         opt.add_equality_mconstraint(equality_constraints, &cb,
                                      std::vector<double>(m, settings.constraint_tol));
@@ -319,6 +334,7 @@ class NloptSolver final : public Solver {
       }
       result.setup_time_s = setup.seconds();
 
+      if (options.trace != nullptr) options.trace->begin();
       Stopwatch timer;
       double f = 0.0;
       try {

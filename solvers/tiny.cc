@@ -11,7 +11,10 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <exception>
+#include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "core/timer.h"
@@ -47,7 +50,55 @@ struct TinyFunction {
   }
 };
 
+// A traced solve's function (core/trace.h): TinySolver has no callback, so each evaluation
+// is recorded, rejected trial points included. Its iteration is the trial points evaluated so
+// far (one per iteration that got as far as its step), its step ‖x − x_current‖₂ at a trial
+// point (TinySolver's own ‖dx‖₂), NaN at a Jacobian evaluation (an accepted point or a
+// chunk's start); TinySolver's gradient is computed after the evaluation, so none.
+struct TracedTinyFunction : TinyFunction {
+  Trace* trace = nullptr;
+  const Eigen::VectorXd* current = nullptr;  // the solve's x: the accepted point
+  mutable int trials = 0;
+
+  bool operator()(const double* x, double* residuals, double* jacobian) const {
+    const bool ok = TinyFunction::operator()(x, residuals, jacobian);
+    if (!ok) return false;
+    const int n = NumParameters();
+    double step = std::numeric_limits<double>::quiet_NaN();
+    if (jacobian == nullptr) {
+      ++trials;
+      step = (Eigen::Map<const Eigen::VectorXd>(x, n) - *current).norm();
+    }
+    trace->record({.iteration = trials,
+                   .evaluations = evaluations,
+                   .jacobian_evaluations = jacobian_evaluations,
+                   .step_norm = step},
+                  x, static_cast<std::size_t>(n));
+    return true;
+  }
+};
+
 using Tiny = ceres::TinySolver<TinyFunction>;
+
+// `settings` as the Options of TinySolver<Function> (each instantiation has its own type of the
+// same fields; the size check catches a field a newer Ceres adds).
+template <class Function>
+typename ceres::TinySolver<Function>::Options options_for_function(const Tiny::Options& settings) {
+  using Options = typename ceres::TinySolver<Function>::Options;
+  static_assert(sizeof(Options) == sizeof(Tiny::Options));
+  if constexpr (std::is_same_v<Options, Tiny::Options>) {
+    return settings;
+  } else {
+    Options o;
+    o.max_num_iterations = settings.max_num_iterations;
+    o.gradient_tolerance = settings.gradient_tolerance;
+    o.parameter_tolerance = settings.parameter_tolerance;
+    o.function_tolerance = settings.function_tolerance;
+    o.cost_threshold = settings.cost_threshold;
+    o.initial_trust_region_radius = settings.initial_trust_region_radius;
+    return o;
+  }
+}
 
 const char* status_name(Tiny::Status s) {
   switch (s) {
@@ -140,9 +191,17 @@ class TinyBackend final : public Solver {
       return skipped(why);
     }
     SolveResult result;
-    TinyFunction function{&problem, {}, 0, 0};
+    TracedTinyFunction traced;
+    traced.problem = &problem;
+    traced.trace = options.trace;
+    // The untraced solve runs on TinyFunction itself: no hook, no test of it per evaluation.
+    TinyFunction& function = traced;
     try {
-      solve_with(problem, options, settings, &function, &result);
+      if (options.trace != nullptr) {
+        solve_with(problem, options, settings, &traced, &result);
+      } else {
+        solve_with(problem, options, settings, &function, &result);
+      }
     } catch (const std::exception& e) {
       // From the model (TinySolver catches nothing) or an allocation: an `error` result, with
       // the evaluations made until then.
@@ -166,16 +225,18 @@ class TinyBackend final : public Solver {
     return o;
   }
 
-  // The chunked solve; throws what the model throws.
+  // The chunked solve on `Function` (TinyFunction, or TracedTinyFunction for a traced solve);
+  // throws what the model throws.
+  template <class Function>
   void solve_with(const AnyProblem& problem, const SolveOptions& options,
-                  const Tiny::Options& settings, TinyFunction* function_ptr,
+                  const Tiny::Options& settings, Function* function_ptr,
                   SolveResult* result_ptr) const {
-    TinyFunction& function = *function_ptr;
+    Function& function = *function_ptr;
     SolveResult& result = *result_ptr;
     Stopwatch setup;
     const std::vector<double> start = starting_point(problem, options);
-    Tiny solver;
-    solver.options = settings;
+    ceres::TinySolver<Function> solver;
+    solver.options = options_for_function<Function>(settings);
     const int max_iterations = settings.max_num_iterations;
     Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(start.data(), start.size());
     result.setup_time_s = setup.seconds();
@@ -189,14 +250,18 @@ class TinyBackend final : public Solver {
         per_iteration_s > 0.0
             ? static_cast<int>(std::clamp(0.25 * options.time_limit_s / per_iteration_s, 1.0, 10.0))
             : 10;
+    if constexpr (std::is_same_v<Function, TracedTinyFunction>) {
+      function.current = &x;
+      options.trace->begin();
+    }
     Stopwatch timer;
     Tiny::Status last = Tiny::HIT_MAX_ITERATIONS;
     bool out_of_time = false;
     while (result.iterations < max_iterations) {
       solver.options.max_num_iterations = std::min(chunk, max_iterations - result.iterations);
-      const Tiny::Summary& summary = solver.Solve(function, &x);
+      const auto& summary = solver.Solve(function, &x);
       result.iterations += summary.iterations;
-      last = summary.status;
+      last = static_cast<Tiny::Status>(summary.status);
       if (last != Tiny::HIT_MAX_ITERATIONS || !x.allFinite()) break;
       if (timer.seconds() >= options.time_limit_s) {
         out_of_time = true;

@@ -29,6 +29,7 @@ kinbench_test(reproduction_test)
 kinbench_test(bad_input_test)
 kinbench_test(hardening_test)
 kinbench_test(submit_test)
+kinbench_test(trace_test)
 
 # Each problem's own tests, from its folder (problems/<id>/tests/*_test.cc, found by glob in
 # every folder kinbench_problem() registered; docs/adding-a-problem.md): one executable each,
