@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <csignal>
@@ -17,6 +18,8 @@
 
 #include "bench/solve.h"
 #include "core/timer.h"
+#include "core/trace.h"
+#include "core/verdict.h"
 #include "problems/registry.h"
 #include "solvers/registry.h"
 
@@ -258,6 +261,8 @@ class Checker {
       done(c);
     }
 
+    check_trace(instance, problem, base, near);
+
     // default-start: whatever it says, ok is right and anything else says why.
     {
       ConformanceCheck& c = add(base);
@@ -308,6 +313,76 @@ class Checker {
       if (direct_solve(&c, problem, options)) expect_status(&c, Status::kError);
       done(c);
     }
+  }
+
+  // trace: a traced solve from the near-truth start (SolveOptions::trace, core/trace.h). A
+  // backend that records nothing passes with a note; one that records must keep time_s >= 0
+  // and non-decreasing, its counts non-decreasing and within the solve's, every x of the
+  // formulation's size and finite, and end near its answer: the last recorded x within
+  // kBasinDistance (relative to max(1, |x|)) of SolveResult::x in every parameter (TinySolver's
+  // and NLopt's last evaluation may be a trial point beside the answer). The harness appends
+  // the answer itself as a trace's final point; this checks what the backend recorded.
+  void check_trace(const Instance& instance, const AnyProblem& problem,
+                   const ConformanceCheck& base, const std::string& near) {
+    ConformanceCheck& c = add(base);
+    c.name = "trace";
+    c.expected = "monotone, finite, ends at its answer";
+    SolveOptions options = base_options();
+    options.initial_guess = instance.initial_guess(base.formulation, near);
+    Trace trace;
+    options.trace = &trace;
+    const std::optional<SolveResult> r = direct_solve(&c, problem, options);
+    if (!r) {
+      done(c);
+      return;
+    }
+    trace.finish();
+    c.why = trace_fault(trace.points(), *r, static_cast<std::size_t>(problem.num_parameters()));
+    c.verdict = c.why.empty() ? Verdict::kPassed : Verdict::kFailed;
+    if (trace.points().empty()) c.why = "records no trace";
+    done(c);
+  }
+
+  // What is wrong with a backend's recorded `points` of a solve that ended in `r` on `n`
+  // parameters; empty when nothing is.
+  static std::string trace_fault(const std::vector<TracePoint>& points, const SolveResult& r,
+                                 std::size_t n) {
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const TracePoint& p = points[i];
+      const std::string at = "point " + std::to_string(i) + ": ";
+      if (!(p.time_s >= 0.0)) return at + "time_s " + shortest_text(p.time_s) + " is negative";
+      if (p.x.size() != n) {
+        return at + "x has " + std::to_string(p.x.size()) + " parameters, not " + std::to_string(n);
+      }
+      for (double v : p.x) {
+        if (!std::isfinite(v)) return at + "x is not finite";
+      }
+      if (p.counts.evaluations > r.evaluations ||
+          p.counts.jacobian_evaluations > r.jacobian_evaluations) {
+        return at + "its counts exceed the solve's (" + std::to_string(p.counts.evaluations) +
+               " evaluations, the solve " + std::to_string(r.evaluations) + ")";
+      }
+      if (i == 0) continue;
+      const TracePoint& q = points[i - 1];
+      if (p.time_s < q.time_s) {
+        return at + "time_s goes back from " + shortest_text(q.time_s) + " to " +
+               shortest_text(p.time_s);
+      }
+      if (p.counts.evaluations < q.counts.evaluations ||
+          p.counts.jacobian_evaluations < q.counts.jacobian_evaluations) {
+        return at + "its evaluation counts decrease";
+      }
+    }
+    if (!points.empty() && r.x.size() == n) {
+      const std::vector<double>& last = points.back().x;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (std::abs(last[i] - r.x[i]) > kBasinDistance * std::max(1.0, std::abs(r.x[i]))) {
+          return "the last recorded x is not near the answer (parameter " + std::to_string(i) +
+                 ": " + shortest_text(last[i]) + ", the answer " + shortest_text(r.x[i]) + ")";
+        }
+      }
+    }
+    return {};
   }
 
   // The backend's own solve, called directly (not through the harness's solve(), which would

@@ -23,6 +23,11 @@
 //                      reference's basin, short of the target) is a warning
 //   solves-the-problem (per problem) reaches-reference is ok on some formulation
 //   optimal-start      from the answer it just found: still ok (no "no progress" failure)
+//   trace              a traced solve (SolveOptions::trace) from the near-truth start: the
+//                      backend's recorded points have time_s >= 0 and non-decreasing, counts
+//                      non-decreasing and within the solve's, every x finite and of the
+//                      formulation's size, the last near the answer; a backend that records
+//                      nothing passes with the note "records no trace"
 //   default-start      from the formulation's default start: ok means the metric is below
 //                      tolerance; any other status carries a reason and a raw status
 //   iteration-cap      max_iterations = 1 from the default start: max_iterations (n/a where

@@ -494,7 +494,7 @@ TEST_F(Cli, CheckBackendPrintsATableOfChecks) {
   EXPECT_EQ(r.code, 0) << r.out << r.err;
   EXPECT_EQ(r.out.rfind("verdict ", 0), 0u) << r.out;
   for (const char* check : {"reaches-reference", "optimal-start", "iteration-cap", "time-limit",
-                            "wrong-size-guess", "declines", "model:throws"}) {
+                            "trace", "wrong-size-guess", "declines", "model:throws"}) {
     EXPECT_NE(r.out.find(check), std::string::npos) << check;
   }
   EXPECT_NE(r.out.find("rigid_correction/reduced"), std::string::npos);

@@ -6,8 +6,10 @@
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <chrono>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "bench/memory.h"
 #include "solvers/registry.h"
@@ -57,6 +59,8 @@ class Broken final : public Solver {
     kFailsAtTheOptimum,  // "no progress on the first iteration" from an optimal start: failed
     kIgnoresTimeLimit,   // the time limit never reaches the library
     kNoReason,           // every non-ok status without a reason
+    kTraceGoesBack,      // restarts its trace's clock mid-solve: time_s goes back
+    kRecordsNoTrace,     // ignores SolveOptions::trace (an external backend may)
   };
   explicit Broken(Fault fault) : fault_(fault), inner_(find_solver("ceres")->make()) {}
   std::string unsupported_reason(const FormulationTraits& traits) const override {
@@ -65,7 +69,19 @@ class Broken final : public Solver {
   SolveResult solve(const AnyProblem& problem, const SolveOptions& options) const override {
     SolveOptions o = options;
     if (fault_ == Fault::kIgnoresTimeLimit) o.time_limit_s = 60.0;
+    if (fault_ == Fault::kTraceGoesBack || fault_ == Fault::kRecordsNoTrace) o.trace = nullptr;
     SolveResult r = inner_->solve(problem, o);
+    if (fault_ == Fault::kTraceGoesBack && options.trace != nullptr && !r.x.empty()) {
+      // Its start and its answer, then begin() again before recording the answer once more.
+      Trace& trace = *options.trace;
+      const std::vector<double> x0 = starting_point(problem, options);
+      trace.begin();
+      trace.record({.iteration = 0, .evaluations = 1}, x0.data(), x0.size());
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      trace.record({.iteration = 1, .evaluations = 2}, r.x.data(), r.x.size());
+      trace.begin();
+      trace.record({.iteration = 1, .evaluations = 2}, r.x.data(), r.x.size());
+    }
     switch (fault_) {
       case Fault::kOkAtTheCap:
         if (r.status == Status::kMaxIterations) r.status = Status::kOk;
@@ -80,6 +96,9 @@ class Broken final : public Solver {
         break;
       case Fault::kNoReason:
         r.reason.clear();
+        break;
+      case Fault::kTraceGoesBack:
+      case Fault::kRecordsNoTrace:
         break;
     }
     return r;
@@ -96,7 +115,9 @@ void register_broken() {
   const std::pair<const char*, F> faults[] = {{"broken:ok-at-cap", F::kOkAtTheCap},
                                               {"broken:fails-at-optimum", F::kFailsAtTheOptimum},
                                               {"broken:ignores-time-limit", F::kIgnoresTimeLimit},
-                                              {"broken:no-reason", F::kNoReason}};
+                                              {"broken:no-reason", F::kNoReason},
+                                              {"broken:trace-goes-back", F::kTraceGoesBack},
+                                              {"broken:records-no-trace", F::kRecordsNoTrace}};
   for (const auto& [name, fault] : faults) {
     register_solver({name, "test only: ceres with a fault",
                      [fault = fault] { return std::make_unique<Broken>(fault); }});
@@ -154,6 +175,57 @@ TEST(ConformanceOfBrokenBackends, StatusesWithoutReasonsFail) {
   // Only rigid_correction's checks (and the model checks) ran.
   for (const auto& c : checks) {
     EXPECT_TRUE(c.problem.empty() || c.problem == "rigid_correction") << c.problem;
+  }
+}
+
+// A trace whose time goes back (its clock restarted mid-solve) fails the trace check, and only
+// that one; a backend that records nothing passes it with a note.
+TEST(ConformanceOfBrokenBackends, ATraceThatGoesBackInTimeFailsTheTraceCheck) {
+  register_broken();
+  ConformanceOptions options;
+  options.problem = "rigid_correction";
+  const auto checks = check_backend("broken:trace-goes-back", options);
+  EXPECT_EQ(failed_names(checks), std::set<std::string>{"trace"})
+      << failures(checks, "broken:trace-goes-back");
+  int traced = 0;
+  for (const auto& c : checks) {
+    if (c.name != "trace") continue;
+    ++traced;
+    EXPECT_NE(c.why.find("time_s goes back"), std::string::npos) << c.why;
+  }
+  EXPECT_GT(traced, 0);
+}
+
+TEST(ConformanceOfBrokenBackends, ABackendThatRecordsNoTracePassesWithANote) {
+  register_broken();
+  ConformanceOptions options;
+  options.problem = "rigid_correction";
+  const auto checks = check_backend("broken:records-no-trace", options);
+  EXPECT_TRUE(all_passed(checks)) << failures(checks, "broken:records-no-trace");
+  int traced = 0;
+  for (const auto& c : checks) {
+    if (c.name != "trace") continue;
+    ++traced;
+    EXPECT_EQ(c.verdict, ConformanceCheck::Verdict::kPassed);
+    EXPECT_EQ(c.why, "records no trace");
+  }
+  EXPECT_GT(traced, 0);
+}
+
+// The in-tree backends record a trace the check accepts (no "records no trace" note).
+TEST(ConformanceOfTraces, EveryInTreeBackendRecordsOne) {
+  ConformanceOptions options;
+  options.problem = "rigid_correction";
+  for (const std::string name : {"ceres", "ipopt", "nlopt", "tiny", "gsl"}) {
+    const auto checks = check_backend(name, options);
+    int traced = 0;
+    for (const auto& c : checks) {
+      if (c.name != "trace" || !c.ran) continue;
+      ++traced;
+      EXPECT_EQ(c.verdict, ConformanceCheck::Verdict::kPassed) << name << ": " << c.why;
+      EXPECT_EQ(c.why, "") << name << " / " << c.formulation;
+    }
+    EXPECT_GT(traced, 0) << name;
   }
 }
 
