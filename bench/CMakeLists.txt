@@ -2,9 +2,10 @@
 # pool, resume, progress, the results CSV, meta.json, SLURM submission. It is where problems
 # and backends meet.
 add_library(kinbench_harness solve.cc record.cc row.cc isolation.cc csv.cc suite.cc runner.cc meta.cc io.cc submit.cc
-  worker_pool.cc resume.cc progress.cc conformance.cc memory.cc)
+  worker_pool.cc resume.cc progress.cc conformance.cc memory.cc yardstick.cc)
 target_sources(kinbench_harness PUBLIC FILE_SET HEADERS BASE_DIRS ${PROJECT_SOURCE_DIR}
-  FILES solve.h record.h row.h isolation.h suite.h csv.h runner.h worker_pool.h io.h meta.h conformance.h memory.h)
+  FILES solve.h record.h row.h isolation.h suite.h csv.h runner.h worker_pool.h io.h meta.h conformance.h memory.h
+  yardstick.h)
 kinbench_layer(kinbench_harness)
 target_link_libraries(kinbench_harness PUBLIC kinbench_problems kinbench_solvers
   PRIVATE tomlplusplus::tomlplusplus PkgConfig::IPOPT)

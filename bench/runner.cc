@@ -24,6 +24,7 @@
 #include "bench/meta.h"
 #include "bench/progress.h"
 #include "bench/resume.h"
+#include "bench/yardstick.h"
 #include "solvers/registry.h"
 
 namespace kinbench {
@@ -270,7 +271,7 @@ class ReferenceLedger {
 // another machine or build.
 
 // One session of a run (issue 28: meta.json accumulates): when it started and ended, its wall
-// time, the rows it wrote, its workers, its status and command line.
+// time, the rows it wrote, its workers, its status and command line, its machine yardstick.
 nlohmann::json session_record(const nlohmann::json& meta) {
   nlohmann::json r = nlohmann::json::object();
   for (const char* key : {"started", "finished", "status", "command_line"}) {
@@ -285,6 +286,7 @@ nlohmann::json session_record(const nlohmann::json& meta) {
   if (meta.contains("/jobs/workers"_json_pointer) && meta["jobs"]["workers"].is_number_integer()) {
     r["workers"] = meta["jobs"]["workers"];
   }
+  if (meta.contains("yardstick")) r["yardstick"] = checked_yardstick(meta["yardstick"]);
   return r;
 }
 
@@ -405,6 +407,7 @@ nlohmann::json jobs_meta(const RunOptions& options, const RunSummary& summary,
   };
   return {
       {"workers", options.jobs},
+      {"pin", options.pin},
       {"total", summary.jobs_total},
       {"already_present", summary.jobs_resumed},
       // What a worker could allocate beyond its start: kinbench's limit, or what an inherited
@@ -475,6 +478,13 @@ void check_run_options(const RunOptions& options) {
     throw SuiteError("--shard: expected K/N with 1 <= K <= N");
   }
   if (options.jobs < 1) throw SuiteError("--jobs: must be at least 1");
+  if (const int cores = usable_cores(); options.pin && options.jobs > cores) {
+    throw SuiteError("--pin: " + std::to_string(options.jobs) +
+                     " workers, but this process may run on " + std::to_string(cores) +
+                     (cores == 1 ? " core" : " cores") +
+                     " (sched_getaffinity): one core per worker is at most " +
+                     std::to_string(cores) + " workers");
+  }
   if (const std::string why = check_workers(options.jobs, usable_cores(), physical_memory_bytes());
       !why.empty()) {
     throw SuiteError("--jobs: " + why);
@@ -507,7 +517,14 @@ WorkerSettings worker_settings(const std::string& suite_name, const CsvColumns& 
                           options.jobs_per_worker,
                           memory.allowance_bytes};
   settings.memory_limit_text = memory.text;
+  settings.pin = options.pin;
   return settings;
+}
+
+// meta.json "yardstick" at the end of a session (bench/yardstick.h): the kernel timed again when
+// the run got to its end (`status` "complete"), else an end of null; beside the start's.
+nlohmann::json end_yardstick(const nlohmann::json& start, const std::string& status) {
+  return yardstick_json(start, status == "complete" ? measure_yardstick() : nlohmann::json());
 }
 
 }  // namespace
@@ -562,9 +579,12 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   for (size_t j : queue) {
     for (const auto& instance : all[j].instances) references.count(all[j], *instance);
   }
+  // The machine yardstick before any worker starts (bench/yardstick.h).
+  const nlohmann::json yardstick_start = measure_yardstick();
   CsvAppender csv(summary.csv_path, header);
   nlohmann::json meta =
       start_meta(suite, options, summary.meta_path, inputs, jobs_meta(options, summary, memory));
+  meta["yardstick"] = yardstick_json(yardstick_start, nullptr);
   meta["references"] = references.json();  // filled in as the workers compute them
   try {
     write_file_atomic(summary.meta_path, meta.dump(2) + "\n");
@@ -604,12 +624,13 @@ RunSummary run_suite(const Suite& suite, const RunOptions& options) {
   progress.report(true);
   csv.close();
 
+  const char* status = !csv.failed().empty()   ? "write_failed"
+                       : !worker_error.empty() ? "failed"
+                       : summary.interrupted   ? "interrupted"
+                                               : "complete";
+  meta["yardstick"] = end_yardstick(yardstick_start, status);
   summary.wall_s = std::chrono::duration<double>(Clock::now() - started).count();
-  finish_meta(&meta, summary, rows_before,
-              !csv.failed().empty()   ? "write_failed"
-              : !worker_error.empty() ? "failed"
-              : summary.interrupted   ? "interrupted"
-                                      : "complete");
+  finish_meta(&meta, summary, rows_before, status);
   meta["references"] = references.json();
   meta["jobs"] = jobs_meta(options, summary, memory);
   const std::string error = !csv.failed().empty() ? csv.failed() : worker_error;

@@ -42,6 +42,9 @@ struct RunOptions {
   double memory_limit_bytes = 0.0;
   // memory_limit_bytes is kinbench's default (default_memory_limit_bytes), not the user's.
   bool memory_limit_default = false;
+  // --pin: each worker on one CPU of those this process may run on (WorkerSettings::pin);
+  // refused (SuiteError) when `jobs` exceeds them.
+  bool pin = false;
 };
 
 // The default per-worker memory limit: 80 % of the machine's physical memory shared among

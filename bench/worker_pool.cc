@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <poll.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/mman.h>
 #include <sys/prctl.h>
@@ -130,6 +131,7 @@ struct Worker {
   bool busy = false;  // running `job`
   size_t job = 0;
   int jobs_done = 0;
+  int slot = 0;                // its place among the workers: its CPU under --pin
   int references_pending = 0;  // references it computes before its solves (sent as 'F')
   std::string buffer;          // bytes received, not yet a whole frame
   size_t rows = 0;             // rows received of the current job
@@ -143,10 +145,36 @@ struct Worker {
   AllocationCounters* counters = nullptr;
 };
 
+// The CPUs this process may run on (sched_getaffinity), in increasing order.
+std::vector<int> allowed_cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  std::vector<int> cpus;
+  if (sched_getaffinity(0, sizeof set, &set) != 0) return cpus;
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (CPU_ISSET(c, &set)) cpus.push_back(c);
+  }
+  return cpus;
+}
+
+// Pins the calling process to `cpu`; empty, or why it cannot be.
+std::string pin_to_cpu(int cpu) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(cpu, &set);
+  if (sched_setaffinity(0, sizeof set, &set) != 0) {
+    return "a worker cannot be pinned to CPU " + std::to_string(cpu) +
+           " (--pin): sched_setaffinity: " + std::strerror(errno);
+  }
+  return "";
+}
+
 class Pool {
  public:
   Pool(const std::vector<Job>& jobs, const WorkerSettings& settings, const WorkerEvents& events)
-      : jobs_(jobs), settings_(settings), events_(events) {}
+      : jobs_(jobs), settings_(settings), events_(events) {
+    if (settings.pin) cpus_ = allowed_cpus();
+  }
   // Left by an exception (a fork that failed): no worker outlives the pool.
   ~Pool() { stop_all(); }
   Pool(const Pool&) = delete;
@@ -163,6 +191,7 @@ class Pool {
   void receive(Worker& w, bool* eof);
   void take_frame(Worker& w, char type, const std::string& payload);
   void finish(const Worker& w, int wait_status);
+  int free_slot() const;
   IsolationLimits limits() const {
     return {settings_.memory_limit_bytes, settings_.memory_limit_text};
   }
@@ -174,8 +203,20 @@ class Pool {
   const WorkerSettings& settings_;
   const WorkerEvents& events_;
   std::vector<Worker> running_;
-  std::string fatal_;  // an 'X' frame: a worker cannot run as asked; the run stops
+  std::string fatal_;      // an 'X' frame: a worker cannot run as asked; the run stops
+  std::vector<int> cpus_;  // under --pin: the CPUs this process may run on, in order
 };
+
+// The smallest slot no live worker holds (a retired one, which only exits, holds none): a
+// worker started for one that ended or retired takes its slot.
+int Pool::free_slot() const {
+  for (int slot = 0;; ++slot) {
+    if (std::none_of(running_.begin(), running_.end(),
+                     [&](const Worker& w) { return w.job_fd >= 0 && w.slot == slot; })) {
+      return slot;
+    }
+  }
+}
 
 void release_counters(Worker& w) {
   unmap_shared_counters(w.counters);
@@ -206,6 +247,12 @@ void Pool::launch() {
     for (int fd : {pipe_fds[0], pipe_fds[1], job_fds[0], job_fds[1]}) ::close(fd);
     throw WorkerError("mmap: " + why);
   }
+  const int slot = free_slot();
+  if (settings_.pin && cpus_.empty()) {
+    for (int fd : {pipe_fds[0], pipe_fds[1], job_fds[0], job_fds[1]}) ::close(fd);
+    unmap_shared_counters(counters);
+    throw WorkerError("--pin: sched_getaffinity gives no CPU to pin the workers to");
+  }
   std::fflush(nullptr);
   const pid_t parent = ::getpid();
   const pid_t pid = fork();
@@ -222,6 +269,12 @@ void Pool::launch() {
     if (!why.empty()) {
       send_frame(pipe_fds[1], 'X', "a worker cannot have its memory limit: " + why);
       _exit(6);
+    }
+    if (settings_.pin) {
+      if (const std::string why_not = pin_to_cpu(cpus_[slot % cpus_.size()]); !why_not.empty()) {
+        send_frame(pipe_fds[1], 'X', why_not);
+        _exit(6);
+      }
     }
     // The other workers' channels are not this one's: a copy of their job socket here would
     // keep them from seeing the parent close it.
@@ -241,6 +294,7 @@ void Pool::launch() {
   w.fd = pipe_fds[0];
   w.job_fd = job_fds[0];
   w.counters = counters;
+  w.slot = slot;
   running_.push_back(std::move(w));
 }
 

@@ -58,6 +58,11 @@ struct WorkerSettings {
   // What an out-of-memory row names as the limit when memory_limit_bytes is 0 (an inherited
   // `ulimit -v`, or none).
   std::string memory_limit_text = "none set by kinbench";
+  // --pin: each worker runs on one CPU (sched_setaffinity right after its fork): the worker in
+  // slot i (0 .. workers - 1; a replacement takes the slot of the one it replaces) on the i-th
+  // CPU this process may run on, modulo their number. A worker that cannot be pinned stops the
+  // run (WorkerError).
+  bool pin = false;
   // What a worker runs for a job instead of execute_job (kinbench solve: one solve, its JSON),
   // emitting each row's text; and the text of a row the worker ended without (instead of the
   // CSV failure row), from its status and reason. Empty: a run's.

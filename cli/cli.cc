@@ -499,6 +499,7 @@ struct RunArgs {
   std::string suite, out = "results", shard;  // no --shard: one whole run, results.csv
   bool sharded = false;                       // --shard was given
   bool resume = false, no_progress = false;
+  bool pin = false;  // --pin: one CPU per worker
   int jobs = 1;
   double memory_limit_gb = -1.0;  // < 0: default_memory_limit_bytes
   // Ad hoc: a one-group suite from the command line (one --problem, --input files, --solver
@@ -588,6 +589,7 @@ int cmd_run(const RunArgs& a, const std::string& command_line) {
     options.sharded = true;
   }
   options.jobs = a.jobs;
+  options.pin = a.pin;
   options.memory_limit_bytes = memory_limit_bytes(a.memory_limit_gb, a.jobs);
   options.memory_limit_default = a.memory_limit_gb < 0.0;
   options.command_line = command_line;
@@ -957,6 +959,9 @@ void define_run(Commands& c) {
   run_cmd->add_option("--shard", run.shard, "K/N: run the K-th of N deterministic parts");
   run_cmd->add_option("--jobs", run.jobs, "concurrent worker processes (default 1)")
       ->check(kPositive);
+  run_cmd->add_flag("--pin", run.pin,
+                    "pin each worker to one CPU of those kinbench may run on (worker i on the "
+                    "i-th); at most that many --jobs");
   run_cmd
       ->add_option("--memory-limit", run.memory_limit_gb,
                    "address space each worker may add to what it starts with, GiB; a solve "

@@ -29,6 +29,7 @@ kinbench_test(reproduction_test)
 kinbench_test(bad_input_test)
 kinbench_test(hardening_test)
 kinbench_test(submit_test)
+kinbench_test(yardstick_test)
 
 # Each problem's own tests, from its folder (problems/<id>/tests/*_test.cc, found by glob in
 # every folder kinbench_problem() registered; docs/adding-a-problem.md): one executable each,
@@ -46,6 +47,7 @@ add_dependencies(bad_input_test kinbench_exe)
 add_dependencies(harness_test kinbench_exe)
 add_dependencies(cli_test kinbench_exe)
 add_dependencies(submit_test kinbench_exe)
+add_dependencies(yardstick_test kinbench_exe)
 
 # docs/cluster.md's SLURM recipe on a real one-node cluster (scripts/slurm-test, about 2 min):
 # skipped (exit 77, the reason printed) only when the SLURM daemons cannot start on this machine;
