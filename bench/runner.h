@@ -45,6 +45,9 @@ struct RunOptions {
   // Each row with an answer gets its traced replay, written to traces[.shard-K-of-N].csv
   // beside the results CSV (docs/benchmarking.md, "Traces"); `kinbench run --no-trace` clears it.
   bool trace = true;
+  // --pin: each worker on one CPU of those this process may run on (WorkerSettings::pin);
+  // refused (SuiteError) when `jobs` exceeds them.
+  bool pin = false;
 };
 
 // The default per-worker memory limit: 80 % of the machine's physical memory shared among
