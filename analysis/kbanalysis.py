@@ -42,13 +42,15 @@ DEFAULT_SHIFT_S = 1e-6
 
 STRING_COLUMNS = ["suite", "problem", "instance", "formulation", "solver", "solver_options",
                   "seed", "noise", "init", "status", "reason", "raw_status"]
-# Text columns that CSVs written before them lack (raw_status: issue 17).
-OPTIONAL_STRING_COLUMNS = ["raw_status"]
+# Text columns that CSVs written before them lack (raw_status: issue 17; solve_times_s, every
+# timed repeat's solve time joined with ";": issue 29).
+OPTIONAL_STRING_COLUMNS = ["raw_status", "solve_times_s"]
 # The columns that must hold numbers (an empty field is NaN); so must every param_<key> and
 # metric_<name>. A column the analysis does not know (a newer kinbench's) is read as numbers
 # where every field is one, else kept as text: columns are read by name, extra ones tolerated.
 NUMBER_COLUMNS = ["trial", "iterations", "evaluations", "jacobian_evaluations", "setup_time_s",
-                  "solve_time_s", "solve_time_min_s", "repeats", "objective",
+                  "solve_time_s", "solve_time_min_s", "solve_time_q1_s", "solve_time_q3_s",
+                  "solve_time_max_s", "repeats", "objective",
                   "reference_objective", "reference_certified", "reference_hits",
                   "objective_floor", "target_gap", "time_limit_s", "max_iterations"]
 # The settings a row ran under (issue 28), which CSVs written before them lack: then the
@@ -370,6 +372,7 @@ CONTROL = r"[\x00-\x1f\x7f]"
 COUNT_COLUMNS = ["trial", "iterations", "evaluations", "jacobian_evaluations", "repeats",
                  "reference_certified", "reference_hits", "max_iterations"]
 NONNEGATIVE_COLUMNS = COUNT_COLUMNS + ["setup_time_s", "solve_time_s", "solve_time_min_s",
+                                       "solve_time_q1_s", "solve_time_q3_s", "solve_time_max_s",
                                        "objective", "reference_objective", "objective_floor",
                                        "target_gap", "time_limit_s"]
 # The columns the analysis derives (add_derived): a CSV's own column of that name is refused.
@@ -380,6 +383,14 @@ FILE_STEM = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,199}")
 # A number as kinbench writes it (std::to_chars, shortest form); NaN and ±inf are empty.
 NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
 INTEGER = r"[+-]?\d+"
+# solve_times_s (issue 29): empty, or numbers joined with ";" (each ≥ 0: no sign but +).
+SAMPLE = r"\+?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
+SAMPLES = rf"{SAMPLE}(?:;{SAMPLE})*"
+
+
+def samples(cell: str) -> np.ndarray:
+    """A solve_times_s field as an array of seconds (empty: none). read_csv checked its form."""
+    return np.array([float(t) for t in cell.split(";")] if cell else [], dtype=float)
 
 
 def _numbers(column: pd.Series) -> tuple[pd.Series, pd.Series]:
@@ -439,6 +450,13 @@ def read_csv(path: str | Path, target: float = DEFAULT_TARGET_GAP,
     bad = ~(frame["seed"] == "") & ~frame["seed"].str.fullmatch(INTEGER)
     if bad.any():
         fail(bad, "seed", "not an integer")
+    if "solve_times_s" in frame:
+        times = frame["solve_times_s"]
+        bad = ~(times == "") & ~times.str.fullmatch(SAMPLES)
+        if not bad.any():  # the form is right: each number finite too (1e999 is not)
+            bad = ~times.map(lambda c: bool(np.isfinite(samples(c)).all()))
+        if bad.any():
+            fail(bad, "solve_times_s", "not finite numbers ≥ 0 joined with ';'")
     for c in frame.columns:
         if c in STRING_COLUMNS or c in OPTIONAL_STRING_COLUMNS:
             continue

@@ -92,16 +92,20 @@ def test_compare_flags_each_kind_of_regression(frame):
     new["ok"] = new["status"] == "ok"
     worse = new["solver"] == "paper"
     new.loc[worse, "metric_objective_gap"] = 1e-4  # 200× the base's 5e-7
-    v = compare.compare(frame, new).set_index("solver")["verdict"]
-    assert v["kabsch"] == "slower"
-    assert v["ceres"] == "less often ok"
+    t = compare.compare(frame, new).set_index("solver")
+    v = t["verdict"]
+    # 2× slower on the fixture's 2 instances is no evidence (issue 29): Wilcoxon's smallest
+    # two-sided p on 2 pairs is 0.5. The time test itself is test_compare.py's, on 20.
+    assert v["kabsch"] == "ok" and t.loc["kabsch", "time_ratio"] == pytest.approx(2.0)
+    assert t.loc["kabsch", "p_holm"] >= 0.5
+    assert v["ceres"] == "1 row no longer ok, less often ok"
     assert v["paper"] == "less accurate"
     # A verdict turning into wrong_solution is flagged as such.
     wrong = frame.copy()
     wrong.loc[wrong["solver"] == "ceres", "status"] = "wrong_solution"
     wrong["ok"] = wrong["status"] == "ok"
     assert compare.compare(frame, wrong).set_index("solver")["verdict"]["ceres"] == \
-        "less often ok, more often wrong"
+        "2 rows no longer ok, less often ok, more often wrong"
     # Within the thresholds: 1.3× slower is noise on this machine, not a regression.
     mild = frame.copy()
     mild["solve_time_s"] *= 1.3
@@ -117,12 +121,14 @@ def test_compare_exit_codes(tmp_path):
     run = lambda *a: subprocess.run([sys.executable, str(HERE.parent / "compare.py"), *a],
                                     capture_output=True, text=True)
     assert run(str(base), str(new)).returncode == 0
-    text = (new / "results.csv").read_text().replace("1e-06,1e-06,5,0.1,0.1",
-                                                     "9e-06,9e-06,5,0.1,0.1")
+    # kabsch's first row ok -> wrong_solution: a status regression (a time change on 2
+    # instances is none: test_compare_flags_each_kind_of_regression).
+    text = (new / "results.csv").read_text().replace("kabsch,,0,1,0.01,none,ok,",
+                                                     "kabsch,,0,1,0.01,none,wrong_solution,")
     (new / "results.csv").write_text(text)
     r = run(str(base), str(new))
     assert r.returncode == 1, r.stdout + r.stderr
-    assert "slower" in r.stdout
+    assert "1 row no longer ok" in r.stdout and "ok → wrong_solution" in r.stdout
     assert run(str(base), str(tmp_path / "missing")).returncode == 2
     # Unusable input is exit 2 with one line, never a traceback or "no regression".
     for bad in ["", "not,a,results,file\n1,2,3,4\n",
