@@ -84,7 +84,11 @@ install(TARGETS kinbench kinbench_core kinbench_solvers kinbench_problems kinben
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
   FILE_SET HEADERS DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/kinbench)
 install(DIRECTORY problems DESTINATION ${KINBENCH_INSTALL_DATADIR}
-  FILES_MATCHING PATTERN "*.json" PATTERN "tests" EXCLUDE)
+  FILES_MATCHING PATTERN "*.json" PATTERN "analysis.py" PATTERN "tests" EXCLUDE)
+# The analysis scripts (`kinbench compare` runs <prefix>/share/kinbench/analysis/compare.py;
+# kbanalysis finds the problems' analysis.py plug-ins in ../problems), without their tests.
+install(DIRECTORY analysis DESTINATION ${KINBENCH_INSTALL_DATADIR}
+  FILES_MATCHING PATTERN "*.py" PATTERN "tests" EXCLUDE)
 install(DIRECTORY bench/suites DESTINATION ${KINBENCH_INSTALL_DATADIR}/bench
   FILES_MATCHING PATTERN "*.toml" PATTERN "*.json")
 install(EXPORT kinbenchTargets NAMESPACE kinbench::

@@ -5,6 +5,8 @@
 #include "cli/cli.h"
 
 #include <glog/logging.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -48,6 +50,8 @@
 #endif
 
 namespace kb = kinbench;
+
+extern char** environ;
 
 namespace {
 
@@ -829,6 +833,73 @@ int cmd_generate(const GenerateArgs& a) {
   return 0;
 }
 
+// analysis/compare.py: beside an installed program (<prefix>/bin/kinbench ->
+// <prefix>/share/kinbench/analysis, so an install that was moved still finds its own), else in
+// the source tree this binary was built from.
+std::string compare_script() {
+  std::vector<std::filesystem::path> candidates;
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    candidates.push_back(exe.parent_path().parent_path() / "share/kinbench/analysis/compare.py");
+  }
+  candidates.push_back(std::filesystem::path(KINBENCH_SOURCE_DIR) / "analysis/compare.py");
+  std::string looked;
+  for (const auto& c : candidates) {
+    if (std::filesystem::is_regular_file(c, ec)) return c.string();
+    looked += (looked.empty() ? "" : ", ") + c.string();
+  }
+  throw UsageError{"compare", "no compare.py (looked for " + looked + ")"};
+}
+
+// Debian's python3 (where scripts/install-deps puts pandas and scipy), else python3 on PATH.
+std::string python3() {
+  if (access("/usr/bin/python3", X_OK) == 0) return "/usr/bin/python3";
+  const char* path = std::getenv("PATH");
+  std::stringstream dirs(path != nullptr ? path : "");
+  for (std::string dir; std::getline(dirs, dir, ':');) {
+    if (dir.empty()) continue;
+    const std::string candidate = dir + "/python3";
+    if (access(candidate.c_str(), X_OK) == 0) return candidate;
+  }
+  throw UsageError{"compare", "no python3 (neither /usr/bin/python3 nor one on PATH)"};
+}
+
+// `kinbench compare OLD NEW [options]`: compare.py with the same arguments; its exit code
+// (0 no regression, 1 a regression, 2 unusable input), 128 + the signal that ended it.
+int cmd_compare(const std::vector<std::string>& arguments) {
+  const std::string script = compare_script();
+  std::vector<std::string> argv = {python3(), script};
+  argv.insert(argv.end(), arguments.begin(), arguments.end());
+  std::vector<char*> args;
+  for (auto& a : argv) args.push_back(a.data());
+  args.push_back(nullptr);
+  std::cout << std::flush;
+  // The script gets the default disposition of the signals kinbench ignores (an ignored
+  // signal survives exec): it behaves as when run by itself.
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  sigset_t defaults;
+  sigemptyset(&defaults);
+  for (int sig : kb::kWriteFailureSignals) sigaddset(&defaults, sig);
+  posix_spawnattr_setsigdefault(&attr, &defaults);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGDEF);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, args[0], nullptr, &attr, args.data(), environ);
+  posix_spawnattr_destroy(&attr);
+  if (rc != 0) {
+    throw UsageError{"compare", "cannot start " + argv[0] + ": " + std::strerror(rc)};
+  }
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) {
+      throw std::runtime_error(std::string("waitpid: ") + std::strerror(errno));
+    }
+  }
+  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+  return WEXITSTATUS(status);
+}
+
 void require_finite(const char* option, double value) {
   if (!std::isfinite(value)) throw UsageError{option, "must be a finite number"};
 }
@@ -855,6 +926,7 @@ struct Commands {
   std::string check_solver{}, check_problem{};
   double check_time_limit = kb::kCheckBackendTimeLimit;
   CLI::App* check_cmd = nullptr;
+  CLI::App* compare_cmd = nullptr;
 };
 
 void define_check_backend(Commands& c) {
@@ -1047,6 +1119,18 @@ void define_generate(Commands& c) {
   gen_cmd->add_option("--set", gen.settings, set_help);
 }
 
+void define_compare(Commands& c) {
+  auto* cmd = c.compare_cmd = c.app.add_subcommand(
+      "compare",
+      "compare two runs, OLD NEW (directories or results CSVs): analysis/compare.py with these "
+      "arguments (kinbench compare --help: its options); exit 1 on a regression, 2 on "
+      "unusable input (docs/benchmarking.md, \"Comparing two runs\")");
+  // Every argument is compare.py's, --help included.
+  cmd->prefix_command();
+  cmd->allow_extras();
+  cmd->set_help_flag();
+}
+
 // CLI11 would take an unknown first word for an argument; kinbench names its commands instead.
 bool known_command(const Commands& c, int argc, char** argv) {
   if (argc > 1 && argv[1][0] != '-') {
@@ -1118,6 +1202,7 @@ int dispatch(Commands& c, int argc, char** argv) {
     if (*c.reproduce_cmd) return cmd_reproduce(c.reproduce_out);
     if (*c.submit_cmd) return cmd_submit(c.submit_args);
     if (*c.gen_cmd) return cmd_generate(c.gen);
+    if (*c.compare_cmd) return cmd_compare(c.compare_cmd->remaining());
     if (*c.check_cmd) {
       require_finite("--time-limit", c.check_time_limit);
       return cmd_check_backend(c.check_solver, c.check_problem, c.check_time_limit);
@@ -1163,7 +1248,7 @@ int cli_main(int argc, char** argv, const CliConfig& config) {
   Commands c;
   c.app.require_subcommand(1);
   for (auto* define : {define_list, define_solve, define_run, define_merge, define_submit,
-                       define_reproduce, define_generate, define_check_backend}) {
+                       define_reproduce, define_generate, define_check_backend, define_compare}) {
     define(c);
   }
   if (!known_command(c, argc, argv)) return 2;

@@ -701,6 +701,53 @@ TEST_F(Cli, StewartSolvesThePaperInstanceAndTakesAnInitialGuessKind) {
   EXPECT_EQ(run("solve --problem stewart_fk --solver paper --init home" + input).code, 2);
 }
 
+// `kinbench compare` is analysis/compare.py with the same arguments and its exit code
+// (issue 29, item 4): two copies of the analysis fixture (2 instances x 3 configurations).
+TEST_F(Cli, CompareRunsCompareDotPyAndReturnsItsExitCode) {
+  const std::string fixture = slurp(KINBENCH_SOURCE_DIR "/analysis/tests/fixture/results.csv");
+  ASSERT_FALSE(fixture.empty());
+  fs::create_directories(dir_ / "old");
+  fs::create_directories(dir_ / "new");
+  write("old/results.csv", fixture);
+  write("new/results.csv", fixture);
+  const std::string runs = (dir_ / "old").string() + " " + (dir_ / "new").string();
+  CliRun r = run("compare " + runs + " --time-ratio 1.5");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("6 rows in both runs; 0 only in the old run, 0 only in the new run"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.err.find("compare.py: no regression"), std::string::npos) << r.err;
+  // kabsch's first row ok -> wrong_solution: a status regression, exit 1.
+  std::string changed = fixture;
+  const std::string ok = "kabsch,,0,1,0.01,none,ok,";
+  ASSERT_NE(changed.find(ok), std::string::npos);
+  changed.replace(changed.find(ok), ok.size(), "kabsch,,0,1,0.01,none,wrong_solution,");
+  write("new/results.csv", changed);
+  r = run("compare " + runs);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.out.find("ok \u2192 wrong_solution"), std::string::npos) << r.out;
+  // Unusable input and a bad option: compare.py's one line, exit 2.
+  r = run("compare " + (dir_ / "old").string() + " " + (dir_ / "missing").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.err.find("missing"), std::string::npos) << r.err;
+  r = run("compare " + runs + " --time-ratio 0.5");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--time-ratio"), std::string::npos) << r.err;
+  // Installed, the program's own <prefix>/share/kinbench/analysis/compare.py is run.
+  fs::create_directories(dir_ / "prefix/bin");
+  fs::create_directories(dir_ / "prefix/share/kinbench/analysis");
+  fs::copy_file(KINBENCH_CLI, dir_ / "prefix/bin/kinbench");
+  write("prefix/share/kinbench/analysis/compare.py",
+        "import sys\nprint('installed', *sys.argv[1:])\nsys.exit(3)\n");
+  const std::string out = (dir_ / "out").string();
+  const int status = std::system(
+      ((dir_ / "prefix/bin/kinbench").string() + " compare a b --seed 1 >" + out + " 2>&1")
+          .c_str());
+  EXPECT_EQ(WIFEXITED(status) ? WEXITSTATUS(status) : -1, 3);
+  EXPECT_EQ(slurp(out), "installed a b --seed 1\n");
+}
+
 TEST_F(Cli, MissingFile) {
   const CliRun r = run("solve --problem rigid_correction --input " + (dir_ / "nope.json").string());
   EXPECT_EQ(r.code, 2);
