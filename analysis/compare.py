@@ -28,10 +28,11 @@ Without a yardstick in either run, seconds, with a warning.
   the log scale the test works on; one instance one weight; swapping OLD and NEW gives its
   reciprocal) with a percentile bootstrap interval at confidence 1 - alpha (--resamples over
   the configuration's instances, seed --seed). "slower" only when the Holm-adjusted p is below
-  --alpha (default 0.01) AND the whole interval lies above --time-ratio (default 1.2: after
-  the yardstick, what is left of this machine's 30-50 % drift between runs is a few per cent
-  to ~15 % per backend, since one kernel cannot stand for every solver's mix of work; a
-  smaller change is not worth failing a build on even when it is real). "faster" likewise
+  --alpha (default 0.01) AND the whole interval lies above --time-ratio (default 1.2: this
+  machine's medians of unchanged backends moved by 1.03x to 1.42x between runs of one binary,
+  docs/benchmarking.md; a yardstick removes what is common to all solvers, not what differs
+  between backends, so a change below 20 % is not worth failing a build on even when it is
+  significant). "faster" likewise
   below 1 / --time-ratio: reported, never exit 1. A configuration with fewer than 8 paired
   instances cannot reach p < 0.01 (the exact test's smallest p is 2 / 2^n).
 * Status changes apart from time: a table of the rows whose status differs (key, old -> new)

@@ -529,7 +529,7 @@ TEST_F(Hardening, CommandLineAndInputFaultsSayWhatIsWrongInOneLine) {
       // "A subcommand is required" before.
       {"bogus",
        "unknown command 'bogus' (list, solve, run, merge, submit, reproduce, generate, "
-       "check-backend)"},
+       "check-backend, compare)"},
       // CLI11 printed the 309-digit upper bound of a double.
       {"solve --problem rigid_correction --input " + kCase1 + " --time-limit -1",
        "--time-limit: must be a positive number, not '-1'"},
