@@ -334,3 +334,29 @@ def test_missing_runs_are_exit_2(tmp_path, same):
         r = run(*args)
         assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
         assert "no such file" in r.stderr
+
+
+def test_the_spread_columns_are_checked_and_one_sample_stays_text(tmp_path, same):
+    lines = (same[0] / "results.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    for column, value, fault in [("solve_time_q1_s", "-1e-06", "a negative number"),
+                                 ("solve_time_max_s", "fast", "not a finite number")]:
+        row = lines[1].split(",")
+        row[header.index(column)] = value
+        path = tmp_path / f"{column}.csv"
+        path.write_text("\n".join([lines[0], ",".join(row)] + lines[2:]) + "\n")
+        with pytest.raises(kb.UnusableInput, match=f"line 2: column '{column}' holds .*{fault}"):
+            kb.read_csv(path)
+    # Every row one sample, or none: still text, never read as a number column.
+    rows = [line.split(",") for line in lines]
+    i = header.index("solve_times_s")
+    for n, row in enumerate(rows[1:]):
+        row[i] = "" if n % 2 else row[i].split(";")[0]
+    path = tmp_path / "one.csv"
+    path.write_text("\n".join(",".join(r) for r in rows) + "\n")
+    f = kb.read_csv(path)
+    assert f["solve_times_s"].dtype == object and f["solve_times_s"].iloc[1] == ""
+    assert len(kb.samples(f["solve_times_s"].iloc[0])) == 1
+    # With fewer than 3 samples a row is not U-tested; its configuration still is.
+    t = compare.compare(f, f)
+    assert (t["rows_tested"] == 0).all() and (t["instances"] == INSTANCES).all()
