@@ -278,14 +278,25 @@ def row_tests(both: pd.DataFrame, unit_old: float = 1.0, unit_new: float = 1.0,
     p = np.full(len(both), math.nan)
     direction = np.zeros(len(both))
     same = (both["status_old"] == both["status_new"]).to_numpy()
+    # Rows batched by their sample counts and whether their samples tie (scipy tests a batch
+    # along an axis); each batch by the method scipy's "auto" picks for each of its rows:
+    # exact unless samples tie or both runs have more than 8.
+    batches: dict[tuple[int, int, bool], list[tuple[int, np.ndarray, np.ndarray]]] = {}
     for i, (a, b) in enumerate(zip(both["solve_times_s_old"], both["solve_times_s_new"])):
         if not same[i] or not a or not b:
             continue
         x, y = kb.samples(a) / unit_old, kb.samples(b) / unit_new
         if len(x) < MIN_SAMPLES or len(y) < MIN_SAMPLES:
             continue
-        p[i] = stats.mannwhitneyu(y, x, alternative="two-sided").pvalue
-        direction[i] = np.sign(np.median(y) - np.median(x))
+        ties = len(np.unique(np.concatenate([x, y]))) < len(x) + len(y)
+        batches.setdefault((len(x), len(y), ties), []).append((i, x, y))
+    for (nx, ny, ties), rows in batches.items():
+        index = np.array([r[0] for r in rows])
+        x, y = np.stack([r[1] for r in rows]), np.stack([r[2] for r in rows])
+        method = "asymptotic" if ties or (nx > 8 and ny > 8) else "exact"
+        p[index] = stats.mannwhitneyu(y, x, alternative="two-sided", axis=1,
+                                      method=method).pvalue
+        direction[index] = np.sign(np.median(y, axis=1) - np.median(x, axis=1))
     out = pd.DataFrame({"p": p, "direction": direction}, index=both.index)
     out["significant"] = out["p"] < alpha
     return out
