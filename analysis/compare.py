@@ -129,6 +129,8 @@ def check_yardstick(meta: dict, path: Path) -> None:
 def load(label: str, arg: str, max_bytes: int) -> Run:
     """A run: its CSV (read_csv, checked) and meta file ({} without one). UnusableInput for
     what cannot be used."""
+    if not arg:
+        raise kb.UnusableInput(f"the {label} run: an empty path (give a directory or a CSV)")
     path = Path(arg)
     if path.is_dir():
         csv, metas = path / "results.csv", [path / "meta.json"]

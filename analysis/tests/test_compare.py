@@ -328,6 +328,11 @@ def test_malformed_input_is_one_line_exit_2(tmp_path, same, where, text, word):
     assert len(lines) == 1 and word in lines[0] and "Traceback" not in r.stderr, r.stderr
 
 
+def test_an_empty_path_is_no_run(same):
+    r = run(same[0], "")  # Path("") would be the working directory
+    assert r.returncode == 2 and "the new run: an empty path" in r.stderr
+
+
 def test_missing_runs_are_exit_2(tmp_path, same):
     for args in [(same[0], tmp_path / "missing"), (tmp_path / "empty_dir", same[0])]:
         (tmp_path / "empty_dir").mkdir(exist_ok=True)
