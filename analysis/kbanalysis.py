@@ -1,8 +1,8 @@
 """Reading kinbench results, the statistics the report and the comparison use, and the
 problems' analysis plug-ins.
 
-Only the results CSV (docs/csv-schema.md), meta.json and reproduction.csv are read; nothing
-here links or calls the C++. Nothing here knows a problem either: what is particular to one
+Only the results CSV (docs/csv-schema.md), traces.csv, meta.json and reproduction.csv are
+read; nothing here links or calls the C++. Nothing here knows a problem either: what is particular to one
 (its quality and truth metrics, its own figures, how its rows split into regimes) is its
 plug-in, problems/<id>/analysis.py, found by the problem id of the rows (plugin()).
 """
@@ -647,9 +647,10 @@ def reached(frame: pd.DataFrame, target: float) -> pd.Series:
 
 
 def ecdf(frame: pd.DataFrame, budgets, targets=None) -> dict:
-    """COCO-style runtime ECDF per configuration: the fraction of its (case, target) pairs,
-    targets 1e-1 ... 1e-8 by default, whose row reached the target within each time budget
-    (the row's own solve time: one end point per run, kinbench records no anytime curve)."""
+    """The end-point runtime ECDF per configuration, the report's fallback where the run has
+    no traces.csv (with one: traced_ecdf): the fraction of its (case, target) pairs, targets
+    1e-1 ... 1e-8 by default, whose row reached the target within each time budget, every
+    target the row's answer reaches counted at the row's own solve time."""
     targets = TARGETS if targets is None else targets
     out = {}
     for config, g in frame.groupby("config", sort=False):
@@ -996,3 +997,320 @@ def regimes(problem: str, g: pd.DataFrame) -> list[tuple[str, pd.DataFrame]]:
             and isinstance(r[1], pd.DataFrame) for r in out):
         raise PluginError(f"{display_path(p.path)}: regimes must return [(label, rows), ...]")
     return list(out)
+
+
+# ------------------------------------------------------------------------------------------
+# Traces (issue 29): traces.csv beside results.csv, one line per recorded point of a row's
+# traced replay (docs/csv-schema.md). What the trace figures are drawn from: the fixed-target
+# hitting times (COCO's ECDF), the best-so-far gap on a grid (benchopt's convergence curves),
+# Moré–Wild data profiles; and the bootstrap intervals of the report's tables.
+
+TRACE_KEY = ["suite"] + ROW_KEY
+TRACE_COLUMNS = TRACE_KEY + ["point", "iteration", "evaluations", "jacobian_evaluations",
+                             "parameters", "time_s", "objective", "objective_gap", "feasible",
+                             "gradient_norm", "step_norm", "final", "x_matches_row"]
+# Counts (integers ≥ 0 below 2^53); point, parameters and final are never empty, the backend's
+# counts may be (a library that does not count them).
+TRACE_COUNT_COLUMNS = ["point", "iteration", "evaluations", "jacobian_evaluations", "parameters"]
+TRACE_NONNEGATIVE_COLUMNS = ["time_s", "objective", "gradient_norm", "step_norm"]
+TRACE_FLAG_COLUMNS = ["feasible", "final", "x_matches_row"]
+TRACE_NONEMPTY_COLUMNS = ["point", "parameters", "time_s", "final"]
+# traces.csv is read within this many times the results.csv bound (--max-input-mb): a trace
+# holds at most a few hundred points a row (thinned after 200), most far fewer.
+TRACE_BYTES_FACTOR = 4
+# The floor of the best-so-far gap the convergence curves draw (a log axis): a gap of 0 or
+# below (an iterate at or under the reference) is drawn at it.
+GAP_FLOOR = 1e-16
+# The second tolerance of the data profiles, besides each row's target_gap.
+DATA_PROFILE_TOLERANCE = 1e-3
+# The percentile bootstrap of the report's tables: resamples over rows, fixed seed, level.
+BOOTSTRAP_RESAMPLES = 2000
+BOOTSTRAP_SEED = 29
+BOOTSTRAP_LEVEL = 0.95
+
+
+def read_traces(path: str | Path, max_bytes: int = MAX_RESULTS_BYTES * TRACE_BYTES_FACTOR,
+                optional: bool = False) -> pd.DataFrame | None:
+    """traces.csv (docs/csv-schema.md): the row key as text (as results.csv's), the rest as
+    numbers (an empty field is NaN); None when `optional` and there is no such file. Raises
+    UnusableInput, naming the line and the column, for what is not such a file: a column
+    missing, a key text results.csv would refuse, a count or flag that is not one, a time or
+    objective that is negative or not a finite number, an objective_gap without an objective
+    or a feasible flag where there is no objective; per row of the key: points not 0, 1, 2, …
+    in file order, a time that goes back, `parameters` not the same on every point, `final`
+    not exactly on the last point, x_matches_row other than on the final point."""
+    table = read_csv_table(path, max_bytes, optional)
+    if table is None:
+        return None
+    header, rows, lines = table
+    missing = [c for c in TRACE_COLUMNS if c not in header]
+    if missing:
+        raise UnusableInput(f"{path}: not a kinbench traces CSV (no column {missing[0]!r})")
+    frame = pd.DataFrame(rows, columns=header, dtype=object)
+    if not rows:
+        frame = frame.astype(str)
+    frame = frame.reset_index(drop=True)
+    line_of = np.asarray(lines, dtype=np.int64)
+
+    def fail(mask, column: str, fault: str):
+        at = int(np.argmax(np.asarray(mask)))
+        raise UnusableInput(f"{path}: line {line_of[at]}: column {column!r} holds "
+                            f"{shown(raw[column].iloc[at])}, {fault}")
+
+    for c in TRACE_KEY:
+        if c in ESCAPED_TEXT_COLUMNS:
+            frame[c] = frame[c].map(unescape_text)
+    raw = frame.copy()
+    for c in NONEMPTY_COLUMNS:
+        if c in TRACE_KEY and (frame[c] == "").any():
+            fail(frame[c] == "", c, "an empty field")
+    for c in [c for c in NAME_COLUMNS if c in TRACE_KEY]:
+        control = frame[c].str.contains(CONTROL, regex=True)
+        if control.any():
+            fail(control, c, "a name with a control character")
+    bad = ~frame["problem"].str.fullmatch(PROBLEM_ID.pattern)
+    if bad.any():
+        fail(bad, "problem", "not a problem id (a folder name: letters, digits, _ and -)")
+    noise, bad = _numbers(frame["noise"])
+    if (bad | (noise < 0)).any():
+        fail(bad | (noise < 0), "noise", "not a number ≥ 0")
+    bad = ~(frame["seed"] == "") & ~frame["seed"].str.fullmatch(INTEGER)
+    if bad.any():
+        fail(bad, "seed", "not an integer")
+    bad = ~frame["trial"].str.fullmatch(r"\d{1,15}")
+    if bad.any():
+        fail(bad, "trial", "not an integer ≥ 0")
+    for c in [c for c in header if c not in TRACE_KEY]:
+        numbers, bad = _numbers(frame[c])
+        if bad.any() and c not in TRACE_COLUMNS:
+            continue  # a column a newer kinbench writes: kept as text
+        if bad.any():
+            fail(bad, c, "not a finite number")
+        if c in TRACE_NONEMPTY_COLUMNS and numbers.isna().any():
+            fail(numbers.isna(), c, "an empty field")
+        if c in TRACE_COUNT_COLUMNS:
+            wrong = numbers.notna() & ((numbers < 0) | (numbers % 1 != 0) | (numbers > 2 ** 53))
+            if wrong.any():
+                fail(wrong, c, "not an integer ≥ 0 below 2^53")
+        if c in TRACE_NONNEGATIVE_COLUMNS and (numbers < 0).any():
+            fail(numbers < 0, c, "a negative number")
+        if c in TRACE_FLAG_COLUMNS and (numbers.notna() & ~numbers.isin([0, 1])).any():
+            fail(numbers.notna() & ~numbers.isin([0, 1]), c, "not 0 or 1")
+        frame[c] = numbers
+    frame["trial"] = pd.to_numeric(frame["trial"])
+    no_answer = frame["objective"].isna()
+    if (no_answer & frame["objective_gap"].notna()).any():
+        fail(no_answer & frame["objective_gap"].notna(), "objective_gap",
+             "a gap where the objective is empty")
+    if (no_answer != frame["feasible"].isna()).any():
+        fail(no_answer != frame["feasible"].isna(), "feasible",
+             "a flag where the objective is empty" if (no_answer & frame["feasible"].notna()).any()
+             else "an empty field where there is an objective")
+    # Per row of the key: its points in file order.
+    key = frame.groupby(TRACE_KEY, sort=False).ngroup().to_numpy()
+    position = frame.groupby(key, sort=False).cumcount().to_numpy()
+    if (frame["point"].to_numpy() != position).any():
+        fail(frame["point"].to_numpy() != position, "point",
+             "not the next point of its row (0, 1, 2, … in file order, per row key)")
+    # A row's lines need not be consecutive: its last point is its largest position.
+    count = np.bincount(key, minlength=key.max() + 1 if len(key) else 0)
+    last = position == count[key] - 1
+    t = frame["time_s"].to_numpy()
+    order = np.lexsort((position, key))
+    back = np.zeros(len(frame), bool)
+    same = key[order][1:] == key[order][:-1]
+    back[order[1:]] = same & (t[order][1:] < t[order][:-1])
+    if back.any():
+        fail(back, "time_s", "less than the previous point's time of its row")
+    first_n = frame.groupby(key)["parameters"].transform("first").to_numpy()
+    if (frame["parameters"].to_numpy() != first_n).any():
+        fail(frame["parameters"].to_numpy() != first_n, "parameters",
+             "not the row's number of parameters on its first point")
+    final = frame["final"].to_numpy() == 1
+    if (final != last).any():
+        fail(final != last, "final", "1 on a point that is not its row's last" if
+             (final & ~last).any() else "0 on its row's last point (a trace ends at its answer)")
+    matches = frame["x_matches_row"].notna().to_numpy()
+    if (matches != final).any():
+        fail(matches != final, "x_matches_row", "a flag on a point that is not final" if
+             (matches & ~final).any() else "an empty field on the final point")
+    frame["line"] = line_of
+    return frame
+
+
+def _first_reached(times, gaps, feasible, target: float) -> int:
+    """The index of the first point (in recording order) that is feasible with a gap of at
+    most `target`, −1 when none is."""
+    hit = np.flatnonzero((feasible == 1) & (gaps <= target))
+    return int(hit[0]) if len(hit) else -1
+
+
+def hitting_times(traces: pd.DataFrame, targets=None) -> pd.DataFrame:
+    """The fixed-target runtimes of every traced row: per (row, target), targets 1e-1 … 1e-8 by
+    default, the time_s and the evaluations at the first point with feasible = 1 and
+    objective_gap ≤ target (docs/benchmarking.md, "Trace figures"); inf when no point of the
+    trace reaches it (an empty evaluations count at that point is inf too). Columns: the row
+    key (ROW_KEY), `parameters`, `target`, `time_s`, `evaluations`."""
+    targets = TARGETS if targets is None else list(targets)
+    out = []
+    for key, g in traces.sort_values("point").groupby(ROW_KEY, sort=False):
+        times = g["time_s"].to_numpy(float)
+        evals = g["evaluations"].to_numpy(float)
+        gaps = g["objective_gap"].to_numpy(float)
+        feasible = g["feasible"].to_numpy(float)
+        n = float(g["parameters"].iloc[0])
+        for target in targets:
+            at = _first_reached(times, gaps, feasible, target)
+            e = evals[at] if at >= 0 else math.inf
+            out.append(dict(zip(ROW_KEY, key), parameters=n, target=float(target),
+                            time_s=times[at] if at >= 0 else math.inf,
+                            evaluations=e if np.isfinite(e) else math.inf))
+    return pd.DataFrame(out, columns=ROW_KEY + ["parameters", "target", "time_s", "evaluations"])
+
+
+def _key_frame(frame: pd.DataFrame) -> pd.DataFrame:
+    """The row key of a results frame as traces.csv writes it: text, trial as a number."""
+    key = frame[ROW_KEY].copy()
+    key["trial"] = pd.to_numeric(key["trial"])
+    return key
+
+
+def rows_hitting(frame: pd.DataFrame, hits: pd.DataFrame, targets=None) -> pd.DataFrame:
+    """hitting_times joined onto the results rows `frame`: one line per (row, target), a row
+    without a trace (no answer: skipped, error, crash, timeout) never reaching any (inf), with
+    the row's `config` and `case`."""
+    targets = TARGETS if targets is None else list(targets)
+    rows = _key_frame(frame).assign(config=frame["config"].to_numpy(),
+                                    case=frame["case"].to_numpy())
+    grid = rows.merge(pd.DataFrame({"target": [float(t) for t in targets]}), how="cross")
+    out = grid.merge(hits, on=ROW_KEY + ["target"], how="left")
+    return out.fillna({"time_s": math.inf, "evaluations": math.inf})
+
+
+def traced_ecdf(pairs: pd.DataFrame, budgets, by: str = "time_s") -> dict:
+    """COCO's fixed-target ECDF from rows_hitting: per configuration, the fraction of its
+    (row, target) pairs reached within each budget of `by` (time_s or evaluations)."""
+    budgets = np.asarray(budgets, dtype=float)
+    out = {}
+    for config, g in pairs.groupby("config", sort=False):
+        values = np.sort(g[by].to_numpy(float))
+        out[config] = np.searchsorted(values, budgets, side="right") / len(values)
+    return out
+
+
+def best_so_far(g: pd.DataFrame, grid, by: str = "time_s", floor: float = GAP_FLOOR
+                ) -> np.ndarray:
+    """One row's trace on a grid of `by` (time_s or evaluations): at each grid value x, the
+    least objective_gap of its feasible points with `by` ≤ x, clipped below at `floor`; inf
+    before its first feasible point; its final value after the trace ended."""
+    g = g.sort_values("point")
+    x = g[by].to_numpy(float)
+    gap = np.where(g["feasible"].to_numpy(float) == 1, g["objective_gap"].to_numpy(float),
+                   math.inf)
+    gap = np.where(np.isnan(gap), math.inf, np.maximum(gap, floor))
+    best = np.minimum.accumulate(gap) if len(gap) else gap
+    # the points sorted by x (time and counts are non-decreasing in point order already)
+    at = np.searchsorted(np.where(np.isnan(x), math.inf, x), np.asarray(grid, float),
+                         side="right") - 1
+    return np.where(at >= 0, best[np.maximum(at, 0)] if len(best) else math.inf, math.inf)
+
+
+def quantiles_with_inf(values: np.ndarray, qs) -> np.ndarray:
+    """np.quantile's default (linear interpolation between the order statistics around
+    (n − 1)·q) along axis 0, where inf is larger than every number: a quantile that
+    interpolates towards an inf is inf."""
+    v = np.sort(np.asarray(values, dtype=float), axis=0)
+    out = []
+    for q in np.atleast_1d(qs):
+        h = (v.shape[0] - 1) * float(q)
+        lo, hi = int(math.floor(h)), int(math.ceil(h))
+        a, b, frac = v[lo], v[hi], h - lo
+        with np.errstate(invalid="ignore"):
+            value = np.where(np.isinf(b), np.where(frac > 0, math.inf, a), a + frac * (b - a))
+        out.append(value)
+    return np.array(out)
+
+
+def convergence(traces: pd.DataFrame, grid, by: str = "time_s",
+                floor: float = GAP_FLOOR) -> pd.DataFrame:
+    """Per configuration (column `config` of traces), over its traced rows, the first
+    quartile, median and third quartile of best_so_far at each grid value: columns config,
+    x, q1, median, q3, rows."""
+    grid = np.asarray(grid, dtype=float)
+    out = []
+    for config, g in traces.groupby("config", sort=False):
+        curves = np.array([best_so_far(r, grid, by, floor)
+                           for _, r in g.groupby(ROW_KEY, sort=False)])
+        q1, med, q3 = quantiles_with_inf(curves, [0.25, 0.5, 0.75])
+        out.append(pd.DataFrame({"config": config, "x": grid, "q1": q1, "median": med, "q3": q3,
+                                 "rows": len(curves)}))
+    return (pd.concat(out, ignore_index=True) if out else
+            pd.DataFrame(columns=["config", "x", "q1", "median", "q3", "rows"]))
+
+
+def data_profile(frame: pd.DataFrame, traces: pd.DataFrame, alphas, tolerance=None,
+                 target: float = DEFAULT_TARGET_GAP) -> dict:
+    """Moré–Wild data profiles on evaluations: per configuration of the results rows `frame`,
+    d(α) = the share of its rows whose trace reaches the tolerance (a feasible point with
+    objective_gap ≤ τ) within α·(n_p + 1) evaluations, n_p the row's `parameters`. τ is
+    `tolerance`, or each row's own target_gap (row_target) when it is None. A row without a
+    trace never does."""
+    alphas = np.asarray(alphas, dtype=float)
+    rows = _key_frame(frame).assign(config=frame["config"].to_numpy())
+    taus = (np.full(len(frame), float(tolerance)) if tolerance is not None else
+            np.broadcast_to(np.asarray(row_target(frame, target), dtype=float), (len(frame),)))
+    rows["tau"] = taus
+    by_key = {k: g for k, g in traces.sort_values("point").groupby(ROW_KEY, sort=False)}
+    need = []
+    for r in rows.itertuples(index=False):
+        g = by_key.get(tuple(getattr(r, c) for c in ROW_KEY))
+        if g is None:
+            need.append(math.inf)
+            continue
+        at = _first_reached(g["time_s"].to_numpy(float), g["objective_gap"].to_numpy(float),
+                            g["feasible"].to_numpy(float), r.tau)
+        e = g["evaluations"].to_numpy(float)[at] if at >= 0 else math.inf
+        need.append(e / (float(g["parameters"].iloc[0]) + 1) if np.isfinite(e) else math.inf)
+    rows["alpha"] = need
+    out = {}
+    for config, g in rows.groupby("config", sort=False):
+        a = np.sort(g["alpha"].to_numpy(float))
+        out[config] = np.searchsorted(a, alphas, side="right") / len(a)
+    return out
+
+
+def bootstrap_ci(values, statistic: Callable = np.mean, resamples: int = BOOTSTRAP_RESAMPLES,
+                 seed: int = BOOTSTRAP_SEED, level: float = BOOTSTRAP_LEVEL
+                 ) -> tuple[float, float]:
+    """The percentile bootstrap interval of statistic(values): `resamples` resamples of the
+    values with replacement (a generator seeded with `seed`, so the interval is the same on
+    every run), the (1 − level)/2 and (1 + level)/2 quantiles of the statistic over them.
+    (nan, nan) without values. `statistic` takes an array and `axis`."""
+    v = np.asarray(list(values), dtype=float)
+    if v.size == 0:
+        return math.nan, math.nan
+    rng = np.random.default_rng(seed)
+    stats = np.empty(resamples)
+    chunk = max(1, (1 << 22) // v.size)  # at most ~4 M values at a time
+    for start in range(0, resamples, chunk):
+        n = min(chunk, resamples - start)
+        stats[start:start + n] = statistic(v[rng.integers(0, v.size, (n, v.size))], axis=1)
+    lo, hi = np.quantile(stats, [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)
+
+
+def summary_intervals(frame: pd.DataFrame, time_limit_s: float,
+                      resamples: int = BOOTSTRAP_RESAMPLES, seed: int = BOOTSTRAP_SEED
+                      ) -> pd.DataFrame:
+    """Per configuration, the 95 % percentile bootstrap intervals (bootstrap_ci, resampling
+    its rows) of summary_table's success (share of ok rows) and median_time_s (median of the
+    charged times, failures charged the time limit): columns config, success_lo, success_hi,
+    median_time_lo, median_time_hi."""
+    out = []
+    for config, g in frame.groupby("config", sort=False):
+        s = bootstrap_ci(g["ok"].astype(float), np.mean, resamples, seed)
+        t = bootstrap_ci(charged_times(g, time_limit_s), np.median, resamples, seed)
+        out.append({"config": config, "success_lo": s[0], "success_hi": s[1],
+                    "median_time_lo": t[0], "median_time_hi": t[1]})
+    return pd.DataFrame(out, columns=["config", "success_lo", "success_hi", "median_time_lo",
+                                      "median_time_hi"])

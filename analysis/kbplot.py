@@ -17,6 +17,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib import ticker  # noqa: E402
 import numpy as np  # noqa: E402
 
 # Up to 20 distinguishable lines (the default cycle repeats after 10).
@@ -115,8 +116,21 @@ def legend_outside(ax, fontsize: float = 7) -> None:
 # ------------------------------------------------------------------------------------------
 # Files and numbers
 
+def plain_log_ticks(fig) -> None:
+    """Log and symlog axes' tick labels as plain text (1e-06): matplotlib's default writes
+    them as mathtext, which the report's text.parse_math = False would print as the raw
+    `$\\mathdefault{10^{-6}}$`."""
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() in ("log", "symlog"):
+                axis.set_major_formatter(ticker.LogFormatter(labelOnlyBase=True))
+                axis.set_minor_formatter(ticker.LogFormatter(labelOnlyBase=False,
+                                                             minor_thresholds=(1, 0.4)))
+
+
 def save(fig, path: Path) -> None:
-    """Lay the figure out, write it as `path` and free it."""
+    """Lay the figure out (log tick labels as plain text), write it as `path` and free it."""
+    plain_log_ticks(fig)
     with warnings.catch_warnings():
         # A name with a character the font lacks is drawn as a box, without a warning.
         warnings.filterwarnings("ignore", message="Glyph .* missing from", category=UserWarning)

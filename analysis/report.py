@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""kinbench report: RESULTS_DIR (results.csv, meta.json, reproduction.csv) -> REPORT.md + PNGs.
+"""kinbench report: RESULTS_DIR (results.csv, traces.csv, meta.json, reproduction.csv) -> REPORT.md
+and PNGs.
 
     python3 analysis/report.py results --out results [--scale results/scale]
 
@@ -9,7 +10,10 @@ the reproduction of every printed figure; per problem a solver table (share of e
 charged times, objective gap to the best known value), a COCO-style runtime ECDF over the
 targets 1e-1 ... 1e-8, a Dolan–Moré performance profile, estimation accuracy against the
 truth (a different question from solver success), solve-time distributions and the problem's
-own figures where its rows are there. No solver is named here: per solver, a figure's line
+own figures where its rows are there. With traces.csv (each row's traced replay): the ECDF
+from the trace's hitting times against time and evaluations, convergence curves and
+Moré–Wild data profiles (docs/benchmarking.md, "Trace figures"); the tables' success rates and
+median times carry 95 % bootstrap intervals. No solver is named here: per solver, a figure's line
 is chosen from the data (kbanalysis.best_per_solver), every figure gives a solver the same
 colour (kbplot.set_palette, from the sorted solver names of the run and the scale run), and a
 figure with nothing to draw is not written but one line saying why. With --scale DIR, the results of a separate scale run:
@@ -179,6 +183,27 @@ def overhead_section(anchors: pd.DataFrame | None) -> str:
 
 
 # ------------------------------------------------------------------------------------------
+# Bootstrap intervals of the tables' success rates and median times
+
+def with_ci(value: str, lo: str, hi: str) -> str:
+    """A table's value and its 95 % bootstrap interval: `97 % [94 %, 99 %]`."""
+    return value if value == kbplot.MISSING else f"{value} [{lo}, {hi}]"
+
+
+def success_ci(r, ci: pd.DataFrame) -> str:
+    """A configuration's share of ok rows with its interval (ci: kb.summary_intervals)."""
+    c = ci.set_index("config").loc[r["config"]]
+    return with_ci(pct(r["success"]), pct(c["success_lo"]), pct(c["success_hi"]))
+
+
+def median_time_ci(r, ci: pd.DataFrame) -> str:
+    """A configuration's median charged time with its interval."""
+    c = ci.set_index("config").loc[r["config"]]
+    return with_ci(fmt_time(r["median_time_s"]), fmt_time(c["median_time_lo"]),
+                   fmt_time(c["median_time_hi"]))
+
+
+# ------------------------------------------------------------------------------------------
 # Which method to use
 
 def candidates(table: pd.DataFrame, g: pd.DataFrame) -> pd.DataFrame:
@@ -196,7 +221,8 @@ def gap_words(r) -> str:
             else "no row with an answer, so no objective gap")
 
 
-def direct_solvers_sentence(table: pd.DataFrame, rows: pd.DataFrame, skip: set) -> str:
+def direct_solvers_sentence(table: pd.DataFrame, rows: pd.DataFrame, skip: set,
+                            limit: float = kb.DEFAULT_TIME_LIMIT_S) -> str:
     """The direct solvers of these rows (formulation closed_form) other than those in `skip`
     (already named), each in its best configuration (kb.best_per_solver): their verdicts; ""
     without any."""
@@ -205,12 +231,14 @@ def direct_solvers_sentence(table: pd.DataFrame, rows: pd.DataFrame, skip: set) 
         return ""
     best = kb.best_per_solver(direct, keys=("init",))
     t = table.set_index("config")
+    ci = kb.summary_intervals(rows[rows["config"].isin(best["config"])], limit)
     parts = []
     for config in dict.fromkeys(best["config"]):
         if config not in t.index:
             continue
-        r = t.loc[config]
-        parts.append(f"`{config}` ok {pct(r['success'])}, inaccurate {pct(r['inaccurate'])}, "
+        r = t.loc[config].copy()
+        r["config"] = config
+        parts.append(f"`{config}` ok {success_ci(r, ci)}, inaccurate {pct(r['inaccurate'])}, "
                      f"wrong {pct(r['wrong'])}, other {pct(r['other'])}, {gap_words(r)}")
     if not parts:
         return ""
@@ -231,10 +259,11 @@ def recommendation(problem: str, g: pd.DataFrame, limit: float) -> str:
             lines.append(f"* **{problem}, {label}:** no configuration reached the reference "
                          f"on any of its {rows['case'].nunique()} instances.")
             continue
+        ci = kb.summary_intervals(rows[rows["config"] == best["config"]], limit)
         text = (f"* **{problem}, {label}: use `{best['config']}`.** It reached the reference "
-                f"(`ok`) on {pct(best['success'])} of its {int(best['rows'])} rows "
+                f"(`ok`) on {success_ci(best, ci)} of its {int(best['rows'])} rows "
                 f"(inaccurate {pct(best['inaccurate'])}, wrong {pct(best['wrong'])}) in a median "
-                f"{fmt_time(best['median_time_s'])}; {gap_words(best)}.")
+                f"{median_time_ci(best, ci)} (95 % bootstrap intervals); {gap_words(best)}.")
         others = candidates(table, rows)
         others = others[others["config"] != best["config"]]
         named = {best["config"]}
@@ -242,11 +271,12 @@ def recommendation(problem: str, g: pd.DataFrame, limit: float) -> str:
             second = kb.recommend(others)
             if second is not None:
                 named.add(second["config"])
-                text += (f" Next: `{second['config']}`, ok on {pct(second['success'])}, at "
+                ci2 = kb.summary_intervals(rows[rows["config"] == second["config"]], limit)
+                text += (f" Next: `{second['config']}`, ok on {success_ci(second, ci2)}, at "
                          f"{fmt(second['sgm_time_s'] / best['sgm_time_s'], 3)}× its time "
                          f"(shifted geometric means, failures charged the time limit).")
         text += direct_solvers_sentence(
-            table, rows, set(rows.loc[rows["config"].isin(named), "solver"]))
+            table, rows, set(rows.loc[rows["config"].isin(named), "solver"]), limit)
         lines.append(text)
     return "\n".join(lines)
 
@@ -256,6 +286,7 @@ def recommendation(problem: str, g: pd.DataFrame, limit: float) -> str:
 
 def problem_table(g: pd.DataFrame, limit: float) -> tuple[str, pd.DataFrame]:
     t = kb.summary_table(g, limit)
+    ci = kb.summary_intervals(g, limit)
     problem = g["problem"].iloc[0]
     metrics = kb.main_metrics(problem)
     reached = {c: float(np.mean([kb.reached(x, tau).mean() for tau in kb.TARGETS]))
@@ -266,9 +297,9 @@ def problem_table(g: pd.DataFrame, limit: float) -> tuple[str, pd.DataFrame]:
         header += [f"{m} median", f"{m} p95"]
     rows = []
     for _, r in t.iterrows():
-        row = [r["config"], str(r["rows"]), pct(r["success"]), pct(r["inaccurate"]),
+        row = [r["config"], str(r["rows"]), success_ci(r, ci), pct(r["inaccurate"]),
                pct(r["wrong"]), pct(r["other"]), pct(reached.get(r["config"], math.nan)),
-               fmt_time(r["median_time_s"]), f"{r['median_rel']:.3g}", fmt_time(r["sgm_time_s"]),
+               median_time_ci(r, ci), f"{r['median_rel']:.3g}", fmt_time(r["sgm_time_s"]),
                f"{r['sgm_rel']:.3g}"]
         for m in metrics:
             row += [fmt(r[m + "_median"]), fmt(r[m + "_p95"])]
@@ -324,6 +355,209 @@ def plot_ecdf(g: pd.DataFrame, path: Path, title: str) -> tuple[int, str]:
     step_plot(budgets, kb.ecdf(h, budgets), path, "time budget, s (each row's solve time)",
               "fraction of (instance, target) pairs reached", title, solvers_of(h))
     return n, ""
+
+
+# ------------------------------------------------------------------------------------------
+# The trace figures (traces.csv beside the results; docs/benchmarking.md, "Trace figures")
+
+# At most this many lines in the convergence curves and data profiles (each solver's best
+# configuration, kb.best_per_solver; the solvers with the most ok rows first).
+MAX_TRACE_LINES = 8
+
+
+def traced_rows(traces: pd.DataFrame, frame: pd.DataFrame) -> tuple[pd.DataFrame, int]:
+    """The trace points of the rows of `frame`, with each row's config, case and solver (the
+    join on the row key), and how many trace lines belong to no row of it."""
+    key = kb._key_frame(frame).assign(config=frame["config"].to_numpy(),
+                                      case=frame["case"].to_numpy())
+    points = traces.drop(columns=[c for c in ("config", "case") if c in traces])
+    joined = points.merge(key, on=kb.ROW_KEY, how="left", indicator=True)
+    orphans = int((joined["_merge"] == "left_only").sum())
+    return joined[joined["_merge"] == "both"].drop(columns="_merge"), orphans
+
+
+def log_grid(values, points: int = 200) -> np.ndarray:
+    """A log-spaced grid from half the smallest positive finite value to twice the largest
+    (one decade around a single value; 1e-7 … 1 without any)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v) & (v > 0)]
+    lo = math.log10(v.min() / 2) if len(v) else -7.0
+    hi = math.log10(v.max() * 2) if len(v) else 0.0
+    if hi - lo < 1:
+        lo, hi = lo - 0.5, hi + 0.5
+    return np.logspace(max(lo, -300.0), min(hi, 300.0), points)
+
+
+def plot_traced_ecdf(g: pd.DataFrame, tr: pd.DataFrame, paths: tuple[Path, Path],
+                     problem: str) -> tuple[int, str]:
+    """The fixed-target ECDFs over the common cases, against time and against evaluations:
+    (the number of cases, "" or why nothing was drawn)."""
+    h = common_cases(g)
+    n = h["case"].nunique()
+    pairs = kb.rows_hitting(h, kb.hitting_times(tr[tr["case"].isin(set(h["case"]))]))
+    if not np.isfinite(pairs["time_s"]).any():
+        return n, (f"no trace reached even the loosest target ({max(kb.TARGETS):g}) on the {n} "
+                   f"instances the configurations with the most rows all ran")
+    solver_of = solvers_of(h)
+    for by, path, xlabel in (
+            ("time_s", paths[0], "time since the solve began, s (the traced replay's clock)"),
+            ("evaluations", paths[1], "function evaluations (cumulative; a count of 0 is "
+                                      "reached at every budget)")):
+        budgets = log_grid(pairs[by])
+        what = "time" if by == "time_s" else "evaluations"
+        step_plot(budgets, kb.traced_ecdf(pairs, budgets, by), path, xlabel,
+                  "fraction of (row, target) pairs reached",
+                  f"{problem}: fixed-target ECDF against {what}, targets 1e-1…1e-8", solver_of)
+    return n, ""
+
+
+def trace_lines(g: pd.DataFrame) -> pd.DataFrame:
+    """The rows the convergence curves and data profiles draw: each solver's best configuration
+    (kb.best_per_solver: the most ok rows, then the lowest median solve time), at most
+    MAX_TRACE_LINES of them (the most ok rows first, then the lowest median time), with
+    `config` set to its label."""
+    best = kb.best_per_solver(g)
+    if best.empty:
+        return best
+    score = []
+    for label, x in best.groupby("label"):
+        ok = x.loc[x["ok"], "solve_time_s"].dropna()
+        score.append((-int(x["ok"].sum()), float(ok.median()) if len(ok) else math.inf, label))
+    keep = [label for _, _, label in sorted(score)[:MAX_TRACE_LINES]]
+    return best[best["label"].isin(keep)].assign(config=lambda d: d["label"])
+
+
+def line_styles(labels, solver_of: dict) -> dict:
+    """Each line's solver colour (as in every figure), and its own line style and marker by
+    rank, so that lines tell apart without colour too."""
+    styles = kbplot.style((c, solver_of[c]) for c in labels)
+    for k, c in enumerate(labels):
+        styles[c] = dict(styles[c], linestyle=kbplot.LINE_STYLES[k % len(kbplot.LINE_STYLES)],
+                         marker=kbplot.MARKERS[k % len(kbplot.MARKERS)])
+    return styles
+
+
+def plot_convergence(lines: pd.DataFrame, tr: pd.DataFrame, path: Path, problem: str) -> str:
+    """Best-so-far objective gap against time and against evaluations: median and quartile
+    band per line over its traced rows. "" when drawn, else why not."""
+    pts, _ = traced_rows(tr, lines)
+    if pts.empty:
+        return "no row of the lines drawn has a trace"
+    feasible = pts[(pts["feasible"] == 1) & pts["objective_gap"].notna()]
+    if feasible.empty:
+        return "no trace of the lines drawn has a feasible point"
+    labels = list(dict.fromkeys(lines.sort_values("config")["config"]))
+    labels = [c for c in labels if c in set(pts["config"])]
+    solver_of = solvers_of(lines)
+    styles = line_styles(labels, solver_of)
+    fig, axes = plt.subplots(1, 2, figsize=(14, 4.8), sharey=True)
+    for ax, by, xlabel in ((axes[0], "time_s", "time since the solve began, s"),
+                           (axes[1], "evaluations", "function evaluations (cumulative)")):
+        grid = log_grid(pts[by])
+        curves = kb.convergence(pts, grid, by)
+        for c in labels:
+            q = curves[curves["config"] == c]
+            finite = lambda v: np.where(np.isfinite(v), v, np.nan)
+            st = styles[c]
+            ax.plot(q["x"], finite(q["median"]), linewidth=1.4, markersize=3,
+                    markevery=max(1, len(grid) // 10),
+                    label=f"{c} ({int(q['rows'].iloc[0])} rows)" if ax is axes[0] else None, **st)
+            ax.fill_between(q["x"], finite(q["q1"]), finite(q["q3"]), color=st["color"],
+                            alpha=0.15, linewidth=0, gid=st["gid"])
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(xlabel)
+        ax.grid(alpha=0.3, which="major")
+    axes[0].set_ylabel(f"best-so-far objective gap (feasible points; clipped at {kb.GAP_FLOOR:g})")
+    fig.suptitle(f"{problem}: convergence, median and quartiles over each configuration's "
+                 f"traced rows", fontsize=10)
+    handles, names = axes[0].get_legend_handles_labels()
+    axes[1].legend(handles, names, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    kbplot.save(fig, path)
+    return ""
+
+
+def fmt_taus(values) -> str:
+    """The tolerances a set of rows was judged at, in words."""
+    taus = sorted(set(float(v) for v in values))
+    return ", ".join(f"{t:g}" for t in taus)
+
+
+def plot_data_profile(lines: pd.DataFrame, tr: pd.DataFrame, path: Path, problem: str,
+                      target: float) -> str:
+    """Moré–Wild data profiles of the lines, at each row's target_gap and at
+    kb.DATA_PROFILE_TOLERANCE. "" when drawn, else why not."""
+    pts, _ = traced_rows(tr, lines)
+    if pts.empty:
+        return "no row of the lines drawn has a trace"
+    labels = [c for c in dict.fromkeys(lines.sort_values("config")["config"])]
+    styles = line_styles(labels, solvers_of(lines))
+    own = kb.row_target(lines, target)
+    own = own if isinstance(own, pd.Series) else pd.Series(own, index=lines.index)
+    tolerances = ((None, f"τ = each row's target_gap ({fmt_taus(own)})"),
+                  (kb.DATA_PROFILE_TOLERANCE, f"τ = {kb.DATA_PROFILE_TOLERANCE:g}"))
+    n = pts.groupby(kb.ROW_KEY)["parameters"].first()
+    e = pts["evaluations"].to_numpy(float)
+    scale = float(n.min()) + 1 if len(n) else 1.0
+    alphas = log_grid(np.r_[e[e > 0] / scale, e[e > 0] / (float(n.max()) + 1)])
+    fig, axes = plt.subplots(1, 2, figsize=(14, 4.8), sharey=True)
+    for ax, (tol, title) in zip(axes, tolerances):
+        prof = kb.data_profile(lines, pts, alphas, tolerance=tol, target=target)
+        for c in labels:
+            ax.step(alphas, prof[c], where="post", linewidth=1.4, markersize=3,
+                    markevery=max(1, len(alphas) // 10),
+                    label=c if ax is axes[0] else None, **styles[c])
+        ax.set_xscale("log")
+        ax.set_ylim(0, 1.02)
+        ax.set_xlabel("α: evaluations / (n_p + 1), n_p the row's parameters")
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("share of the configuration's rows solved")
+    fig.suptitle(f"{problem}: data profiles (Moré–Wild) on evaluations", fontsize=10)
+    handles, names = axes[0].get_legend_handles_labels()
+    axes[1].legend(handles, names, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    kbplot.save(fig, path)
+    return ""
+
+
+def trace_section(problem: str, g: pd.DataFrame, tr: pd.DataFrame | None, figs: Path,
+                  target: float) -> list[str]:
+    """The convergence curves and data profiles of a problem, or one line without traces."""
+    s = ["### Convergence and data profiles (traces)", ""]
+    if tr is None:
+        return s + ["_No traces.csv beside the results: no convergence curves and no data "
+                    "profiles, and the ECDF above is drawn from each row's end point._"]
+    lines = trace_lines(g)
+    pts, _ = traced_rows(tr, g)
+    rows_traced = pts.groupby(kb.ROW_KEY).ngroups if len(pts) else 0
+    final = pts[pts["final"] == 1]
+    s += [f"{rows_traced} of the {len(g)} rows have a trace (a row without an answer has "
+          f"none); the traced replay ended at the timed row's answer (x_matches_row) on "
+          f"{int((final['x_matches_row'] == 1).sum())} of them.", ""]
+    names = ", ".join(f"`{c}`" for c in dict.fromkeys(lines.sort_values("config")["config"]))
+    chosen = (f"Lines: each solver's best configuration (the most ok rows, then the lowest "
+              f"median solve time), at most {MAX_TRACE_LINES}: {names}.")
+    stem = f"{problem}_convergence"
+    why = plot_convergence(lines, tr, figs / f"{stem}.png", problem)
+    s += ([skipped_line("convergence", stem, why), ""] if why else [
+        f"![convergence](figures/{stem}.png)", "",
+        f"Convergence (benchopt's figure): per line, over its rows with a trace, the median "
+        f"(line) and the quartiles (band) of the best objective gap reached so far by a "
+        f"feasible point, against the time since the solve began (the trace's clock, its "
+        f"recording excluded) and against function evaluations, on a common log grid; a row "
+        f"whose trace ended holds its final value; a gap at or below 0 is drawn at the floor "
+        f"{kb.GAP_FLOOR:g}; a median or quartile is missing where more rows have no "
+        f"feasible point yet. {chosen}", ""])
+    stem = f"{problem}_data_profile"
+    why = plot_data_profile(lines, tr, figs / f"{stem}.png", problem, target)
+    s += ([skipped_line("data profile", stem, why), ""] if why else [
+        f"![data profile](figures/{stem}.png)", "",
+        f"Data profiles (Moré–Wild) on evaluations: per line, the share d(α) of its rows "
+        f"whose trace reaches the tolerance τ (a feasible point with objective_gap ≤ τ) within "
+        f"α·(n_p + 1) evaluations, n_p the row's number of parameters; left τ is each row's "
+        f"target_gap, right {kb.DATA_PROFILE_TOLERANCE:g}. A row without a trace never "
+        f"does; a closed form reaching it at 0 evaluations counts at every α. {chosen}", ""])
+    return s
 
 
 def skipped_line(what: str, stem: str, reason: str) -> str:
@@ -408,10 +642,13 @@ def no_plugin_note(problem: str) -> str:
 
 
 # The figures every problem section may draw: {problem}_{stem}.png.
-PROBLEM_FIGURES = ("ecdf", "profile", "accuracy_vs_noise", "times")
+PROBLEM_FIGURES = ("ecdf", "ecdf_evaluations", "profile", "convergence", "data_profile",
+                   "accuracy_vs_noise", "times")
 
 
-def problem_section(problem: str, g: pd.DataFrame, limit: float, figs: Path) -> str:
+def problem_section(problem: str, g: pd.DataFrame, limit: float, figs: Path,
+                    traces: pd.DataFrame | None = None,
+                    target: float = kb.DEFAULT_TARGET_GAP) -> str:
     plugin = kb.plugin(problem)
     table_md, _ = problem_table(g, limit)
     s = [f"## {problem}", ""]
@@ -424,23 +661,44 @@ def problem_section(problem: str, g: pd.DataFrame, limit: float, figs: Path) -> 
          f"(max_iterations, failed, timeout, skipped, ...). *targets reached*: the share of "
          f"(instance, target) pairs, targets 1e-1 … 1e-8, whose feasible answer is within the "
          f"target of the best known objective. Times are charged the time limit ({limit:g} s) "
-         f"where a row is not ok; *rel.* divides by the best. SGM: shifted geometric mean "
+         f"where a row is not ok; *rel.* divides by the best. In brackets after *ok* and "
+         f"*median time*: the 95 % percentile bootstrap interval ({kb.BOOTSTRAP_RESAMPLES} "
+         f"resamples of the configuration's rows, seed {kb.BOOTSTRAP_SEED}). SGM: shifted "
+         f"geometric mean "
          f"(shift {kb.DEFAULT_SHIFT_S * 1e6:g} µs). Quality metrics over the rows with an "
          f"answer (docs/csv-schema.md); objective_gap is to the best known value.", "",
          table_md, ""]
-    n, why = plot_ecdf(g, figs / f"{problem}_ecdf.png",
-                       f"{problem}: runtime ECDF, targets 1e-1…1e-8")
-    s += ([skipped_line("ECDF", f"{problem}_ecdf", why), ""] if why else
-          [f"![ECDF](figures/{problem}_ecdf.png)", "",
-           f"Runtime ECDF over the {n} instances that the configurations with the most rows "
-           f"all ran: the fraction of (instance, target) pairs reached within each time "
-           f"budget.", ""])
+    tr = traced_rows(traces, g)[0] if traces is not None else None
+    if tr is None:
+        n, why = plot_ecdf(g, figs / f"{problem}_ecdf.png",
+                           f"{problem}: runtime ECDF, targets 1e-1…1e-8")
+        s += ([skipped_line("ECDF", f"{problem}_ecdf", why), ""] if why else
+              [f"![ECDF](figures/{problem}_ecdf.png)", "",
+               f"Runtime ECDF over the {n} instances that the configurations with the most "
+               f"rows all ran: the fraction of (instance, target) pairs reached within each "
+               f"time budget, from each row's end point (its solve time; without traces.csv "
+               f"every target a row reaches is reached at that one time).", ""])
+    else:
+        n, why = plot_traced_ecdf(g, tr, (figs / f"{problem}_ecdf.png",
+                                          figs / f"{problem}_ecdf_evaluations.png"), problem)
+        s += ([skipped_line("fixed-target ECDF", f"{problem}_ecdf", why), ""] if why else
+              [f"![fixed-target ECDF against time](figures/{problem}_ecdf.png)", "",
+               f"![fixed-target ECDF against evaluations](figures/{problem}_ecdf_evaluations"
+               f".png)", "",
+               f"Fixed-target ECDFs (COCO's) over the {n} instances that the configurations "
+               f"with the most rows all ran: the fraction of a configuration's (row, target) "
+               f"pairs, targets 1e-1 … 1e-8, reached within each budget of time (first) and of "
+               f"function evaluations (second). A pair is reached at the first point of the "
+               f"row's trace that is feasible with an objective gap ≤ the target (its time_s "
+               f"and evaluations; traces.csv); never reached where no point is, or the row has "
+               f"no trace.", ""])
     n, why = plot_profile(g, figs / f"{problem}_profile.png", f"{problem}: performance profile")
     s += ([skipped_line("performance profile", f"{problem}_profile", why), ""] if why else
           [f"![performance profile](figures/{problem}_profile.png)", "",
            f"Performance profile over the {n} instances that the configurations with the most "
            f"rows all ran: the fraction solved (ok) within τ times the fastest; failures never "
            f"count.", ""])
+    s += trace_section(problem, g, tr, figs, target) + [""]
     s += ["### Estimation accuracy", ""]
     s += accuracy_section(g, problem, figs) + [""]
     drawn = plot_time_distribution(g, figs / f"{problem}_times.png", f"{problem}: solve times")
@@ -808,8 +1066,26 @@ def figure_stems(problems, scale_problems) -> set[str]:
     return stems | {f"scale_{p}" for p in scale_problems}
 
 
+def traces_note(traces: pd.DataFrame | None, frame: pd.DataFrame) -> str:
+    """What the report draws from traces.csv, or that there is none."""
+    if traces is None:
+        return ("_No traces.csv beside the results: the ECDFs are drawn from each row's end "
+                "point (its solve time), and the convergence curves and data profiles are "
+                "omitted._")
+    pts, orphans = traced_rows(traces, frame)
+    rows = pts.groupby(kb.ROW_KEY).ngroups if len(pts) else 0
+    text = (f"traces.csv: {len(traces)} points of {rows} rows' traced replays (an untimed "
+            f"solve of the row after its timed repeats, from the same start; docs/csv-schema.md)."
+            f" Per problem: fixed-target ECDFs against time and evaluations, convergence "
+            f"curves and data profiles from them.")
+    if orphans:
+        text += (f" Left out: {orphans} trace lines of no row of results.csv (by the row "
+                 f"key).")
+    return text
+
+
 def render(frame: pd.DataFrame, meta: dict, scale, scale_arg, anchors, reproduction,
-           figs: Path) -> tuple[str, str]:
+           figs: Path, traces: pd.DataFrame | None = None) -> tuple[str, str]:
     """REPORT.md's text, with its figures drawn into figs, and the line that says so."""
     limit = float(meta.get("time_limit_s", kb.DEFAULT_TIME_LIMIT_S))
     # One colour per solver in every figure of the report, the scale run's included.
@@ -824,7 +1100,9 @@ def render(frame: pd.DataFrame, meta: dict, scale, scale_arg, anchors, reproduct
             " `kinbench run --resume` continues it)._", ""] + scaling), "(no rows)"
     problems = list(dict.fromkeys(frame["problem"]))
     advice = [recommendation(p, frame[frame["problem"] == p], limit) for p in problems]
-    sections = [problem_section(p, frame[frame["problem"] == p], limit, figs) for p in problems]
+    target = float(meta.get("target_gap", kb.DEFAULT_TARGET_GAP))
+    sections = [problem_section(p, frame[frame["problem"] == p], limit, figs, traces, target)
+                for p in problems]
     report = ["# kinbench report", "", machine_section(meta), "", "## Which method to use", "",
               "Derived from this run: per problem (and per regime where generated instances "
               "come with and without noise), the configuration that reached the reference most "
@@ -833,7 +1111,8 @@ def render(frame: pd.DataFrame, meta: dict, scale, scale_arg, anchors, reproduct
               verdict_section(frame, meta), "",
               "## Reproduction of the papers' printed figures", "",
               reproduction_section(reproduction), "",
-              "## Framework overhead", "", overhead_section(anchors), ""] + sections
+              "## Framework overhead", "", overhead_section(anchors), "",
+              "## Traces", "", traces_note(traces, frame), ""] + sections
     if scaling:
         report += [""] + scaling
     return "\n".join(report) + "\n", f"and {len(list(figs.glob('*.png')))} figures"
@@ -857,6 +1136,8 @@ def main(argv=None) -> int:
         scale = read_scale(Path(args.scale), max_bytes) if args.scale is not None else None
         if scale is not None:
             check_drawable(scale[0], Path(args.scale) / "results.csv")
+        traces = kb.read_traces(results / "traces.csv", max_bytes * kb.TRACE_BYTES_FACTOR,
+                                optional=True)
         anchors = kb.read_anchors(results)
         reproduction = kb.read_reproduction(results)
         problems = list(dict.fromkeys(frame["problem"]))
@@ -877,7 +1158,7 @@ def main(argv=None) -> int:
         print(f"report.py: {p}: {no_plugin_note(p)}", file=sys.stderr)
     try:
         text, drawn = render(frame, meta, scale, args.scale, anchors, reproduction,
-                             staging.figs)
+                             staging.figs, traces)
         staging.report.write_text(text)
         stems = figure_stems(problems if len(frame) else [],
                              dict.fromkeys(scale[0]["problem"]) if scale else [])
