@@ -1299,17 +1299,80 @@ def bootstrap_ci(values, statistic: Callable = np.mean, resamples: int = BOOTSTR
     return float(lo), float(hi)
 
 
+def repeat_samples(frame: pd.DataFrame) -> list[np.ndarray] | None:
+    """Each row's timed solve times from results.csv's solve_times_s (`;`-separated, in the
+    order they ran; a single repeat reads as a number), None without the column. A row whose
+    field is empty or not such a list (read_csv checks the column) has its median,
+    solve_time_s, as its one sample; a row without either none."""
+    if "solve_times_s" not in frame:
+        return None
+    out = []
+    for text, median in zip(frame["solve_times_s"], frame["solve_time_s"]):
+        try:
+            values = np.array([float(x) for x in str(text).split(";")], dtype=float)
+        except ValueError:
+            values = np.array([])
+        if not len(values) or not np.isfinite(values).all():
+            values = np.array([median], dtype=float) if pd.notna(median) else np.array([])
+        out.append(values)
+    return out
+
+
+def bootstrap_median_time(samples: list[np.ndarray], resamples: int = BOOTSTRAP_RESAMPLES,
+                          seed: int = BOOTSTRAP_SEED, level: float = BOOTSTRAP_LEVEL
+                          ) -> tuple[float, float]:
+    """The percentile bootstrap interval of the median over rows of each row's median time,
+    resampling in two stages: the rows with replacement, then within each drawn row its timed
+    repeats with replacement (as many as it has), the row's time in that resample being their
+    median. A row with one sample (a failure charged the time limit) is that value."""
+    samples = [np.asarray(x, dtype=float) for x in samples if len(x)]
+    if not samples:
+        return math.nan, math.nan
+    n, width = len(samples), max(len(x) for x in samples)
+    table = np.full((n, width), np.nan)
+    for i, x in enumerate(samples):
+        # one value (a failure charged the limit): every draw of it is it, across the width
+        if len(x) > 1:
+            table[i, :len(x)] = x
+        else:
+            table[i, :] = x[0]
+    counts = np.array([len(x) if len(x) > 1 else width for x in samples])
+    rng = np.random.default_rng(seed)
+    stats = np.empty(resamples)
+    chunk = max(1, (1 << 21) // (n * width))
+    for start in range(0, resamples, chunk):
+        b = min(chunk, resamples - start)
+        rows = rng.integers(0, n, (b, n))
+        r = counts[rows][..., None]
+        cols = np.floor(rng.random((b, n, width)) * r).astype(np.int64)
+        drawn = table[rows[..., None], cols]
+        drawn = np.where(np.arange(width) < r, drawn, np.nan)
+        per_row = (np.median(drawn, axis=2) if (counts == width).all() else
+                   np.nanmedian(drawn, axis=2))
+        stats[start:start + b] = np.median(per_row, axis=1)
+    lo, hi = np.quantile(stats, [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)
+
+
 def summary_intervals(frame: pd.DataFrame, time_limit_s: float,
                       resamples: int = BOOTSTRAP_RESAMPLES, seed: int = BOOTSTRAP_SEED
                       ) -> pd.DataFrame:
-    """Per configuration, the 95 % percentile bootstrap intervals (bootstrap_ci, resampling
-    its rows) of summary_table's success (share of ok rows) and median_time_s (median of the
-    charged times, failures charged the time limit): columns config, success_lo, success_hi,
-    median_time_lo, median_time_hi."""
+    """Per configuration, the 95 % percentile bootstrap intervals of summary_table's success
+    (share of ok rows; bootstrap_ci over its rows) and median_time_s (median of the charged
+    times, failures charged the time limit: bootstrap_ci over its rows, or, where results.csv
+    has solve_times_s, bootstrap_median_time over its rows and each ok row's repeats): columns
+    config, success_lo, success_hi, median_time_lo, median_time_hi."""
     out = []
     for config, g in frame.groupby("config", sort=False):
         s = bootstrap_ci(g["ok"].astype(float), np.mean, resamples, seed)
-        t = bootstrap_ci(charged_times(g, time_limit_s), np.median, resamples, seed)
+        charged = charged_times(g, time_limit_s)
+        repeats = repeat_samples(g)
+        if repeats is None:
+            t = bootstrap_ci(charged, np.median, resamples, seed)
+        else:
+            t = bootstrap_median_time(
+                [x if ok and len(x) else np.array([c])
+                 for x, ok, c in zip(repeats, g["ok"], charged)], resamples, seed)
         out.append({"config": config, "success_lo": s[0], "success_hi": s[1],
                     "median_time_lo": t[0], "median_time_hi": t[1]})
     return pd.DataFrame(out, columns=["config", "success_lo", "success_hi", "median_time_lo",

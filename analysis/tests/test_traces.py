@@ -356,3 +356,27 @@ def test_the_convergence_lines_are_at_most_eight_one_per_solver():
     # rows come before the four with one: they are the lines, each in its configuration a.
     assert sorted(picked["config"].unique()) == [f"s{s:02d} a" for s in
                                                  (1, 2, 4, 5, 7, 8, 10, 11)]
+
+
+def test_the_median_time_interval_resamples_each_rows_repeats_where_the_csv_has_them(frame):
+    # Two rows, each with repeats 1 and 3 µs (median 2 µs): resampling rows alone sees 2 µs
+    # twice (interval [2, 2] µs); resampling the repeats too, a row's median of three draws
+    # is 1 µs with probability 7/27 and 3 µs with 7/27, so the interval opens to [1, 3] µs.
+    rows = [np.array([1e-6, 2e-6, 3e-6])] * 2
+    lo, hi = kb.bootstrap_median_time(rows)
+    assert (lo, hi) == pytest.approx((1e-6, 3e-6))
+    assert kb.bootstrap_ci([2e-6, 2e-6], np.median) == (2e-6, 2e-6)
+    assert kb.bootstrap_median_time(rows) == (lo, hi)  # fixed by the seed
+    # A row with one value (a failure charged the limit) is that value in every resample.
+    assert kb.bootstrap_median_time([np.array([10.0])] * 3) == (10.0, 10.0)
+    # Beside rows with repeats, it takes the width of theirs (not NaN where it has none).
+    lo, hi = kb.bootstrap_median_time(rows + [np.array([10.0])])
+    assert lo == pytest.approx(1e-6) and hi == pytest.approx(10.0)
+    # Read from results.csv: kabsch's two rows with repeats 1, 1, 4 µs each (median 1 µs):
+    # a median of three draws of them is 4 µs with probability 7/27, so the upper bound is.
+    kabsch = frame[frame["solver"] == "kabsch"].assign(solve_times_s="1e-06;1e-06;4e-06")
+    ci = kb.summary_intervals(kabsch, 10.0).iloc[0]
+    assert (ci["median_time_lo"], ci["median_time_hi"]) == pytest.approx((1e-6, 4e-6))
+    # Without the column: the rows' medians alone.
+    ci = kb.summary_intervals(frame[frame["solver"] == "kabsch"], 10.0).iloc[0]
+    assert (ci["median_time_lo"], ci["median_time_hi"]) == (1e-6, 1e-6)
