@@ -1046,10 +1046,12 @@ def read_traces(path: str | Path, max_bytes: int = MAX_RESULTS_BYTES * TRACE_BYT
     missing = [c for c in TRACE_COLUMNS if c not in header]
     if missing:
         raise UnusableInput(f"{path}: not a kinbench traces CSV (no column {missing[0]!r})")
-    frame = pd.DataFrame(rows, columns=header, dtype=object)
+    raw = pd.DataFrame(rows, columns=header, dtype=object)
     if not rows:
-        frame = frame.astype(str)
-    frame = frame.reset_index(drop=True)
+        raw = raw.astype(str)
+    # Columns are checked and converted one by one in a dict (setting them one by one in a
+    # DataFrame of text copies it each time), the DataFrame built once at the end.
+    frame = {c: raw[c] for c in header}
     line_of = np.asarray(lines, dtype=np.int64)
 
     def fail(mask, column: str, fault: str):
@@ -1060,7 +1062,6 @@ def read_traces(path: str | Path, max_bytes: int = MAX_RESULTS_BYTES * TRACE_BYT
     for c in TRACE_KEY:
         if c in ESCAPED_TEXT_COLUMNS:
             frame[c] = frame[c].map(unescape_text)
-    raw = frame.copy()
     for c in NONEMPTY_COLUMNS:
         if c in TRACE_KEY and (frame[c] == "").any():
             fail(frame[c] == "", c, "an empty field")
@@ -1098,6 +1099,7 @@ def read_traces(path: str | Path, max_bytes: int = MAX_RESULTS_BYTES * TRACE_BYT
             fail(numbers.notna() & ~numbers.isin([0, 1]), c, "not 0 or 1")
         frame[c] = numbers
     frame["trial"] = pd.to_numeric(frame["trial"])
+    frame = pd.DataFrame(frame)
     no_answer = frame["objective"].isna()
     if (no_answer & frame["objective_gap"].notna()).any():
         fail(no_answer & frame["objective_gap"].notna(), "objective_gap",

@@ -380,3 +380,15 @@ def test_the_median_time_interval_resamples_each_rows_repeats_where_the_csv_has_
     # Without the column: the rows' medians alone.
     ci = kb.summary_intervals(frame[frame["solver"] == "kabsch"], 10.0).iloc[0]
     assert (ci["median_time_lo"], ci["median_time_hi"]) == (1e-6, 1e-6)
+
+
+def test_a_header_only_traces_csv_is_a_report_whose_trace_figures_say_why_not(tmp_path):
+    # A run interrupted before its first traced row: the figures are not drawn, one line each.
+    d = edited(tmp_path, "empty", lambda ls: ls[:1])
+    r = run_report(d, tmp_path / "out")
+    assert r.returncode == 0, r.stderr
+    text = (tmp_path / "out" / "REPORT.md").read_text()
+    assert "traces.csv: 0 points of 0 rows' traced replays" in text
+    assert ("(`figures/rigid_correction_convergence.png`) not drawn: no row of the lines drawn "
+            "has a trace") in text
+    assert "(`figures/rigid_correction_ecdf.png`) not drawn: no trace reached" in text
