@@ -497,7 +497,8 @@ def add_max_input_option(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--max-input-mb", type=number_option(0, 1 << 20, low_open=True),
                     default=MAX_RESULTS_BYTES / MiB, metavar="MB",
                     help=f"largest results.csv read, in MiB (default {MAX_RESULTS_BYTES // MiB}"
-                         f"); meta.json, micro.json and reproduction.csv have fixed bounds")
+                         f"); traces.csv {TRACE_BYTES_FACTOR} times it; meta.json, micro.json and "
+                         f"reproduction.csv have fixed bounds")
 
 
 def max_input_bytes(args) -> int:

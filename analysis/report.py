@@ -531,9 +531,15 @@ def trace_section(problem: str, g: pd.DataFrame, tr: pd.DataFrame | None, figs: 
     pts, _ = traced_rows(tr, g)
     rows_traced = pts.groupby(kb.ROW_KEY).ngroups if len(pts) else 0
     final = pts[pts["final"] == 1]
+    timed = final.merge(kb._key_frame(g).assign(timed=g["solve_time_s"].to_numpy()),
+                        on=kb.ROW_KEY)
+    ratio = (timed["time_s"] / timed["timed"]).replace([np.inf, -np.inf], np.nan).dropna()
+    agreement = (f"; its final time over the row's timed median (solve_time_s): median "
+                 f"{fmt(ratio.median(), 3)}, quartiles {fmt(ratio.quantile(0.25), 3)} and "
+                 f"{fmt(ratio.quantile(0.75), 3)} over {len(ratio)} rows" if len(ratio) else "")
     s += [f"{rows_traced} of the {len(g)} rows have a trace (a row without an answer has "
           f"none); the traced replay ended at the timed row's answer (x_matches_row) on "
-          f"{int((final['x_matches_row'] == 1).sum())} of them.", ""]
+          f"{int((final['x_matches_row'] == 1).sum())} of them{agreement}.", ""]
     names = ", ".join(f"`{c}`" for c in dict.fromkeys(lines.sort_values("config")["config"]))
     chosen = (f"Lines: each solver's best configuration (the most ok rows, then the lowest "
               f"median solve time), at most {MAX_TRACE_LINES}: {names}.")

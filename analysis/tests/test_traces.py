@@ -10,6 +10,7 @@ results.csv (docs/csv-schema.md, traces.csv):
 Every expected value below is computed by hand from these lines."""
 
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -218,6 +219,9 @@ def test_report_with_traces_draws_and_describes_the_trace_figures(tmp_path):
         assert line in text
     assert "traces.csv: 11 points of 6 rows' traced replays" in text
     assert "ended at the timed row's answer (x_matches_row) on 5 of them" in text
+    # The fixture's final trace times equal the rows' solve times.
+    assert ("its final time over the row's timed median (solve_time_s): median 1, quartiles 1 "
+            "and 1 over 6 rows.") in text
     assert "at most 8: `ceres reduced`, `kabsch`, `paper`" in text
 
 
@@ -392,3 +396,12 @@ def test_a_header_only_traces_csv_is_a_report_whose_trace_figures_say_why_not(tm
     assert ("(`figures/rigid_correction_convergence.png`) not drawn: no row of the lines drawn "
             "has a trace") in text
     assert "(`figures/rigid_correction_ecdf.png`) not drawn: no trace reached" in text
+
+
+def test_a_fifo_as_traces_csv_is_refused_without_blocking(tmp_path):
+    d = edited(tmp_path, "fifo", lambda ls: ls)
+    (d / "traces.csv").unlink()
+    os.mkfifo(d / "traces.csv")
+    r = subprocess.run([sys.executable, str(HERE.parent / "report.py"), str(d), "--out",
+                        str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "traces.csv: a FIFO, not a regular file" in r.stderr, r.stderr
