@@ -191,7 +191,9 @@ TEST_F(Hardening, OutputToAFullDeviceIsAFailure) {
 // to exactly the full run's rows. Before (issue #12, the paper suite on 16 KiB): "wrote 167
 // rows", exit 0, a torn CSV, an empty meta.json.
 TEST_F(Hardening, ARunOnAFullDiskStopsAndResumesToTheFullRun) {
-  const std::string disk = small_disk("disk", 24);
+  // 40 KiB: meta.json (with its yardstick, about 17 KB) and the headers fit, the rows and their
+  // traces do not.
+  const std::string disk = small_disk("disk", 40);
   if (disk.empty()) GTEST_SKIP() << "needs root to mount a tmpfs (CI runs as root)";
   const std::string out = disk + "/o";
   const std::string suite = write("fast.toml", kFast).string();
