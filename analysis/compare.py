@@ -22,7 +22,8 @@ Without a yardstick in either run, seconds, with a warning.
   configuration's ~100 rows could never fire; by chance expect about alpha x the rows tested).
   Informative only: it calls no regression. Skipped, with a note, when a run has no
   solve_times_s (a CSV written before issue 29).
-* Per configuration (instances ok in both runs): the per-instance ratio new/old of the median
+* Per configuration (instances with the same status in both runs, ok or not: the same
+  work): the per-instance ratio new/old of the median
   times (solve_time_s), the Wilcoxon signed-rank test (two-sided) of their logarithms, Holm's
   correction across the configurations, and the geometric mean of the ratios (the mean on
   the log scale the test works on; one instance one weight; swapping OLD and NEW gives its
@@ -315,9 +316,11 @@ def compare(old: pd.DataFrame, new: pd.DataFrame, time_ratio=1.2, alpha=0.01,
     rows = []
     for cfg, g in both.groupby(CONFIG, sort=True):
         metric = "metric_" + kb.main_metrics(cfg[0])[0]
-        okok = g[g["ok_old"] & g["ok_new"]]
-        t_old = okok["solve_time_s_old"].to_numpy(float) / unit_old
-        t_new = okok["solve_time_s_new"].to_numpy(float) / unit_new
+        # The same work in both runs: a row whose status did not change (ok in both, or at the
+        # iteration cap in both: a slower backend that still runs out of iterations is slower).
+        same = g[g["status_old"] == g["status_new"]]
+        t_old = same["solve_time_s_old"].to_numpy(float) / unit_old
+        t_new = same["solve_time_s_new"].to_numpy(float) / unit_new
         valid = np.isfinite(t_old) & np.isfinite(t_new) & (t_old > 0) & (t_new > 0)
         logr = np.log(t_new[valid] / t_old[valid])
         low, high = geometric_mean_ci(logr, 1 - alpha, resamples, seed)
@@ -467,7 +470,7 @@ def main(argv=None) -> int:
     print(f"{paired} rows in both runs; {len(old.frame) - paired} only in the old run, "
           f"{len(new.frame) - paired} only in the new run (not compared)")
     print(units_line)
-    print(f"\nTime, per configuration (instances ok in both runs): time_ratio is the geometric "
+    print(f"\nTime, per configuration (instances with the same status in both runs): time_ratio is the geometric "
           f"mean of new/old, ci its {100 * (1 - args.alpha):g} % percentile bootstrap "
           f"interval ({args.resamples} resamples, seed {args.seed}), p_holm the Wilcoxon "
           f"signed-rank p after Holm across {int(table['p'].notna().sum())} configurations; "

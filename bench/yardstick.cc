@@ -376,7 +376,8 @@ nlohmann::json yardstick_json(const nlohmann::json& start, const nlohmann::json&
   if (const auto s = kernel_s(start); s && end.is_null()) {
     unit = *s;
   } else if (const auto e = kernel_s(end); s && e) {
-    unit = 0.5 * (*s + *e);  // the median of two
+    // The less disturbed of the two (yardstick.h): a transient at one end moves no unit.
+    unit = std::min(*s, *e);
   }
   return {{"kernel", kYardstickKernel}, {"unit_s", unit}, {"start", start}, {"end", end}};
 }

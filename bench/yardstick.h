@@ -11,7 +11,7 @@
 //
 //   const nlohmann::json start = measure_yardstick();       // {"at", "kernel_s", ...}
 //   ... the run ...
-//   meta["yardstick"] = yardstick_json(start, measure_yardstick());  // unit_s: their median
+//   meta["yardstick"] = yardstick_json(start, measure_yardstick());  // unit_s: the smaller
 #pragma once
 
 #include <functional>
@@ -58,9 +58,13 @@ nlohmann::json machine_state(const std::string& root = "");
 nlohmann::json measure_yardstick(int samples = kYardstickSamples, const std::string& root = "",
                                  const std::function<YardstickAnswer()>& kernel = yardstick_kernel);
 
-// meta.json "yardstick": {"kernel", "unit_s", "start", "end"}. unit_s is the median of the
-// start's and the end's kernel_s (the start's when `end` is null: a run that did not get to its
-// end), null when either measurement has no kernel_s (a wrong answer).
+// meta.json "yardstick": {"kernel", "unit_s", "start", "end"}. unit_s is the smaller of the
+// start's and the end's kernel_s, the less disturbed of the two (the start's when `end` is null:
+// a run that did not get to its end), null when either measurement has no kernel_s (a wrong
+// answer). Not their mean: measured (issue 29), a run whose end measurement was 54 % slower than
+// its start (every one of its 15 passes; a transient of this shared machine) while its solves
+// were not, made every configuration 1.27x slower in yardstick units against a run of the same
+// build.
 nlohmann::json yardstick_json(const nlohmann::json& start, const nlohmann::json& end);
 
 // A yardstick read back from a meta file (a resumed run's earlier sessions): its known fields,

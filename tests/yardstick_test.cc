@@ -84,11 +84,12 @@ TEST(Yardstick, AWrongAnswerIsAnErrorNeverATime) {
   EXPECT_TRUE(yardstick_json(m, good)["unit_s"].is_null());
 }
 
-TEST(Yardstick, TheUnitIsTheMedianOfStartAndEndOrTheStartAlone) {
+TEST(Yardstick, TheUnitIsTheSmallerOfStartAndEndOrTheStartAlone) {
   const nlohmann::json start = {{"kernel_s", 0.002}}, end = {{"kernel_s", 0.004}};
   const nlohmann::json both = yardstick_json(start, end);
   EXPECT_EQ(both["kernel"], kYardstickKernel);
-  EXPECT_DOUBLE_EQ(both["unit_s"].get<double>(), 0.003);
+  EXPECT_DOUBLE_EQ(both["unit_s"].get<double>(), 0.002);
+  EXPECT_DOUBLE_EQ(yardstick_json(end, start)["unit_s"].get<double>(), 0.002);
   EXPECT_EQ(both["start"], start);
   EXPECT_EQ(both["end"], end);
   const nlohmann::json alone = yardstick_json(start, nullptr);

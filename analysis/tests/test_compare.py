@@ -156,6 +156,24 @@ def test_samples_of_one_distribution_are_no_regression(same):
     assert (table["ci_high"] / table["ci_low"] < 1.3).all()
 
 
+def test_a_slower_configuration_that_fails_the_same_way_in_both_runs_is_called(tmp_path):
+    # Every ceres row at the iteration cap in both runs, and 1.5x slower in the new one (its cap
+    # raised: the same failure, more work). Before: only rows ok in both were timed, so this
+    # configuration had no instance to compare and no regression was called (measured: an
+    # NLopt COBYLA configuration whose cap was doubled, 2.08x slower on 48 rows).
+    capped = {("ceres", t): "max_iterations" for t in range(INSTANCES)}
+    old = write_run(tmp_path / "old", 10, status=capped)
+    new = write_run(tmp_path / "new", 11, status=capped,
+                    factor=lambda s: 1.5 if s == "ceres" else 1.0)
+    r = run_script(old, new)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "1 regression(s): rigid_correction ceres reduced default (slower)" in r.stderr
+    table = compare.compare(kb.read_csv(old / "results.csv"),
+                            kb.read_csv(new / "results.csv")).set_index("solver")
+    assert table.loc["ceres", "instances"] == INSTANCES
+    assert table.loc["ceres", "time_ratio"] == pytest.approx(1.5, rel=0.1)
+
+
 def test_one_configuration_slowed_is_called_alone(tmp_path, same):
     slow = write_run(tmp_path / "slow", 11, factor=lambda s: 1.5 if s == "ceres" else 1.0)
     r = run_script(same[0], slow)
@@ -213,7 +231,7 @@ def test_a_status_change_is_reported_apart_and_is_a_regression(tmp_path, same):
     assert "synthetic:points=3" in line and line.rstrip().endswith("ok → wrong_solution")
     assert "rigid_correction paper closed_form none (1 row no longer ok, less often ok, more " \
         "often wrong)" in regressions(r)
-    # Its time is not compared: 19 instances ok in both, 19 rows tested.
+    # Its time is not compared: 19 instances with the same status in both, 19 rows tested.
     t = compare.compare(kb.read_csv(same[0] / "results.csv"),
                         kb.read_csv(wrong / "results.csv")).set_index("solver")
     assert t.loc["paper", "instances"] == 19 and t.loc["paper", "rows_tested"] == 19
