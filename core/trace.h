@@ -47,10 +47,12 @@ struct TracePoint {
 class Trace {
  public:
   // Points kept in full before the trace thins (kTraceDensePoints), and the growth of the call
-  // count between kept points after that: a solve of 10⁶ evaluations keeps about 380 points, so
-  // a trace's memory and rows stay bounded whatever the backend's cap.
-  static constexpr std::size_t kTraceDensePoints = 200;
-  static constexpr double kTraceGrowth = 1.05;
+  // count between kept points after that: a solve of 10⁶ evaluations keeps about 165 points, so
+  // a trace's memory and rows stay bounded whatever the backend's cap (measured: with 200 and
+  // 1.05, NLopt COBYLA's per-evaluation traces were 49 098 of the 64 932 lines of a 2892-row
+  // run, 11 MB).
+  static constexpr std::size_t kTraceDensePoints = 64;
+  static constexpr double kTraceGrowth = 1.1;
 
   // Starts the clock: a backend calls it where its own solve clock starts (after its setup).
   // A record() before begin() begins the clock there.

@@ -79,7 +79,8 @@ TEST(Trace, ThinsBeyondTheDensePrefixAndKeepsTheLastCall) {
   for (int i = 0; i < calls; ++i) trace.record({.iteration = i, .evaluations = i}, &x, 1);
   const std::size_t kept = trace.points().size();
   EXPECT_GT(kept, Trace::kTraceDensePoints);
-  EXPECT_LT(kept, 300u);  // 200 dense, then 1.05× spacing: about 33 more to 1000
+  // 64 dense, then 1.1× spacing of the call count: ln(1000 / 64) / ln 1.1 ≈ 29 more to 1000.
+  EXPECT_LE(kept, Trace::kTraceDensePoints + 31);
   trace.finish();
   const auto& points = trace.points();
   EXPECT_EQ(points.back().counts.iteration, calls - 1);
