@@ -219,8 +219,8 @@ TEST_F(RunYardstick, ACompleteRunTimesItAtItsStartAndItsEnd) {
   EXPECT_EQ(y["kernel"], kYardstickKernel);
   expect_measurement(y["start"]);
   expect_measurement(y["end"]);
-  EXPECT_DOUBLE_EQ(y["unit_s"].get<double>(), 0.5 * (y["start"]["kernel_s"].get<double>() +
-                                                     y["end"]["kernel_s"].get<double>()));
+  EXPECT_DOUBLE_EQ(y["unit_s"].get<double>(), std::min(y["start"]["kernel_s"].get<double>(),
+                                                       y["end"]["kernel_s"].get<double>()));
   EXPECT_EQ(m["jobs"]["pin"], false);
   ASSERT_EQ(m["sessions"].size(), 1u);
   EXPECT_EQ(m["sessions"][0]["yardstick"], y);
